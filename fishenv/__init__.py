@@ -1,0 +1,29 @@
+"""fishenv: a robotic fish that tracks a reference trajectory and avoids obstacles.
+
+The simulation of Wang et al., "Trajectory Tracking and Obstacle Avoidance of Robotic Fish
+Based on NMPC" (Biomimetics 2023, 8, 529), with a Rust core behind the Gymnasium API.
+
+>>> import gymnasium as gym
+>>> import fishenv
+>>> env = gym.make("fishenv/SCurve-v0")
+>>> obs, info = env.reset(seed=0)
+>>> obs.shape
+(29,)
+"""
+
+from __future__ import annotations
+
+from gymnasium.envs.registration import register
+
+from fishenv._core import FishenvError, InternalError, __version__
+from fishenv.envs import ENV_IDS, FishEnv, config_keys
+
+__all__ = ["ENV_IDS", "FishEnv", "FishenvError", "InternalError", "__version__", "config_keys"]
+
+
+def _register() -> None:
+    for env_id, preset in ENV_IDS.items():
+        register(id=env_id, entry_point="fishenv.envs:FishEnv", kwargs={"preset": preset})
+
+
+_register()

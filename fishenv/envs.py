@@ -1,0 +1,196 @@
+"""The Gymnasium environment: a thin shell over the Rust core (`fishenv._core`).
+
+Physics, observation, reward and termination all live in Rust; this module checks nothing
+the core does not, and only adapts the calls to Gymnasium's API.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from fishenv import _core
+
+#: Registered ids and the preset each one starts from.
+ENV_IDS: dict[str, str] = {
+    "fishenv/SCurve-v0": "SCurve",
+    "fishenv/Cloverleaf-v0": "Cloverleaf",
+    "fishenv/CircleObstacles-v0": "CircleObstacles",
+    "fishenv/Track-v0": "Track",
+    "fishenv/RandomTrack-v0": "RandomTrack",
+}
+
+
+def config_keys() -> dict[str, str]:
+    """Every scenario keyword the envs accept, with its unit and allowed range."""
+    return dict(_core.config_keys())
+
+
+class FishEnv(gym.Env[np.ndarray, np.ndarray]):
+    """A planar robotic fish tracking a reference trajectory among circular obstacles.
+
+    ## Description
+
+    The model of Wang et al. (Biomimetics 2023), Eq. 10: state ζ = [u, v, ψ, X, Y] with body
+    speeds u (surge) and v (sway) in m/s, heading ψ in rad and position (X, Y) in m;
+    u̇ = a_x, v̇ = a_y, ψ̇ = a_y/u − a_x/v, Ẋ = u cos ψ − v sin ψ, Ẏ = u sin ψ + v cos ψ.
+    The divisions in the yaw law are regularised as a/b → a·b/(b² + ε²), ε =
+    `yaw_regularisation` (default 0.1 m/s), so the paper's start at rest is well defined.
+    The model is advanced with forward Euler (the paper's Eq. 21) or RK4 every `dt` seconds.
+    The fish must follow a time-indexed reference p_ref(t) moving along a path at `speed`
+    (after a ramp from rest at `speed_ramp`), without touching any obstacle.
+
+    ## Action Space
+
+    `Box(-1, 1, (2,), float32)`: the normalised accelerations [a_x, a_y] / `max_acceleration`
+    (default 5 m/s², the paper's F_p/m). Finite actions outside the box are clipped to it;
+    non-finite actions or a wrong shape or dtype raise `ValueError` and change nothing.
+
+    ## Observation Space
+
+    `Box(low, high, (29,), float32)`, every entry clipped to its bound:
+
+    | index  | observation                                                    | unit | bound  |
+    |--------|----------------------------------------------------------------|------|--------|
+    | 0, 1   | surge u, sway v                                                | m/s  | ±5     |
+    | 2, 3   | sin, cos of heading error ψ − ψ_path                           | –    | ±1     |
+    | 4      | signed cross-track error (> 0: left of the path)               | m    | ±5     |
+    | 5      | along-track error s_fish − s_ref(t) (> 0: ahead)               | m    | ±5     |
+    | 6–15   | p_ref(t + 0.4 k s), k = 1…5, in the body frame (x fwd, y left) | m    | ±10    |
+    | 16–27  | 3 nearest obstacles: x, y (body frame), radius, present flag;  | m, – | ±10, 5 |
+    |        | padding (10, 0, 0, 0)                                          |      |        |
+    | 28     | progress s_fish / path length                                  | –    | [0, 1] |
+
+    ## Rewards
+
+    r = − w_track·e_ref² − w_effort·‖a/a_max‖² − w_obs·Σ_o S_obs (u² + v²)/(d_o² + ζ)
+    + w_progress·Δs − 10·[collision] − 10·[lost track] + 5·[goal], with e_ref the distance
+    to p_ref(t) (m), d_o the distance to obstacle o's centre (m), Δs the step's progress along
+    the path (m); the obstacle term is the paper's Eq. 19. Defaults: w_track = 1 /m²,
+    w_effort = 0.01, w_obs = 0.1, S_obs = 1, ζ = 0.01 m², w_progress = 1 /m. Each term is in
+    `info` (`reward_tracking`, `reward_effort`, `reward_obstacle`, `reward_progress`,
+    `reward_terminal`).
+
+    ## Starting State
+
+    The preset's start state (the paper's: at rest, ψ = π/2), or `start`; for waypoint and
+    random tracks, at rest at the first point heading along the path. Only `RandomTrack-v0`
+    draws anything at reset (the track and its obstacles), from the env's own generator.
+
+    ## Episode End
+
+    Terminated on a collision (fish centre within an obstacle's radius plus `body_radius`),
+    on reaching the end of the reference (within `goal_tolerance` of its arc length; one lap
+    on closed paths), or on losing the track (cross-track error above `lose_track_distance`,
+    default 3 m). Truncated after `max_episode_steps` (default 1.5× the reference's duration
+    plus 10 s). `info["end_reason"]` says which ("" while running). Entering the safety
+    distance is a safety violation, counted in `info["cost"]` and `info["safety_violations"]`,
+    not a termination.
+
+    ## Arguments
+
+    `gymnasium.make(id, render_mode=None, **config)`; every keyword in `config_keys()` is
+    accepted by every id, and an unknown or out-of-range keyword raises `ValueError` (a wrong
+    type `TypeError`) naming it. The main ones: `waypoints` (list of (x, y), m), `closed`,
+    `speed` (m/s), `speed_ramp` (m/s²), `obstacles` (list of (x, y, radius), m), `dt` (s),
+    `start` ([u, v, ψ, X, Y]), `safety_distance` (m), `max_acceleration` (m/s²),
+    `integrator` ("euler" or "rk4"), `max_episode_steps`.
+
+    >>> import gymnasium as gym
+    >>> import fishenv
+    >>> env = gym.make("fishenv/Track-v0", waypoints=[(0, 0), (4, 1), (8, 0)], speed=0.4)
+    >>> obs, info = env.reset(seed=1)
+    >>> obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
+    >>> round(env.unwrapped.time, 3)
+    0.05
+    >>> gym.make("fishenv/SCurve-v0", dt=-1.0)
+    Traceback (most recent call last):
+    ...
+    ValueError: invalid `dt`: must be a finite number in (0, 1] s, got -1
+
+    ## Version History
+
+    * v0: initial release.
+    """
+
+    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 20}
+
+    def __init__(self, preset: str = "Track", render_mode: str | None = None, **config: Any):
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(
+                f"invalid `render_mode`: must be one of {self.metadata['render_modes']} "
+                f"or None, got {render_mode!r}"
+            )
+        self._core = _core.FishEnvCore(preset, config)
+        self.render_mode = render_mode
+        self.metadata = {**self.metadata, "render_fps": max(1, round(1.0 / self._core.dt))}
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
+        low, high = self._core.observation_bounds()
+        self.observation_space = spaces.Box(low, high, dtype=np.float32)
+        self._seeded = False
+        self._viewer: Any = None
+        if render_mode is not None:
+            self._core.record_trail(True)
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        super().reset(seed=seed)
+        if options:
+            raise ValueError(f"invalid `options`: no reset options are supported, got {options!r}")
+        if seed is None and not self._seeded:
+            # First reset without a seed: draw one from Gymnasium's entropy-seeded generator.
+            seed = int(self.np_random.integers(2**63))
+        self._seeded = True
+        result = self._core.reset(seed)
+        if self.render_mode == "human":
+            self.render()
+        return result
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        result = self._core.step(action)
+        if self.render_mode == "human":
+            self.render()
+        return result
+
+    def render(self) -> np.ndarray | None:
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode to make()")
+            return None
+        frame = self._core.render(480, 480)
+        if self.render_mode == "rgb_array":
+            return frame
+        from fishenv.rendering import HumanViewer
+
+        if self._viewer is None:
+            self._viewer = HumanViewer(self.metadata["render_fps"])
+        self._viewer.show(frame)
+        return None
+
+    def close(self) -> None:
+        if self._viewer is not None:
+            self._viewer.close()
+            self._viewer = None
+
+    @property
+    def state(self) -> np.ndarray:
+        """The true state [u, v, ψ, X, Y] (m/s, m/s, rad, m, m), float64, a copy."""
+        return self._core.state
+
+    @property
+    def time(self) -> float:
+        """Simulation time since reset (s)."""
+        return self._core.time
+
+    @property
+    def dt(self) -> float:
+        """Sampling time (s)."""
+        return self._core.dt
+
+    @property
+    def core(self) -> Any:
+        """The Rust environment core (for the reference agents and plots)."""
+        return self._core

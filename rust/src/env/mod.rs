@@ -1,0 +1,379 @@
+//! The environment core: `reset(seed)` / `step(action)` on a [`Scenario`], with the
+//! observation, reward and termination rules. The Python `gymnasium.Env` is a thin shell over it.
+
+pub mod observation;
+mod render;
+pub mod reward;
+
+use std::collections::VecDeque;
+use std::sync::Arc;
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+use crate::error::{Error, Result};
+use crate::model::{self, wrap_angle, Control, State, PSI, U, V, X, Y};
+use crate::path::{Path, Projection};
+use crate::scenario::{PathSpec, Scenario, ScenarioConfig};
+
+pub use observation::{Observation, OBS_DIM};
+pub use render::Canvas;
+pub use reward::{EndReason, RewardTerms};
+
+/// Positions kept for the rendered trail.
+const TRAIL_CAPACITY: usize = 4096;
+
+/// What one step reports besides the observation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepInfo {
+    /// Distance from the fish to the time-indexed reference point p_ref(t) (m).
+    pub tracking_error: f64,
+    /// Signed distance to the path (> 0: left of the direction of travel) (m).
+    pub cross_track_error: f64,
+    /// s_fish − s_ref(t) along the path (m).
+    pub along_track_error: f64,
+    /// Arc length travelled along the path since reset (m), unwrapped on closed paths.
+    pub progress: f64,
+    /// Smallest fish-centre-to-obstacle-centre distance (m); +inf without obstacles.
+    pub min_obstacle_distance: f64,
+    /// The fish is inside the safety distance of some obstacle this step.
+    pub safety_violation: bool,
+    /// Steps with a safety violation since reset.
+    pub safety_violations: u32,
+    /// The reward and its terms.
+    pub reward: RewardTerms,
+    /// Why the episode ended, if it did at this step.
+    pub end_reason: Option<EndReason>,
+    /// The (clipped) acceleration applied (m/s²).
+    pub acceleration: [f64; 2],
+}
+
+/// One robotic-fish environment.
+#[derive(Debug, Clone)]
+pub struct FishEnv {
+    config: ScenarioConfig,
+    /// The built scenario; `None` until the first reset.
+    scenario: Option<Scenario>,
+    fixed_path: Option<Arc<Path>>,
+    rng: ChaCha8Rng,
+    state: State,
+    time: f64,
+    steps: usize,
+    /// Arc length of the last projection (in [0, length]).
+    s_projected: f64,
+    /// Arc length travelled, unwrapped on closed paths.
+    s_travelled: f64,
+    safety_violations: u32,
+    obstacle_distances: Vec<f64>,
+    last_info: Option<StepInfo>,
+    trail: Option<VecDeque<[f64; 2]>>,
+}
+
+impl FishEnv {
+    /// Validates `config` and builds its fixed path; the env needs a `reset` before `step`.
+    pub fn new(config: ScenarioConfig) -> Result<Self> {
+        config.validate()?;
+        let fixed_path = config.fixed_path()?.map(Arc::new);
+        if let Some(path) = &fixed_path {
+            // Build once now so every configuration error surfaces at construction.
+            Scenario::on_path(&config, path.clone(), Vec::new())?;
+        }
+        Ok(FishEnv {
+            config,
+            scenario: None,
+            fixed_path,
+            rng: ChaCha8Rng::seed_from_u64(0),
+            state: State::zeros(),
+            time: 0.0,
+            steps: 0,
+            s_projected: 0.0,
+            s_travelled: 0.0,
+            safety_violations: 0,
+            obstacle_distances: Vec::new(),
+            last_info: None,
+            trail: None,
+        })
+    }
+
+    /// Keeps the last positions for rendering (off by default: it costs a copy per step).
+    pub fn record_trail(&mut self, on: bool) {
+        self.trail = on.then(|| VecDeque::with_capacity(TRAIL_CAPACITY));
+    }
+
+    /// The config this env was built from.
+    pub fn config(&self) -> &ScenarioConfig {
+        &self.config
+    }
+
+    /// The scenario of the current episode (`None` before the first reset).
+    pub fn scenario(&self) -> Option<&Scenario> {
+        self.scenario.as_ref()
+    }
+
+    /// The true state ζ = [u, v, ψ, X, Y].
+    pub fn state(&self) -> &State {
+        &self.state
+    }
+
+    /// Simulation time since reset (s).
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    /// Steps since reset.
+    pub fn steps(&self) -> usize {
+        self.steps
+    }
+
+    /// Distance from the fish to each obstacle centre (m), as of the last reset/step.
+    pub fn obstacle_distances(&self) -> &[f64] {
+        &self.obstacle_distances
+    }
+
+    /// The info of the last reset or step.
+    pub fn last_info(&self) -> Option<&StepInfo> {
+        self.last_info.as_ref()
+    }
+
+    /// Arc length of the time-indexed reference at time `t` (clamped on open paths).
+    pub fn reference_arc_length(&self, t: f64) -> f64 {
+        match &self.scenario {
+            Some(sc) => {
+                let s = sc.timing.arc_length_at(t);
+                if sc.path.is_closed() {
+                    s
+                } else {
+                    s.min(sc.path.length())
+                }
+            }
+            None => 0.0,
+        }
+    }
+
+    /// Starts an episode. `Some(seed)` reseeds the env's generator; `None` continues its stream.
+    pub fn reset(&mut self, seed: Option<u64>) -> Result<Observation> {
+        if let Some(seed) = seed {
+            self.rng = ChaCha8Rng::seed_from_u64(seed);
+        }
+        let scenario = match (&self.fixed_path, &self.config.path) {
+            (Some(path), _) => Scenario::on_path(&self.config, path.clone(), Vec::new())?,
+            (None, PathSpec::Random(track)) => {
+                let path = Arc::new(Path::random_track(&mut self.rng, track)?);
+                let extra = match &self.config.random_obstacles {
+                    Some(r) => r.sample(&mut self.rng, &path),
+                    None => Vec::new(),
+                };
+                Scenario::on_path(&self.config, path, extra)?
+            }
+            (None, _) => return Err(Error::state("scenario has no path")),
+        };
+        self.state = scenario.start;
+        self.time = 0.0;
+        self.steps = 0;
+        self.safety_violations = 0;
+        let position = [self.state[X], self.state[Y]];
+        self.s_projected = scenario.path.project(position).s;
+        if scenario.path.is_closed() && self.s_projected > 0.5 * scenario.path.length() {
+            // Just behind the start of a loop: count it as negative progress, not a lap.
+            self.s_travelled = self.s_projected - scenario.path.length();
+        } else {
+            self.s_travelled = self.s_projected;
+        }
+        self.obstacle_distances.clear();
+        self.obstacle_distances.resize(scenario.obstacles.len(), f64::INFINITY);
+        self.scenario = Some(scenario);
+        if let Some(trail) = &mut self.trail {
+            trail.clear();
+            trail.push_back(position);
+        }
+        let projection = self.project();
+        let mut obs = [0.0f32; OBS_DIM];
+        let info = self.evaluate(&projection, &Control::zeros(), 0.0, &mut obs);
+        self.last_info =
+            Some(StepInfo { reward: RewardTerms::default(), end_reason: None, ..info });
+        Ok(obs)
+    }
+
+    /// Checks a normalised action and returns the acceleration it commands (m/s²): finite
+    /// values are clipped to [-1, 1] and scaled by the acceleration limit; a non-finite one is
+    /// an error and nothing changes.
+    pub fn acceleration_of(&self, action: [f64; 2]) -> Result<Control> {
+        if !action.iter().all(|a| a.is_finite()) {
+            return Err(Error::argument(
+                "action",
+                format!("must be finite, got [{}, {}]", action[0], action[1]),
+            ));
+        }
+        let a_max = self.config.max_acceleration;
+        Ok(Control::new(action[0].clamp(-1.0, 1.0) * a_max, action[1].clamp(-1.0, 1.0) * a_max))
+    }
+
+    /// Advances one sampling time under the normalised `action` and writes the observation
+    /// into `obs`. A rejected call (non-finite action, no reset yet) changes nothing.
+    pub fn step(&mut self, action: [f64; 2], obs: &mut Observation) -> Result<StepInfo> {
+        let control = self.acceleration_of(action)?;
+        let Some(scenario) = &self.scenario else {
+            return Err(Error::state("call reset() before step()"));
+        };
+        let dt = scenario.config.dt;
+        let mut next =
+            model::step(&scenario.model, scenario.config.integrator, &self.state, &control, dt);
+        next[PSI] = wrap_angle(next[PSI]);
+        self.state = next;
+        self.time += dt;
+        self.steps += 1;
+        let path = scenario.path.clone();
+        let previous = self.s_projected;
+        let projection = self.project();
+        let mut delta = projection.s - previous;
+        if path.is_closed() {
+            let length = path.length();
+            delta -= length * (delta / length).round();
+        }
+        self.s_projected = projection.s;
+        self.s_travelled += delta;
+        if let Some(trail) = &mut self.trail {
+            if trail.len() == TRAIL_CAPACITY {
+                trail.pop_front();
+            }
+            trail.push_back([self.state[X], self.state[Y]]);
+        }
+        let info = self.evaluate(&projection, &control, delta, obs);
+        self.last_info = Some(info);
+        Ok(info)
+    }
+
+    fn project(&self) -> Projection {
+        let path = &self.scenario.as_ref().expect("reset before project").path;
+        path.project_near([self.state[X], self.state[Y]], self.s_projected)
+    }
+
+    /// Observation, reward and termination of the current state; updates obstacle distances
+    /// and the safety-violation count.
+    fn evaluate(
+        &mut self,
+        projection: &Projection,
+        control: &Control,
+        progress_delta: f64,
+        obs: &mut Observation,
+    ) -> StepInfo {
+        use observation::*;
+        let scenario = self.scenario.as_ref().expect("reset before evaluate");
+        let path = &scenario.path;
+        let config = &scenario.config;
+        let state = &self.state;
+        let position = [state[X], state[Y]];
+        let (sin, cos) = state[PSI].sin_cos();
+
+        let s_ref = self.reference_arc_length(self.time);
+        let reference = path.at(s_ref).position;
+        let tracking_error = (position[0] - reference[0]).hypot(position[1] - reference[1]);
+        let along_track_error = self.s_travelled - s_ref;
+        let heading_error = wrap_angle(state[PSI] - projection.point.heading);
+
+        obs[0] = clipped(state[U], SPEED_BOUND);
+        obs[1] = clipped(state[V], SPEED_BOUND);
+        obs[2] = heading_error.sin() as f32;
+        obs[3] = heading_error.cos() as f32;
+        obs[4] = clipped(projection.signed_distance, ERROR_BOUND);
+        obs[5] = clipped(along_track_error, ERROR_BOUND);
+        for k in 0..N_LOOKAHEAD {
+            let t = self.time + (k + 1) as f64 * LOOKAHEAD_STEP;
+            let p = path.at(self.reference_arc_length(t)).position;
+            let (bx, by) = to_body(p[0] - position[0], p[1] - position[1], sin, cos);
+            obs[LOOKAHEAD_OFFSET + 2 * k] = clipped(bx, POSITION_BOUND);
+            obs[LOOKAHEAD_OFFSET + 2 * k + 1] = clipped(by, POSITION_BOUND);
+        }
+
+        // Distances, collisions, safety, and the nearest obstacles (insertion into a fixed array).
+        let mut nearest = [(f64::INFINITY, usize::MAX); N_OBSTACLES];
+        let mut min_distance = f64::INFINITY;
+        let mut collision = false;
+        let mut obstacle_penalty = 0.0;
+        let speed_sq = state[U] * state[U] + state[V] * state[V];
+        for (i, o) in scenario.obstacles.iter().enumerate() {
+            let d = o.centre_distance(position);
+            self.obstacle_distances[i] = d;
+            min_distance = min_distance.min(d);
+            collision |= d < o.radius + config.body_radius;
+            obstacle_penalty +=
+                config.reward.obstacle_gain * speed_sq / (d * d + config.reward.obstacle_zeta);
+            if d < nearest[N_OBSTACLES - 1].0 {
+                let mut j = N_OBSTACLES - 1;
+                while j > 0 && nearest[j - 1].0 > d {
+                    nearest[j] = nearest[j - 1];
+                    j -= 1;
+                }
+                nearest[j] = (d, i);
+            }
+        }
+        for (k, &(_, i)) in nearest.iter().enumerate() {
+            let o = OBSTACLE_OFFSET + 4 * k;
+            if let Some(ob) = scenario.obstacles.get(i) {
+                let (bx, by) =
+                    to_body(ob.centre[0] - position[0], ob.centre[1] - position[1], sin, cos);
+                obs[o] = clipped(bx, POSITION_BOUND);
+                obs[o + 1] = clipped(by, POSITION_BOUND);
+                obs[o + 2] = ob.radius.min(RADIUS_BOUND) as f32;
+                obs[o + 3] = 1.0;
+            } else {
+                obs[o] = POSITION_BOUND as f32;
+                obs[o + 1] = 0.0;
+                obs[o + 2] = 0.0;
+                obs[o + 3] = 0.0;
+            }
+        }
+        let fraction = self.s_travelled / path.length();
+        obs[PROGRESS_INDEX] = if fraction.is_nan() { 0.0 } else { fraction.clamp(0.0, 1.0) as f32 };
+
+        let safety_violation = min_distance < config.safety_distance;
+        if safety_violation {
+            self.safety_violations += 1;
+        }
+        let end_reason = if !state.iter().all(|x| x.is_finite()) {
+            Some(EndReason::Diverged)
+        } else if collision {
+            Some(EndReason::Collision)
+        } else if projection.distance > config.lose_track_distance {
+            Some(EndReason::LostTrack)
+        } else if self.s_travelled >= path.length() - config.goal_tolerance {
+            Some(EndReason::Goal)
+        } else if self.steps >= scenario.max_episode_steps {
+            Some(EndReason::TimeLimit)
+        } else {
+            None
+        };
+        let a_max = config.max_acceleration;
+        let effort = (control[0] / a_max).powi(2) + (control[1] / a_max).powi(2);
+        let reward = RewardTerms::new(
+            &config.reward,
+            tracking_error,
+            effort,
+            obstacle_penalty,
+            progress_delta,
+            end_reason,
+        );
+        StepInfo {
+            tracking_error,
+            cross_track_error: projection.signed_distance,
+            along_track_error,
+            progress: self.s_travelled,
+            min_obstacle_distance: min_distance,
+            safety_violation,
+            safety_violations: self.safety_violations,
+            reward,
+            end_reason,
+            acceleration: [control[0], control[1]],
+        }
+    }
+
+    /// Draws the scene into an RGB canvas of `width` × `height` pixels.
+    pub fn render(&self, width: usize, height: usize) -> Result<Canvas> {
+        let Some(scenario) = &self.scenario else {
+            return Err(Error::state("call reset() before render()"));
+        };
+        let reference = scenario.path.at(self.reference_arc_length(self.time)).position;
+        let trail: Vec<[f64; 2]> = self.trail.iter().flatten().copied().collect();
+        Ok(render::draw(scenario, &self.state, reference, &trail, width, height))
+    }
+}

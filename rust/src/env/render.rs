@@ -1,0 +1,149 @@
+//! A small software rasteriser for `render_mode="rgb_array"`: no display, no extra dependency.
+
+use crate::model::{State, PSI, X, Y};
+use crate::scenario::Scenario;
+
+/// An RGB image, row-major, 3 bytes per pixel, row 0 at the top.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Canvas {
+    /// Width in pixels.
+    pub width: usize,
+    /// Height in pixels.
+    pub height: usize,
+    /// `height * width * 3` bytes.
+    pub pixels: Vec<u8>,
+    // World-to-pixel transform: px = (x - x0) * scale, py = (y1 - y) * scale.
+    x0: f64,
+    y1: f64,
+    scale: f64,
+}
+
+const BACKGROUND: [u8; 3] = [250, 250, 252];
+const PATH: [u8; 3] = [150, 150, 160];
+const TRAIL: [u8; 3] = [30, 110, 220];
+const OBSTACLE: [u8; 3] = [60, 60, 60];
+const SAFETY: [u8; 3] = [240, 150, 40];
+const FISH: [u8; 3] = [220, 40, 40];
+const REFERENCE: [u8; 3] = [40, 170, 80];
+
+impl Canvas {
+    fn new(width: usize, height: usize, bounds: [f64; 4]) -> Self {
+        let [xmin, xmax, ymin, ymax] = bounds;
+        let scale = (width as f64 / (xmax - xmin)).min(height as f64 / (ymax - ymin));
+        // Centre the scene in the canvas.
+        let x0 = xmin - 0.5 * (width as f64 / scale - (xmax - xmin));
+        let y1 = ymax + 0.5 * (height as f64 / scale - (ymax - ymin));
+        let mut pixels = vec![0u8; width * height * 3];
+        for px in pixels.chunks_exact_mut(3) {
+            px.copy_from_slice(&BACKGROUND);
+        }
+        Canvas { width, height, pixels, x0, y1, scale }
+    }
+
+    fn to_pixel(&self, p: [f64; 2]) -> (f64, f64) {
+        ((p[0] - self.x0) * self.scale, (self.y1 - p[1]) * self.scale)
+    }
+
+    /// Paints every pixel whose centre satisfies `inside(px, py)` in the pixel box given.
+    fn fill(
+        &mut self,
+        bbox: (f64, f64, f64, f64),
+        color: [u8; 3],
+        inside: impl Fn(f64, f64) -> bool,
+    ) {
+        let (x_lo, x_hi, y_lo, y_hi) = bbox;
+        let clamp = |v: f64, n: usize| v.max(0.0).min(n as f64) as usize;
+        for row in clamp(y_lo.floor(), self.height)..clamp(y_hi.ceil() + 1.0, self.height) {
+            for col in clamp(x_lo.floor(), self.width)..clamp(x_hi.ceil() + 1.0, self.width) {
+                if inside(col as f64 + 0.5, row as f64 + 0.5) {
+                    let i = 3 * (row * self.width + col);
+                    self.pixels[i..i + 3].copy_from_slice(&color);
+                }
+            }
+        }
+    }
+
+    fn disc(&mut self, centre: [f64; 2], radius_px: f64, color: [u8; 3]) {
+        let (cx, cy) = self.to_pixel(centre);
+        let r = radius_px.max(0.5);
+        self.fill((cx - r, cx + r, cy - r, cy + r), color, |x, y| (x - cx).hypot(y - cy) <= r);
+    }
+
+    fn ring(&mut self, centre: [f64; 2], radius_px: f64, width_px: f64, color: [u8; 3]) {
+        let (cx, cy) = self.to_pixel(centre);
+        let (r, w) = (radius_px, 0.5 * width_px);
+        self.fill((cx - r - w, cx + r + w, cy - r - w, cy + r + w), color, |x, y| {
+            ((x - cx).hypot(y - cy) - r).abs() <= w
+        });
+    }
+
+    fn segment(&mut self, a: [f64; 2], b: [f64; 2], width_px: f64, color: [u8; 3]) {
+        let (ax, ay) = self.to_pixel(a);
+        let (bx, by) = self.to_pixel(b);
+        let w = 0.5 * width_px;
+        let (dx, dy) = (bx - ax, by - ay);
+        let len2 = (dx * dx + dy * dy).max(1e-12);
+        self.fill(
+            (ax.min(bx) - w, ax.max(bx) + w, ay.min(by) - w, ay.max(by) + w),
+            color,
+            |x, y| {
+                let t = (((x - ax) * dx + (y - ay) * dy) / len2).clamp(0.0, 1.0);
+                (x - ax - t * dx).hypot(y - ay - t * dy) <= w
+            },
+        );
+    }
+
+    fn polyline(&mut self, points: &[[f64; 2]], width_px: f64, color: [u8; 3]) {
+        for pair in points.windows(2) {
+            self.segment(pair[0], pair[1], width_px, color);
+        }
+    }
+}
+
+/// Draws the path, obstacles with their safety circles, the trail, the reference point and the fish.
+pub(crate) fn draw(
+    scenario: &Scenario,
+    state: &State,
+    reference: [f64; 2],
+    trail: &[[f64; 2]],
+    width: usize,
+    height: usize,
+) -> Canvas {
+    let mut bounds = [f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY];
+    let mut grow = |p: [f64; 2], margin: f64| {
+        bounds[0] = bounds[0].min(p[0] - margin);
+        bounds[1] = bounds[1].max(p[0] + margin);
+        bounds[2] = bounds[2].min(p[1] - margin);
+        bounds[3] = bounds[3].max(p[1] + margin);
+    };
+    let path: Vec<[f64; 2]> = scenario.path.positions().collect();
+    for &p in &path {
+        grow(p, 0.5);
+    }
+    let safety = scenario.config.safety_distance;
+    for o in &scenario.obstacles {
+        grow(o.centre, o.radius.max(safety) + 0.2);
+    }
+    let fish = [state[X], state[Y]];
+    if fish.iter().all(|x| x.is_finite()) {
+        grow(fish, 0.5);
+    }
+    let mut canvas = Canvas::new(width, height, bounds);
+    let stride = (path.len() / 2000).max(1);
+    let thinned: Vec<[f64; 2]> =
+        path.iter().step_by(stride).copied().chain(path.last().copied()).collect();
+    canvas.polyline(&thinned, 2.0, PATH);
+    for o in &scenario.obstacles {
+        canvas.ring(o.centre, safety * canvas.scale, 1.5, SAFETY);
+        canvas.disc(o.centre, o.radius * canvas.scale, OBSTACLE);
+    }
+    canvas.polyline(trail, 2.0, TRAIL);
+    canvas.disc(reference, 4.0, REFERENCE);
+    if fish.iter().all(|x| x.is_finite()) {
+        let (s, c) = state[PSI].sin_cos();
+        let nose = [fish[0] + 0.35 * c, fish[1] + 0.35 * s];
+        canvas.segment(fish, nose, 3.0, FISH);
+        canvas.disc(fish, 6.0, FISH);
+    }
+    canvas
+}

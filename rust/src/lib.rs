@@ -1,0 +1,39 @@
+//! # fishenv_core
+//!
+//! The planar robotic-fish model of Wang et al., "Trajectory Tracking and Obstacle Avoidance
+//! of Robotic Fish Based on NMPC" (Biomimetics 2023, 8, 529), with reference paths, circular
+//! obstacles, the paper's scenarios and the environment core behind the Python package
+//! `fishenv`.
+//!
+//! ## Model (paper Eq. 10, Euler form Eq. 21)
+//!
+//! State ζ = [u, v, ψ, X, Y]: surge and sway speed in the body frame (m/s), heading ψ (rad,
+//! counter-clockwise from the world X axis), position (m). Control a = [a_x, a_y] (m/s²) with
+//! |a_x|, |a_y| ≤ F_p/m (Eq. 22):
+//!
+//! ```text
+//! u̇ = a_x,  v̇ = a_y,  ψ̇ = a_y/u − a_x/v,
+//! Ẋ = u cos ψ − v sin ψ,  Ẏ = u sin ψ + v cos ψ
+//! ```
+//!
+//! The divisions are regularised as a/b → a·b/(b² + ε²) (see [`model::FishModel`]).
+//!
+//! ## Modules
+//!
+//! * [`model`]: state, control, the [`model::Dynamics`] trait, the paper's model, integrators, Jacobians;
+//! * [`path`]: arc-length parameterised reference paths, projection, timing, random tracks;
+//! * [`obstacles`]: circles and their seeded random placement;
+//! * [`scenario`]: the typed configuration with defaults and validation, the paper's presets;
+//! * [`env`]: the environment core (observation, reward, termination, rendering);
+//! * `python` (feature `python`): the pyo3 bindings, the only place that knows Python.
+pub mod env;
+pub mod error;
+pub mod model;
+pub mod obstacles;
+pub mod path;
+pub mod scenario;
+
+#[cfg(feature = "python")]
+mod python;
+
+pub use error::{Error, Result};

@@ -1,0 +1,95 @@
+//! The paper's planar fish model (Eq. 10) with a regularised yaw law.
+
+use super::{Control, ControlJacobian, Dynamics, State, StateJacobian, PSI, U, V, X, Y};
+use crate::error::{check_positive, Result};
+
+/// The paper's model, Eq. 10:
+///
+/// ```text
+/// u̇ = a_x,   v̇ = a_y,   ψ̇ = a_y / u − a_x / v,
+/// Ẋ = u cos ψ − v sin ψ,   Ẏ = u sin ψ + v cos ψ.
+/// ```
+///
+/// The yaw law divides by u and by v, and every paper scenario starts at u = v = 0. Each
+/// division a / b is replaced by the smooth, odd, bounded a·b / (b² + ε²), which equals a / b
+/// for |b| ≫ ε, is 0 at b = 0, and never exceeds |a| / (2ε). ε (`yaw_regularisation`, m/s) is
+/// the one model parameter; the env, NMPC's prediction and the PP/DWA rollouts all use this code.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FishModel {
+    /// ε in a·b/(b² + ε²), m/s. Default 0.1 m/s.
+    pub yaw_regularisation: f64,
+}
+
+impl Default for FishModel {
+    fn default() -> Self {
+        FishModel { yaw_regularisation: 0.1 }
+    }
+}
+
+impl FishModel {
+    /// A model with regularisation ε (m/s), validated.
+    pub fn new(yaw_regularisation: f64) -> Result<Self> {
+        let model = FishModel { yaw_regularisation };
+        model.validate()?;
+        Ok(model)
+    }
+
+    /// Checks ε ∈ (0, 10] m/s.
+    pub fn validate(&self) -> Result<()> {
+        check_positive("yaw_regularisation", self.yaw_regularisation, 10.0, "m/s")
+    }
+
+    /// The regularised 1/b as b / (b² + ε²), and its derivative with respect to b.
+    #[inline]
+    fn inverse(&self, b: f64) -> (f64, f64) {
+        let e2 = self.yaw_regularisation * self.yaw_regularisation;
+        let d = b * b + e2;
+        (b / d, (e2 - b * b) / (d * d))
+    }
+
+    /// The yaw rate ψ̇ (rad/s) at body speeds (u, v) under accelerations (a_x, a_y).
+    #[inline]
+    pub fn yaw_rate(&self, u: f64, v: f64, a_x: f64, a_y: f64) -> f64 {
+        a_y * self.inverse(u).0 - a_x * self.inverse(v).0
+    }
+}
+
+impl Dynamics for FishModel {
+    #[inline]
+    fn derivative(&self, state: &State, control: &Control) -> State {
+        let (u, v, psi) = (state[U], state[V], state[PSI]);
+        let (a_x, a_y) = (control[0], control[1]);
+        let (s, c) = psi.sin_cos();
+        State::new(a_x, a_y, self.yaw_rate(u, v, a_x, a_y), u * c - v * s, u * s + v * c)
+    }
+
+    fn derivative_with_jacobians(
+        &self,
+        state: &State,
+        control: &Control,
+    ) -> (State, StateJacobian, ControlJacobian) {
+        let (u, v, psi) = (state[U], state[V], state[PSI]);
+        let (a_x, a_y) = (control[0], control[1]);
+        let (s, c) = psi.sin_cos();
+        let (inv_u, dinv_u) = self.inverse(u);
+        let (inv_v, dinv_v) = self.inverse(v);
+        let f = State::new(a_x, a_y, a_y * inv_u - a_x * inv_v, u * c - v * s, u * s + v * c);
+
+        let mut fx = StateJacobian::zeros();
+        fx[(PSI, U)] = a_y * dinv_u;
+        fx[(PSI, V)] = -a_x * dinv_v;
+        fx[(X, U)] = c;
+        fx[(X, V)] = -s;
+        fx[(X, PSI)] = -u * s - v * c;
+        fx[(Y, U)] = s;
+        fx[(Y, V)] = c;
+        fx[(Y, PSI)] = u * c - v * s;
+
+        let mut fu = ControlJacobian::zeros();
+        fu[(U, 0)] = 1.0;
+        fu[(V, 1)] = 1.0;
+        fu[(PSI, 0)] = -inv_v;
+        fu[(PSI, 1)] = inv_u;
+        (f, fx, fu)
+    }
+}

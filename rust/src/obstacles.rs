@@ -1,0 +1,129 @@
+//! Circular obstacles: distances from the fish and seeded random placement near a track.
+
+use crate::error::{Error, Result};
+use crate::path::Path;
+use rand::{Rng, RngExt};
+
+/// A circle in the world frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Obstacle {
+    /// Centre (m).
+    pub centre: [f64; 2],
+    /// Radius (m), ≥ 0.
+    pub radius: f64,
+}
+
+impl Obstacle {
+    /// Distance from `position` to the centre (m).
+    #[inline]
+    pub fn centre_distance(&self, position: [f64; 2]) -> f64 {
+        (position[0] - self.centre[0]).hypot(position[1] - self.centre[1])
+    }
+
+    /// Checks the centre is finite and the radius in [0, 100] m, naming `obstacles[index]`.
+    pub fn validate(&self, index: usize) -> Result<()> {
+        let field = format!("obstacles[{index}]");
+        if !self.centre[0].is_finite() || !self.centre[1].is_finite() {
+            return Err(Error::config(
+                field,
+                format!("centre must be finite, got {:?}", self.centre),
+            ));
+        }
+        if !self.radius.is_finite() || !(0.0..=100.0).contains(&self.radius) {
+            return Err(Error::config(
+                field,
+                format!("radius must be in [0, 100] m, got {}", self.radius),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// How random obstacles are placed near a track (`RandomTrack-v0`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct RandomObstacleConfig {
+    /// Number of obstacles drawn per track, uniformly in `[min_count, max_count]`. Default 0..=3.
+    pub min_count: usize,
+    /// See `min_count`. Default 3.
+    pub max_count: usize,
+    /// Radius range (m). Default 0.1–0.3 m.
+    pub radius_range: [f64; 2],
+    /// Largest distance of a centre from the path (m); centres straddle the path. Default 0.3 m.
+    pub max_offset: f64,
+    /// No obstacle centre within this arc length of the start (m). Default 1.5 m.
+    pub clear_start: f64,
+    /// Minimum gap between two obstacles' circles (m). Default 1.0 m.
+    pub min_gap: f64,
+}
+
+impl Default for RandomObstacleConfig {
+    fn default() -> Self {
+        RandomObstacleConfig {
+            min_count: 0,
+            max_count: 3,
+            radius_range: [0.1, 0.3],
+            max_offset: 0.3,
+            clear_start: 1.5,
+            min_gap: 1.0,
+        }
+    }
+}
+
+impl RandomObstacleConfig {
+    /// Validates every field, naming it.
+    pub fn validate(&self) -> Result<()> {
+        if self.min_count > self.max_count || self.max_count > 32 {
+            return Err(Error::config(
+                "obstacle_count",
+                format!(
+                    "must satisfy 0 <= min <= max <= 32, got ({}, {})",
+                    self.min_count, self.max_count
+                ),
+            ));
+        }
+        let [lo, hi] = self.radius_range;
+        if !(lo.is_finite() && hi.is_finite() && lo > 0.0 && lo <= hi && hi <= 5.0) {
+            return Err(Error::config(
+                "obstacle_radius_range",
+                format!("must satisfy 0 < min <= max <= 5 m, got ({lo}, {hi})"),
+            ));
+        }
+        crate::error::check_range("obstacle_max_offset", self.max_offset, 0.0, 10.0, "m")?;
+        crate::error::check_range("obstacle_clear_start", self.clear_start, 0.0, 1e3, "m")?;
+        crate::error::check_range("obstacle_min_gap", self.min_gap, 0.0, 10.0, "m")?;
+        Ok(())
+    }
+
+    /// Draws obstacles near `path`, away from its start and from each other. A draw that cannot
+    /// be placed after a bounded number of attempts is skipped, so fewer may come back.
+    pub fn sample<R: Rng + ?Sized>(&self, rng: &mut R, path: &Path) -> Vec<Obstacle> {
+        let count = rng.random_range(self.min_count..=self.max_count);
+        let mut obstacles: Vec<Obstacle> = Vec::with_capacity(count);
+        let usable = path.length() - self.clear_start;
+        if usable <= 0.0 {
+            return obstacles;
+        }
+        for _ in 0..count {
+            for _attempt in 0..32 {
+                let s = self.clear_start + rng.random::<f64>() * usable;
+                let offset = (2.0 * rng.random::<f64>() - 1.0) * self.max_offset;
+                let radius = self.radius_range[0]
+                    + rng.random::<f64>() * (self.radius_range[1] - self.radius_range[0]);
+                let p = path.at(s);
+                let (sin, cos) = p.heading.sin_cos();
+                let centre = [p.position[0] - sin * offset, p.position[1] + cos * offset];
+                let candidate = Obstacle { centre, radius };
+                let start = path.start().position;
+                let clear_of_start = candidate.centre_distance(start) > self.clear_start + radius;
+                let clear_of_others = obstacles
+                    .iter()
+                    .all(|o| o.centre_distance(centre) > o.radius + radius + self.min_gap);
+                if clear_of_start && clear_of_others {
+                    obstacles.push(candidate);
+                    break;
+                }
+            }
+        }
+        obstacles
+    }
+}

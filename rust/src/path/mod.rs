@@ -1,0 +1,613 @@
+//! Reference paths: arc-length parameterised planar curves, open or closed.
+//!
+//! A [`Path`] is stored as samples uniformly spaced in arc length `s` (spacing
+//! [`Path::spacing`], default [`DEFAULT_SPACING`] = 0.02 m). Each sample holds the exact
+//! position of the underlying curve at its arc length and the analytic heading and signed
+//! curvature there (computed from the curve's first and second derivatives, not from finite
+//! differences). Between samples, [`Path::at`] interpolates linearly, so the path as seen by
+//! every consumer (lookup, projection, rendering) is the polyline through the samples; with
+//! 0.02 m spacing and |curvature| <= 1.5 1/m that polyline lies within
+//! `kappa * ds^2 / 8 < 1e-4` m of the true curve.
+//!
+//! Conventions: positions in metres in the world frame, `heading` in radians in (-pi, pi]
+//! (`atan2` of the tangent), `curvature` in 1/m, positive when the path turns left
+//! (counter-clockwise). A position's `signed_distance` to the path is positive when it lies
+//! left of the direction of travel.
+//!
+//! Constructors: [`Path::from_parametric`] (any smooth parametric curve), [`Path::spline`]
+//! (C2 cubic spline through waypoints), the paper presets [`Path::s_curve`],
+//! [`Path::cloverleaf`], [`Path::circle`] (see `curves.rs` for their equations) and
+//! [`Path::random_track`] (seeded random tracks, see [`RandomTrackConfig`]). [`Timing`] turns a
+//! path into a time-indexed reference `s(t)`.
+//!
+//! `at` and `project_near` are O(1) / O(segments walked) and allocate nothing, so an
+//! environment can call them every step.
+
+mod curves;
+mod random;
+mod spline;
+mod timing;
+
+pub use random::RandomTrackConfig;
+pub use timing::Timing;
+
+use crate::error::{check_positive, Error, Result};
+use std::f64::consts::PI;
+
+/// Default arc-length spacing of the samples (m), used by the presets, [`Path::spline`] and
+/// [`RandomTrackConfig::default`].
+pub const DEFAULT_SPACING: f64 = 0.02;
+
+/// Largest number of segments a path may have (guards against absurdly small spacings).
+pub const MAX_SEGMENTS: usize = 10_000_000;
+
+/// Largest accepted spacing (m).
+const MAX_SPACING: f64 = 1.0e3;
+
+/// A point of the path at arc length s.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PathPoint {
+    /// Position (m).
+    pub position: [f64; 2],
+    /// Tangent direction (rad, in (-pi, pi], `atan2(dy, dx)`).
+    pub heading: f64,
+    /// Signed curvature (1/m), > 0 when turning left (counter-clockwise).
+    pub curvature: f64,
+}
+
+/// Result of projecting a position onto the path.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Projection {
+    /// Arc length of the nearest point, in [0, length] (closed paths: [0, length)).
+    pub s: f64,
+    /// The nearest point of the path.
+    pub point: PathPoint,
+    /// Distance from the position to `point` (m, >= 0).
+    pub distance: f64,
+    /// `distance` with a sign: > 0 when the position lies left of the direction of travel.
+    pub signed_distance: f64,
+}
+
+/// One stored sample. `dheading` is the shortest signed heading change to the next sample and
+/// `inv_chord2` is 1 / |p_{i+1} - p_i|^2 (0 for a degenerate chord), both precomputed so that
+/// lookups and projections do no trigonometry and no division.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Sample {
+    x: f64,
+    y: f64,
+    heading: f64,
+    dheading: f64,
+    curvature: f64,
+    inv_chord2: f64,
+}
+
+/// An arc-length parameterised planar curve, open or closed, stored as samples uniformly
+/// spaced in arc length.
+///
+/// Invariants: at least 2 samples; sample `i` lies at arc length `i * spacing`; the last sample
+/// lies at `length`; for a closed path the last sample is an exact copy of the first.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Path {
+    samples: Vec<Sample>,
+    ds: f64,
+    inv_ds: f64,
+    length: f64,
+    closed: bool,
+}
+
+/// Wraps an angle that is at most one turn outside (-pi, pi] back into it.
+#[inline]
+fn wrap_once(a: f64) -> f64 {
+    if a > PI {
+        a - 2.0 * PI
+    } else if a <= -PI {
+        a + 2.0 * PI
+    } else {
+        a
+    }
+}
+
+/// Wraps any finite angle into (-pi, pi].
+fn wrap_angle(a: f64) -> f64 {
+    let w = (a + PI).rem_euclid(2.0 * PI) - PI;
+    if w <= -PI {
+        w + 2.0 * PI
+    } else {
+        w
+    }
+}
+
+// Five-point Gauss-Legendre rule on [-1, 1].
+const GL_X: [f64; 5] = [
+    -0.906_179_845_938_664,
+    -0.538_469_310_105_683_1,
+    0.0,
+    0.538_469_310_105_683_1,
+    0.906_179_845_938_664,
+];
+const GL_W: [f64; 5] = [
+    0.236_926_885_056_189_1,
+    0.478_628_670_499_366_5,
+    0.568_888_888_888_888_9,
+    0.478_628_670_499_366_5,
+    0.236_926_885_056_189_1,
+];
+
+#[inline]
+fn norm2(v: [f64; 2]) -> f64 {
+    v[0].hypot(v[1])
+}
+
+impl Path {
+    /// From a parametric curve `c(t)`, `t` in `[t0, t1]`, given as a closure returning
+    /// `(position, first derivative, second derivative)` with respect to `t`.
+    ///
+    /// The arc length `s(t) = integral of |c'(t)| dt` is computed with a composite five-point
+    /// Gauss-Legendre rule, and the curve is resampled at `n + 1` points uniformly spaced in
+    /// arc length, `n = max(1, round(length / spacing))` (so the spacing is `length / n`, close
+    /// to `spacing`), by solving `s(t) = k * length / n` for `t` with safeguarded Newton
+    /// steps. Each sample stores the exact position `c(t)`, the heading `atan2(y', x')` and the
+    /// curvature `(x' y'' - y' x'') / |c'|^3`. Where `c'` vanishes (a non-regular point) the
+    /// heading is taken from `c''` and the curvature is set to 0.
+    ///
+    /// If `closed`, `c(t0) == c(t1)` is expected: an error (field "closed") is returned if the
+    /// gap exceeds `1e-6 * length`; the last sample is then made an exact copy of the first.
+    ///
+    /// Errors: "t0"/"t1" non-finite or `t1 <= t0`; "spacing" not in (0, 1000] m or giving more
+    /// than [`MAX_SEGMENTS`] segments; "curve" when the closure returns non-finite values or the
+    /// curve has zero length; "closed" as above.
+    pub fn from_parametric<F: Fn(f64) -> ([f64; 2], [f64; 2], [f64; 2])>(
+        curve: F,
+        t0: f64,
+        t1: f64,
+        closed: bool,
+        spacing: f64,
+    ) -> Result<Path> {
+        if !t0.is_finite() {
+            return Err(Error::config("t0", format!("must be finite, got {t0}")));
+        }
+        if !t1.is_finite() || t1 <= t0 {
+            return Err(Error::config(
+                "t1",
+                format!("must be finite and greater than t0 = {t0}, got {t1}"),
+            ));
+        }
+        Self::from_parametric_pieces(curve, &[t0, t1], closed, spacing)
+    }
+
+    /// Like [`Path::from_parametric`], with the parameter range split at `breaks` (increasing,
+    /// at least 2 entries) so that the quadrature never straddles a point where the curve is
+    /// less smooth (the knots of a spline).
+    pub(crate) fn from_parametric_pieces<F: Fn(f64) -> ([f64; 2], [f64; 2], [f64; 2])>(
+        curve: F,
+        breaks: &[f64],
+        closed: bool,
+        spacing: f64,
+    ) -> Result<Path> {
+        check_positive("spacing", spacing, MAX_SPACING, "m")?;
+        let (t0, t1) = match (breaks.first(), breaks.last()) {
+            (Some(&a), Some(&b))
+                if breaks.len() >= 2 && a.is_finite() && b.is_finite() && b > a =>
+            {
+                (a, b)
+            }
+            _ => return Err(Error::config("t1", "the parameter range is empty")),
+        };
+        let speed = |t: f64| norm2(curve(t).1);
+        let gl = |a: f64, b: f64| -> f64 {
+            let m = 0.5 * (a + b);
+            let h = 0.5 * (b - a);
+            let mut acc = 0.0;
+            for k in 0..5 {
+                acc += GL_W[k] * speed(m + h * GL_X[k]);
+            }
+            acc * h
+        };
+        let bad_curve =
+            || Error::config("curve", "the curve or its derivatives returned a non-finite value");
+
+        // Pass 1: rough length of each piece.
+        const PASS1: usize = 32;
+        let mut piece_len = Vec::with_capacity(breaks.len() - 1);
+        for w in breaks.windows(2) {
+            let (a, b) = (w[0], w[1]);
+            if b.is_nan() || b <= a || !b.is_finite() {
+                return Err(Error::config("t1", "the parameter breaks must increase"));
+            }
+            let h = (b - a) / PASS1 as f64;
+            let mut l = 0.0;
+            for j in 0..PASS1 {
+                l += gl(a + h * j as f64, a + h * (j + 1) as f64);
+            }
+            if !l.is_finite() {
+                return Err(bad_curve());
+            }
+            piece_len.push(l);
+        }
+        let rough: f64 = piece_len.iter().sum();
+        if !rough.is_finite() {
+            return Err(bad_curve());
+        }
+        if rough <= 0.0 {
+            return Err(Error::config("curve", "the curve has zero length"));
+        }
+        if rough / spacing > MAX_SEGMENTS as f64 {
+            return Err(Error::config(
+                "spacing",
+                format!("{spacing} m gives more than {MAX_SEGMENTS} segments on a {rough} m path"),
+            ));
+        }
+
+        // Pass 2: quadrature intervals of at most about half a spacing of arc length each.
+        let mut taus: Vec<f64> = Vec::new();
+        let mut cum: Vec<f64> = Vec::new();
+        taus.push(t0);
+        cum.push(0.0);
+        let mut total = 0.0;
+        for (w, &l) in breaks.windows(2).zip(&piece_len) {
+            let (a, b) = (w[0], w[1]);
+            let m = ((2.0 * l / spacing).ceil() as usize).clamp(8, 4 * MAX_SEGMENTS);
+            let h = (b - a) / m as f64;
+            for j in 0..m {
+                let lo = a + h * j as f64;
+                let hi = if j + 1 == m { b } else { a + h * (j + 1) as f64 };
+                total += gl(lo, hi);
+                taus.push(hi);
+                cum.push(total);
+            }
+        }
+        let length = total;
+        if !length.is_finite() {
+            return Err(bad_curve());
+        }
+        if length <= 0.0 {
+            return Err(Error::config("curve", "the curve has zero length"));
+        }
+
+        let (p0, _, _) = curve(t0);
+        let (p1, _, _) = curve(t1);
+        if !(p0[0].is_finite() && p0[1].is_finite() && p1[0].is_finite() && p1[1].is_finite()) {
+            return Err(bad_curve());
+        }
+        if closed {
+            let gap = norm2([p1[0] - p0[0], p1[1] - p0[1]]);
+            if gap.is_nan() || gap > 1e-6 * length {
+                return Err(Error::config(
+                    "closed",
+                    format!(
+                        "a closed path needs c(t0) == c(t1); the gap is {gap} m on a {length} m curve"
+                    ),
+                ));
+            }
+        }
+
+        let min_segments = if closed { 3 } else { 1 };
+        let n = ((length / spacing).round() as usize).clamp(min_segments, MAX_SEGMENTS);
+        let ds = length / n as f64;
+        let avg_speed = length / (t1 - t0);
+        let tiny_speed = 1e-9 * avg_speed;
+
+        let mut samples: Vec<Sample> = Vec::with_capacity(n + 1);
+        let mut j = 0usize; // quadrature interval holding the current target
+        let last_interval = taus.len() - 2;
+        let mut prev_heading = 0.0;
+        for k in 0..=n {
+            let t = if k == 0 {
+                t0
+            } else if k == n {
+                t1
+            } else {
+                let target = ds * k as f64;
+                while j < last_interval && cum[j + 1] < target {
+                    j += 1;
+                }
+                let (lo, hi) = (taus[j], taus[j + 1]);
+                let (s_lo, s_hi) = (cum[j], cum[j + 1]);
+                let r = target - s_lo;
+                let mut a = lo;
+                let mut b = hi;
+                let mut t = if s_hi > s_lo {
+                    lo + (hi - lo) * ((r / (s_hi - s_lo)).clamp(0.0, 1.0))
+                } else {
+                    0.5 * (lo + hi)
+                };
+                for _ in 0..30 {
+                    let g = gl(lo, t) - r;
+                    if !g.is_finite() {
+                        return Err(bad_curve());
+                    }
+                    if g.abs() <= 1e-13 * (1.0 + length) {
+                        break;
+                    }
+                    if g > 0.0 {
+                        b = t;
+                    } else {
+                        a = t;
+                    }
+                    let sp = speed(t);
+                    let newton = t - g / sp;
+                    t = if sp > 0.0 && newton > a && newton < b { newton } else { 0.5 * (a + b) };
+                    if b - a <= 1e-15 * (1.0 + t.abs()) {
+                        break;
+                    }
+                }
+                t
+            };
+            let (p, d, dd) = curve(t);
+            let sp = norm2(d);
+            let (heading, curvature) = if sp > tiny_speed {
+                (d[1].atan2(d[0]), (d[0] * dd[1] - d[1] * dd[0]) / (sp * sp * sp))
+            } else if norm2(dd) > 0.0 {
+                (dd[1].atan2(dd[0]), 0.0)
+            } else {
+                (prev_heading, 0.0)
+            };
+            if !(p[0].is_finite()
+                && p[1].is_finite()
+                && heading.is_finite()
+                && curvature.is_finite())
+            {
+                return Err(bad_curve());
+            }
+            prev_heading = heading;
+            samples.push(Sample {
+                x: p[0],
+                y: p[1],
+                heading,
+                dheading: 0.0,
+                curvature,
+                inv_chord2: 0.0,
+            });
+        }
+        if closed {
+            samples[n] = samples[0];
+        }
+        for i in 0..n {
+            let (a, b) = (samples[i], samples[i + 1]);
+            let ex = b.x - a.x;
+            let ey = b.y - a.y;
+            let c2 = ex * ex + ey * ey;
+            samples[i].dheading = wrap_angle(b.heading - a.heading);
+            samples[i].inv_chord2 = if c2 > 0.0 { 1.0 / c2 } else { 0.0 };
+        }
+        Ok(Path { samples, ds, inv_ds: 1.0 / ds, length, closed })
+    }
+
+    /// Total arc length (m).
+    #[inline]
+    pub fn length(&self) -> f64 {
+        self.length
+    }
+
+    /// Whether the path is a closed loop (arc lengths wrap modulo [`Path::length`]).
+    #[inline]
+    pub fn is_closed(&self) -> bool {
+        self.closed
+    }
+
+    /// Arc-length spacing of the samples (m).
+    #[inline]
+    pub fn spacing(&self) -> f64 {
+        self.ds
+    }
+
+    /// Number of segments between samples (`positions().count() - 1`).
+    #[inline]
+    pub fn n_segments(&self) -> usize {
+        self.samples.len() - 1
+    }
+
+    /// The samples' positions (for rendering and plots); sample `i` lies at arc length
+    /// `i * spacing()`. A closed path repeats its first position at the end.
+    pub fn positions(&self) -> impl Iterator<Item = [f64; 2]> + '_ {
+        self.samples.iter().map(|s| [s.x, s.y])
+    }
+
+    /// Largest |curvature| over the samples (1/m).
+    pub fn max_curvature(&self) -> f64 {
+        self.samples.iter().fold(0.0, |m: f64, s| m.max(s.curvature.abs()))
+    }
+
+    /// Maps an arc length to (segment index, fraction in [0, 1]).
+    #[inline]
+    fn locate(&self, s: f64) -> (usize, f64) {
+        let n = self.samples.len() - 1;
+        let s = if s.is_finite() { s } else { 0.0 };
+        let s = if self.closed {
+            if s >= 0.0 && s < self.length {
+                s
+            } else {
+                s.rem_euclid(self.length)
+            }
+        } else {
+            s.clamp(0.0, self.length)
+        };
+        let x = s * self.inv_ds;
+        // `as usize` saturates (x >= 0 here); `min` keeps s == length in the last segment.
+        let i = (x as usize).min(n - 1);
+        let f = (x - i as f64).clamp(0.0, 1.0);
+        (i, f)
+    }
+
+    /// Point at fraction `f` of segment `i` (caller guarantees `i < n_segments()`).
+    #[inline]
+    fn interpolate(&self, i: usize, f: f64) -> PathPoint {
+        let a = &self.samples[i];
+        let b = &self.samples[i + 1];
+        PathPoint {
+            position: [a.x + f * (b.x - a.x), a.y + f * (b.y - a.y)],
+            heading: wrap_once(a.heading + f * a.dheading),
+            curvature: a.curvature + f * (b.curvature - a.curvature),
+        }
+    }
+
+    /// Point at arc length `s`: open paths clamp `s` to `[0, length]`, closed paths wrap it
+    /// modulo `length`; a non-finite `s` is treated as 0. Position and curvature are
+    /// interpolated linearly between the two neighbouring samples, heading along the shorter
+    /// angle. O(1), no allocation.
+    #[inline]
+    pub fn at(&self, s: f64) -> PathPoint {
+        let (i, f) = self.locate(s);
+        self.interpolate(i, f)
+    }
+
+    /// First point (s = 0).
+    pub fn start(&self) -> PathPoint {
+        self.at(0.0)
+    }
+
+    /// Last point (s = length; for a closed path the same as [`Path::start`]).
+    pub fn end(&self) -> PathPoint {
+        self.interpolate(self.samples.len() - 2, 1.0)
+    }
+
+    /// Squared distance from `p` to segment `i` and the fraction of the nearest point.
+    #[inline]
+    fn segment_nearest(&self, i: usize, p: [f64; 2]) -> (f64, f64) {
+        let a = &self.samples[i];
+        let b = &self.samples[i + 1];
+        let ex = b.x - a.x;
+        let ey = b.y - a.y;
+        let px = p[0] - a.x;
+        let py = p[1] - a.y;
+        let t = ((px * ex + py * ey) * a.inv_chord2).clamp(0.0, 1.0);
+        let dx = px - t * ex;
+        let dy = py - t * ey;
+        (dx * dx + dy * dy, t)
+    }
+
+    #[inline]
+    fn make_projection(&self, i: usize, f: f64, d2: f64, p: [f64; 2]) -> Projection {
+        let point = self.interpolate(i, f);
+        let a = &self.samples[i];
+        let b = &self.samples[i + 1];
+        let cross =
+            (b.x - a.x) * (p[1] - point.position[1]) - (b.y - a.y) * (p[0] - point.position[0]);
+        let distance = d2.sqrt();
+        let s = ((i as f64 + f) * self.ds).min(self.length);
+        let s = if self.closed && s >= self.length { 0.0 } else { s };
+        Projection {
+            s,
+            point,
+            distance,
+            signed_distance: if cross < 0.0 { -distance } else { distance },
+        }
+    }
+
+    /// Global nearest point: scans every segment of the polyline (O(n_segments)). Ties go to
+    /// the smallest arc length. A non-finite `position` gives a projection onto s = 0 with NaN
+    /// distances.
+    pub fn project(&self, position: [f64; 2]) -> Projection {
+        let n = self.samples.len() - 1;
+        let (mut best_d2, mut best_t) = self.segment_nearest(0, position);
+        let mut best_i = 0;
+        for i in 1..n {
+            let (d2, t) = self.segment_nearest(i, position);
+            if d2 < best_d2 {
+                best_d2 = d2;
+                best_t = t;
+                best_i = i;
+            }
+        }
+        self.make_projection(best_i, best_t, best_d2, position)
+    }
+
+    /// Nearest point found by local descent from arc length `s_hint` (wrapped or clamped as in
+    /// [`Path::at`]): starting from the segment holding `s_hint`, walk segment by segment
+    /// forward while the distance strictly decreases, otherwise backward while it strictly
+    /// decreases (wrapping on closed paths), and return the nearest point of the last segment.
+    ///
+    /// The result is a local minimum of the distance along the path, the one reached from the
+    /// hint: it stays on the branch the fish follows where the path crosses itself (the
+    /// cloverleaf centre) and costs O(segments walked), so calling it every step with the
+    /// previous projection's `s` as hint is cheap. No allocation. A non-finite `position` gives
+    /// the hint's point with NaN distances.
+    pub fn project_near(&self, position: [f64; 2], s_hint: f64) -> Projection {
+        let n = self.samples.len() - 1;
+        let (mut i, _) = self.locate(s_hint);
+        let (mut d2, mut t) = self.segment_nearest(i, position);
+        if !d2.is_finite() {
+            let (_, f) = self.locate(s_hint);
+            return self.make_projection(i, f, d2, position);
+        }
+        let next = |k: usize| -> Option<usize> {
+            if k + 1 < n {
+                Some(k + 1)
+            } else if self.closed {
+                Some(0)
+            } else {
+                None
+            }
+        };
+        let prev = |k: usize| -> Option<usize> {
+            if k > 0 {
+                Some(k - 1)
+            } else if self.closed {
+                Some(n - 1)
+            } else {
+                None
+            }
+        };
+        let mut moved = false;
+        let mut steps = 0usize;
+        while steps < n {
+            let Some(j) = next(i) else { break };
+            let (dj, tj) = self.segment_nearest(j, position);
+            if dj < d2 {
+                i = j;
+                d2 = dj;
+                t = tj;
+                moved = true;
+                steps += 1;
+            } else {
+                break;
+            }
+        }
+        if !moved {
+            while steps < n {
+                let Some(j) = prev(i) else { break };
+                let (dj, tj) = self.segment_nearest(j, position);
+                if dj < d2 {
+                    i = j;
+                    d2 = dj;
+                    t = tj;
+                    steps += 1;
+                } else {
+                    break;
+                }
+            }
+        }
+        self.make_projection(i, t, d2, position)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn wrap_angle_range() {
+        for &a in &[0.0, PI, -PI, 3.0 * PI, -3.0 * PI, 7.0, -7.0, 1e-300] {
+            let w = wrap_angle(a);
+            assert!(w > -PI && w <= PI, "{a} -> {w}");
+            let turns = (a - w) / (2.0 * PI);
+            assert!((turns - turns.round()).abs() < 1e-9, "{a} -> {w}");
+        }
+        assert_eq!(wrap_once(PI + 0.1), PI + 0.1 - 2.0 * PI);
+    }
+
+    #[test]
+    fn straight_line() {
+        let p = Path::from_parametric(|t| ([t, 0.0], [1.0, 0.0], [0.0, 0.0]), 0.0, 1.0, false, 0.1)
+            .unwrap();
+        assert_eq!(p.n_segments(), 10);
+        assert!((p.length() - 1.0).abs() < 1e-12);
+        let q = p.at(0.55);
+        assert!((q.position[0] - 0.55).abs() < 1e-12);
+        assert_eq!(p.at(f64::NAN).position, [0.0, 0.0]);
+        assert_eq!(p.at(5.0).position, [1.0, 0.0]);
+        let pr = p.project_near([0.3, -0.2], 0.9);
+        assert!((pr.s - 0.3).abs() < 1e-12);
+        assert!((pr.signed_distance + 0.2).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,285 @@
+//! Seeded random tracks.
+//!
+//! * **Open** tracks are a random walk of `n_waypoints` waypoints: the first one uniform in the
+//!   square shrunk by `margin`, the first leg's heading uniform in [-pi, pi), every later leg
+//!   turning by a uniform angle in [-max_turn, max_turn]; leg lengths are uniform in
+//!   `segment_length * [1 - segment_length_jitter, 1 + segment_length_jitter]`. A leg that
+//!   would leave the shrunk square is redrawn (up to 32 times, then the whole walk is redrawn).
+//!   The waypoints are joined by a natural cubic spline ([`Path::spline`]).
+//! * **Closed** tracks are a perturbed loop around the square's centre `c`:
+//!   `r(theta) = radius (1 + sum_{k=2}^{n_harmonics+1} a_k cos(k theta + phi_k))`, with
+//!   `a_k` uniform in `[-1, 1] * radius_variation / n_harmonics` (so `|r / radius - 1| <=
+//!   radius_variation`) and `phi_k` uniform in [0, 2 pi); it is sampled at `n_waypoints`
+//!   angles `theta_j = 2 pi j / n_waypoints` into waypoints `c + r(theta_j) (cos, sin)` joined by
+//!   a periodic cubic spline. The loop runs counter-clockwise from `theta = 0` (the point right
+//!   of the centre), so it starts heading roughly +Y like the circle preset. The harmonics are
+//!   resolved when `n_waypoints >= 2 (n_harmonics + 1)`.
+//!
+//! A drawn track is accepted when every sample lies inside the square of half-width `extent`
+//! centred at `centre` (default (5, 5): the paper's 10 m x 10 m plane [0, 10]^2) and its largest
+//! |curvature| is at most `max_curvature`; otherwise it is redrawn, at most `max_attempts`
+//! times in all. Only the rng passed in is used, so the same rng state gives a bit-identical
+//! path.
+
+use super::spline::CubicSpline;
+use super::{Path, DEFAULT_SPACING};
+use crate::error::{check_positive, check_range, Error, Result};
+use rand::{Rng, RngExt};
+use std::f64::consts::PI;
+
+/// Random track generator settings. Every field has a documented default
+/// ([`RandomTrackConfig::default`]); [`RandomTrackConfig::validate`] names the field at fault.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RandomTrackConfig {
+    /// Closed loop (true) or open random walk (false). Default: false.
+    pub closed: bool,
+    /// Number of waypoints: open >= 2, closed >= 3, at most 1000. Default: 6.
+    pub n_waypoints: usize,
+    /// Centre of the square the track stays in (m). Default: (5, 5).
+    pub centre: [f64; 2],
+    /// Half-width of the square the track stays in (m), (0, 1e4]. Default: 5 (the square
+    /// [0, 10]^2 with the default centre).
+    pub extent: f64,
+    /// Waypoints keep at least this distance from the square's sides (m), [0, extent).
+    /// The spline may bulge a little beyond the waypoints; the whole path must stay inside the
+    /// square itself. Default: 0.5.
+    pub margin: f64,
+    /// Open tracks: mean distance between consecutive waypoints (m), (0, 1e4], and
+    /// `segment_length (1 + segment_length_jitter) <= 2 (extent - margin)`. Default: 2.5.
+    pub segment_length: f64,
+    /// Open tracks: relative spread of the leg lengths, [0, 0.9]. Default: 0.3.
+    pub segment_length_jitter: f64,
+    /// Open tracks: largest heading change between consecutive legs (rad), [0, pi].
+    /// Default: 1.2.
+    pub max_turn: f64,
+    /// Closed tracks: mean radius of the loop (m), (0, 1e4], and
+    /// `radius (1 + radius_variation) <= extent - margin`. Default: 3.
+    pub radius: f64,
+    /// Closed tracks: number of random harmonics (orders 2 ..= n_harmonics + 1), [0, 16].
+    /// Default: 2.
+    pub n_harmonics: usize,
+    /// Closed tracks: bound on the relative radius perturbation, [0, 0.9]. Default: 0.25.
+    pub radius_variation: f64,
+    /// Largest accepted |curvature| of the track (1/m), (0, 1000]. Default: 1.5 (a fish at
+    /// about 0.5 m/s then needs a yaw rate of at most 0.75 rad/s).
+    pub max_curvature: f64,
+    /// How many tracks may be drawn before giving up with an error, [1, 100000]. Default: 200.
+    pub max_attempts: usize,
+    /// Arc-length spacing of the path's samples (m), (0, 1]. Default: 0.02.
+    pub spacing: f64,
+}
+
+impl Default for RandomTrackConfig {
+    fn default() -> Self {
+        RandomTrackConfig {
+            closed: false,
+            n_waypoints: 6,
+            centre: [5.0, 5.0],
+            extent: 5.0,
+            margin: 0.5,
+            segment_length: 2.5,
+            segment_length_jitter: 0.3,
+            max_turn: 1.2,
+            radius: 3.0,
+            n_harmonics: 2,
+            radius_variation: 0.25,
+            max_curvature: 1.5,
+            max_attempts: 200,
+            spacing: DEFAULT_SPACING,
+        }
+    }
+}
+
+fn check_count(field: &str, value: usize, lo: usize, hi: usize) -> Result<()> {
+    if value < lo || value > hi {
+        return Err(Error::config(
+            field,
+            format!("must be an integer in [{lo}, {hi}], got {value}"),
+        ));
+    }
+    Ok(())
+}
+
+impl RandomTrackConfig {
+    /// Checks every field, naming the first one at fault.
+    pub fn validate(&self) -> Result<()> {
+        check_count("n_waypoints", self.n_waypoints, if self.closed { 3 } else { 2 }, 1000)?;
+        if !(self.centre[0].is_finite()
+            && self.centre[1].is_finite()
+            && self.centre[0].abs() <= 1e6
+            && self.centre[1].abs() <= 1e6)
+        {
+            return Err(Error::config(
+                "centre",
+                format!("must be finite, within 1e6 m of the origin, got {:?}", self.centre),
+            ));
+        }
+        check_positive("extent", self.extent, 1e4, "m")?;
+        check_range("margin", self.margin, 0.0, self.extent, "m")?;
+        if self.margin >= self.extent {
+            return Err(Error::config(
+                "margin",
+                format!("must be less than extent = {}", self.extent),
+            ));
+        }
+        check_positive("segment_length", self.segment_length, 1e4, "m")?;
+        check_range("segment_length_jitter", self.segment_length_jitter, 0.0, 0.9, "")?;
+        check_range("max_turn", self.max_turn, 0.0, PI, "rad")?;
+        check_positive("radius", self.radius, 1e4, "m")?;
+        check_count("n_harmonics", self.n_harmonics, 0, 16)?;
+        check_range("radius_variation", self.radius_variation, 0.0, 0.9, "")?;
+        check_positive("max_curvature", self.max_curvature, 1e3, "1/m")?;
+        check_count("max_attempts", self.max_attempts, 1, 100_000)?;
+        check_positive("spacing", self.spacing, 1.0, "m")?;
+        let room = self.extent - self.margin;
+        if self.closed {
+            if self.radius * (1.0 + self.radius_variation) > room {
+                return Err(Error::config(
+                    "radius",
+                    format!(
+                        "radius * (1 + radius_variation) = {} m must fit in extent - margin = {room} m",
+                        self.radius * (1.0 + self.radius_variation)
+                    ),
+                ));
+            }
+        } else if self.segment_length * (1.0 + self.segment_length_jitter) > 2.0 * room {
+            return Err(Error::config(
+                "segment_length",
+                format!(
+                    "the longest leg {} m must fit in the square's inner width 2 (extent - margin) = {} m",
+                    self.segment_length * (1.0 + self.segment_length_jitter),
+                    2.0 * room
+                ),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Uniform draw in [lo, hi) (lo == hi allowed), from one `f64` of the rng.
+#[inline]
+fn uniform<R: Rng + ?Sized>(rng: &mut R, lo: f64, hi: f64) -> f64 {
+    lo + (hi - lo) * rng.random::<f64>()
+}
+
+/// Waypoints of an open random walk, or None when a leg could not be placed.
+fn walk_waypoints<R: Rng + ?Sized>(rng: &mut R, c: &RandomTrackConfig) -> Option<Vec<[f64; 2]>> {
+    let lo = [c.centre[0] - c.extent + c.margin, c.centre[1] - c.extent + c.margin];
+    let hi = [c.centre[0] + c.extent - c.margin, c.centre[1] + c.extent - c.margin];
+    let inside = |p: [f64; 2]| p[0] >= lo[0] && p[0] <= hi[0] && p[1] >= lo[1] && p[1] <= hi[1];
+    let mut p = [uniform(rng, lo[0], hi[0]), uniform(rng, lo[1], hi[1])];
+    let mut pts = Vec::with_capacity(c.n_waypoints);
+    pts.push(p);
+    let mut heading = 0.0;
+    for leg in 0..c.n_waypoints - 1 {
+        let mut placed = false;
+        for _ in 0..32 {
+            let h = if leg == 0 {
+                uniform(rng, -PI, PI)
+            } else {
+                heading + uniform(rng, -c.max_turn, c.max_turn)
+            };
+            let len = c.segment_length
+                * (1.0 + uniform(rng, -c.segment_length_jitter, c.segment_length_jitter));
+            let q = [p[0] + len * h.cos(), p[1] + len * h.sin()];
+            if inside(q) {
+                heading = h;
+                p = q;
+                pts.push(q);
+                placed = true;
+                break;
+            }
+        }
+        if !placed {
+            return None;
+        }
+    }
+    Some(pts)
+}
+
+/// Waypoints of a perturbed closed loop.
+fn loop_waypoints<R: Rng + ?Sized>(rng: &mut R, c: &RandomTrackConfig) -> Vec<[f64; 2]> {
+    let amp = if c.n_harmonics > 0 { c.radius_variation / c.n_harmonics as f64 } else { 0.0 };
+    let harmonics: Vec<(f64, f64, f64)> = (0..c.n_harmonics)
+        .map(|k| {
+            let a = amp * uniform(rng, -1.0, 1.0);
+            let phi = uniform(rng, 0.0, 2.0 * PI);
+            ((k + 2) as f64, a, phi)
+        })
+        .collect();
+    (0..c.n_waypoints)
+        .map(|j| {
+            let th = 2.0 * PI * j as f64 / c.n_waypoints as f64;
+            let pert: f64 = harmonics.iter().map(|&(k, a, phi)| a * (k * th + phi).cos()).sum();
+            let r = c.radius * (1.0 + pert);
+            [c.centre[0] + r * th.cos(), c.centre[1] + r * th.sin()]
+        })
+        .collect()
+}
+
+impl Path {
+    /// A seeded random track (see [`RandomTrackConfig`] and this module's docs for the
+    /// construction). Same rng state gives a bit-identical path; only `rng` is used.
+    ///
+    /// Errors: any invalid config field (named); "max_curvature" (or "extent") when no track
+    /// meeting the curvature bound (or staying inside the square) was found in `max_attempts`
+    /// draws.
+    pub fn random_track<R: Rng + ?Sized>(rng: &mut R, config: &RandomTrackConfig) -> Result<Path> {
+        config.validate()?;
+        let c = config;
+        let (xmin, ymin) = (c.centre[0] - c.extent, c.centre[1] - c.extent);
+        let (xmax, ymax) = (c.centre[0] + c.extent, c.centre[1] + c.extent);
+        let mut curvature_failures = 0usize;
+        let mut extent_failures = 0usize;
+        for _ in 0..c.max_attempts {
+            let waypoints = if c.closed {
+                loop_waypoints(rng, c)
+            } else {
+                match walk_waypoints(rng, c) {
+                    Some(w) => w,
+                    None => {
+                        extent_failures += 1;
+                        continue;
+                    }
+                }
+            };
+            let Ok(spline) = CubicSpline::new(&waypoints, c.closed) else {
+                extent_failures += 1;
+                continue;
+            };
+            // Cheap pre-check on the spline itself before the arc-length resampling.
+            let (kmax, bb) = spline.scan(24);
+            if kmax > c.max_curvature {
+                curvature_failures += 1;
+                continue;
+            }
+            if bb[0] < xmin || bb[1] < ymin || bb[2] > xmax || bb[3] > ymax {
+                extent_failures += 1;
+                continue;
+            }
+            let path = spline.to_path(c.closed, c.spacing)?;
+            if path.max_curvature() > c.max_curvature {
+                curvature_failures += 1;
+                continue;
+            }
+            if !path
+                .positions()
+                .all(|p| p[0] >= xmin && p[0] <= xmax && p[1] >= ymin && p[1] <= ymax)
+            {
+                extent_failures += 1;
+                continue;
+            }
+            return Ok(path);
+        }
+        let field = if curvature_failures >= extent_failures { "max_curvature" } else { "extent" };
+        Err(Error::config(
+            field,
+            format!(
+                "no random track met the constraints in {} attempts ({curvature_failures} exceeded \
+                 max_curvature = {} 1/m, {extent_failures} left the square of half-width {} m); \
+                 relax max_curvature, max_turn or radius_variation, or enlarge extent",
+                c.max_attempts, c.max_curvature, c.extent
+            ),
+        ))
+    }
+}

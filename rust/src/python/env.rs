@@ -1,0 +1,249 @@
+//! `FishEnvCore`: the Rust environment as a Python object (wrapped by `fishenv.FishEnv`).
+
+use numpy::{PyArray1, PyArray2, PyArray3, PyArrayMethods};
+use pyo3::intern;
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyTuple};
+
+use super::action::read_action;
+use super::config::scenario_config;
+use super::errors::{guard, to_py};
+use crate::env::{observation, FishEnv, StepInfo, OBS_DIM};
+use crate::scenario::{PathSpec, Scenario};
+
+/// The environment core. Holds the Rust env as `inner`.
+#[pyclass(name = "FishEnvCore", module = "fishenv._core")]
+pub struct PyFishEnv {
+    pub(crate) inner: FishEnv,
+}
+
+fn info_dict<'py>(py: Python<'py>, env: &FishEnv, info: &StepInfo) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item(intern!(py, "tracking_error"), info.tracking_error)?;
+    d.set_item(intern!(py, "cross_track_error"), info.cross_track_error)?;
+    d.set_item(intern!(py, "along_track_error"), info.along_track_error)?;
+    d.set_item(intern!(py, "progress"), info.progress)?;
+    d.set_item(intern!(py, "time"), env.time())?;
+    d.set_item(
+        intern!(py, "obstacle_distances"),
+        PyArray1::from_slice(py, env.obstacle_distances()),
+    )?;
+    d.set_item(intern!(py, "safety_violation"), info.safety_violation)?;
+    d.set_item(intern!(py, "cost"), if info.safety_violation { 1.0 } else { 0.0 })?;
+    d.set_item(intern!(py, "safety_violations"), info.safety_violations)?;
+    d.set_item(intern!(py, "reward_tracking"), info.reward.tracking)?;
+    d.set_item(intern!(py, "reward_effort"), info.reward.effort)?;
+    d.set_item(intern!(py, "reward_obstacle"), info.reward.obstacle)?;
+    d.set_item(intern!(py, "reward_progress"), info.reward.progress)?;
+    d.set_item(intern!(py, "reward_terminal"), info.reward.terminal)?;
+    d.set_item(intern!(py, "end_reason"), info.end_reason.map(|r| r.name()).unwrap_or(""))?;
+    Ok(d)
+}
+
+impl PyFishEnv {
+    fn scenario(&self) -> PyResult<&Scenario> {
+        self.inner.scenario().ok_or_else(|| {
+            Python::attach(|py| to_py(py, crate::Error::state("call reset() first")))
+        })
+    }
+}
+
+#[pymethods]
+impl PyFishEnv {
+    /// `FishEnvCore(preset, config=None)`: the preset's scenario with `config`'s keywords applied.
+    #[new]
+    #[pyo3(signature = (preset, config = None))]
+    fn new(py: Python<'_>, preset: &str, config: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+        guard(|| {
+            let config = scenario_config(preset, config)?;
+            let inner = FishEnv::new(config).map_err(|e| to_py(py, e))?;
+            Ok(PyFishEnv { inner })
+        })
+    }
+
+    /// Keep the trail of positions for rendering.
+    fn record_trail(&mut self, on: bool) {
+        self.inner.record_trail(on)
+    }
+
+    /// `reset(seed)` -> (observation, info). `seed=None` continues the env's own generator.
+    #[pyo3(signature = (seed = None))]
+    fn reset<'py>(&mut self, py: Python<'py>, seed: Option<u64>) -> PyResult<Bound<'py, PyTuple>> {
+        guard(|| {
+            let obs = self.inner.reset(seed).map_err(|e| to_py(py, e))?;
+            let info = *self.inner.last_info().expect("reset sets info");
+            let info = info_dict(py, &self.inner, &info)?;
+            PyTuple::new(py, [PyArray1::from_slice(py, &obs).into_any(), info.into_any()])
+        })
+    }
+
+    /// `step(action)` -> (observation, reward, terminated, truncated, info). A rejected action
+    /// raises `ValueError` and leaves the env unchanged.
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        action: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyTuple>> {
+        guard(|| {
+            let action = read_action(action)?;
+            let mut obs = [0.0f32; OBS_DIM];
+            let info = self.inner.step(action, &mut obs).map_err(|e| to_py(py, e))?;
+            let (terminated, truncated) = match info.end_reason {
+                Some(r) if r.is_termination() => (true, false),
+                Some(_) => (false, true),
+                None => (false, false),
+            };
+            let info_d = info_dict(py, &self.inner, &info)?;
+            PyTuple::new(
+                py,
+                [
+                    PyArray1::from_slice(py, &obs).into_any(),
+                    info.reward.total.into_pyobject(py)?.into_any(),
+                    pyo3::types::PyBool::new(py, terminated).to_owned().into_any(),
+                    pyo3::types::PyBool::new(py, truncated).to_owned().into_any(),
+                    info_d.into_any(),
+                ],
+            )
+        })
+    }
+
+    /// (low, high) of the observation space, float32.
+    fn observation_bounds<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> (Bound<'py, PyArray1<f32>>, Bound<'py, PyArray1<f32>>) {
+        let (low, high) = observation::bounds();
+        (PyArray1::from_slice(py, &low), PyArray1::from_slice(py, &high))
+    }
+
+    /// The true state [u, v, psi, X, Y] (float64 copy).
+    #[getter]
+    fn state<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, self.inner.state().as_slice())
+    }
+
+    /// Simulation time since reset (s).
+    #[getter]
+    fn time(&self) -> f64 {
+        self.inner.time()
+    }
+
+    /// Steps since reset.
+    #[getter]
+    fn steps(&self) -> usize {
+        self.inner.steps()
+    }
+
+    /// Sampling time (s).
+    #[getter]
+    fn dt(&self) -> f64 {
+        self.inner.config().dt
+    }
+
+    /// Acceleration limit F_p/m (m/s²).
+    #[getter]
+    fn max_acceleration(&self) -> f64 {
+        self.inner.config().max_acceleration
+    }
+
+    /// Safety distance, fish centre to obstacle centre (m).
+    #[getter]
+    fn safety_distance(&self) -> f64 {
+        self.inner.config().safety_distance
+    }
+
+    /// Name of the preset this env started from.
+    #[getter]
+    fn preset(&self) -> String {
+        self.inner.config().name.clone()
+    }
+
+    /// Whether each reset draws a new random track.
+    #[getter]
+    fn random_track(&self) -> bool {
+        matches!(self.inner.config().path, PathSpec::Random(_))
+    }
+
+    /// Steps after which the current episode truncates (after reset).
+    #[getter]
+    fn max_episode_steps(&self) -> PyResult<usize> {
+        Ok(self.scenario()?.max_episode_steps)
+    }
+
+    /// Samples of the reference path, shape (n, 2), m (after reset).
+    fn path_positions<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let sc = self.scenario()?;
+        let flat: Vec<f64> = sc.path.positions().flat_map(|p| p.into_iter()).collect();
+        let n = flat.len() / 2;
+        PyArray1::from_vec(py, flat).reshape([n, 2])
+    }
+
+    /// Length of the reference path (m) and whether it is closed (after reset).
+    fn path_info(&self) -> PyResult<(f64, bool)> {
+        let sc = self.scenario()?;
+        Ok((sc.path.length(), sc.path.is_closed()))
+    }
+
+    /// Obstacles of the current episode, shape (n, 3): x, y, radius (m).
+    fn obstacles<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let sc = self.scenario()?;
+        let flat: Vec<f64> =
+            sc.obstacles.iter().flat_map(|o| [o.centre[0], o.centre[1], o.radius]).collect();
+        PyArray1::from_vec(py, flat).reshape([sc.obstacles.len(), 3])
+    }
+
+    /// The time-indexed reference point p_ref(t) (m) and its arc length s_ref(t) (m).
+    fn reference(&self, t: f64) -> PyResult<(f64, f64, f64)> {
+        let sc = self.scenario()?;
+        let s = self.inner.reference_arc_length(t);
+        let p = sc.path.at(s);
+        Ok((p.position[0], p.position[1], s))
+    }
+
+    /// The scenario's settings as a plain dict (for JSON records).
+    fn config_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let c = self.inner.config();
+        let d = PyDict::new(py);
+        d.set_item("preset", &c.name)?;
+        d.set_item("speed", c.speed)?;
+        d.set_item("speed_ramp", c.speed_ramp)?;
+        d.set_item("dt", c.dt)?;
+        d.set_item("start", c.start.map(|s| s.to_vec()))?;
+        d.set_item(
+            "obstacles",
+            c.obstacles.iter().map(|o| (o.centre[0], o.centre[1], o.radius)).collect::<Vec<_>>(),
+        )?;
+        d.set_item("safety_distance", c.safety_distance)?;
+        d.set_item("max_acceleration", c.max_acceleration)?;
+        d.set_item("yaw_regularisation", c.yaw_regularisation)?;
+        d.set_item("integrator", c.integrator.name())?;
+        d.set_item("body_radius", c.body_radius)?;
+        d.set_item("max_episode_steps", c.max_episode_steps)?;
+        d.set_item("lose_track_distance", c.lose_track_distance)?;
+        d.set_item("goal_tolerance", c.goal_tolerance)?;
+        if let PathSpec::Waypoints { points, closed } = &c.path {
+            d.set_item("waypoints", points.iter().map(|p| (p[0], p[1])).collect::<Vec<_>>())?;
+            d.set_item("closed", *closed)?;
+        }
+        Ok(d)
+    }
+
+    /// An RGB image of the scene, shape (height, width, 3), uint8.
+    #[pyo3(signature = (width = 480, height = 480))]
+    fn render<'py>(
+        &self,
+        py: Python<'py>,
+        width: usize,
+        height: usize,
+    ) -> PyResult<Bound<'py, PyArray3<u8>>> {
+        guard(|| {
+            if !(16..=4096).contains(&width) || !(16..=4096).contains(&height) {
+                return Err(pyo3::exceptions::PyValueError::new_err(format!(
+                    "invalid `width`/`height`: must be in [16, 4096] pixels, got {width} x {height}"
+                )));
+            }
+            let canvas = self.inner.render(width, height).map_err(|e| to_py(py, e))?;
+            PyArray1::from_vec(py, canvas.pixels).reshape([height, width, 3])
+        })
+    }
+}

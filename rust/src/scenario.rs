@@ -1,0 +1,323 @@
+//! A scenario: model, limits, sampling time, reference, obstacles, start state and episode
+//! rules. [`ScenarioConfig`] is the one typed source of defaults (one documented field each,
+//! with units); the paper's presets are constructors; `build` validates every field.
+
+use std::sync::Arc;
+
+use crate::error::{check_positive, check_range, Error, Result};
+use crate::model::{FishModel, Integrator, State};
+use crate::obstacles::{Obstacle, RandomObstacleConfig};
+use crate::path::{Path, RandomTrackConfig, Timing};
+
+/// Where the reference path comes from.
+#[derive(Debug, Clone, PartialEq)]
+pub enum PathSpec {
+    /// The paper's S-curve from (0, 5) to (10, 1.5) ([`Path::s_curve`]).
+    SCurve,
+    /// The paper's four-leaf cloverleaf through (10, 5) ([`Path::cloverleaf`]).
+    Cloverleaf,
+    /// A counter-clockwise circle starting at centre + (radius, 0).
+    Circle { centre: [f64; 2], radius: f64 },
+    /// A smooth cubic spline through the user's waypoints (m).
+    Waypoints { points: Vec<[f64; 2]>, closed: bool },
+    /// A new seeded random track at every reset.
+    Random(RandomTrackConfig),
+}
+
+/// Weights of the reward terms (see the env docs). All dimensionless multipliers except where noted.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RewardConfig {
+    /// Weight on the squared distance to the time-indexed reference point (1/m²). Default 1.
+    pub tracking: f64,
+    /// Weight on the squared normalised action ‖a / a_max‖². Default 0.01.
+    pub effort: f64,
+    /// Weight on the paper's obstacle penalty Σ J_obs (Eq. 19). Default 0.1.
+    pub obstacle: f64,
+    /// S_obs of Eq. 19 (s²·m²/m² = dimensionless with ζ in m²). Default 1.
+    pub obstacle_gain: f64,
+    /// ζ of Eq. 19 (m²), keeps the penalty finite at zero distance. Default 0.01 m².
+    pub obstacle_zeta: f64,
+    /// Reward per metre of progress along the path (1/m). Default 1.
+    pub progress: f64,
+    /// Penalty added on a collision. Default 10.
+    pub collision_penalty: f64,
+    /// Penalty added when the track is lost. Default 10.
+    pub lost_track_penalty: f64,
+    /// Bonus added on reaching the end of the reference. Default 5.
+    pub goal_bonus: f64,
+}
+
+impl Default for RewardConfig {
+    fn default() -> Self {
+        RewardConfig {
+            tracking: 1.0,
+            effort: 0.01,
+            obstacle: 0.1,
+            obstacle_gain: 1.0,
+            obstacle_zeta: 0.01,
+            progress: 1.0,
+            collision_penalty: 10.0,
+            lost_track_penalty: 10.0,
+            goal_bonus: 5.0,
+        }
+    }
+}
+
+impl RewardConfig {
+    fn validate(&self) -> Result<()> {
+        for (field, value) in [
+            ("reward_tracking", self.tracking),
+            ("reward_effort", self.effort),
+            ("reward_obstacle", self.obstacle),
+            ("obstacle_gain", self.obstacle_gain),
+            ("reward_progress", self.progress),
+            ("collision_penalty", self.collision_penalty),
+            ("lost_track_penalty", self.lost_track_penalty),
+            ("goal_bonus", self.goal_bonus),
+        ] {
+            check_range(field, value, 0.0, 1e6, "")?;
+        }
+        check_positive("obstacle_zeta", self.obstacle_zeta, 1e3, "m²")
+    }
+}
+
+/// Every setting of a scenario, with its default. Presets fill it with the paper's values;
+/// keyword arguments from Python override single fields; [`ScenarioConfig::build`] validates.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ScenarioConfig {
+    /// Preset name this config started from (reported in metadata and JSON).
+    pub name: String,
+    /// The reference path.
+    pub path: PathSpec,
+    /// Cruise speed of the time-indexed reference (m/s). Default 0.5 m/s.
+    pub speed: f64,
+    /// Acceleration of the reference's speed ramp from rest (m/s²). Default 0.5 m/s².
+    pub speed_ramp: f64,
+    /// Sampling time T (s).
+    pub dt: f64,
+    /// Start state ζ₀ = [u, v, ψ, X, Y]; `None` starts at rest at the path's start, heading along it.
+    pub start: Option<[f64; 5]>,
+    /// Fixed circular obstacles.
+    pub obstacles: Vec<Obstacle>,
+    /// Random obstacles drawn near the track at every reset (random tracks only).
+    pub random_obstacles: Option<RandomObstacleConfig>,
+    /// Fish-centre-to-obstacle-centre distance below which a step is a safety violation (m). Default 0.3 m.
+    pub safety_distance: f64,
+    /// Acceleration limit F_p/m on |a_x| and |a_y| (m/s², Eq. 22). Default 5 m/s².
+    pub max_acceleration: f64,
+    /// ε of the regularised yaw law (m/s), see [`FishModel`]. Default 0.1 m/s.
+    pub yaw_regularisation: f64,
+    /// Discretisation of the model. Default Euler (the paper's Eq. 21).
+    pub integrator: Integrator,
+    /// Body radius of the fish (m); a collision is the centre within radius + body_radius. Default 0 (point mass).
+    pub body_radius: f64,
+    /// Steps after which the episode is truncated; `None` derives it from the reference's duration.
+    pub max_episode_steps: Option<usize>,
+    /// Cross-track distance beyond which the track is lost and the episode terminates (m). Default 3 m.
+    pub lose_track_distance: f64,
+    /// The end of the reference is reached within this arc length of it (m). Default 0.1 m.
+    pub goal_tolerance: f64,
+    /// Reward weights.
+    pub reward: RewardConfig,
+}
+
+impl ScenarioConfig {
+    fn base(name: &str, path: PathSpec, dt: f64) -> Self {
+        ScenarioConfig {
+            name: name.to_string(),
+            path,
+            speed: 0.5,
+            speed_ramp: 0.5,
+            dt,
+            start: None,
+            obstacles: Vec::new(),
+            random_obstacles: None,
+            safety_distance: 0.3,
+            max_acceleration: 5.0,
+            yaw_regularisation: FishModel::default().yaw_regularisation,
+            integrator: Integrator::Euler,
+            body_radius: 0.0,
+            max_episode_steps: None,
+            lose_track_distance: 3.0,
+            goal_tolerance: 0.1,
+            reward: RewardConfig::default(),
+        }
+    }
+
+    /// Paper section 4.1.1: S-curve, ζ₀ = [0 0 π/2 0 5], T = 0.02 s, no obstacles.
+    pub fn s_curve() -> Self {
+        let mut c = Self::base("SCurve", PathSpec::SCurve, 0.02);
+        c.start = Some([0.0, 0.0, std::f64::consts::FRAC_PI_2, 0.0, 5.0]);
+        c
+    }
+
+    /// Paper section 4.1.2: cloverleaf, ζ₀ = [0 0 π/2 10 5], T = 0.02 s, no obstacles.
+    pub fn cloverleaf() -> Self {
+        let mut c = Self::base("Cloverleaf", PathSpec::Cloverleaf, 0.02);
+        c.start = Some([0.0, 0.0, std::f64::consts::FRAC_PI_2, 10.0, 5.0]);
+        c
+    }
+
+    /// Paper section 4.2: circle of radius 3 m about (5, 5), counter-clockwise,
+    /// ζ₀ = [0 0 π/2 8 5], T = 0.05 s, obstacles of radius 0.2 m at (5, 8), (2, 5), (5, 2),
+    /// safety distance 0.3 m (centre to centre).
+    pub fn circle_obstacles() -> Self {
+        let mut c = Self::base(
+            "CircleObstacles",
+            PathSpec::Circle { centre: [5.0, 5.0], radius: 3.0 },
+            0.05,
+        );
+        c.start = Some([0.0, 0.0, std::f64::consts::FRAC_PI_2, 8.0, 5.0]);
+        c.obstacles = [[5.0, 8.0], [2.0, 5.0], [5.0, 2.0]]
+            .into_iter()
+            .map(|centre| Obstacle { centre, radius: 0.2 })
+            .collect();
+        c
+    }
+
+    /// A user's track through waypoints (`Track-v0`); the default waypoints are a gentle
+    /// open curve, so that `make("fishenv/Track-v0")` alone works.
+    pub fn track() -> Self {
+        Self::base(
+            "Track",
+            PathSpec::Waypoints {
+                points: vec![[0.0, 0.0], [3.0, 1.0], [6.0, 0.0], [9.0, 1.0]],
+                closed: false,
+            },
+            0.05,
+        )
+    }
+
+    /// A new seeded random track and obstacle field at every reset (`RandomTrack-v0`).
+    pub fn random_track() -> Self {
+        let mut c = Self::base("RandomTrack", PathSpec::Random(RandomTrackConfig::default()), 0.05);
+        c.random_obstacles = Some(RandomObstacleConfig::default());
+        c
+    }
+
+    /// The preset of that name: "SCurve", "Cloverleaf", "CircleObstacles", "Track", "RandomTrack".
+    pub fn preset(name: &str) -> Result<Self> {
+        match name {
+            "SCurve" => Ok(Self::s_curve()),
+            "Cloverleaf" => Ok(Self::cloverleaf()),
+            "CircleObstacles" => Ok(Self::circle_obstacles()),
+            "Track" => Ok(Self::track()),
+            "RandomTrack" => Ok(Self::random_track()),
+            _ => Err(Error::config(
+                "preset",
+                format!(
+                    "unknown preset {name:?}; expected one of SCurve, Cloverleaf, CircleObstacles, Track, RandomTrack"
+                ),
+            )),
+        }
+    }
+
+    /// The model this config describes.
+    pub fn model(&self) -> FishModel {
+        FishModel { yaw_regularisation: self.yaw_regularisation }
+    }
+
+    /// Validates every field that does not need the path (each error names its field).
+    pub fn validate(&self) -> Result<()> {
+        check_positive("dt", self.dt, 1.0, "s")?;
+        Timing::new(self.speed, self.speed_ramp)?;
+        check_positive("max_acceleration", self.max_acceleration, 1e3, "m/s²")?;
+        self.model().validate()?;
+        check_range("safety_distance", self.safety_distance, 0.0, 100.0, "m")?;
+        check_range("body_radius", self.body_radius, 0.0, 100.0, "m")?;
+        check_positive("lose_track_distance", self.lose_track_distance, 1e4, "m")?;
+        check_range("goal_tolerance", self.goal_tolerance, 0.0, 1e3, "m")?;
+        if let Some(steps) = self.max_episode_steps {
+            if steps == 0 || steps > 100_000_000 {
+                return Err(Error::config(
+                    "max_episode_steps",
+                    format!("must be an integer in [1, 100000000], got {steps}"),
+                ));
+            }
+        }
+        if let Some(start) = self.start {
+            if start.iter().any(|x| !x.is_finite()) || start[..2].iter().any(|x| x.abs() > 100.0) {
+                return Err(Error::config(
+                    "start",
+                    format!("must be 5 finite numbers [u, v, psi, X, Y] with |u|, |v| <= 100 m/s, got {start:?}"),
+                ));
+            }
+        }
+        for (i, o) in self.obstacles.iter().enumerate() {
+            o.validate(i)?;
+        }
+        if let Some(r) = &self.random_obstacles {
+            r.validate()?;
+        }
+        if let PathSpec::Random(r) = &self.path {
+            r.validate()?;
+        }
+        if let PathSpec::Circle { centre, radius } = &self.path {
+            if !centre.iter().all(|c| c.is_finite()) {
+                return Err(Error::config("circle_centre", "must be finite"));
+            }
+            check_positive("circle_radius", *radius, 1e4, "m")?;
+        }
+        self.reward.validate()
+    }
+
+    /// Builds the fixed path (every spec but `Random`, which is drawn at reset).
+    pub fn fixed_path(&self) -> Result<Option<Path>> {
+        Ok(Some(match &self.path {
+            PathSpec::SCurve => Path::s_curve(),
+            PathSpec::Cloverleaf => Path::cloverleaf(),
+            PathSpec::Circle { centre, radius } => Path::circle(*centre, *radius)?,
+            PathSpec::Waypoints { points, closed } => Path::spline(points, *closed)?,
+            PathSpec::Random(_) => return Ok(None),
+        }))
+    }
+}
+
+/// A built scenario: the config's values with the path constructed and derived numbers set.
+#[derive(Debug, Clone)]
+pub struct Scenario {
+    /// The config it was built from.
+    pub config: ScenarioConfig,
+    /// The model.
+    pub model: FishModel,
+    /// The reference path (shared, read-only).
+    pub path: Arc<Path>,
+    /// Reference timing s(t).
+    pub timing: Timing,
+    /// Obstacles (fixed ones and, for random tracks, the ones drawn at this reset).
+    pub obstacles: Vec<Obstacle>,
+    /// Start state.
+    pub start: State,
+    /// Steps after which an episode is truncated.
+    pub max_episode_steps: usize,
+}
+
+impl Scenario {
+    /// Builds a scenario on `path` from a validated config (extra obstacles are appended).
+    pub fn on_path(config: &ScenarioConfig, path: Arc<Path>, extra: Vec<Obstacle>) -> Result<Self> {
+        let timing = Timing::new(config.speed, config.speed_ramp)?;
+        let start = match config.start {
+            Some(s) => State::from_column_slice(&s),
+            None => {
+                let p = path.start();
+                State::new(0.0, 0.0, p.heading, p.position[0], p.position[1])
+            }
+        };
+        let mut obstacles = config.obstacles.clone();
+        obstacles.extend(extra);
+        // Room for the reference's duration, plus half of it and 10 s to catch up.
+        let duration = timing.time_to_cover(path.length());
+        let max_episode_steps = config
+            .max_episode_steps
+            .unwrap_or_else(|| ((1.5 * duration + 10.0) / config.dt).ceil() as usize);
+        Ok(Scenario {
+            config: config.clone(),
+            model: config.model(),
+            path,
+            timing,
+            obstacles,
+            start,
+            max_episode_steps,
+        })
+    }
+}

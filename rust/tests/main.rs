@@ -1,0 +1,2 @@
+//! One integration-test binary made of modules (as nalgebra does).
+mod path;

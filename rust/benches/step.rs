@@ -1,1 +1,45 @@
-fn main() {}
+//! Criterion benches of the hot paths: one env step per preset, the model step and its Jacobians.
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use fishenv_core::env::{FishEnv, OBS_DIM};
+use fishenv_core::model::{step, step_with_jacobians, Control, FishModel, Integrator, State};
+use fishenv_core::scenario::ScenarioConfig;
+use std::hint::black_box;
+
+fn env_step(c: &mut Criterion) {
+    for name in ["SCurve", "Cloverleaf", "CircleObstacles", "RandomTrack"] {
+        let mut env = FishEnv::new(ScenarioConfig::preset(name).unwrap()).unwrap();
+        env.reset(Some(0)).unwrap();
+        let mut obs = [0.0f32; OBS_DIM];
+        let mut i = 0u64;
+        c.bench_function(&format!("env_step/{name}"), |b| {
+            b.iter(|| {
+                i += 1;
+                // A gentle seeded-looking sequence that keeps the fish near its path.
+                let a = [0.2 * ((i % 7) as f64 / 7.0), 0.05 * ((i % 5) as f64 / 5.0 - 0.5)];
+                let info = env.step(black_box(a), &mut obs).unwrap();
+                if info.end_reason.is_some() {
+                    env.reset(None).unwrap();
+                }
+                black_box(&obs);
+            })
+        });
+    }
+}
+
+fn model_step(c: &mut Criterion) {
+    let model = FishModel::default();
+    let x = State::new(0.5, 0.05, 1.0, 3.0, 4.0);
+    let a = Control::new(1.0, -0.5);
+    for integrator in [Integrator::Euler, Integrator::Rk4] {
+        c.bench_function(&format!("model_step/{}", integrator.name()), |b| {
+            b.iter(|| step(&model, integrator, black_box(&x), black_box(&a), 0.02))
+        });
+        c.bench_function(&format!("model_step_jacobians/{}", integrator.name()), |b| {
+            b.iter(|| step_with_jacobians(&model, integrator, black_box(&x), black_box(&a), 0.02))
+        });
+    }
+}
+
+criterion_group!(benches, env_step, model_step);
+criterion_main!(benches);

@@ -250,7 +250,18 @@ impl ScenarioConfig {
             r.validate()?;
         }
         if let PathSpec::Random(r) = &self.path {
-            r.validate()?;
+            // Name the fields by their keywords (`track_*`) as the user spelt them.
+            r.validate().map_err(|e| match e {
+                Error::InvalidConfig { field, message } => {
+                    let keyword = match field.as_str() {
+                        "closed" => field,
+                        "n_waypoints" => "track_waypoints".to_string(),
+                        other => format!("track_{other}"),
+                    };
+                    Error::InvalidConfig { field: keyword, message }
+                }
+                other => other,
+            })?;
         }
         if let PathSpec::Circle { centre, radius } = &self.path {
             if !centre.iter().all(|c| c.is_finite()) {

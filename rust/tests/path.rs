@@ -547,6 +547,21 @@ fn timing() {
     }
 }
 
+#[test]
+fn hot_paths_do_not_allocate() {
+    let p = Path::cloverleaf();
+    let mut s = 0.0;
+    let n = crate::allocations_during(|| {
+        for k in 0..1000 {
+            let q = p.at(k as f64 * 0.01);
+            let pr = p.project_near([q.position[0] + 0.05, q.position[1]], s);
+            s = pr.s;
+            std::hint::black_box(p.project(q.position));
+        }
+    });
+    assert_eq!(n, 0);
+}
+
 /// Timing of the per-step calls; meaningful in release:
 /// `cargo test --release --test integration path::bench_at_project_near -- --ignored --nocapture`.
 #[test]
@@ -557,21 +572,38 @@ fn bench_at_project_near() {
     let p = Path::cloverleaf();
     let n = 2_000_000;
     let step = 0.5 * 0.02; // 0.5 m/s at dt 0.02 s
+    let l = p.length();
+    // Arc lengths within one lap (the usual case), and unbounded ones (wrapped by `at`).
+    let lap = |k: usize| {
+        let s = k as f64 * step;
+        s - l * (s / l).floor()
+    };
+    let s_values: Vec<f64> = (0..n).map(lap).collect();
     let t0 = Instant::now();
     let mut acc = 0.0;
+    for &s in &s_values {
+        acc += black_box(&p).at(black_box(s)).heading;
+    }
+    let at_ns = t0.elapsed().as_nanos() as f64 / n as f64;
+    let t0 = Instant::now();
     for k in 0..n {
         acc += black_box(&p).at(black_box(k as f64 * step)).heading;
     }
-    let at_ns = t0.elapsed().as_nanos() as f64 / n as f64;
+    let at_far_ns = t0.elapsed().as_nanos() as f64 / n as f64;
     black_box(acc);
+    let positions: Vec<[f64; 2]> = s_values
+        .iter()
+        .map(|&s| {
+            let q = p.at(s);
+            [q.position[0] + 0.05, q.position[1] - 0.03]
+        })
+        .collect();
     let mut s = 0.0;
     let t0 = Instant::now();
-    for k in 0..n {
-        let q = p.at(k as f64 * step);
-        let pos = [q.position[0] + 0.05, q.position[1] - 0.03];
+    for &pos in &positions {
         s = black_box(&p).project_near(black_box(pos), s).s;
     }
-    let both_ns = t0.elapsed().as_nanos() as f64 / n as f64;
+    let near_ns = t0.elapsed().as_nanos() as f64 / n as f64;
     black_box(s);
     let t0 = Instant::now();
     let m = 2000;
@@ -580,7 +612,8 @@ fn bench_at_project_near() {
     }
     let global_ns = t0.elapsed().as_nanos() as f64 / m as f64;
     println!(
-        "at: {at_ns:.1} ns; at + project_near (1 segment/step walked): {both_ns:.1} ns; project (global, {} segments): {global_ns:.0} ns",
+        "at: {at_ns:.1} ns (s far beyond one lap: {at_far_ns:.1} ns); project_near (previous s as hint, \
+         0.01 m/step): {near_ns:.1} ns; project (global, {} segments): {global_ns:.0} ns",
         p.n_segments()
     );
 }

@@ -39,7 +39,7 @@ use std::f64::consts::PI;
 pub const DEFAULT_SPACING: f64 = 0.02;
 
 /// Largest number of segments a path may have (guards against absurdly small spacings).
-pub const MAX_SEGMENTS: usize = 10_000_000;
+pub const MAX_SEGMENTS: usize = 1_000_000;
 
 /// Largest accepted spacing (m).
 const MAX_SPACING: f64 = 1.0e3;
@@ -246,7 +246,7 @@ impl Path {
         let mut total = 0.0;
         for (w, &l) in breaks.windows(2).zip(&piece_len) {
             let (a, b) = (w[0], w[1]);
-            let m = ((2.0 * l / spacing).ceil() as usize).clamp(8, 4 * MAX_SEGMENTS);
+            let m = ((2.0 * l / spacing).ceil() as usize).clamp(8, 2 * MAX_SEGMENTS);
             let h = (b - a) / m as f64;
             for j in 0..m {
                 let lo = a + h * j as f64;
@@ -414,8 +414,13 @@ impl Path {
         let n = self.samples.len() - 1;
         let s = if s.is_finite() { s } else { 0.0 };
         let s = if self.closed {
+            // Cheap wraps for the common cases (at most one lap off), `rem_euclid` otherwise.
             if s >= 0.0 && s < self.length {
                 s
+            } else if s >= self.length && s < 2.0 * self.length {
+                s - self.length
+            } else if s < 0.0 && s >= -self.length {
+                s + self.length
             } else {
                 s.rem_euclid(self.length)
             }

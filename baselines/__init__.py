@@ -1,0 +1,1 @@
+"""Scripts around fishenv: the evaluation (the main job), benchmarks, demos."""

@@ -1,0 +1,146 @@
+//! The environment core: determinism, rejected calls change nothing, clipping, bounds,
+//! no allocation per step.
+
+use fishenv_core::env::{observation, EndReason, FishEnv, OBS_DIM};
+use fishenv_core::obstacles::Obstacle;
+use fishenv_core::scenario::ScenarioConfig;
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use crate::allocations_during;
+
+fn presets() -> Vec<ScenarioConfig> {
+    ["SCurve", "Cloverleaf", "CircleObstacles", "Track", "RandomTrack"]
+        .iter()
+        .map(|name| ScenarioConfig::preset(name).unwrap())
+        .collect()
+}
+
+/// Steps `env` with seeded random actions, resetting on episode ends; returns every output.
+fn rollout(env: &mut FishEnv, seed: u64, steps: usize) -> Vec<(Vec<f32>, f64, Option<EndReason>)> {
+    let mut rng = ChaCha8Rng::seed_from_u64(1000 + seed);
+    let mut out = Vec::new();
+    let obs0 = env.reset(Some(seed)).unwrap();
+    out.push((obs0.to_vec(), 0.0, None));
+    let mut obs = [0.0f32; OBS_DIM];
+    for _ in 0..steps {
+        let action = [rng.random_range(-1.2..1.2), rng.random_range(-1.2..1.2)];
+        let info = env.step(action, &mut obs).unwrap();
+        out.push((obs.to_vec(), info.reward.total, info.end_reason));
+        if info.end_reason.is_some() {
+            env.reset(None).unwrap();
+        }
+    }
+    out
+}
+
+#[test]
+fn same_seed_gives_identical_rollouts_and_seeds_differ_on_random_tracks() {
+    for config in presets() {
+        let mut a = FishEnv::new(config.clone()).unwrap();
+        let mut b = FishEnv::new(config.clone()).unwrap();
+        assert_eq!(rollout(&mut a, 7, 1000), rollout(&mut b, 7, 1000), "{}", config.name);
+    }
+    let config = ScenarioConfig::random_track();
+    let mut a = FishEnv::new(config.clone()).unwrap();
+    let mut b = FishEnv::new(config).unwrap();
+    a.reset(Some(1)).unwrap();
+    b.reset(Some(2)).unwrap();
+    let pa: Vec<[f64; 2]> = a.scenario().unwrap().path.positions().collect();
+    let pb: Vec<[f64; 2]> = b.scenario().unwrap().path.positions().collect();
+    assert_ne!(pa, pb);
+}
+
+#[test]
+fn observations_stay_in_bounds_and_outputs_finite() {
+    let (low, high) = observation::bounds();
+    for config in presets() {
+        let mut env = FishEnv::new(config.clone()).unwrap();
+        for (obs, reward, _) in rollout(&mut env, 3, 20_000) {
+            assert!(reward.is_finite(), "{}", config.name);
+            for i in 0..OBS_DIM {
+                assert!(
+                    obs[i] >= low[i] && obs[i] <= high[i],
+                    "{} obs[{i}] = {}",
+                    config.name,
+                    obs[i]
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn rejected_step_changes_nothing_and_clipping_equals_the_bound() {
+    let mut env = FishEnv::new(ScenarioConfig::circle_obstacles()).unwrap();
+    let mut obs = [0.0f32; OBS_DIM];
+    assert!(env.step([0.0, 0.0], &mut obs).is_err(), "step before reset");
+    env.reset(Some(0)).unwrap();
+    env.step([0.5, 0.1], &mut obs).unwrap();
+    let before = env.clone();
+    for bad in [[f64::NAN, 0.0], [0.0, f64::INFINITY], [f64::NEG_INFINITY, f64::NAN]] {
+        let err = env.step(bad, &mut obs).unwrap_err().to_string();
+        assert!(err.contains("action"), "{err}");
+    }
+    assert_eq!(env.state(), before.state());
+    assert_eq!(env.time(), before.time());
+    assert_eq!(env.steps(), before.steps());
+
+    let mut clipped = env.clone();
+    let mut obs_a = [0.0f32; OBS_DIM];
+    let mut obs_b = [0.0f32; OBS_DIM];
+    let a = env.step([100.0, -3.0], &mut obs_a).unwrap();
+    let b = clipped.step([1.0, -1.0], &mut obs_b).unwrap();
+    assert_eq!(a, b);
+    assert_eq!(obs_a, obs_b);
+    assert_eq!(env.state(), clipped.state());
+}
+
+#[test]
+fn driving_into_an_obstacle_terminates_with_collision() {
+    let mut config = ScenarioConfig::track();
+    // An obstacle on the default track's path, 1.6 m ahead of the start.
+    let start = FishEnv::new(config.clone()).unwrap();
+    let mut probe = start.clone();
+    probe.reset(Some(0)).unwrap();
+    let ahead = probe.scenario().unwrap().path.at(1.6).position;
+    config.obstacles = vec![Obstacle { centre: ahead, radius: 0.25 }];
+    let mut env = FishEnv::new(config).unwrap();
+    env.reset(Some(0)).unwrap();
+    let mut obs = [0.0f32; OBS_DIM];
+    let mut end = None;
+    let mut violations = 0;
+    for _ in 0..400 {
+        // Full surge, no sway: the fish goes straight along its start heading.
+        let info = env.step([0.3, 0.0], &mut obs).unwrap();
+        violations = info.safety_violations;
+        if info.end_reason.is_some() {
+            end = info.end_reason;
+            break;
+        }
+    }
+    assert_eq!(end, Some(EndReason::Collision));
+    assert!(violations > 0, "the safety distance was entered before the collision");
+}
+
+#[test]
+fn no_allocation_per_step() {
+    for config in presets() {
+        let mut env = FishEnv::new(config.clone()).unwrap();
+        env.reset(Some(5)).unwrap();
+        let mut obs = [0.0f32; OBS_DIM];
+        // Warm up, then count.
+        for _ in 0..10 {
+            env.step([0.2, 0.05], &mut obs).unwrap();
+        }
+        let count = allocations_during(|| {
+            for i in 0..1000 {
+                let a = if i % 2 == 0 { [0.3, 0.4] } else { [-0.1, -0.4] };
+                if env.step(a, &mut obs).unwrap().end_reason.is_some() {
+                    break;
+                }
+            }
+        });
+        assert_eq!(count, 0, "{} allocated {count} times in 1000 steps", config.name);
+    }
+}

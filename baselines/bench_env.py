@@ -41,7 +41,9 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
     if args.steps <= 0 or args.repeats <= 0:
         parser.error("--steps and --repeats must be positive")
-    print(f"fishenv {fishenv.__version__}, Python {platform.python_version()}, {platform.machine()}")
+    print(
+        f"fishenv {fishenv.__version__}, Python {platform.python_version()}, {platform.machine()}"
+    )
     print(f"{'env id':32s} {'steps/s (best of ' + str(args.repeats) + ')':>24s}")
     for env_id in args.ids:
         best = max(steps_per_second(env_id, args.steps) for _ in range(args.repeats))

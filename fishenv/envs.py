@@ -6,6 +6,7 @@ the core does not, and only adapts the calls to Gymnasium's API.
 
 from __future__ import annotations
 
+import operator
 from typing import Any
 
 import gymnasium as gym
@@ -109,7 +110,7 @@ class FishEnv(gym.Env[np.ndarray, np.ndarray]):
     >>> gym.make("fishenv/SCurve-v0", dt=-1.0)
     Traceback (most recent call last):
     ...
-    ValueError: invalid `dt`: must be a finite number in (0, 1] s, got -1
+    ValueError: invalid `dt`: must be a finite number in [0.0001, 1] s, got -1
 
     ## Version History
 
@@ -138,6 +139,15 @@ class FishEnv(gym.Env[np.ndarray, np.ndarray]):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
+        if seed is not None:
+            try:
+                seed = operator.index(seed)
+            except TypeError:
+                raise TypeError(
+                    f"`seed` must be an int or None, got {type(seed).__name__}"
+                ) from None
+            if not 0 <= seed < 2**64:
+                raise ValueError(f"invalid `seed`: must be in [0, 2**64) or None, got {seed}")
         super().reset(seed=seed)
         if options:
             raise ValueError(f"invalid `options`: no reset options are supported, got {options!r}")

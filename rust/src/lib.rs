@@ -25,12 +25,15 @@
 //! * [`obstacles`]: circles and their seeded random placement;
 //! * [`scenario`]: the typed configuration with defaults and validation, the paper's presets;
 //! * [`env`]: the environment core (observation, reward, termination, rendering);
+//! * [`agents`]: the reference agents (NMPC);
 //! * `python` (feature `python`): the pyo3 bindings, the only place that knows Python.
+pub mod agents;
 pub mod env;
 pub mod error;
 pub mod model;
 pub mod obstacles;
 pub mod path;
+pub mod rollout;
 pub mod scenario;
 
 #[cfg(feature = "python")]

@@ -9,6 +9,30 @@ use crate::model::{FishModel, Integrator, State};
 use crate::obstacles::{Obstacle, RandomObstacleConfig};
 use crate::path::{Path, RandomTrackConfig, Timing};
 
+/// Renames a [`RandomTrackConfig`] error's field to the keyword the user spells (`track_*`).
+pub fn track_keyword(error: Error) -> Error {
+    match error {
+        Error::InvalidConfig { field, message } => {
+            let keyword = match field.as_str() {
+                "closed" => field,
+                "n_waypoints" => "track_waypoints".to_string(),
+                other => format!("track_{other}"),
+            };
+            let message = if message.contains("no random track met") {
+                // Every drawing setting can make the constraints unreachable: name them all.
+                format!(
+                    "{message} (the settings: `track_waypoints`, `track_extent`, \
+                     `track_segment_length`, `track_max_turn`, `closed`)"
+                )
+            } else {
+                message
+            };
+            Error::InvalidConfig { field: keyword, message }
+        }
+        other => other,
+    }
+}
+
 /// Where the reference path comes from.
 #[derive(Debug, Clone, PartialEq)]
 pub enum PathSpec {
@@ -219,7 +243,7 @@ impl ScenarioConfig {
 
     /// Validates every field that does not need the path (each error names its field).
     pub fn validate(&self) -> Result<()> {
-        check_positive("dt", self.dt, 1.0, "s")?;
+        check_range("dt", self.dt, 1e-4, 1.0, "s")?;
         Timing::new(self.speed, self.speed_ramp)?;
         check_positive("max_acceleration", self.max_acceleration, 1e3, "m/s²")?;
         self.model().validate()?;
@@ -251,17 +275,20 @@ impl ScenarioConfig {
         }
         if let PathSpec::Random(r) = &self.path {
             // Name the fields by their keywords (`track_*`) as the user spelt them.
-            r.validate().map_err(|e| match e {
-                Error::InvalidConfig { field, message } => {
-                    let keyword = match field.as_str() {
-                        "closed" => field,
-                        "n_waypoints" => "track_waypoints".to_string(),
-                        other => format!("track_{other}"),
-                    };
-                    Error::InvalidConfig { field: keyword, message }
-                }
-                other => other,
-            })?;
+            r.validate().map_err(track_keyword)?;
+        }
+        if let PathSpec::Waypoints { points, .. } = &self.path {
+            if let Some(bad) =
+                points.iter().position(|p| !p.iter().all(|c| c.is_finite() && c.abs() <= 1e4))
+            {
+                return Err(Error::config(
+                    "waypoints",
+                    format!(
+                        "point {bad} must be finite with |x|, |y| <= 1e4 m, got {:?}",
+                        points[bad]
+                    ),
+                ));
+            }
         }
         if let PathSpec::Circle { centre, radius } = &self.path {
             if !centre.iter().all(|c| c.is_finite()) {
@@ -272,13 +299,25 @@ impl ScenarioConfig {
         self.reward.validate()
     }
 
+    /// Entries of the per-obstacle distance vector: the fixed obstacles plus the most random
+    /// ones a reset can draw (unused slots read +inf), so every episode reports the same length.
+    pub fn obstacle_slots(&self) -> usize {
+        self.obstacles.len() + self.random_obstacles.as_ref().map_or(0, |r| r.max_count)
+    }
+
     /// Builds the fixed path (every spec but `Random`, which is drawn at reset).
     pub fn fixed_path(&self) -> Result<Option<Path>> {
         Ok(Some(match &self.path {
             PathSpec::SCurve => Path::s_curve(),
             PathSpec::Cloverleaf => Path::cloverleaf(),
             PathSpec::Circle { centre, radius } => Path::circle(*centre, *radius)?,
-            PathSpec::Waypoints { points, closed } => Path::spline(points, *closed)?,
+            // The spline's own checks name internal fields; the user passed `waypoints`.
+            PathSpec::Waypoints { points, closed } => {
+                Path::spline(points, *closed).map_err(|e| match e {
+                    Error::InvalidConfig { message, .. } => Error::config("waypoints", message),
+                    other => other,
+                })?
+            }
             PathSpec::Random(_) => return Ok(None),
         }))
     }

@@ -2,6 +2,7 @@
 //! so tests can assert that hot paths do not allocate.
 mod env;
 mod model;
+mod nmpc;
 mod path;
 
 use std::alloc::{GlobalAlloc, Layout, System};

@@ -14,7 +14,7 @@ use rand_chacha::ChaCha8Rng;
 use crate::error::{Error, Result};
 use crate::model::{self, wrap_angle, Control, State, PSI, U, V, X, Y};
 use crate::path::{Path, Projection};
-use crate::scenario::{PathSpec, Scenario, ScenarioConfig};
+use crate::scenario::{track_keyword, PathSpec, Scenario, ScenarioConfig};
 
 pub use observation::{Observation, OBS_DIM};
 pub use render::Canvas;
@@ -74,9 +74,18 @@ impl FishEnv {
     pub fn new(config: ScenarioConfig) -> Result<Self> {
         config.validate()?;
         let fixed_path = config.fixed_path()?.map(Arc::new);
-        if let Some(path) = &fixed_path {
+        match (&fixed_path, &config.path) {
             // Build once now so every configuration error surfaces at construction.
-            Scenario::on_path(&config, path.clone(), Vec::new())?;
+            (Some(path), _) => {
+                Scenario::on_path(&config, path.clone(), Vec::new())?;
+            }
+            // Draw one track, so settings no track can satisfy fail here and not at reset.
+            (None, PathSpec::Random(track)) => {
+                let path = Path::random_track(&mut ChaCha8Rng::seed_from_u64(0), track)
+                    .map_err(track_keyword)?;
+                Scenario::on_path(&config, Arc::new(path), Vec::new())?;
+            }
+            (None, _) => {}
         }
         Ok(FishEnv {
             config,
@@ -125,7 +134,8 @@ impl FishEnv {
         self.steps
     }
 
-    /// Distance from the fish to each obstacle centre (m), as of the last reset/step.
+    /// Distance from the fish to each obstacle centre (m), as of the last reset/step; one
+    /// entry per obstacle slot ([`ScenarioConfig::obstacle_slots`]), +inf for unused slots.
     pub fn obstacle_distances(&self) -> &[f64] {
         &self.obstacle_distances
     }
@@ -158,7 +168,8 @@ impl FishEnv {
         let scenario = match (&self.fixed_path, &self.config.path) {
             (Some(path), _) => Scenario::on_path(&self.config, path.clone(), Vec::new())?,
             (None, PathSpec::Random(track)) => {
-                let path = Arc::new(Path::random_track(&mut self.rng, track)?);
+                let path =
+                    Arc::new(Path::random_track(&mut self.rng, track).map_err(track_keyword)?);
                 let extra = match &self.config.random_obstacles {
                     Some(r) => r.sample(&mut self.rng, &path),
                     None => Vec::new(),
@@ -180,7 +191,7 @@ impl FishEnv {
             self.s_travelled = self.s_projected;
         }
         self.obstacle_distances.clear();
-        self.obstacle_distances.resize(scenario.obstacles.len(), f64::INFINITY);
+        self.obstacle_distances.resize(self.config.obstacle_slots(), f64::INFINITY);
         self.scenario = Some(scenario);
         if let Some(trail) = &mut self.trail {
             trail.clear();
@@ -273,8 +284,8 @@ impl FishEnv {
 
         obs[0] = clipped(state[U], SPEED_BOUND);
         obs[1] = clipped(state[V], SPEED_BOUND);
-        obs[2] = heading_error.sin() as f32;
-        obs[3] = heading_error.cos() as f32;
+        obs[2] = clipped(heading_error.sin(), 1.0);
+        obs[3] = clipped(heading_error.cos(), 1.0);
         obs[4] = clipped(projection.signed_distance, ERROR_BOUND);
         obs[5] = clipped(along_track_error, ERROR_BOUND);
         for k in 0..N_LOOKAHEAD {

@@ -1,7 +1,7 @@
 //! The paper's planar fish model (Eq. 10) with a regularised yaw law.
 
 use super::{Control, ControlJacobian, Dynamics, State, StateJacobian, PSI, U, V, X, Y};
-use crate::error::{check_positive, Result};
+use crate::error::{check_range, Result};
 
 /// The paper's model, Eq. 10:
 ///
@@ -34,9 +34,9 @@ impl FishModel {
         Ok(model)
     }
 
-    /// Checks ε ∈ (0, 10] m/s.
+    /// Checks ε ∈ [1e-6, 10] m/s (below, ε² loses precision against b²).
     pub fn validate(&self) -> Result<()> {
-        check_positive("yaw_regularisation", self.yaw_regularisation, 10.0, "m/s")
+        check_range("yaw_regularisation", self.yaw_regularisation, 1e-6, 10.0, "m/s")
     }
 
     /// The regularised 1/b as b / (b² + ε²), and its derivative with respect to b.

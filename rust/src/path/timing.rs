@@ -1,6 +1,6 @@
 //! Reference timing: a path's arc length as a function of time.
 
-use crate::error::{check_positive, Result};
+use crate::error::{check_range, Result};
 
 /// Largest accepted reference speed (m/s).
 const MAX_SPEED: f64 = 20.0;
@@ -40,8 +40,9 @@ impl Timing {
 
     /// Checks the fields (they are public, so a struct literal may hold anything).
     pub fn validate(&self) -> Result<()> {
-        check_positive("speed", self.speed, MAX_SPEED, "m/s")?;
-        check_positive("speed_ramp", self.acceleration, MAX_ACCELERATION, "m/s^2")
+        // Lower bounds keep the reference's duration (and the derived step limit) finite.
+        check_range("speed", self.speed, 1e-3, MAX_SPEED, "m/s")?;
+        check_range("speed_ramp", self.acceleration, 1e-3, MAX_ACCELERATION, "m/s^2")
     }
 
     /// Duration of the ramp, `speed / acceleration` (s).

@@ -54,7 +54,7 @@ fn type_error(key: &str, expected: &str, value: &Bound<'_, PyAny>) -> PyErr {
     PyTypeError::new_err(format!("`{key}` must be {expected}, got {}", type_name(value)))
 }
 
-fn real(key: &str, value: &Bound<'_, PyAny>) -> PyResult<f64> {
+pub(crate) fn real(key: &str, value: &Bound<'_, PyAny>) -> PyResult<f64> {
     let numeric = value.is_instance_of::<PyFloat>() || value.is_instance_of::<PyInt>();
     let numpy_scalar =
         value.hasattr("dtype").unwrap_or(false) && value.hasattr("__float__").unwrap_or(false);
@@ -64,7 +64,7 @@ fn real(key: &str, value: &Bound<'_, PyAny>) -> PyResult<f64> {
     value.extract::<f64>().map_err(|_| type_error(key, "a real number", value))
 }
 
-fn integer(key: &str, value: &Bound<'_, PyAny>) -> PyResult<i64> {
+pub(crate) fn integer(key: &str, value: &Bound<'_, PyAny>) -> PyResult<i64> {
     if value.is_instance_of::<PyBool>() || !value.is_instance_of::<PyInt>() {
         return Err(type_error(key, "an int", value));
     }
@@ -73,7 +73,7 @@ fn integer(key: &str, value: &Bound<'_, PyAny>) -> PyResult<i64> {
         .map_err(|_| PyValueError::new_err(format!("invalid `{key}`: integer out of range")))
 }
 
-fn nonneg_usize(key: &str, value: &Bound<'_, PyAny>) -> PyResult<usize> {
+pub(crate) fn nonneg_usize(key: &str, value: &Bound<'_, PyAny>) -> PyResult<usize> {
     let v = integer(key, value)?;
     usize::try_from(v)
         .map_err(|_| PyValueError::new_err(format!("invalid `{key}`: must be >= 0, got {v}")))
@@ -115,10 +115,14 @@ fn vector(key: &str, value: &Bound<'_, PyAny>, width: Option<usize>) -> PyResult
 }
 
 fn boolean(key: &str, value: &Bound<'_, PyAny>) -> PyResult<bool> {
-    if !value.is_instance_of::<PyBool>() {
-        return Err(type_error(key, "a bool", value));
+    if value.is_instance_of::<PyBool>() {
+        return value.extract::<bool>();
     }
-    value.extract::<bool>()
+    // numpy.bool_ scalars.
+    if value.hasattr("dtype").unwrap_or(false) && type_name(value).starts_with("bool") {
+        return value.is_truthy();
+    }
+    Err(type_error(key, "a bool", value))
 }
 
 /// The preset `preset` with `overrides` applied (not yet validated: `FishEnv::new` does that).
@@ -218,8 +222,14 @@ pub(crate) fn scenario_config(
             }
         }
     }
+    let random_obstacles_given =
+        overrides.contains("obstacle_count")? || overrides.contains("obstacle_radius_range")?;
     match (&mut c.path, waypoints, closed) {
         (path, Some(points), closed) => {
+            if !random_obstacles_given {
+                // A user's path replaces a random track together with its random obstacles.
+                c.random_obstacles = None;
+            }
             let was_closed = matches!(path, PathSpec::Waypoints { closed: true, .. });
             *path = PathSpec::Waypoints { points, closed: closed.unwrap_or(was_closed) };
             if !start_given {

@@ -1,0 +1,210 @@
+//! The reference agents as Python objects (wrapped by `fishenv.agents`), and closed-loop
+//! episodes run in Rust.
+
+use numpy::{PyArray1, PyArray2, PyArrayMethods};
+use pyo3::exceptions::{PyTypeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use super::config::{integer, nonneg_usize, real};
+use super::env::PyFishEnv;
+use super::errors::{guard, to_py};
+use crate::agents::nmpc::{Nmpc, NmpcConfig};
+use crate::agents::Agent;
+use crate::rollout::{run_episode, Episode};
+
+/// Keywords of `NMPC(**config)` with units.
+const NMPC_KEYS: &[(&str, &str)] = &[
+    ("prediction_horizon", "int Np, [1, 200]; default 5 (10 with obstacles)"),
+    ("control_horizon", "int Nc, [1, Np]; default 3"),
+    ("dt", "s, prediction sampling time; default the env's dt"),
+    ("position_weight", "Q, 1/m²"),
+    ("velocity_weight", "s²/m² (0: the paper's cost)"),
+    ("control_weight", "R, s⁴/m²"),
+    ("obstacle_weight", "S_obs of Eq. 19, s²"),
+    ("obstacle_zeta", "zeta of Eq. 19, m²"),
+    ("clearance_margin", "m, added to the safety distance"),
+    ("constrained_obstacles", "int, nearest obstacles with a clearance constraint"),
+    ("slack_weight", "1/m, linear slack penalty"),
+    ("slack_weight_quadratic", "1/m², quadratic slack penalty"),
+    ("step_damping", "Levenberg–Marquardt damping"),
+    ("sqp_iterations", "int, [1, 50]; 1 = real-time iteration"),
+    ("qp_max_iterations", "int, [1, 1000], clarabel's iteration limit"),
+    ("qp_tolerance", "clarabel's gap/feasibility tolerance"),
+];
+
+fn nmpc_config(config: Option<&Bound<'_, PyDict>>) -> PyResult<NmpcConfig> {
+    let mut c = NmpcConfig::default();
+    let Some(config) = config else {
+        return Ok(c);
+    };
+    for (key, value) in config.iter() {
+        let key: String =
+            key.extract().map_err(|_| PyTypeError::new_err("keyword names must be strings"))?;
+        let (k, v) = (key.as_str(), &value);
+        let optional = v.is_none();
+        match k {
+            "prediction_horizon" => {
+                c.prediction_horizon = if optional { None } else { Some(nonneg_usize(k, v)?) }
+            }
+            "control_horizon" => {
+                c.control_horizon = if optional { None } else { Some(nonneg_usize(k, v)?) }
+            }
+            "dt" => c.dt = if optional { None } else { Some(real(k, v)?) },
+            "position_weight" => c.position_weight = real(k, v)?,
+            "velocity_weight" => c.velocity_weight = real(k, v)?,
+            "control_weight" => c.control_weight = real(k, v)?,
+            "obstacle_weight" => c.obstacle_weight = real(k, v)?,
+            "obstacle_zeta" => c.obstacle_zeta = real(k, v)?,
+            "clearance_margin" => c.clearance_margin = real(k, v)?,
+            "constrained_obstacles" => c.constrained_obstacles = nonneg_usize(k, v)?,
+            "slack_weight" => c.slack_weight = real(k, v)?,
+            "slack_weight_quadratic" => c.slack_weight_quadratic = real(k, v)?,
+            "step_damping" => c.step_damping = real(k, v)?,
+            "sqp_iterations" => c.sqp_iterations = nonneg_usize(k, v)?,
+            "qp_max_iterations" => {
+                let n = integer(k, v)?;
+                c.qp_max_iterations = u32::try_from(n).map_err(|_| {
+                    PyValueError::new_err(format!(
+                        "invalid `{k}`: must be an integer in [1, 1000], got {n}"
+                    ))
+                })?
+            }
+            "qp_tolerance" => c.qp_tolerance = real(k, v)?,
+            _ => {
+                let known: Vec<&str> = NMPC_KEYS.iter().map(|(n, _)| *n).collect();
+                return Err(PyValueError::new_err(format!(
+                    "unknown NMPC keyword `{k}`; accepted: {}",
+                    known.join(", ")
+                )));
+            }
+        }
+    }
+    Ok(c)
+}
+
+/// The accepted NMPC keywords and their descriptions.
+#[pyfunction]
+pub(crate) fn nmpc_keys() -> Vec<(&'static str, &'static str)> {
+    NMPC_KEYS.to_vec()
+}
+
+/// An episode as a dict of numpy arrays.
+fn episode_dict<'py>(py: Python<'py>, e: &Episode, slots: usize) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    let n = e.infos.len();
+    let flat = |rows: &[[f64; 5]]| rows.iter().flatten().copied().collect::<Vec<f64>>();
+    d.set_item("states", PyArray1::from_vec(py, flat(&e.states)).reshape([e.states.len(), 5])?)?;
+    d.set_item("times", PyArray1::from_slice(py, &e.times))?;
+    let actions: Vec<f64> = e.actions.iter().flatten().copied().collect();
+    d.set_item("actions", PyArray1::from_vec(py, actions).reshape([n, 2])?)?;
+    let column =
+        |f: &dyn Fn(&crate::env::StepInfo) -> f64| -> Vec<f64> { e.infos.iter().map(f).collect() };
+    d.set_item("rewards", PyArray1::from_vec(py, column(&|i| i.reward.total)))?;
+    d.set_item("tracking_error", PyArray1::from_vec(py, column(&|i| i.tracking_error)))?;
+    d.set_item("cross_track_error", PyArray1::from_vec(py, column(&|i| i.cross_track_error)))?;
+    d.set_item("along_track_error", PyArray1::from_vec(py, column(&|i| i.along_track_error)))?;
+    d.set_item("progress", PyArray1::from_vec(py, column(&|i| i.progress)))?;
+    let violations: Vec<bool> = e.infos.iter().map(|i| i.safety_violation).collect();
+    d.set_item("safety_violation", PyArray1::from_vec(py, violations))?;
+    let distances =
+        PyArray1::from_slice(py, &e.obstacle_distances).reshape([e.states.len(), slots])?;
+    d.set_item("obstacle_distances", distances)?;
+    d.set_item("act_times", PyArray1::from_slice(py, &e.act_times))?;
+    d.set_item("fallbacks", PyArray1::from_slice(py, &e.fallbacks))?;
+    d.set_item("end_reason", e.end_reason.map(|r| r.name()).unwrap_or(""))?;
+    d.set_item("steps", n)?;
+    Ok(d)
+}
+
+/// Runs `agent` for one episode on `env` in Rust, with the GIL released.
+pub(crate) fn run_in_rust<'py>(
+    py: Python<'py>,
+    env: &mut PyFishEnv,
+    agent: &mut dyn Agent,
+    seed: Option<u64>,
+    max_steps: Option<usize>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let inner = &mut env.inner;
+    let episode =
+        py.detach(|| run_episode(inner, agent, seed, max_steps)).map_err(|e| to_py(py, e))?;
+    episode_dict(py, &episode, env.inner.config().obstacle_slots())
+}
+
+/// The NMPC agent (Rust); `fishenv.agents.NMPC` wraps it.
+#[pyclass(name = "NmpcCore", module = "fishenv._core")]
+pub struct PyNmpc {
+    inner: Nmpc,
+}
+
+#[pymethods]
+impl PyNmpc {
+    #[new]
+    #[pyo3(signature = (config = None))]
+    fn new(py: Python<'_>, config: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+        guard(|| {
+            let config = nmpc_config(config)?;
+            Ok(PyNmpc { inner: Nmpc::new(config).map_err(|e| to_py(py, e))? })
+        })
+    }
+
+    /// Sizes the work memory for `env` and adopts its defaults (horizons, dt).
+    fn reset(&mut self, py: Python<'_>, env: PyRef<'_, PyFishEnv>) -> PyResult<()> {
+        guard(|| self.inner.reset(&env.inner).map_err(|e| to_py(py, e)))
+    }
+
+    /// The normalised action for the env's current situation (float32, shape (2,)).
+    fn act<'py>(
+        &mut self,
+        py: Python<'py>,
+        env: PyRef<'py, PyFishEnv>,
+    ) -> PyResult<Bound<'py, PyArray1<f32>>> {
+        guard(|| {
+            let agent = &mut self.inner;
+            let env_inner = &env.inner;
+            let action = py.detach(|| agent.act(env_inner)).map_err(|e| to_py(py, e))?;
+            Ok(PyArray1::from_slice(py, &[action[0] as f32, action[1] as f32]))
+        })
+    }
+
+    /// What the last `act` did.
+    #[getter]
+    fn last_solve<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let r = self.inner.last_solve();
+        let d = PyDict::new(py);
+        d.set_item("status", r.status.name())?;
+        d.set_item("qp_status", format!("{:?}", r.qp_status))?;
+        d.set_item("sqp_iterations", r.sqp_iterations)?;
+        d.set_item("qp_iterations", r.qp_iterations)?;
+        d.set_item("solve_time", r.solve_time)?;
+        d.set_item("max_slack", r.max_slack)?;
+        d.set_item("fallback", r.fallback)?;
+        Ok(d)
+    }
+
+    /// Predicted states of the last plan, shape (Np + 1, 5); empty before the first act.
+    #[getter]
+    fn predicted_trajectory<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let rows = self.inner.predicted();
+        let flat: Vec<f64> = rows.iter().flat_map(|s| s.iter().copied()).collect();
+        PyArray1::from_vec(py, flat).reshape([rows.len(), 5])
+    }
+
+    /// (Np, Nc, T) in use, after `reset`.
+    #[getter]
+    fn horizons(&self) -> Option<(usize, usize, f64)> {
+        self.inner.horizons()
+    }
+
+    /// Resets `env` (with `seed`) and the agent, and runs one closed-loop episode in Rust.
+    #[pyo3(signature = (env, seed = None, max_steps = None))]
+    fn run_episode<'py>(
+        &mut self,
+        py: Python<'py>,
+        mut env: PyRefMut<'py, PyFishEnv>,
+        seed: Option<u64>,
+        max_steps: Option<usize>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        guard(|| run_in_rust(py, &mut env, &mut self.inner, seed, max_steps))
+    }
+}

@@ -1,0 +1,37 @@
+"""The docstring examples of the public modules run as doctests."""
+
+from __future__ import annotations
+
+import doctest
+
+import pytest
+
+import fishenv
+import fishenv.envs
+
+
+@pytest.mark.parametrize(
+    ("module", "at_least"), [(fishenv, 4), (fishenv.envs, 6)], ids=["fishenv", "fishenv.envs"]
+)
+def test_doctests(module, at_least):
+    result = doctest.testmod(module, verbose=False, report=True, raise_on_error=False)
+    assert result.failed == 0
+    assert result.attempted >= at_least >= 1
+
+
+def test_class_docstring_has_the_gymnasium_sections():
+    doc = fishenv.FishEnv.__doc__
+    sections = [
+        "## Description",
+        "## Action Space",
+        "## Observation Space",
+        "## Rewards",
+        "## Starting State",
+        "## Episode End",
+        "## Arguments",
+        "## Version History",
+    ]
+    positions = [doc.index(section) for section in sections]
+    assert positions == sorted(positions)
+    examples = doctest.DocTestFinder().find(fishenv.envs.FishEnv, "FishEnv")
+    assert sum(len(t.examples) for t in examples) >= 5

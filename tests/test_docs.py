@@ -7,11 +7,14 @@ import doctest
 import pytest
 
 import fishenv
+import fishenv.agents
 import fishenv.envs
 
 
 @pytest.mark.parametrize(
-    ("module", "at_least"), [(fishenv, 4), (fishenv.envs, 6)], ids=["fishenv", "fishenv.envs"]
+    ("module", "at_least"),
+    [(fishenv, 4), (fishenv.envs, 6), (fishenv.agents, 7)],
+    ids=["fishenv", "fishenv.envs", "fishenv.agents"],
 )
 def test_doctests(module, at_least):
     result = doctest.testmod(module, verbose=False, report=True, raise_on_error=False)

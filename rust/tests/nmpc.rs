@@ -1,53 +1,24 @@
-//! NMPC in closed loop on the paper's presets: the accuracy and clearance the issue asks for.
+//! NMPC in closed loop on the paper's presets (accuracy, clearance, recovery), and under
+//! injected faults (only finite actions in the box, fallbacks reported).
 
-use fishenv_core::agents::nmpc::{Nmpc, NmpcConfig};
-use fishenv_core::env::FishEnv;
+use fishenv_core::agents::nmpc::{Nmpc, NmpcConfig, SolveStatus};
+use fishenv_core::agents::Agent;
+use fishenv_core::env::{EndReason, FishEnv, OBS_DIM};
+use fishenv_core::obstacles::Obstacle;
 use fishenv_core::rollout::{run_episode, Episode};
 use fishenv_core::scenario::ScenarioConfig;
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 
-pub fn run(config: ScenarioConfig, nmpc: NmpcConfig) -> Episode {
+fn run(config: ScenarioConfig, nmpc: NmpcConfig) -> Episode {
     let mut env = FishEnv::new(config).unwrap();
     let mut agent = Nmpc::new(nmpc).unwrap();
     run_episode(&mut env, &mut agent, Some(0), None).unwrap()
 }
 
-pub fn summary(name: &str, e: &Episode, n_obs: usize) {
-    let max_ct = e.infos.iter().map(|i| i.cross_track_error.abs()).fold(0.0, f64::max);
-    let max_tr = e.infos.iter().map(|i| i.tracking_error).fold(0.0, f64::max);
-    let mut times: Vec<f64> = e.act_times.clone();
-    times.sort_by(f64::total_cmp);
-    let q = |p: f64| times[((times.len() - 1) as f64 * p) as usize] * 1e6;
-    let mut mins = vec![f64::INFINITY; n_obs];
-    for (i, row) in e.obstacle_distances.chunks(n_obs.max(1)).enumerate() {
-        let _ = i;
-        for (m, d) in mins.iter_mut().zip(row) {
-            *m = m.min(*d);
-        }
-    }
-    let fallbacks = e.fallbacks.iter().filter(|f| **f).count();
-    println!(
-        "{name}: steps {} end {:?} max_ct {max_ct:.4} max_tr {max_tr:.4} min_obs {mins:?} fallbacks {fallbacks} t50 {:.0}us t95 {:.0}us t99 {:.0}us",
-        e.infos.len(), e.end_reason, q(0.5), q(0.95), q(0.99)
-    );
-}
-
-#[test]
-#[ignore]
-fn print_nmpc_on_presets() {
-    for (name, c) in [
-        ("SCurve", ScenarioConfig::s_curve()),
-        ("Cloverleaf", ScenarioConfig::cloverleaf()),
-        ("CircleObstacles", ScenarioConfig::circle_obstacles()),
-    ] {
-        let n = c.obstacles.len();
-        let e = run(c, NmpcConfig::default());
-        summary(name, &e, n);
-    }
-}
-
 /// Seconds after the fish passes each obstacle's arc length until |cross-track| ≤ `within`
 /// and stays there for the following second (or the episode ends).
-pub fn recovery_times(e: &Episode, config: &ScenarioConfig, within: f64) -> Vec<f64> {
+fn recovery_times(e: &Episode, config: &ScenarioConfig, within: f64) -> Vec<f64> {
     let mut env = FishEnv::new(config.clone()).unwrap();
     env.reset(Some(0)).unwrap();
     let path = env.scenario().unwrap().path.clone();
@@ -71,10 +42,162 @@ pub fn recovery_times(e: &Episode, config: &ScenarioConfig, within: f64) -> Vec<
         .collect()
 }
 
+fn max_cross_track(e: &Episode) -> f64 {
+    e.infos.iter().map(|i| i.cross_track_error.abs()).fold(0.0, f64::max)
+}
+
+fn min_distances(e: &Episode, n: usize) -> Vec<f64> {
+    let mut mins = vec![f64::INFINITY; n];
+    for row in e.obstacle_distances.chunks(n) {
+        for (m, d) in mins.iter_mut().zip(row) {
+            *m = m.min(*d);
+        }
+    }
+    mins
+}
+
 #[test]
-#[ignore]
-fn print_recovery() {
-    let c = ScenarioConfig::circle_obstacles();
-    let e = run(c.clone(), NmpcConfig::default());
-    println!("recovery {:?}", recovery_times(&e, &c, 0.05));
+fn s_curve_max_tracking_error_within_5_cm() {
+    let e = run(ScenarioConfig::s_curve(), NmpcConfig::default());
+    assert_eq!(e.end_reason, Some(EndReason::Goal));
+    let worst = max_cross_track(&e);
+    assert!(worst <= 0.05, "max cross-track {worst} m (the paper: < 0.1 m)");
+    assert!(e.fallbacks.iter().all(|f| !f));
+}
+
+#[test]
+fn cloverleaf_max_tracking_error_within_8_cm() {
+    let e = run(ScenarioConfig::cloverleaf(), NmpcConfig::default());
+    assert_eq!(e.end_reason, Some(EndReason::Goal));
+    let worst = max_cross_track(&e);
+    assert!(worst <= 0.08, "max cross-track {worst} m (the paper: 0.1088 m)");
+}
+
+#[test]
+fn circle_with_obstacles_keeps_clearance_and_returns_to_the_path() {
+    let config = ScenarioConfig::circle_obstacles();
+    let e = run(config.clone(), NmpcConfig::default());
+    assert_eq!(e.end_reason, Some(EndReason::Goal), "no collision, lap completed");
+    for (i, d) in min_distances(&e, 3).into_iter().enumerate() {
+        assert!((0.3..=0.4).contains(&d), "obstacle {i}: min centre distance {d} m");
+    }
+    let worst = max_cross_track(&e);
+    assert!(worst <= 0.6, "max deviation {worst} m (the paper: 0.9035 m)");
+    for (i, t) in recovery_times(&e, &config, 0.05).into_iter().enumerate() {
+        assert!(t <= 3.0, "obstacle {i}: back within 5 cm after {t} s");
+    }
+    assert!(e.infos.iter().all(|i| !i.safety_violation));
+}
+
+/// Steps `env` under `agent` for `steps` steps (or to the episode's end), checking every action.
+fn act_checked(env: &mut FishEnv, agent: &mut Nmpc, steps: usize) -> Vec<SolveStatus> {
+    let mut obs = [0.0f32; OBS_DIM];
+    let mut statuses = Vec::new();
+    for _ in 0..steps {
+        let action = agent.act(env).unwrap();
+        assert!(action.iter().all(|a| a.is_finite() && (-1.0..=1.0).contains(a)), "{action:?}");
+        let report = agent.last_solve();
+        assert!(report.solve_time.is_finite());
+        statuses.push(report.status);
+        if env.step(action, &mut obs).unwrap().end_reason.is_some() {
+            break;
+        }
+    }
+    statuses
+}
+
+#[test]
+fn a_thousand_injected_faults_give_only_finite_actions_in_the_box() {
+    let mut rng = ChaCha8Rng::seed_from_u64(42);
+    let mut fallbacks = 0;
+    for case in 0..1000 {
+        let mut scenario = if case % 2 == 0 {
+            ScenarioConfig::circle_obstacles()
+        } else {
+            ScenarioConfig::s_curve()
+        };
+        let mut nmpc = NmpcConfig::default();
+        let kind = case % 4;
+        match kind {
+            // QP iteration limit 1: no QP can finish.
+            0 => nmpc.qp_max_iterations = 1,
+            // Absurd weights.
+            1 => {
+                let mut absurd = || [0.0, 1e-9, 1e9][rng.random_range(0..3)];
+                nmpc.position_weight = absurd();
+                nmpc.velocity_weight = absurd();
+                nmpc.control_weight = absurd().max(1e-9);
+                nmpc.obstacle_weight = absurd();
+                nmpc.slack_weight = absurd();
+                nmpc.slack_weight_quadratic = absurd().max(1e-9);
+                nmpc.step_damping = absurd().min(1e6);
+            }
+            // Unreachable references: far away, fast, with a tiny acceleration limit.
+            2 => {
+                scenario.max_acceleration = rng.random_range(1e-3..0.05);
+                scenario.speed = rng.random_range(5.0..20.0);
+                scenario.lose_track_distance = 1e4;
+                scenario.start = Some([
+                    rng.random_range(-100.0..100.0),
+                    rng.random_range(-100.0..100.0),
+                    rng.random_range(-10.0..10.0),
+                    rng.random_range(-1e3..1e3),
+                    rng.random_range(-1e3..1e3),
+                ]);
+            }
+            // Infeasible clearance: start inside an obstacle's safety circle.
+            _ => {
+                let start = scenario.start.unwrap();
+                scenario.obstacles.push(Obstacle {
+                    centre: [
+                        start[3] + rng.random_range(-0.2..0.2),
+                        start[4] + rng.random_range(-0.2..0.2),
+                    ],
+                    radius: 0.05,
+                });
+                scenario.safety_distance = 0.5;
+            }
+        }
+        let mut env = FishEnv::new(scenario).unwrap();
+        env.reset(Some(case as u64)).unwrap();
+        let mut agent = Nmpc::new(nmpc).unwrap();
+        agent.reset(&env).unwrap();
+        let statuses = act_checked(&mut env, &mut agent, 5);
+        if kind == 0 {
+            assert_eq!(statuses[0], SolveStatus::SafeAction, "no plan yet: braking");
+            assert!(statuses[1..].iter().all(|s| *s == SolveStatus::ShiftedPlan), "{statuses:?}");
+        }
+        fallbacks += statuses.iter().filter(|s| **s != SolveStatus::Solved).count();
+    }
+    assert!(fallbacks >= 250 * 5, "fallbacks reported: {fallbacks}");
+}
+
+#[test]
+fn act_rejects_an_unreset_env_and_agent() {
+    let mut agent = Nmpc::new(NmpcConfig::default()).unwrap();
+    let env = FishEnv::new(ScenarioConfig::s_curve()).unwrap();
+    assert!(agent.reset(&env).is_err(), "env not reset");
+    let mut env = env;
+    env.reset(Some(0)).unwrap();
+    let err = agent.act(&env).unwrap_err().to_string();
+    assert!(err.contains("reset"), "{err}");
+    let bad =
+        NmpcConfig { prediction_horizon: Some(2), control_horizon: Some(3), ..Default::default() };
+    assert!(Nmpc::new(bad).unwrap_err().to_string().contains("control_horizon"));
+}
+
+#[test]
+fn identical_situations_give_identical_actions() {
+    let mut env = FishEnv::new(ScenarioConfig::circle_obstacles()).unwrap();
+    env.reset(Some(0)).unwrap();
+    let mut a = Nmpc::new(NmpcConfig::default()).unwrap();
+    let mut b = Nmpc::new(NmpcConfig::default()).unwrap();
+    a.reset(&env).unwrap();
+    b.reset(&env).unwrap();
+    let mut obs = [0.0f32; OBS_DIM];
+    for _ in 0..200 {
+        let (x, y) = (a.act(&env).unwrap(), b.act(&env).unwrap());
+        assert_eq!(x, y);
+        env.step(x, &mut obs).unwrap();
+    }
 }

@@ -160,6 +160,19 @@ impl FishEnv {
         }
     }
 
+    /// The time-indexed reference at time `t`: position (m) and velocity (m/s) — the path's
+    /// tangent times the reference speed, zero once an open path's reference has stopped at
+    /// its end. `None` before the first reset.
+    pub fn reference_state(&self, t: f64) -> Option<([f64; 2], [f64; 2])> {
+        let sc = self.scenario.as_ref()?;
+        let s = self.reference_arc_length(t);
+        let p = sc.path.at(s);
+        let ended = !sc.path.is_closed() && s >= sc.path.length();
+        let speed = if ended { 0.0 } else { sc.timing.speed_at(t) };
+        let (sin, cos) = p.heading.sin_cos();
+        Some((p.position, [speed * cos, speed * sin]))
+    }
+
     /// Starts an episode. `Some(seed)` reseeds the env's generator; `None` continues its stream.
     pub fn reset(&mut self, seed: Option<u64>) -> Result<Observation> {
         if let Some(seed) = seed {

@@ -28,7 +28,8 @@ const NMPC_KEYS: &[(&str, &str)] = &[
     ("slack_weight", "1/m, linear slack penalty"),
     ("slack_weight_quadratic", "1/m², quadratic slack penalty"),
     ("step_damping", "Levenberg–Marquardt damping"),
-    ("sqp_iterations", "int, [1, 50]; 1 = real-time iteration"),
+    ("sqp_iterations", "int, [1, 50], most SQP iterations per step; 1 = real-time iteration"),
+    ("sqp_tolerance", "largest normalised step that ends the SQP iterations, [0, 1]"),
     ("qp_max_iterations", "int, [1, 1000], clarabel's iteration limit"),
     ("qp_tolerance", "clarabel's gap/feasibility tolerance"),
 ];
@@ -62,6 +63,7 @@ fn nmpc_config(config: Option<&Bound<'_, PyDict>>) -> PyResult<NmpcConfig> {
             "slack_weight_quadratic" => c.slack_weight_quadratic = real(k, v)?,
             "step_damping" => c.step_damping = real(k, v)?,
             "sqp_iterations" => c.sqp_iterations = nonneg_usize(k, v)?,
+            "sqp_tolerance" => c.sqp_tolerance = real(k, v)?,
             "qp_max_iterations" => {
                 let n = integer(k, v)?;
                 c.qp_max_iterations = u32::try_from(n).map_err(|_| {

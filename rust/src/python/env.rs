@@ -200,6 +200,13 @@ impl PyFishEnv {
         Ok((p.position[0], p.position[1], s))
     }
 
+    /// The time-indexed reference at time `t`: (x, y) in m and velocity (vx, vy) in m/s.
+    fn reference_state(&self, t: f64) -> PyResult<((f64, f64), (f64, f64))> {
+        self.scenario()?;
+        let (p, v) = self.inner.reference_state(t).expect("reset checked");
+        Ok(((p[0], p[1]), (v[0], v[1])))
+    }
+
     /// The scenario's settings as a plain dict (for JSON records).
     fn config_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let c = self.inner.config();

@@ -35,8 +35,13 @@ pub struct NmpcConfig {
     pub slack_weight_quadratic: f64,
     /// Levenberg–Marquardt damping on the normalised step (dimensionless). Default 1e-6.
     pub step_damping: f64,
-    /// SQP iterations per control step, [1, 50]; 1 is the real-time iteration. Default 1.
+    /// Largest number of SQP iterations per control step, [1, 50]; 1 is the real-time
+    /// iteration. Iterations stop earlier once a step is below `sqp_tolerance` and the
+    /// simulated plan keeps its clearance. Default 3.
     pub sqp_iterations: usize,
+    /// An SQP step whose largest normalised input change (Δa / a_max) is at most this ends
+    /// the iterations, [0, 1]. Default 0.02.
+    pub sqp_tolerance: f64,
     /// Interior-point iteration limit of each clarabel QP, [1, 1000]. Default 50.
     pub qp_max_iterations: u32,
     /// Gap and feasibility tolerance of each QP. Default 1e-7.
@@ -59,7 +64,8 @@ impl Default for NmpcConfig {
             slack_weight: 1e4,
             slack_weight_quadratic: 1e6,
             step_damping: 1e-6,
-            sqp_iterations: 1,
+            sqp_iterations: 3,
+            sqp_tolerance: 0.02,
             qp_max_iterations: 50,
             qp_tolerance: 1e-7,
         }
@@ -99,6 +105,7 @@ impl NmpcConfig {
         check_positive("slack_weight_quadratic", self.slack_weight_quadratic, 1e12, "1/m²")?;
         check_range("step_damping", self.step_damping, 0.0, 1e6, "")?;
         count("sqp_iterations", self.sqp_iterations, 1, 50)?;
+        check_range("sqp_tolerance", self.sqp_tolerance, 0.0, 1.0, "")?;
         count("qp_max_iterations", self.qp_max_iterations as usize, 1, 1000)?;
         check_positive("qp_tolerance", self.qp_tolerance, 1e-1, "")?;
         if self.position_weight + self.velocity_weight + self.control_weight <= 0.0 {

@@ -134,6 +134,10 @@ pub struct Nmpc {
     plan: Vec<Control>,
     /// The plan at the start of `act` (the shifted previous solution), to fall back on.
     backup: Vec<Control>,
+    /// Line-search scratch: a trial plan, its states, and the QP's step (normalised).
+    trial_plan: Vec<Control>,
+    trial_xs: Vec<State>,
+    step_dir: Vec<f64>,
     has_plan: bool,
     /// Predicted states of the accepted plan, ζ_0 … ζ_Np.
     predicted: Vec<State>,
@@ -175,6 +179,9 @@ impl Nmpc {
             dims: None,
             plan: Vec::new(),
             backup: Vec::new(),
+            trial_plan: Vec::new(),
+            trial_xs: Vec::new(),
+            step_dir: Vec::new(),
             has_plan: false,
             predicted: Vec::new(),
             xs: Vec::new(),
@@ -265,18 +272,70 @@ impl Nmpc {
                 row[block + 1] += a_max * jb[(i, 1)];
             }
         }
-        // References along the horizon.
-        let path = &scenario.path;
+    }
+
+    /// The reference position and velocity at each stage of the horizon.
+    fn fill_references(&mut self, env: &FishEnv) {
+        let d = self.dims.expect("reset");
         let t0 = env.time();
         for k in 1..=d.np {
             let t = t0 + k as f64 * d.dt;
-            let s = env.reference_arc_length(t);
-            let p = path.at(s);
-            let ended = !path.is_closed() && s >= path.length();
-            let speed = if ended { 0.0 } else { scenario.timing.speed_at(t) };
-            let (sin, cos) = p.heading.sin_cos();
-            self.refs[k - 1] = (p.position, [speed * cos, speed * sin]);
+            self.refs[k - 1] = env.reference_state(t).expect("checked");
         }
+    }
+
+    /// The nonlinear objective of `plan` (the QP's cost, with each constrained obstacle's
+    /// clearance violation priced by the slack penalty) and the largest violation (m), from a
+    /// simulation of the model into `xs`.
+    fn merit(
+        &self,
+        env: &FishEnv,
+        state: &State,
+        plan: &[Control],
+        xs: &mut [State],
+    ) -> (f64, f64) {
+        let d = self.dims.expect("reset");
+        let scenario = env.scenario().expect("checked");
+        let c = &self.config;
+        let required_base = scenario.config.safety_distance + c.clearance_margin;
+        let mut violations = [0.0f64; 32];
+        let mut cost = 0.0;
+        xs[0] = *state;
+        for k in 1..=d.np {
+            let a = plan[(k - 1).min(d.nc - 1)];
+            let x = crate::model::step(
+                &scenario.model,
+                scenario.config.integrator,
+                &xs[k - 1],
+                &a,
+                d.dt,
+            );
+            xs[k] = x;
+            let (p_ref, v_ref) = self.refs[k - 1];
+            let (s, co) = x[PSI].sin_cos();
+            let (vx, vy) = (x[U] * co - x[V] * s, x[U] * s + x[V] * co);
+            cost += c.position_weight * ((x[X] - p_ref[0]).powi(2) + (x[Y] - p_ref[1]).powi(2));
+            cost += c.velocity_weight * ((vx - v_ref[0]).powi(2) + (vy - v_ref[1]).powi(2));
+            cost += c.control_weight * (a[0] * a[0] + a[1] * a[1]);
+            let speed_sq = x[U] * x[U] + x[V] * x[V];
+            for o in &scenario.obstacles {
+                let dist_sq = (x[X] - o.centre[0]).powi(2) + (x[Y] - o.centre[1]).powi(2);
+                cost += c.obstacle_weight * speed_sq / (dist_sq + c.obstacle_zeta);
+            }
+            for (m, &o) in self.nearest.iter().enumerate() {
+                let ob = &scenario.obstacles[o];
+                let required =
+                    required_base.max(ob.radius + scenario.config.body_radius + c.clearance_margin);
+                let gap = required - ob.centre_distance([x[X], x[Y]]);
+                violations[m] = violations[m].max(gap);
+            }
+        }
+        let mut worst = 0.0f64;
+        for &v in &violations[..d.m] {
+            cost += c.slack_weight * v + c.slack_weight_quadratic * v * v;
+            worst = worst.max(v);
+        }
+        (if cost.is_finite() { cost } else { f64::INFINITY }, worst)
     }
 
     /// Adds 2·w·JᵀJ to the Hessian and 2·w·r·J to the gradient for one residual row J.
@@ -636,6 +695,9 @@ impl Agent for Nmpc {
         self.nearest = vec![0; m];
         self.plan = vec![Control::zeros(); nc];
         self.backup = vec![Control::zeros(); nc];
+        self.trial_plan = vec![Control::zeros(); nc];
+        self.trial_xs = vec![State::zeros(); np + 1];
+        self.step_dir = vec![0.0; nu];
         self.has_plan = false;
         self.last = SolveReport::default();
         Ok(())
@@ -660,6 +722,9 @@ impl Agent for Nmpc {
         let mut accepted = 0;
         // Keep the shifted plan to fall back on.
         self.backup.copy_from_slice(&self.plan);
+        self.fill_references(env);
+        let mut xs = std::mem::take(&mut self.trial_xs);
+        let (mut merit, _) = self.merit(env, &state, &self.plan, &mut xs);
         for _ in 0..self.config.sqp_iterations {
             self.linearise(env, &state);
             self.assemble(env);
@@ -669,20 +734,41 @@ impl Agent for Nmpc {
             report.qp_status = status;
             let ok = matches!(status, SolverStatus::Solved | SolverStatus::AlmostSolved);
             let solution = self.solver.as_ref().map(|s| &s.solution.x[..d.nu]);
-            match solution {
-                Some(z) if ok && z.iter().all(|v| v.is_finite()) => {
-                    for j in 0..d.nc {
-                        for comp in 0..2 {
-                            let a = self.plan[j][comp] + a_max * z[2 * j + comp];
-                            self.plan[j][comp] = a.clamp(-a_max, a_max);
-                        }
+            let Some(z) = solution.filter(|z| ok && z.iter().all(|v| v.is_finite())) else {
+                break;
+            };
+            self.step_dir.copy_from_slice(z);
+            accepted += 1;
+            report.max_slack = self.max_slack();
+            // Backtracking on the nonlinear merit: the linearisation of the yaw law is poor
+            // where a body speed crosses zero, so a full step can break the clearance.
+            let mut alpha = 1.0;
+            let mut improved = None;
+            for _ in 0..5 {
+                for j in 0..d.nc {
+                    for comp in 0..2 {
+                        let a = self.plan[j][comp] + alpha * a_max * self.step_dir[2 * j + comp];
+                        self.trial_plan[j][comp] = a.clamp(-a_max, a_max);
                     }
-                    accepted += 1;
-                    report.max_slack = self.max_slack();
                 }
-                _ => break,
+                let (m, violation) = self.merit(env, &state, &self.trial_plan, &mut xs);
+                if m <= merit {
+                    improved = Some((m, violation));
+                    break;
+                }
+                alpha *= 0.5;
+            }
+            let Some((m, violation)) = improved else {
+                break; // No decrease along the QP's direction: the plan is as good as it gets.
+            };
+            merit = m;
+            self.plan.copy_from_slice(&self.trial_plan);
+            let step = alpha * self.step_dir.iter().fold(0.0f64, |a, b| a.max(b.abs()));
+            if step <= self.config.sqp_tolerance && violation <= 1e-3 {
+                break;
             }
         }
+        self.trial_xs = xs;
         let action = if accepted == report.sqp_iterations {
             self.plan[0]
         } else if accepted > 0 {

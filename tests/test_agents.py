@@ -1,0 +1,157 @@
+"""The reference agents' Python API: NMPC on the paper's presets, errors, determinism, and the
+equality of a Rust episode with the same episode stepped through gymnasium.make."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from fishenv.agents import NMPC, nmpc_keys
+
+PAPER_IDS = ["fishenv/SCurve-v0", "fishenv/Cloverleaf-v0", "fishenv/CircleObstacles-v0"]
+
+
+def python_episode(env_id: str, agent: NMPC, seed: int) -> dict[str, np.ndarray]:
+    env = gym.make(env_id)
+    env.reset(seed=seed)
+    agent.reset(env)
+    states, rewards = [env.unwrapped.state], []
+    while True:
+        action = agent.act(env)
+        assert action.dtype == np.float32 and action.shape == (2,)
+        assert env.action_space.contains(action)
+        _, reward, terminated, truncated, info = env.step(action)
+        states.append(env.unwrapped.state)
+        rewards.append(reward)
+        if terminated or truncated:
+            return {
+                "states": np.array(states),
+                "rewards": np.array(rewards),
+                "end": info["end_reason"],
+            }
+
+
+@pytest.mark.parametrize("env_id", PAPER_IDS)
+def test_rust_episode_equals_the_gymnasium_loop_bit_for_bit(env_id):
+    rust = NMPC().run_episode(gym.make(env_id), seed=0)
+    python = python_episode(env_id, NMPC(), seed=0)
+    np.testing.assert_array_equal(rust["states"], python["states"])
+    np.testing.assert_array_equal(rust["rewards"], python["rewards"])
+    assert rust["end_reason"] == python["end"] == "goal"
+
+
+@pytest.mark.parametrize(
+    ("env_id", "max_cross_track"),
+    [
+        ("fishenv/SCurve-v0", 0.05),
+        ("fishenv/Cloverleaf-v0", 0.08),
+        ("fishenv/CircleObstacles-v0", 0.6),
+    ],
+)
+def test_paper_presets_reach_the_issue_accuracy(env_id, max_cross_track):
+    episode = NMPC().run_episode(gym.make(env_id), seed=0)
+    assert episode["end_reason"] == "goal"
+    assert np.abs(episode["cross_track_error"]).max() <= max_cross_track
+    assert not episode["fallbacks"].any()
+    distances = episode["obstacle_distances"]
+    if distances.shape[1]:
+        closest = distances.min(axis=0)
+        assert np.all((closest >= 0.3) & (closest <= 0.4)), closest
+        assert not episode["safety_violation"].any()
+
+
+def test_paper_horizons_are_adopted_per_scenario():
+    for env_id, expected in [
+        ("fishenv/SCurve-v0", (5, 3, 0.02)),
+        ("fishenv/CircleObstacles-v0", (10, 3, 0.05)),
+    ]:
+        env = gym.make(env_id)
+        env.reset(seed=0)
+        agent = NMPC()
+        assert agent.horizons is None
+        agent.reset(env)
+        assert agent.horizons == pytest.approx(expected)
+    agent = NMPC(prediction_horizon=8, control_horizon=2, dt=0.04)
+    env = gym.make("fishenv/SCurve-v0")
+    env.reset(seed=0)
+    agent.reset(env)
+    assert agent.horizons == pytest.approx((8, 2, 0.04))
+
+
+def test_last_solve_and_prediction_after_act():
+    env = gym.make("fishenv/CircleObstacles-v0")
+    env.reset(seed=0)
+    agent = NMPC()
+    agent.reset(env)
+    assert agent.last_solve["status"] == "not_run"
+    assert agent.predicted_trajectory.shape == (0, 5)
+    agent.act(env)
+    report = agent.last_solve
+    assert report["status"] == "solved" and report["fallback"] is False
+    assert 1 <= report["sqp_iterations"] <= 3 and report["qp_iterations"] >= 1
+    assert 0 < report["solve_time"] < 1.0
+    assert report["max_slack"] >= 0
+    prediction = agent.predicted_trajectory
+    assert prediction.shape == (11, 5)
+    np.testing.assert_array_equal(prediction[0], env.unwrapped.state)
+
+
+def test_qp_iteration_limit_falls_back_and_says_so():
+    env = gym.make("fishenv/SCurve-v0")
+    env.reset(seed=0)
+    agent = NMPC(qp_max_iterations=1)
+    agent.reset(env)
+    statuses = []
+    for _ in range(20):
+        action = agent.act(env)
+        assert np.all(np.isfinite(action)) and np.all(np.abs(action) <= 1)
+        statuses.append(agent.last_solve["status"])
+        assert agent.last_solve["fallback"] is True
+        env.step(action)
+    assert statuses[0] == "fallback_safe_action"
+    assert set(statuses[1:]) == {"fallback_shifted_plan"}
+
+
+def test_bad_use_raises_clear_errors():
+    with pytest.raises(ValueError, match="unknown NMPC keyword `horizon`"):
+        NMPC(horizon=3)
+    with pytest.raises(ValueError, match="`control_horizon`"):
+        NMPC(prediction_horizon=2, control_horizon=5)
+    with pytest.raises(ValueError, match="`position_weight`"):
+        NMPC(position_weight=float("nan"))
+    with pytest.raises(TypeError, match="`sqp_iterations`"):
+        NMPC(sqp_iterations=1.5)
+    with pytest.raises(TypeError, match="fishenv environment"):
+        NMPC().reset(gym.make("CartPole-v1"))
+    env = gym.make("fishenv/SCurve-v0")
+    with pytest.raises(gym.error.ResetNeeded):
+        NMPC().reset(env)
+    env.reset(seed=0)
+    with pytest.raises(gym.error.ResetNeeded, match="agent.reset"):
+        NMPC().act(env)
+    assert "prediction_horizon" in nmpc_keys()
+
+
+def test_identical_situations_give_identical_actions():
+    envs = [gym.make("fishenv/RandomTrack-v0") for _ in range(2)]
+    agents = [NMPC(), NMPC()]
+    for env, agent in zip(envs, agents, strict=True):
+        env.reset(seed=3)
+        agent.reset(env)
+    for _ in range(100):
+        a, b = (agent.act(env) for env, agent in zip(envs, agents, strict=True))
+        np.testing.assert_array_equal(a, b)
+        for env in envs:
+            env.step(a)
+
+
+def test_random_tracks_with_obstacles_keep_clear():
+    collisions, violations = 0, 0
+    for seed in range(8):
+        env = gym.make("fishenv/RandomTrack-v0", obstacle_count=(2, 3))
+        episode = NMPC().run_episode(env, seed=seed)
+        collisions += episode["end_reason"] == "collision"
+        violations += int(episode["safety_violation"].any())
+        assert episode["end_reason"] in ("goal", "time_limit")
+    assert collisions == 0 and violations == 0

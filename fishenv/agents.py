@@ -32,10 +32,51 @@ def _env_core(env: Any) -> Any:
 
 def nmpc_keys() -> dict[str, str]:
     """Every NMPC keyword with its unit and range."""
-    return dict(_core.nmpc_keys())
+    return dict(_core.agent_keys("nmpc"))
 
 
-class NMPC:
+def pure_pursuit_keys() -> dict[str, str]:
+    """Every Pure Pursuit keyword with its unit."""
+    return dict(_core.agent_keys("pure_pursuit"))
+
+
+def dwa_keys() -> dict[str, str]:
+    """Every DWA keyword with its unit."""
+    return dict(_core.agent_keys("dwa"))
+
+
+class _RustAgent:
+    """The shared shell over a Rust agent (`fishenv._core.AgentCore`)."""
+
+    _kind = ""
+
+    def __init__(self, **config: Any):
+        self._core = _core.AgentCore(self._kind, config)
+
+    def reset(self, env: Any) -> None:
+        """Prepare for an episode on `env` (call after `env.reset()`)."""
+        self._core.reset(_env_core(env))
+
+    def act(self, env: Any) -> np.ndarray:
+        """The normalised action (float32, shape (2,)) for the env's current situation."""
+        return self._core.act(_env_core(env))
+
+    def run_episode(
+        self, env: Any, seed: int | None = None, max_steps: int | None = None
+    ) -> dict[str, Any]:
+        """Reset `env` and the agent, run one closed-loop episode in Rust, return its record."""
+        return self._core.run_episode(_env_core(env), seed, max_steps)
+
+    @property
+    def last_solve(self) -> dict[str, Any]:
+        """What the last `act` did: `status`, `solve_time` (s), `fallback`, and details."""
+        return self._core.last_solve
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}()"
+
+
+class NMPC(_RustAgent):
     """Nonlinear MPC of the paper (Eq. 19–22), solved by SQP with clarabel for each QP.
 
     Minimises Σ_k Q‖p_k − p_ref‖² + W‖ṗ_k − ṗ_ref‖² + R‖a_k‖² + J_obs,k (Eq. 19–20) over Nc
@@ -64,24 +105,7 @@ class NMPC:
     'solved'
     """
 
-    def __init__(self, **config: Any):
-        self._core = _core.NmpcCore(config)
-
-    def reset(self, env: Any) -> None:
-        self._core.reset(_env_core(env))
-
-    def act(self, env: Any) -> np.ndarray:
-        return self._core.act(_env_core(env))
-
-    def run_episode(
-        self, env: Any, seed: int | None = None, max_steps: int | None = None
-    ) -> dict[str, Any]:
-        return self._core.run_episode(_env_core(env), seed, max_steps)
-
-    @property
-    def last_solve(self) -> dict[str, Any]:
-        """Status, iterations, solve time (s), largest slack (m) and fallback of the last act."""
-        return self._core.last_solve
+    _kind = "nmpc"
 
     @property
     def predicted_trajectory(self) -> np.ndarray:
@@ -92,3 +116,48 @@ class NMPC:
     def horizons(self) -> tuple[int, int, float] | None:
         """(Np, Nc, T in s) in use, after `reset`."""
         return self._core.horizons
+
+
+class PurePursuit(_RustAgent):
+    """Pure Pursuit, the paper's tracking baseline; it knows nothing of obstacles.
+
+    Lookahead L = k·V + L0 (paper: k = 0.1 s, L0 = 1 m) along the path from the fish's
+    projection; pursuit-arc curvature κ = 2 sin α / L_d; desired world acceleration V²κ
+    normal to the motion plus k_v (V_cmd − V) along it, V_cmd the reference speed plus k_s
+    times the lag behind the time-indexed reference; the two body accelerations that give it
+    are solved from the model. `pure_pursuit_keys()` lists the keywords.
+
+    >>> import gymnasium as gym
+    >>> import fishenv
+    >>> from fishenv.agents import PurePursuit
+    >>> episode = PurePursuit().run_episode(gym.make("fishenv/SCurve-v0"), seed=0)
+    >>> episode["end_reason"]
+    'goal'
+    """
+
+    _kind = "pure_pursuit"
+
+
+class DWA(_RustAgent):
+    """Dynamic Window Approach: sampled accelerations, simulated with the env's model.
+
+    n × n accelerations (default 21 × 21) over the box |a| ≤ a_max, each held for the
+    horizon (1 s) and simulated every `rollout_dt` (0.05 s); samples that come within the
+    required clearance of an obstacle are discarded, the rest scored on distance to the
+    time-indexed reference at t + T, heading, clearance and speed. When the fish stalls in
+    front of an obstacle, the goal moves sideways for a while (the escape). `dwa_keys()`
+    lists the keywords and the Rust docs give the cost.
+
+    >>> import gymnasium as gym
+    >>> import fishenv
+    >>> from fishenv.agents import DWA
+    >>> episode = DWA().run_episode(gym.make("fishenv/CircleObstacles-v0"), seed=0)
+    >>> episode["end_reason"]
+    'goal'
+    """
+
+    _kind = "dwa"
+
+
+#: Agent names accepted by the evaluation harness.
+AGENTS: dict[str, type[_RustAgent]] = {"nmpc": NMPC, "pp": PurePursuit, "dwa": DWA}

@@ -2,7 +2,9 @@
 //! obstacles, model, limits) and returns an action in the env's normalised action space, so
 //! the harness treats it exactly like a learned policy.
 
+pub mod dwa;
 pub mod nmpc;
+pub mod pure_pursuit;
 
 use crate::env::FishEnv;
 use crate::error::{Error, Result};

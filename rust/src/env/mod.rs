@@ -134,6 +134,17 @@ impl FishEnv {
         self.steps
     }
 
+    /// Arc length of the fish's projection on the path (m, in [0, length]), kept on the
+    /// branch being followed where the path crosses itself.
+    pub fn path_arc_length(&self) -> f64 {
+        self.s_projected
+    }
+
+    /// Arc length travelled along the path since reset (m), unwrapped on closed paths.
+    pub fn progress(&self) -> f64 {
+        self.s_travelled
+    }
+
     /// Distance from the fish to each obstacle centre (m), as of the last reset/step; one
     /// entry per obstacle slot ([`ScenarioConfig::obstacle_slots`]), +inf for unused slots.
     pub fn obstacle_distances(&self) -> &[f64] {

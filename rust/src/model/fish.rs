@@ -47,10 +47,16 @@ impl FishModel {
         (b / d, (e2 - b * b) / (d * d))
     }
 
+    /// The regularised 1/b alone (the hot path of every rollout).
+    #[inline]
+    fn inverse_value(&self, b: f64) -> f64 {
+        b / (b * b + self.yaw_regularisation * self.yaw_regularisation)
+    }
+
     /// The yaw rate ψ̇ (rad/s) at body speeds (u, v) under accelerations (a_x, a_y).
     #[inline]
     pub fn yaw_rate(&self, u: f64, v: f64, a_x: f64, a_y: f64) -> f64 {
-        a_y * self.inverse(u).0 - a_x * self.inverse(v).0
+        a_y * self.inverse_value(u) - a_x * self.inverse_value(v)
     }
 }
 

@@ -9,7 +9,9 @@ use pyo3::types::PyDict;
 use super::config::{integer, nonneg_usize, real};
 use super::env::PyFishEnv;
 use super::errors::{guard, to_py};
+use crate::agents::dwa::{Dwa, DwaConfig};
 use crate::agents::nmpc::{Nmpc, NmpcConfig};
+use crate::agents::pure_pursuit::{PurePursuit, PurePursuitConfig};
 use crate::agents::Agent;
 use crate::rollout::{run_episode, Episode};
 
@@ -73,22 +75,10 @@ fn nmpc_config(config: Option<&Bound<'_, PyDict>>) -> PyResult<NmpcConfig> {
                 })?
             }
             "qp_tolerance" => c.qp_tolerance = real(k, v)?,
-            _ => {
-                let known: Vec<&str> = NMPC_KEYS.iter().map(|(n, _)| *n).collect();
-                return Err(PyValueError::new_err(format!(
-                    "unknown NMPC keyword `{k}`; accepted: {}",
-                    known.join(", ")
-                )));
-            }
+            _ => return Err(unknown("NMPC", k, NMPC_KEYS)),
         }
     }
     Ok(c)
-}
-
-/// The accepted NMPC keywords and their descriptions.
-#[pyfunction]
-pub(crate) fn nmpc_keys() -> Vec<(&'static str, &'static str)> {
-    NMPC_KEYS.to_vec()
 }
 
 /// An episode as a dict of numpy arrays.
@@ -133,26 +123,164 @@ pub(crate) fn run_in_rust<'py>(
     episode_dict(py, &episode, env.inner.config().obstacle_slots())
 }
 
-/// The NMPC agent (Rust); `fishenv.agents.NMPC` wraps it.
-#[pyclass(name = "NmpcCore", module = "fishenv._core")]
-pub struct PyNmpc {
-    inner: Nmpc,
+/// Keywords of `PurePursuit(**config)` with units.
+const PP_KEYS: &[(&str, &str)] = &[
+    ("lookahead_gain", "k in L = k·V + L0, s (paper: 0.1)"),
+    ("lookahead_distance", "L0, m (paper: 1)"),
+    ("speed_gain", "tangential acceleration per speed error, 1/s"),
+    ("lag_gain", "speed added per metre of lag behind the reference, 1/s"),
+];
+
+/// Keywords of `DWA(**config)` with units.
+const DWA_KEYS: &[(&str, &str)] = &[
+    ("samples_per_axis", "int n (n × n samples), [2, 101]"),
+    ("horizon", "s, prediction horizon"),
+    ("rollout_dt", "s, rollout step"),
+    ("goal_weight", "per m from the reference at t + T"),
+    ("heading_weight", "on (1 − cos θ)/2 of the direction error θ"),
+    ("clearance_weight", "on the unused fraction of the clearance cap"),
+    ("clearance_cap", "m, clearance beyond which obstacles no longer matter"),
+    ("speed_weight", "per m/s of speed error"),
+    ("clearance_margin", "m, added to the required clearance"),
+    ("stuck_progress", "m, progress below which the fish is stuck"),
+    ("stuck_time", "s, window of the stuck test"),
+    ("escape_time", "s, duration of an escape"),
+    ("escape_offset", "m, lateral offset of the escape goal"),
+];
+
+fn unknown(kind: &str, key: &str, keys: &[(&str, &str)]) -> PyErr {
+    let known: Vec<&str> = keys.iter().map(|(n, _)| *n).collect();
+    PyValueError::new_err(format!("unknown {kind} keyword `{key}`; accepted: {}", known.join(", ")))
+}
+
+fn keyword_items<'py>(
+    config: Option<&Bound<'py, PyDict>>,
+) -> PyResult<Vec<(String, Bound<'py, PyAny>)>> {
+    let mut out = Vec::new();
+    if let Some(config) = config {
+        for (key, value) in config.iter() {
+            let key: String =
+                key.extract().map_err(|_| PyTypeError::new_err("keyword names must be strings"))?;
+            out.push((key, value));
+        }
+    }
+    Ok(out)
+}
+
+fn pp_config(config: Option<&Bound<'_, PyDict>>) -> PyResult<PurePursuitConfig> {
+    let mut c = PurePursuitConfig::default();
+    for (k, v) in keyword_items(config)? {
+        let k = k.as_str();
+        match k {
+            "lookahead_gain" => c.lookahead_gain = real(k, &v)?,
+            "lookahead_distance" => c.lookahead_distance = real(k, &v)?,
+            "speed_gain" => c.speed_gain = real(k, &v)?,
+            "lag_gain" => c.lag_gain = real(k, &v)?,
+            _ => return Err(unknown("PurePursuit", k, PP_KEYS)),
+        }
+    }
+    Ok(c)
+}
+
+fn dwa_config(config: Option<&Bound<'_, PyDict>>) -> PyResult<DwaConfig> {
+    let mut c = DwaConfig::default();
+    for (k, v) in keyword_items(config)? {
+        let k = k.as_str();
+        match k {
+            "samples_per_axis" => c.samples_per_axis = nonneg_usize(k, &v)?,
+            "horizon" => c.horizon = real(k, &v)?,
+            "rollout_dt" => c.rollout_dt = real(k, &v)?,
+            "goal_weight" => c.goal_weight = real(k, &v)?,
+            "heading_weight" => c.heading_weight = real(k, &v)?,
+            "clearance_weight" => c.clearance_weight = real(k, &v)?,
+            "clearance_cap" => c.clearance_cap = real(k, &v)?,
+            "speed_weight" => c.speed_weight = real(k, &v)?,
+            "clearance_margin" => c.clearance_margin = real(k, &v)?,
+            "stuck_progress" => c.stuck_progress = real(k, &v)?,
+            "stuck_time" => c.stuck_time = real(k, &v)?,
+            "escape_time" => c.escape_time = real(k, &v)?,
+            "escape_offset" => c.escape_offset = real(k, &v)?,
+            _ => return Err(unknown("DWA", k, DWA_KEYS)),
+        }
+    }
+    Ok(c)
+}
+
+/// The accepted keywords of an agent kind ("nmpc", "pure_pursuit", "dwa").
+#[pyfunction]
+pub(crate) fn agent_keys(kind: &str) -> PyResult<Vec<(&'static str, &'static str)>> {
+    match kind {
+        "nmpc" => Ok(NMPC_KEYS.to_vec()),
+        "pure_pursuit" => Ok(PP_KEYS.to_vec()),
+        "dwa" => Ok(DWA_KEYS.to_vec()),
+        _ => Err(PyValueError::new_err(format!(
+            "unknown agent kind {kind:?}; expected \"nmpc\", \"pure_pursuit\" or \"dwa\""
+        ))),
+    }
+}
+
+/// One of the Rust agents.
+enum AnyAgent {
+    Nmpc(Box<Nmpc>),
+    PurePursuit(PurePursuit),
+    Dwa(Dwa),
+}
+
+impl AnyAgent {
+    fn agent(&mut self) -> &mut dyn Agent {
+        match self {
+            AnyAgent::Nmpc(a) => a.as_mut(),
+            AnyAgent::PurePursuit(a) => a,
+            AnyAgent::Dwa(a) => a,
+        }
+    }
+}
+
+/// A Rust reference agent; `fishenv.agents.NMPC`, `PurePursuit` and `DWA` wrap it.
+#[pyclass(name = "AgentCore", module = "fishenv._core")]
+pub struct PyAgent {
+    inner: AnyAgent,
+    kind: &'static str,
 }
 
 #[pymethods]
-impl PyNmpc {
+impl PyAgent {
+    /// `AgentCore(kind, config)` with kind "nmpc", "pure_pursuit" or "dwa".
     #[new]
-    #[pyo3(signature = (config = None))]
-    fn new(py: Python<'_>, config: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+    #[pyo3(signature = (kind, config = None))]
+    fn new(py: Python<'_>, kind: &str, config: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
         guard(|| {
-            let config = nmpc_config(config)?;
-            Ok(PyNmpc { inner: Nmpc::new(config).map_err(|e| to_py(py, e))? })
+            let (inner, kind) = match kind {
+                "nmpc" => {
+                    let agent = Nmpc::new(nmpc_config(config)?).map_err(|e| to_py(py, e))?;
+                    (AnyAgent::Nmpc(Box::new(agent)), "nmpc")
+                }
+                "pure_pursuit" => {
+                    let agent = PurePursuit::new(pp_config(config)?).map_err(|e| to_py(py, e))?;
+                    (AnyAgent::PurePursuit(agent), "pure_pursuit")
+                }
+                "dwa" => {
+                    let agent = Dwa::new(dwa_config(config)?).map_err(|e| to_py(py, e))?;
+                    (AnyAgent::Dwa(agent), "dwa")
+                }
+                _ => {
+                    agent_keys(kind)?;
+                    unreachable!("agent_keys rejects unknown kinds")
+                }
+            };
+            Ok(PyAgent { inner, kind })
         })
     }
 
-    /// Sizes the work memory for `env` and adopts its defaults (horizons, dt).
+    /// The agent kind.
+    #[getter]
+    fn kind(&self) -> &'static str {
+        self.kind
+    }
+
+    /// Prepares for an episode on `env` (after `env.reset()`).
     fn reset(&mut self, py: Python<'_>, env: PyRef<'_, PyFishEnv>) -> PyResult<()> {
-        guard(|| self.inner.reset(&env.inner).map_err(|e| to_py(py, e)))
+        guard(|| self.inner.agent().reset(&env.inner).map_err(|e| to_py(py, e)))
     }
 
     /// The normalised action for the env's current situation (float32, shape (2,)).
@@ -162,40 +290,75 @@ impl PyNmpc {
         env: PyRef<'py, PyFishEnv>,
     ) -> PyResult<Bound<'py, PyArray1<f32>>> {
         guard(|| {
-            let agent = &mut self.inner;
+            let agent = self.inner.agent();
             let env_inner = &env.inner;
             let action = py.detach(|| agent.act(env_inner)).map_err(|e| to_py(py, e))?;
             Ok(PyArray1::from_slice(py, &[action[0] as f32, action[1] as f32]))
         })
     }
 
-    /// What the last `act` did.
+    /// What the last `act` did (status, solve time in s, fallback, and per-agent details).
     #[getter]
     fn last_solve<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let r = self.inner.last_solve();
         let d = PyDict::new(py);
-        d.set_item("status", r.status.name())?;
-        d.set_item("qp_status", format!("{:?}", r.qp_status))?;
-        d.set_item("sqp_iterations", r.sqp_iterations)?;
-        d.set_item("qp_iterations", r.qp_iterations)?;
-        d.set_item("solve_time", r.solve_time)?;
-        d.set_item("max_slack", r.max_slack)?;
-        d.set_item("fallback", r.fallback)?;
+        match &self.inner {
+            AnyAgent::Nmpc(a) => {
+                let r = a.last_solve();
+                d.set_item("status", r.status.name())?;
+                d.set_item("qp_status", format!("{:?}", r.qp_status))?;
+                d.set_item("sqp_iterations", r.sqp_iterations)?;
+                d.set_item("qp_iterations", r.qp_iterations)?;
+                d.set_item("solve_time", r.solve_time)?;
+                d.set_item("max_slack", r.max_slack)?;
+                d.set_item("fallback", r.fallback)?;
+            }
+            AnyAgent::PurePursuit(a) => {
+                let (curvature, lookahead) = a.last_arc();
+                d.set_item("status", "ok")?;
+                d.set_item("solve_time", a.last_solve_time())?;
+                d.set_item("fallback", false)?;
+                d.set_item("curvature", curvature)?;
+                d.set_item("lookahead_point", (lookahead[0], lookahead[1]))?;
+            }
+            AnyAgent::Dwa(a) => {
+                let r = a.last_report();
+                let status = if r.fallback {
+                    "fallback_no_admissible"
+                } else if r.escaping {
+                    "escape"
+                } else {
+                    "ok"
+                };
+                d.set_item("status", status)?;
+                d.set_item("solve_time", r.solve_time)?;
+                d.set_item("fallback", r.fallback)?;
+                d.set_item("samples", r.samples)?;
+                d.set_item("admissible", r.admissible)?;
+                d.set_item("escaping", r.escaping)?;
+                d.set_item("cost", r.cost)?;
+            }
+        }
         Ok(d)
     }
 
-    /// Predicted states of the last plan, shape (Np + 1, 5); empty before the first act.
+    /// NMPC: predicted states of the last plan, shape (Np + 1, 5); other agents: (0, 5).
     #[getter]
     fn predicted_trajectory<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let rows = self.inner.predicted();
+        let rows = match &self.inner {
+            AnyAgent::Nmpc(a) => a.predicted(),
+            _ => &[],
+        };
         let flat: Vec<f64> = rows.iter().flat_map(|s| s.iter().copied()).collect();
         PyArray1::from_vec(py, flat).reshape([rows.len(), 5])
     }
 
-    /// (Np, Nc, T) in use, after `reset`.
+    /// NMPC: (Np, Nc, T) in use after `reset`; other agents: None.
     #[getter]
     fn horizons(&self) -> Option<(usize, usize, f64)> {
-        self.inner.horizons()
+        match &self.inner {
+            AnyAgent::Nmpc(a) => a.horizons(),
+            _ => None,
+        }
     }
 
     /// Resets `env` (with `seed`) and the agent, and runs one closed-loop episode in Rust.
@@ -207,6 +370,6 @@ impl PyNmpc {
         seed: Option<u64>,
         max_steps: Option<usize>,
     ) -> PyResult<Bound<'py, PyDict>> {
-        guard(|| run_in_rust(py, &mut env, &mut self.inner, seed, max_steps))
+        guard(|| run_in_rust(py, &mut env, self.inner.agent(), seed, max_steps))
     }
 }

@@ -16,8 +16,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("FishenvError", m.py().get_type::<errors::FishenvError>())?;
     m.add("InternalError", m.py().get_type::<errors::InternalError>())?;
     m.add_class::<env::PyFishEnv>()?;
-    m.add_class::<agents::PyNmpc>()?;
-    m.add_function(wrap_pyfunction!(agents::nmpc_keys, m)?)?;
+    m.add_class::<agents::PyAgent>()?;
+    m.add_function(wrap_pyfunction!(agents::agent_keys, m)?)?;
     m.add_function(wrap_pyfunction!(config::config_keys, m)?)?;
     Ok(())
 }

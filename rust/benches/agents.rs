@@ -1,0 +1,40 @@
+//! Criterion benches of one control step of each reference agent on the paper's presets,
+//! from the states of a closed-loop run (the agent's own actions drive the env).
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use fishenv_core::agents::dwa::{Dwa, DwaConfig};
+use fishenv_core::agents::nmpc::{Nmpc, NmpcConfig};
+use fishenv_core::agents::pure_pursuit::{PurePursuit, PurePursuitConfig};
+use fishenv_core::agents::Agent;
+use fishenv_core::env::{FishEnv, OBS_DIM};
+use fishenv_core::scenario::ScenarioConfig;
+use std::hint::black_box;
+
+fn bench_agent(c: &mut Criterion, label: &str, scenario: &str, mut agent: Box<dyn Agent>) {
+    let mut env = FishEnv::new(ScenarioConfig::preset(scenario).unwrap()).unwrap();
+    env.reset(Some(0)).unwrap();
+    agent.reset(&env).unwrap();
+    let mut obs = [0.0f32; OBS_DIM];
+    c.bench_function(&format!("{label}/{scenario}"), |b| {
+        b.iter(|| {
+            let action = agent.act(black_box(&env)).unwrap();
+            let info = env.step(action, &mut obs).unwrap();
+            if info.end_reason.is_some() {
+                env.reset(None).unwrap();
+                agent.reset(&env).unwrap();
+            }
+        })
+    });
+}
+
+fn agents(c: &mut Criterion) {
+    for scenario in ["SCurve", "Cloverleaf", "CircleObstacles"] {
+        bench_agent(c, "nmpc_act", scenario, Box::new(Nmpc::new(NmpcConfig::default()).unwrap()));
+        let pp = PurePursuit::new(PurePursuitConfig::default()).unwrap();
+        bench_agent(c, "pure_pursuit_act", scenario, Box::new(pp));
+        bench_agent(c, "dwa_act", scenario, Box::new(Dwa::new(DwaConfig::default()).unwrap()));
+    }
+}
+
+criterion_group!(benches, agents);
+criterion_main!(benches);

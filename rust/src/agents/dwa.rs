@@ -1,0 +1,349 @@
+//! Dynamic Window Approach: sample the controls reachable within one step, simulate each with
+//! the env's own model over a short horizon, score, apply the best.
+//!
+//! The fish's controls are accelerations with no rate limit, so the window reachable within
+//! one step is the whole box |a_x|, |a_y| ≤ a_max; it is sampled on an n × n grid, and each
+//! sample is held over the horizon T (the textbook DWA holds its (v, ω) sample) and simulated
+//! with the scenario's model every `rollout_dt`. A sample whose trajectory comes within the
+//! required clearance (safety distance, or obstacle radius + body radius, plus a margin) of an
+//! obstacle centre is inadmissible. The others are scored (lower is better):
+//!
+//! ```text
+//! cost = w_goal · ‖p(T) − p_goal‖ + w_heading · (1 − cos(θ(T) − ψ_ref(t+T))) / 2
+//!      + w_clearance · (1 − min(c_min, c_cap) / c_cap) + w_speed · |V(T) − V_ref(t+T)|
+//! ```
+//!
+//! with p_goal = p_ref(t + T) (the time-indexed reference), θ(T) the predicted direction of
+//! motion, c_min the trajectory's smallest clearance beyond the requirement and V the speed.
+//!
+//! **Escape.** Textbook DWA stalls in front of an obstacle straight ahead: every admissible
+//! sample scores worse than stopping. When the fish has advanced less than `stuck_progress`
+//! along the path in `stuck_time` with an obstacle nearby, the goal is moved sideways, by
+//! `escape_offset` beyond the obstacle's clearance, to the side of the path away from it, for
+//! `escape_time`. If no sample is admissible, the one with the largest clearance is applied
+//! and the step is reported as a fallback.
+
+use std::time::Instant;
+
+use super::{checked_state, normalised, Agent};
+use crate::env::FishEnv;
+use crate::error::{check_positive, check_range, Error, Result};
+use crate::model::{step, Control, PSI, U, V, X, Y};
+
+/// Settings of [`Dwa`], each with its unit and default.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DwaConfig {
+    /// Samples per acceleration axis (n × n in all), [2, 101]. Default 21.
+    pub samples_per_axis: usize,
+    /// Prediction horizon T (s), (0, 10]. Default 1 s.
+    pub horizon: f64,
+    /// Step of the rollouts (s), (0, 1]. Default 0.1 s: ten model steps per sample keep a
+    /// 21 × 21 window within the 200 µs budget (each step costs a sin/cos).
+    pub rollout_dt: f64,
+    /// w_goal, per metre from the time-indexed reference at t + T. Default 1.
+    pub goal_weight: f64,
+    /// w_heading, on (1 − cos θ)/2 of the direction error θ. Default 0.3.
+    pub heading_weight: f64,
+    /// w_clearance, on the unused fraction of the clearance cap. Default 0.5.
+    pub clearance_weight: f64,
+    /// c_cap: clearance beyond which an obstacle no longer matters (m). Default 1 m.
+    pub clearance_cap: f64,
+    /// w_speed, per m/s of speed error at T. Default 0.3.
+    pub speed_weight: f64,
+    /// Added to the required clearance (m). Default 0.02 m.
+    pub clearance_margin: f64,
+    /// Progress below which the fish counts as stuck (m). Default 0.05 m.
+    pub stuck_progress: f64,
+    /// Window over which progress is measured for the stuck test (s). Default 2 s.
+    pub stuck_time: f64,
+    /// How long an escape lasts (s). Default 3 s.
+    pub escape_time: f64,
+    /// Lateral offset of the escape goal beyond the obstacle's clearance (m). Default 0.3 m.
+    pub escape_offset: f64,
+}
+
+impl Default for DwaConfig {
+    fn default() -> Self {
+        DwaConfig {
+            samples_per_axis: 21,
+            horizon: 1.0,
+            rollout_dt: 0.1,
+            goal_weight: 1.0,
+            heading_weight: 0.3,
+            clearance_weight: 0.5,
+            clearance_cap: 1.0,
+            speed_weight: 0.3,
+            clearance_margin: 0.02,
+            stuck_progress: 0.05,
+            stuck_time: 2.0,
+            escape_time: 3.0,
+            escape_offset: 0.3,
+        }
+    }
+}
+
+impl DwaConfig {
+    /// Checks every field, naming it.
+    pub fn validate(&self) -> Result<()> {
+        if !(2..=101).contains(&self.samples_per_axis) {
+            return Err(Error::config(
+                "samples_per_axis",
+                format!("must be an integer in [2, 101], got {}", self.samples_per_axis),
+            ));
+        }
+        check_positive("horizon", self.horizon, 10.0, "s")?;
+        check_positive("rollout_dt", self.rollout_dt, 1.0, "s")?;
+        if self.horizon / self.rollout_dt > 1000.0 {
+            return Err(Error::config("rollout_dt", "horizon / rollout_dt must be at most 1000"));
+        }
+        for (field, value) in [
+            ("goal_weight", self.goal_weight),
+            ("heading_weight", self.heading_weight),
+            ("clearance_weight", self.clearance_weight),
+            ("speed_weight", self.speed_weight),
+        ] {
+            check_range(field, value, 0.0, 1e6, "")?;
+        }
+        check_positive("clearance_cap", self.clearance_cap, 100.0, "m")?;
+        check_range("clearance_margin", self.clearance_margin, 0.0, 10.0, "m")?;
+        check_range("stuck_progress", self.stuck_progress, 0.0, 100.0, "m")?;
+        check_positive("stuck_time", self.stuck_time, 1e3, "s")?;
+        check_range("escape_time", self.escape_time, 0.0, 1e3, "s")?;
+        check_range("escape_offset", self.escape_offset, 0.0, 100.0, "m")
+    }
+}
+
+/// What the last `act` did.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct DwaReport {
+    /// Samples simulated.
+    pub samples: usize,
+    /// Samples that kept the required clearance.
+    pub admissible: usize,
+    /// Whether the escape goal was in use.
+    pub escaping: bool,
+    /// Whether no sample was admissible (the largest-clearance one was applied).
+    pub fallback: bool,
+    /// Cost of the applied sample.
+    pub cost: f64,
+    /// Wall-clock time of `act` (s).
+    pub solve_time: f64,
+}
+
+/// The DWA agent. Its progress history is allocated at `reset`.
+#[derive(Debug, Clone)]
+pub struct Dwa {
+    config: DwaConfig,
+    /// Progress along the path at each of the last steps (ring buffer over `stuck_time`).
+    history: Vec<f64>,
+    history_len: usize,
+    cursor: usize,
+    escape_until: f64,
+    escape_side: f64,
+    /// Per-obstacle work memory of a rollout: required clearance² and closest distance² (m²).
+    required_sq: Vec<f64>,
+    closest_sq: Vec<f64>,
+    last: DwaReport,
+}
+
+impl Dwa {
+    /// An agent with validated settings.
+    pub fn new(config: DwaConfig) -> Result<Self> {
+        config.validate()?;
+        Ok(Dwa {
+            config,
+            history: Vec::new(),
+            history_len: 0,
+            cursor: 0,
+            escape_until: f64::NEG_INFINITY,
+            escape_side: 0.0,
+            required_sq: Vec::new(),
+            closest_sq: Vec::new(),
+            last: DwaReport::default(),
+        })
+    }
+
+    /// The settings.
+    pub fn config(&self) -> &DwaConfig {
+        &self.config
+    }
+
+    /// What the last `act` did.
+    pub fn last_report(&self) -> &DwaReport {
+        &self.last
+    }
+
+    /// Updates the stuck test; returns whether an escape is in use at time `t`.
+    fn update_escape(&mut self, env: &FishEnv, required: impl Fn(usize) -> f64) -> bool {
+        let t = env.time();
+        let progress = env.progress();
+        let n = self.history.len();
+        let oldest = self.history[self.cursor];
+        let full = self.history_len == n;
+        self.history[self.cursor] = progress;
+        self.cursor = (self.cursor + 1) % n;
+        self.history_len = (self.history_len + 1).min(n);
+        if t < self.escape_until {
+            return true;
+        }
+        if !full || progress - oldest >= self.config.stuck_progress {
+            return false;
+        }
+        let scenario = env.scenario().expect("checked");
+        let position = [env.state()[X], env.state()[Y]];
+        let blocking =
+            scenario.obstacles.iter().enumerate().find(|(i, o)| {
+                o.centre_distance(position) < required(*i) + self.config.clearance_cap
+            });
+        let Some((_, obstacle)) = blocking else {
+            return false;
+        };
+        // Pass on the side of the path away from the obstacle centre.
+        let p = scenario.path.at(env.path_arc_length());
+        let (s, c) = p.heading.sin_cos();
+        let left =
+            -s * (obstacle.centre[0] - p.position[0]) + c * (obstacle.centre[1] - p.position[1]);
+        self.escape_side = if left > 0.0 { -1.0 } else { 1.0 };
+        self.escape_until = t + self.config.escape_time;
+        true
+    }
+}
+
+impl Agent for Dwa {
+    fn reset(&mut self, env: &FishEnv) -> Result<()> {
+        checked_state(env)?;
+        let dt = env.scenario().expect("checked").config.dt;
+        let n = ((self.config.stuck_time / dt).ceil() as usize).clamp(1, 1_000_000);
+        self.history = vec![0.0; n];
+        self.history_len = 0;
+        self.cursor = 0;
+        self.escape_until = f64::NEG_INFINITY;
+        let n_obstacles = env.scenario().expect("checked").obstacles.len();
+        self.required_sq = Vec::with_capacity(n_obstacles);
+        self.closest_sq = vec![f64::INFINITY; n_obstacles];
+        self.last = DwaReport::default();
+        Ok(())
+    }
+
+    fn act(&mut self, env: &FishEnv) -> Result<[f64; 2]> {
+        let start = Instant::now();
+        let state = checked_state(env)?;
+        if self.history.is_empty() {
+            return Err(Error::state("call agent.reset(env) before act(env)"));
+        }
+        let scenario = env.scenario().expect("checked");
+        let c = self.config;
+        let a_max = scenario.config.max_acceleration;
+        let clearance_base = scenario.config.safety_distance;
+        let body = scenario.config.body_radius;
+        let required = |i: usize| {
+            let o = &scenario.obstacles[i];
+            clearance_base.max(o.radius + body) + c.clearance_margin
+        };
+        let escaping = self.update_escape(env, required);
+        self.required_sq.clear();
+        self.required_sq.extend((0..scenario.obstacles.len()).map(|i| required(i).powi(2)));
+        self.closest_sq.resize(scenario.obstacles.len(), f64::INFINITY);
+        let t_end = env.time() + c.horizon;
+        let (mut goal, v_ref) = env.reference_state(t_end).expect("checked");
+        let ref_heading = scenario.path.at(env.reference_arc_length(t_end)).heading;
+        let ref_dir = [ref_heading.cos(), ref_heading.sin()];
+        let ref_speed = v_ref[0].hypot(v_ref[1]);
+        if escaping {
+            // Shift the goal sideways past the nearest obstacle.
+            let position = [state[X], state[Y]];
+            let nearest = (0..scenario.obstacles.len()).min_by(|&a, &b| {
+                let da = scenario.obstacles[a].centre_distance(position);
+                let db = scenario.obstacles[b].centre_distance(position);
+                da.total_cmp(&db)
+            });
+            if let Some(i) = nearest {
+                let p = scenario.path.at(env.path_arc_length() + c.horizon * ref_speed.max(0.1));
+                let (s, co) = p.heading.sin_cos();
+                let offset = self.escape_side
+                    * (required(i) + scenario.obstacles[i].radius + c.escape_offset);
+                goal = [goal[0] - s * offset, goal[1] + co * offset];
+            }
+        }
+        let steps = (c.horizon / c.rollout_dt).round().max(1.0) as usize;
+        let n = c.samples_per_axis;
+        let mut best = (f64::INFINITY, Control::zeros());
+        let mut safest = (f64::NEG_INFINITY, Control::zeros());
+        let mut admissible = 0;
+        let n_obstacles = scenario.obstacles.len();
+        for i in 0..n {
+            for j in 0..n {
+                let span = (n - 1) as f64;
+                let a = Control::new(
+                    a_max * (2.0 * i as f64 / span - 1.0),
+                    a_max * (2.0 * j as f64 / span - 1.0),
+                );
+                let mut x = state;
+                // Squared distances in the loop; one square root per obstacle at the end.
+                let closest = &mut self.closest_sq[..n_obstacles];
+                closest.fill(f64::INFINITY);
+                let mut blocked = false;
+                for _ in 0..steps {
+                    x = step(&scenario.model, scenario.config.integrator, &x, &a, c.rollout_dt);
+                    for ((o, req_sq), best) in
+                        scenario.obstacles.iter().zip(&self.required_sq).zip(closest.iter_mut())
+                    {
+                        let d_sq = (x[X] - o.centre[0]).powi(2) + (x[Y] - o.centre[1]).powi(2);
+                        *best = best.min(d_sq);
+                        blocked |= d_sq < *req_sq;
+                    }
+                    if blocked {
+                        break;
+                    }
+                }
+                let min_clearance = closest
+                    .iter()
+                    .enumerate()
+                    .map(|(k, d_sq)| d_sq.sqrt() - required(k))
+                    .fold(f64::INFINITY, f64::min);
+                if min_clearance > safest.0 {
+                    safest = (min_clearance, a);
+                }
+                if min_clearance < 0.0 || !x.iter().all(|v| v.is_finite()) {
+                    continue;
+                }
+                admissible += 1;
+                let (s, co) = x[PSI].sin_cos();
+                let (vx, vy) = (x[U] * co - x[V] * s, x[U] * s + x[V] * co);
+                let speed = (vx * vx + vy * vy).sqrt();
+                // (1 − cos θ)/2 of the angle θ between motion and reference direction.
+                let alignment =
+                    if speed > 1e-9 { (vx * ref_dir[0] + vy * ref_dir[1]) / speed } else { 1.0 };
+                let dx = x[X] - goal[0];
+                let dy = x[Y] - goal[1];
+                let cost = c.goal_weight * (dx * dx + dy * dy).sqrt()
+                    + c.heading_weight * 0.5 * (1.0 - alignment)
+                    + c.clearance_weight
+                        * (1.0 - min_clearance.min(c.clearance_cap) / c.clearance_cap)
+                    + c.speed_weight * (speed - ref_speed).abs();
+                if cost < best.0 {
+                    best = (cost, a);
+                }
+            }
+        }
+        let fallback = admissible == 0;
+        let control = if fallback { safest.1 } else { best.1 };
+        self.last = DwaReport {
+            samples: n * n,
+            admissible,
+            escaping,
+            fallback,
+            cost: if fallback { f64::NAN } else { best.0 },
+            solve_time: start.elapsed().as_secs_f64(),
+        };
+        Ok(normalised(&control, a_max))
+    }
+
+    fn last_solve_time(&self) -> f64 {
+        self.last.solve_time
+    }
+
+    fn last_fallback(&self) -> bool {
+        self.last.fallback
+    }
+}

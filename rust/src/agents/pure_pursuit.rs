@@ -1,0 +1,169 @@
+//! Pure Pursuit (the paper's PP baseline): steer the direction of motion along the arc through
+//! a lookahead point on the path; knows nothing of obstacles.
+//!
+//! Lookahead distance L = k·V + L₀ (V the fish's speed, k = 0.1 s, L₀ = 1 m: the paper's
+//! settings). The target is the path point L ahead of the fish's projection; with α the angle
+//! from the direction of motion to the target and L_d the distance to it, the pursuit arc has
+//! curvature κ = 2 sin α / L_d. The desired world acceleration is V²κ along the normal (to
+//! follow that arc) plus k_v (V_cmd − V) along the direction of motion, with
+//! V_cmd = v_ref(t) + k_s (s_ref(t) − s_fish) (the reference speed, corrected for lag).
+//! The two body accelerations that produce it come from the model: the world acceleration
+//! of the position is G(ζ)·a with G = ∂(Ẋ, Ẏ)/∂(u, v, ψ) · ∂(u̇, v̇, ψ̇)/∂a, invertible for the
+//! regularised fish model; a = G⁻¹ A_des, scaled into the bounds.
+
+use std::time::Instant;
+
+use super::{checked_state, normalised, Agent};
+use crate::env::FishEnv;
+use crate::error::{check_positive, check_range, Result};
+use crate::model::{Control, Dynamics, State, PSI, U, V, X, Y};
+
+/// Settings of [`PurePursuit`], with the paper's values as defaults.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PurePursuitConfig {
+    /// k in L = k·V + L₀ (s). Default 0.1 s (the paper's "lookahead gain").
+    pub lookahead_gain: f64,
+    /// L₀ (m). Default 1 m (the paper's "lookahead distance").
+    pub lookahead_distance: f64,
+    /// k_v: gain from speed error to tangential acceleration (1/s). Default 2.
+    pub speed_gain: f64,
+    /// k_s: speed added per metre of lag behind the time-indexed reference (1/s). Default 0.5.
+    pub lag_gain: f64,
+}
+
+impl Default for PurePursuitConfig {
+    fn default() -> Self {
+        PurePursuitConfig {
+            lookahead_gain: 0.1,
+            lookahead_distance: 1.0,
+            speed_gain: 2.0,
+            lag_gain: 0.5,
+        }
+    }
+}
+
+impl PurePursuitConfig {
+    /// Checks every field, naming it.
+    pub fn validate(&self) -> Result<()> {
+        check_range("lookahead_gain", self.lookahead_gain, 0.0, 100.0, "s")?;
+        check_positive("lookahead_distance", self.lookahead_distance, 1e3, "m")?;
+        check_range("speed_gain", self.speed_gain, 0.0, 1e3, "1/s")?;
+        check_range("lag_gain", self.lag_gain, 0.0, 1e3, "1/s")
+    }
+}
+
+/// Below this speed (m/s) the direction of motion is taken from the heading.
+const REST_SPEED: f64 = 1e-3;
+
+/// The world acceleration of the position per unit body acceleration, G(ζ) (2 × 2), from the
+/// model's Jacobians (the model is affine in the control, with no drift in u, v, ψ).
+pub(crate) fn world_acceleration_map<D: Dynamics + ?Sized>(
+    model: &D,
+    state: &State,
+) -> [[f64; 2]; 2] {
+    let (_, fx, fu) = model.derivative_with_jacobians(state, &Control::zeros());
+    let mut g = [[0.0; 2]; 2];
+    for (row, axis) in [X, Y].into_iter().enumerate() {
+        for (col, g_rc) in g[row].iter_mut().enumerate() {
+            *g_rc = (0..3).map(|i| fx[(axis, i)] * fu[(i, col)]).sum();
+        }
+    }
+    g
+}
+
+/// Solves G a = target and scales a into the box ±a_max (keeping its direction).
+pub(crate) fn accelerations_for(g: [[f64; 2]; 2], target: [f64; 2], a_max: f64) -> Control {
+    let det = g[0][0] * g[1][1] - g[0][1] * g[1][0];
+    let a = if det.abs() > 1e-12 {
+        Control::new(
+            (g[1][1] * target[0] - g[0][1] * target[1]) / det,
+            (-g[1][0] * target[0] + g[0][0] * target[1]) / det,
+        )
+    } else {
+        Control::zeros()
+    };
+    let largest = a[0].abs().max(a[1].abs());
+    if largest > a_max && largest.is_finite() {
+        a * (a_max / largest)
+    } else if largest.is_finite() {
+        a
+    } else {
+        Control::zeros()
+    }
+}
+
+/// Pure Pursuit. Memoryless: no work memory to allocate.
+#[derive(Debug, Clone)]
+pub struct PurePursuit {
+    config: PurePursuitConfig,
+    last_time: f64,
+    last_curvature: f64,
+    last_lookahead: [f64; 2],
+}
+
+impl PurePursuit {
+    /// An agent with validated settings.
+    pub fn new(config: PurePursuitConfig) -> Result<Self> {
+        config.validate()?;
+        Ok(PurePursuit { config, last_time: 0.0, last_curvature: 0.0, last_lookahead: [0.0; 2] })
+    }
+
+    /// The settings.
+    pub fn config(&self) -> &PurePursuitConfig {
+        &self.config
+    }
+
+    /// Curvature of the last pursuit arc (1/m) and its lookahead point (m).
+    pub fn last_arc(&self) -> (f64, [f64; 2]) {
+        (self.last_curvature, self.last_lookahead)
+    }
+}
+
+impl Agent for PurePursuit {
+    fn reset(&mut self, env: &FishEnv) -> Result<()> {
+        checked_state(env)?;
+        self.last_time = 0.0;
+        self.last_curvature = 0.0;
+        Ok(())
+    }
+
+    fn act(&mut self, env: &FishEnv) -> Result<[f64; 2]> {
+        let start = Instant::now();
+        let state = checked_state(env)?;
+        let scenario = env.scenario().expect("checked");
+        let a_max = scenario.config.max_acceleration;
+        let c = &self.config;
+        let (s, co) = state[PSI].sin_cos();
+        let (vx, vy) = (state[U] * co - state[V] * s, state[U] * s + state[V] * co);
+        let speed = vx.hypot(vy);
+        let direction = if speed > REST_SPEED { vy.atan2(vx) } else { state[PSI] };
+        let lookahead = c.lookahead_gain * speed + c.lookahead_distance;
+        let target = scenario.path.at(env.path_arc_length() + lookahead).position;
+        let (dx, dy) = (target[0] - state[X], target[1] - state[Y]);
+        let distance = dx.hypot(dy).max(1e-9);
+        let alpha = dy.atan2(dx) - direction;
+        let curvature = 2.0 * alpha.sin() / distance;
+        let t = env.time();
+        let (_, v_ref) = env.reference_state(t).expect("checked");
+        let lag = env.reference_arc_length(t) - env.progress();
+        let v_cmd = v_ref[0].hypot(v_ref[1]) + c.lag_gain * lag;
+        let tangential = c.speed_gain * (v_cmd.max(0.0) - speed);
+        let normal = speed * speed * curvature;
+        let (ds, dc) = direction.sin_cos();
+        let desired = [tangential * dc - normal * ds, tangential * ds + normal * dc];
+        let g = world_acceleration_map(&scenario.model, &state);
+        let control = accelerations_for(g, desired, a_max);
+        self.last_curvature = curvature;
+        self.last_lookahead = target;
+        self.last_time = start.elapsed().as_secs_f64();
+        Ok(normalised(&control, a_max))
+    }
+
+    fn last_solve_time(&self) -> f64 {
+        self.last_time
+    }
+
+    fn last_fallback(&self) -> bool {
+        false
+    }
+}

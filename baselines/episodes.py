@@ -1,0 +1,62 @@
+"""One record format for every episode, whether a Rust agent ran it in Rust or a Python
+policy stepped it through `gymnasium.make`: a dict of numpy arrays (the keys of
+`AgentCore.run_episode`), so the metrics and plots treat both alike."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+#: A policy maps the observation to an action (and may look at the env).
+Policy = Callable[[np.ndarray, gym.Env], Any]
+
+
+def record_policy_episode(env: gym.Env, policy: Policy, seed: int | None) -> dict[str, Any]:
+    """Resets `env` with `seed` and steps it with `policy` until the episode ends.
+
+    Each action goes to `env.step` as the policy returned it, so a malformed action raises
+    the env's `ValueError` naming the problem. `act_times` is the policy's wall-clock time.
+    """
+    obs, info = env.reset(seed=seed)
+    core = env.unwrapped.core
+    states, times, distances = [core.state], [core.time], [info["obstacle_distances"]]
+    actions, rewards, act_times = [], [], []
+    columns: dict[str, list] = {
+        k: [] for k in ("tracking_error", "cross_track_error", "along_track_error", "progress")
+    }
+    violations = []
+    end = ""
+    while True:
+        start = time.perf_counter()
+        action = policy(obs, env)
+        act_times.append(time.perf_counter() - start)
+        obs, reward, terminated, truncated, info = env.step(action)
+        actions.append(np.asarray(action, dtype=np.float64).reshape(2))
+        rewards.append(reward)
+        for key, values in columns.items():
+            values.append(info[key])
+        violations.append(info["safety_violation"])
+        states.append(core.state)
+        times.append(core.time)
+        distances.append(info["obstacle_distances"])
+        if terminated or truncated:
+            end = info["end_reason"] or ("time_limit" if truncated else "")
+            break
+    record = {
+        "states": np.array(states),
+        "times": np.array(times),
+        "actions": np.array(actions),
+        "rewards": np.array(rewards),
+        "safety_violation": np.array(violations, dtype=bool),
+        "obstacle_distances": np.array(distances).reshape(len(states), -1),
+        "act_times": np.array(act_times),
+        "fallbacks": np.zeros(len(actions), dtype=bool),
+        "end_reason": end,
+        "steps": len(actions),
+    }
+    record.update({key: np.array(values) for key, values in columns.items()})
+    return record

@@ -1,0 +1,302 @@
+"""Evaluate the reference agents and learned policies on the paper's scenarios (the main job).
+
+    python -m baselines.evaluate [--agents nmpc pp dwa] [--scenarios scurve cloverleaf circle]
+                                 [--seeds 0 1 ...] [--policy module:callable] [--sb3 PATH]
+                                 [--out results] [--no-plots]
+
+Every agent or policy runs on the same seeded scenarios through the same env, and every
+episode becomes the same record (`baselines.episodes`), so the metrics (`baselines.metrics`)
+and figures (`baselines.plots`) treat reference agents and learned policies alike. The Rust
+agents run their episodes in Rust (bit-identical to stepping them through `gymnasium.make`).
+Prints one table per scenario, writes `metrics.json` (config, seeds, package version) and
+PNG figures into `--out`. Exits non-zero if any name, file or episode failed; whatever
+finished is still written.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import math
+import platform
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+import fishenv
+from baselines.episodes import record_policy_episode
+from baselines.metrics import aggregate, episode_metrics
+from fishenv.agents import AGENTS
+
+#: Short names of the paper's scenarios.
+SCENARIOS = {
+    "scurve": "fishenv/SCurve-v0",
+    "cloverleaf": "fishenv/Cloverleaf-v0",
+    "circle": "fishenv/CircleObstacles-v0",
+}
+
+#: The paper's own numbers (section 4), printed beside ours.
+PAPER = {
+    "fishenv/SCurve-v0": "paper: max tracking error PP 0.2046 m, NMPC < 0.1 m",
+    "fishenv/Cloverleaf-v0": "paper: max tracking error PP 0.2633 m, NMPC 0.1088 m",
+    "fishenv/CircleObstacles-v0": (
+        "paper: max deviation DWA 1.547 m, NMPC 0.9035 m; min obstacle distance "
+        "DWA 0.2836/0.5535/0.4932 m, NMPC 0.3729/0.3677/0.3891 m"
+    ),
+}
+
+
+class EvaluationError(Exception):
+    """A name, file or policy the evaluation cannot use."""
+
+
+class Scenario:
+    """A scenario to evaluate on: a registered id plus keyword overrides."""
+
+    def __init__(self, label: str, env_id: str, kwargs: dict[str, Any]):
+        self.label, self.env_id, self.kwargs = label, env_id, kwargs
+        self.make()  # fail now, naming the problem, rather than per episode
+
+    def make(self) -> gym.Env:
+        return gym.make(self.env_id, **self.kwargs)
+
+
+def resolve_scenario(spec: str) -> Scenario:
+    """A short name, a registered id, or a JSON file of `fishenv/Track-v0` keywords (an
+    optional "id" entry picks another base id)."""
+    if spec in SCENARIOS:
+        return Scenario(spec, SCENARIOS[spec], {})
+    if spec in gym.registry:
+        return Scenario(spec.split("/")[-1], spec, {})
+    path = Path(spec)
+    if path.suffix == ".json" or path.exists():
+        try:
+            kwargs = json.loads(path.read_text())
+        except (OSError, json.JSONDecodeError) as exc:
+            raise EvaluationError(f"scenario file {spec}: {exc}") from None
+        if not isinstance(kwargs, dict):
+            raise EvaluationError(f"scenario file {spec}: must hold a JSON object of keywords")
+        env_id = kwargs.pop("id", "fishenv/Track-v0")
+        try:
+            return Scenario(path.stem, env_id, kwargs)
+        except (ValueError, TypeError, gym.error.Error) as exc:
+            raise EvaluationError(f"scenario file {spec}: {exc}") from None
+    known = ", ".join([*SCENARIOS, *fishenv.ENV_IDS])
+    raise EvaluationError(f"unknown scenario {spec!r}; use one of {known} or a .json file")
+
+
+class Runner:
+    """Something that plays episodes: a Rust agent or a Python policy."""
+
+    def __init__(self, name: str, run: Callable[[gym.Env, int], dict[str, Any]]):
+        self.name, self.run = name, run
+
+
+def agent_runner(name: str) -> Runner:
+    if name not in AGENTS:
+        raise EvaluationError(f"unknown agent {name!r}; use one of {', '.join(AGENTS)}")
+    cls = AGENTS[name]
+    return Runner(name, lambda env, seed: cls().run_episode(env, seed=seed))
+
+
+def policy_runner(spec: str) -> Runner:
+    """`module:callable`, a callable obs -> action."""
+    module_name, _, attr = spec.partition(":")
+    if not module_name or not attr:
+        raise EvaluationError(f"--policy {spec!r}: expected module:callable")
+    try:
+        policy = getattr(importlib.import_module(module_name), attr)
+    except (ImportError, AttributeError) as exc:
+        raise EvaluationError(f"--policy {spec!r}: {exc}") from None
+    if not callable(policy):
+        raise EvaluationError(f"--policy {spec!r}: {attr} is not callable")
+    return Runner(attr, lambda env, seed: record_policy_episode(env, lambda o, _e: policy(o), seed))
+
+
+def sb3_runner(path: str) -> Runner:
+    """A Stable-Baselines3 model file (PPO, SAC, TD3, A2C or DDPG), acting deterministically."""
+    try:
+        import stable_baselines3 as sb3
+    except ImportError:
+        raise EvaluationError(
+            f'--sb3 {path}: needs Stable-Baselines3: pip install "fishenv[sb3]"'
+        ) from None
+    if not Path(path).exists():
+        raise EvaluationError(f"--sb3 {path}: no such file")
+    errors = []
+    for algo in ("PPO", "SAC", "TD3", "A2C", "DDPG"):
+        try:
+            model = getattr(sb3, algo).load(path, device="cpu")
+            break
+        except Exception as exc:  # noqa: BLE001 - try the next algorithm, report all
+            errors.append(f"{algo}: {exc}")
+    else:
+        raise EvaluationError(f"--sb3 {path}: not a loadable SB3 model ({'; '.join(errors)})")
+    expected = gym.make("fishenv/SCurve-v0").observation_space.shape
+    if model.observation_space.shape != expected:
+        raise EvaluationError(
+            f"--sb3 {path}: the model observes shape {model.observation_space.shape}, "
+            f"fishenv observes {expected}"
+        )
+
+    def act(obs: np.ndarray, _env: gym.Env) -> np.ndarray:
+        return np.asarray(model.predict(obs, deterministic=True)[0], dtype=np.float32)
+
+    return Runner(Path(path).stem, lambda env, seed: record_policy_episode(env, act, seed))
+
+
+def _progress(total: int) -> Any:
+    try:
+        from tqdm import tqdm
+    except ImportError:
+        return None
+    return tqdm(total=total, desc="episodes", unit="ep", file=sys.stderr, leave=False)
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, np.generic):
+        return _jsonable(value.item())
+    return value
+
+
+def print_table(label: str, env_id: str, rows: dict[str, dict]) -> None:
+    print(f"\n{label} ({env_id})")
+    header = (
+        f"{'agent':10s} {'success':>7s} {'coll.':>5s} {'max e_ct':>8s} {'rms e_ct':>8s} "
+        f"{'max e_ref':>9s} {'rms e_ref':>9s} {'max dev':>7s} {'min d_obs m (× radius)':>30s} "
+        f"{'viol.':>5s} {'effort':>7s} {'steps':>6s} {'t med µs':>8s} {'t p99 µs':>8s}"
+    )
+    print(header)
+    for name, a in rows.items():
+        obstacles = " ".join(
+            f"{d:.3f}({r:.2f})"
+            for d, r in zip(
+                a["min_obstacle_distance_m"], a["min_obstacle_distance_radii"], strict=True
+            )
+        )
+        print(
+            f"{name:10s} {a['success_rate']:7.2f} {a['collisions']:5d} "
+            f"{a['max_cross_track_m']:8.4f} {a['rms_cross_track_m']:8.4f} "
+            f"{a['max_tracking_m']:9.4f} {a['rms_tracking_m']:9.4f} {a['max_deviation_m']:7.4f} "
+            f"{obstacles or '-':>30s} {a['safety_violations']:5d} {a['control_effort']:7.2f} "
+            f"{a['steps']:6.0f} {a['step_time_median_us']:8.1f} {a['step_time_p99_us']:8.1f}"
+        )
+    if env_id in PAPER:
+        print(PAPER[env_id])
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--agents", nargs="*", default=list(AGENTS), help="nmpc, pp, dwa")
+    parser.add_argument("--scenarios", nargs="*", default=list(SCENARIOS))
+    parser.add_argument("--seeds", nargs="*", type=int, default=[0])
+    parser.add_argument("--policy", action="append", default=[], help="module:callable")
+    parser.add_argument("--sb3", action="append", default=[], help="SB3 model .zip")
+    parser.add_argument("--out", default="results", help="folder for metrics.json and figures")
+    parser.add_argument("--no-plots", action="store_true")
+    args = parser.parse_args(argv)
+
+    errors: list[str] = []
+    runners: list[Runner] = []
+    for make_runner, specs in (
+        (agent_runner, args.agents),
+        (policy_runner, args.policy),
+        (sb3_runner, args.sb3),
+    ):
+        for spec in specs:
+            try:
+                runners.append(make_runner(spec))
+            except EvaluationError as exc:
+                errors.append(str(exc))
+    scenarios: list[Scenario] = []
+    for spec in args.scenarios:
+        try:
+            scenarios.append(resolve_scenario(spec))
+        except (EvaluationError, ValueError, TypeError) as exc:
+            errors.append(str(exc))
+    for message in errors:
+        print(f"error: {message}", file=sys.stderr)
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    report: dict[str, Any] = {
+        "fishenv_version": fishenv.__version__,
+        "python": platform.python_version(),
+        "machine": platform.machine(),
+        "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+        "seeds": args.seeds,
+        "scenarios": {},
+        "errors": errors,
+    }
+    progress = _progress(len(scenarios) * len(runners) * len(args.seeds))
+    started = time.perf_counter()
+    for scenario in scenarios:
+        env = scenario.make()
+        env.reset(seed=args.seeds[0] if args.seeds else 0)
+        core = env.unwrapped.core
+        entry: dict[str, Any] = {
+            "id": scenario.env_id,
+            "config": core.config_dict(),
+            "agents": {},
+        }
+        first_records: dict[str, dict] = {}
+        tables: dict[str, dict] = {}
+        for runner in runners:
+            rows = []
+            for seed in args.seeds:
+                try:
+                    env = scenario.make()
+                    record = runner.run(env, seed)
+                    obstacles = env.unwrapped.core.obstacles()
+                    m = episode_metrics(record, obstacles, core.max_acceleration, core.dt)
+                    rows.append({"seed": seed, **m})
+                    first_records.setdefault(runner.name, record)
+                except Exception as exc:  # noqa: BLE001 - report and go on with the others
+                    message = f"{runner.name} on {scenario.label} (seed {seed}): {exc}"
+                    errors.append(message)
+                    print(f"error: {message}", file=sys.stderr)
+                if progress is not None:
+                    progress.update(1)
+            if rows:
+                tables[runner.name] = aggregate(rows)
+                entry["agents"][runner.name] = {"aggregate": tables[runner.name], "episodes": rows}
+        report["scenarios"][scenario.label] = entry
+        if tables:
+            print_table(scenario.label, scenario.env_id, tables)
+        if first_records and not args.no_plots:
+            from baselines.plots import scenario_figures
+
+            env.reset(seed=args.seeds[0] if args.seeds else 0)
+            figures = scenario_figures(
+                out,
+                scenario.label,
+                env.unwrapped.core.path_positions(),
+                env.unwrapped.core.obstacles(),
+                core.safety_distance,
+                first_records,
+            )
+            entry["figures"] = [str(f) for f in figures]
+    if progress is not None:
+        progress.close()
+    report["elapsed_s"] = time.perf_counter() - started
+    (out / "metrics.json").write_text(json.dumps(_jsonable(report), indent=2, allow_nan=False))
+    print(f"\nwrote {out / 'metrics.json'} ({report['elapsed_s']:.1f} s)")
+    if errors:
+        print(f"{len(errors)} error(s); see above", file=sys.stderr)
+    return 1 if errors else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

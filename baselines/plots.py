@@ -1,0 +1,107 @@
+"""The evaluation's figures (the paper's Fig. 4–12), drawn with matplotlib (Agg, no display).
+
+Plotting stays here; the records come from `baselines.episodes` / `AgentCore.run_episode`.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+
+def _pyplot() -> Any:
+    try:
+        import matplotlib
+    except ImportError as exc:
+        raise ImportError('the figures need matplotlib: pip install "fishenv[eval]"') from exc
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _obstacles(ax: Any, obstacles: np.ndarray, safety: float) -> None:
+    plt = _pyplot()
+    for i, (x, y, r) in enumerate(obstacles):
+        ax.add_patch(plt.Circle((x, y), r, color="0.25", label="obstacle" if i == 0 else None))
+        ax.add_patch(
+            plt.Circle(
+                (x, y),
+                max(safety, r),
+                fill=False,
+                linestyle="--",
+                color="tab:orange",
+                label="safety distance" if i == 0 else None,
+            )
+        )
+
+
+def scenario_figures(
+    out: Path,
+    label: str,
+    path: np.ndarray,
+    obstacles: np.ndarray,
+    safety: float,
+    records: dict[str, dict[str, Any]],
+) -> list[Path]:
+    """Writes the trajectory, tracking-error, heading and (with obstacles) obstacle-distance
+    figures of one scenario; returns their paths."""
+    plt = _pyplot()
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+
+    fig, ax = plt.subplots(figsize=(6.4, 6.0))
+    ax.plot(path[:, 0], path[:, 1], "r--", lw=1.2, label="reference")
+    _obstacles(ax, obstacles, safety)
+    for name, rec in records.items():
+        ax.plot(rec["states"][:, 3], rec["states"][:, 4], lw=1.4, label=name)
+    start = next(iter(records.values()))["states"][0]
+    ax.plot(start[3], start[4], "k^", ms=7, label="start")
+    ax.set(xlabel="X (m)", ylabel="Y (m)", title=f"{label}: trajectories")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="best", fontsize=8)
+    written.append(out / f"{label}_trajectories.png")
+    fig.savefig(written[-1], dpi=120, bbox_inches="tight")
+    plt.close(fig)
+
+    fig, ax = plt.subplots(figsize=(7.0, 3.6))
+    for name, rec in records.items():
+        ax.plot(np.abs(rec["cross_track_error"]), lw=1.0, label=name)
+    ax.set(xlabel="sample", ylabel="tracking error |e_ct| (m)", title=f"{label}: tracking error")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    written.append(out / f"{label}_tracking_error.png")
+    fig.savefig(written[-1], dpi=120, bbox_inches="tight")
+    plt.close(fig)
+
+    fig, ax = plt.subplots(figsize=(7.0, 3.6))
+    for name, rec in records.items():
+        ax.plot(rec["states"][:, 2], lw=1.0, label=name)
+    ax.set(xlabel="sample", ylabel="heading ψ (rad)", title=f"{label}: heading angle")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    written.append(out / f"{label}_heading.png")
+    fig.savefig(written[-1], dpi=120, bbox_inches="tight")
+    plt.close(fig)
+
+    if len(obstacles):
+        n = len(obstacles)
+        fig, axes = plt.subplots(n, 1, figsize=(7.0, 2.2 * n), sharex=True, squeeze=False)
+        for i, ax in enumerate(axes[:, 0]):
+            for name, rec in records.items():
+                ax.plot(rec["obstacle_distances"][:, i], lw=1.0, label=name)
+            ax.axhline(safety, color="tab:orange", ls="--", lw=1, label="safety distance")
+            ax.axhline(obstacles[i, 2], color="0.25", ls=":", lw=1, label="radius")
+            ax.set_ylabel(f"d to obstacle {i + 1} (m)")
+            ax.set_ylim(0, max(2.0, 3 * safety))
+            ax.grid(alpha=0.3)
+        axes[0, 0].set_title(f"{label}: distance to each obstacle centre")
+        axes[0, 0].legend(fontsize=8, ncol=3)
+        axes[-1, 0].set_xlabel("sample")
+        written.append(out / f"{label}_obstacle_distance.png")
+        fig.savefig(written[-1], dpi=120, bbox_inches="tight")
+        plt.close(fig)
+    return written

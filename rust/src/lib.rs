@@ -25,7 +25,8 @@
 //! * [`obstacles`]: circles and their seeded random placement;
 //! * [`scenario`]: the typed configuration with defaults and validation, the paper's presets;
 //! * [`env`]: the environment core (observation, reward, termination, rendering);
-//! * [`agents`]: the reference agents (NMPC);
+//! * [`agents`]: the reference agents (NMPC by SQP with clarabel, Pure Pursuit, DWA);
+//! * [`rollout`]: closed-loop episodes of an agent on an env, entirely in Rust;
 //! * `python` (feature `python`): the pyo3 bindings, the only place that knows Python.
 pub mod agents;
 pub mod env;

@@ -142,7 +142,7 @@ class DWA(_RustAgent):
     """Dynamic Window Approach: sampled accelerations, simulated with the env's model.
 
     n × n accelerations (default 21 × 21) over the box |a| ≤ a_max, each held for the
-    horizon (1 s) and simulated every `rollout_dt` (0.05 s); samples that come within the
+    horizon (1 s) and simulated every `rollout_dt` (0.1 s); samples that come within the
     required clearance of an obstacle are discarded, the rest scored on distance to the
     time-indexed reference at t + T, heading, clearance and speed. When the fish stalls in
     front of an obstacle, the goal moves sideways for a while (the escape). `dwa_keys()`

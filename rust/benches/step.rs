@@ -41,5 +41,15 @@ fn model_step(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, env_step, model_step);
+fn random_track(c: &mut Criterion) {
+    use fishenv_core::path::{Path, RandomTrackConfig};
+    use rand::SeedableRng;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
+    let config = RandomTrackConfig::default();
+    c.bench_function("path/random_track", |b| {
+        b.iter(|| Path::random_track(&mut rng, black_box(&config)).unwrap())
+    });
+}
+
+criterion_group!(benches, env_step, model_step, random_track);
 criterion_main!(benches);

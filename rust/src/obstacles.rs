@@ -17,7 +17,8 @@ impl Obstacle {
     /// Distance from `position` to the centre (m).
     #[inline]
     pub fn centre_distance(&self, position: [f64; 2]) -> f64 {
-        (position[0] - self.centre[0]).hypot(position[1] - self.centre[1])
+        let (dx, dy) = (position[0] - self.centre[0], position[1] - self.centre[1]);
+        (dx * dx + dy * dy).sqrt()
     }
 
     /// Checks the centre is finite and the radius in [0, 100] m, naming `obstacles[index]`.

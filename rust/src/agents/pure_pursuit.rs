@@ -15,7 +15,7 @@ use std::time::Instant;
 
 use super::{checked_state, normalised, Agent};
 use crate::env::FishEnv;
-use crate::error::{check_positive, check_range, Result};
+use crate::error::{check_positive, check_range, Error, Result};
 use crate::model::{Control, Dynamics, State, PSI, U, V, X, Y};
 
 /// Settings of [`PurePursuit`], with the paper's values as defaults.
@@ -96,6 +96,10 @@ pub(crate) fn accelerations_for(g: [[f64; 2]; 2], target: [f64; 2], a_max: f64) 
 #[derive(Debug, Clone)]
 pub struct PurePursuit {
     config: PurePursuitConfig,
+    /// `reset` has run (an `act` before it is an error, as for every agent).
+    ready: bool,
+    /// `act` has run since `reset`.
+    acted: bool,
     last_time: f64,
     last_curvature: f64,
     last_lookahead: [f64; 2],
@@ -105,7 +109,14 @@ impl PurePursuit {
     /// An agent with validated settings.
     pub fn new(config: PurePursuitConfig) -> Result<Self> {
         config.validate()?;
-        Ok(PurePursuit { config, last_time: 0.0, last_curvature: 0.0, last_lookahead: [0.0; 2] })
+        Ok(PurePursuit {
+            config,
+            ready: false,
+            acted: false,
+            last_time: 0.0,
+            last_curvature: 0.0,
+            last_lookahead: [0.0; 2],
+        })
     }
 
     /// The settings.
@@ -117,11 +128,18 @@ impl PurePursuit {
     pub fn last_arc(&self) -> (f64, [f64; 2]) {
         (self.last_curvature, self.last_lookahead)
     }
+
+    /// Whether `act` has run since `reset`.
+    pub fn has_acted(&self) -> bool {
+        self.acted
+    }
 }
 
 impl Agent for PurePursuit {
     fn reset(&mut self, env: &FishEnv) -> Result<()> {
         checked_state(env)?;
+        self.ready = true;
+        self.acted = false;
         self.last_time = 0.0;
         self.last_curvature = 0.0;
         Ok(())
@@ -130,6 +148,9 @@ impl Agent for PurePursuit {
     fn act(&mut self, env: &FishEnv) -> Result<[f64; 2]> {
         let start = Instant::now();
         let state = checked_state(env)?;
+        if !self.ready {
+            return Err(Error::state("call agent.reset(env) before act(env)"));
+        }
         let scenario = env.scenario().expect("checked");
         let a_max = scenario.config.max_acceleration;
         let c = &self.config;
@@ -155,6 +176,7 @@ impl Agent for PurePursuit {
         let control = accelerations_for(g, desired, a_max);
         self.last_curvature = curvature;
         self.last_lookahead = target;
+        self.acted = true;
         self.last_time = start.elapsed().as_secs_f64();
         Ok(normalised(&control, a_max))
     }

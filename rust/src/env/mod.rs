@@ -302,7 +302,8 @@ impl FishEnv {
 
         let s_ref = self.reference_arc_length(self.time);
         let reference = path.at(s_ref).position;
-        let tracking_error = (position[0] - reference[0]).hypot(position[1] - reference[1]);
+        let (rx, ry) = (position[0] - reference[0], position[1] - reference[1]);
+        let tracking_error = (rx * rx + ry * ry).sqrt();
         let along_track_error = self.s_travelled - s_ref;
         let heading_error = wrap_angle(state[PSI] - projection.point.heading);
 

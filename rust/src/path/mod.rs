@@ -134,8 +134,9 @@ const GL_W: [f64; 5] = [
 ];
 
 #[inline]
-fn norm2(v: [f64; 2]) -> f64 {
-    v[0].hypot(v[1])
+pub(super) fn norm2(v: [f64; 2]) -> f64 {
+    // Not `hypot`: its overflow guard costs ~4x, and path coordinates are bounded.
+    (v[0] * v[0] + v[1] * v[1]).sqrt()
 }
 
 impl Path {

@@ -8,7 +8,7 @@
 //! zero curvature at the ends); closed splines are periodic (the system is cyclic and the path
 //! is C2 across the start point too).
 
-use super::{Path, DEFAULT_SPACING};
+use super::{norm2, Path, DEFAULT_SPACING};
 use crate::error::{Error, Result};
 
 /// Consecutive waypoints closer than this (m) count as equal.
@@ -81,7 +81,7 @@ impl CubicSpline {
         let mut pts: Vec<[f64; 2]> = waypoints.to_vec();
         if closed && pts.len() >= 2 {
             let (f, l) = (pts[0], pts[pts.len() - 1]);
-            if (l[0] - f[0]).hypot(l[1] - f[1]) < MIN_CHORD {
+            if norm2([l[0] - f[0], l[1] - f[1]]) < MIN_CHORD {
                 pts.pop();
             }
         }
@@ -101,7 +101,7 @@ impl CubicSpline {
         let mut h = Vec::with_capacity(n_seg);
         for i in 0..n_seg {
             let (p, q) = (pts[i], pts[(i + 1) % n]);
-            let d = (q[0] - p[0]).hypot(q[1] - p[1]);
+            let d = norm2([q[0] - p[0], q[1] - p[1]]);
             if !d.is_finite() {
                 return Err(Error::config(
                     "waypoints",
@@ -218,7 +218,7 @@ impl CubicSpline {
             for j in 0..=per {
                 let t = w[0] + (w[1] - w[0]) * j as f64 / per as f64;
                 let (p, d, dd) = self.eval(t);
-                let sp = d[0].hypot(d[1]);
+                let sp = norm2(d);
                 if sp > 0.0 {
                     kmax = kmax.max(((d[0] * dd[1] - d[1] * dd[0]) / (sp * sp * sp)).abs());
                 }

@@ -314,7 +314,7 @@ impl PyAgent {
             }
             AnyAgent::PurePursuit(a) => {
                 let (curvature, lookahead) = a.last_arc();
-                d.set_item("status", "ok")?;
+                d.set_item("status", if a.has_acted() { "ok" } else { "not_run" })?;
                 d.set_item("solve_time", a.last_solve_time())?;
                 d.set_item("fallback", false)?;
                 d.set_item("curvature", curvature)?;
@@ -322,7 +322,9 @@ impl PyAgent {
             }
             AnyAgent::Dwa(a) => {
                 let r = a.last_report();
-                let status = if r.fallback {
+                let status = if r.samples == 0 {
+                    "not_run"
+                } else if r.fallback {
                     "fallback_no_admissible"
                 } else if r.escaping {
                     "escape"

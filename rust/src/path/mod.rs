@@ -239,15 +239,18 @@ impl Path {
             ));
         }
 
-        // Pass 2: quadrature intervals of at most about half a spacing of arc length each.
+        // Pass 2: quadrature intervals of about two spacings of arc length each, with the
+        // parametric speed at every break for the Hermite inversion below.
         let mut taus: Vec<f64> = Vec::new();
         let mut cum: Vec<f64> = Vec::new();
+        let mut speeds: Vec<f64> = Vec::new();
         taus.push(t0);
         cum.push(0.0);
+        speeds.push(speed(t0));
         let mut total = 0.0;
         for (w, &l) in breaks.windows(2).zip(&piece_len) {
             let (a, b) = (w[0], w[1]);
-            let m = ((2.0 * l / spacing).ceil() as usize).clamp(8, 2 * MAX_SEGMENTS);
+            let m = ((0.5 * l / spacing).ceil() as usize).clamp(4, 2 * MAX_SEGMENTS);
             let h = (b - a) / m as f64;
             for j in 0..m {
                 let lo = a + h * j as f64;
@@ -255,6 +258,7 @@ impl Path {
                 total += gl(lo, hi);
                 taus.push(hi);
                 cum.push(total);
+                speeds.push(speed(hi));
             }
         }
         let length = total;
@@ -304,35 +308,49 @@ impl Path {
                 }
                 let (lo, hi) = (taus[j], taus[j + 1]);
                 let (s_lo, s_hi) = (cum[j], cum[j + 1]);
-                let r = target - s_lo;
-                let mut a = lo;
-                let mut b = hi;
-                let mut t = if s_hi > s_lo {
-                    lo + (hi - lo) * ((r / (s_hi - s_lo)).clamp(0.0, 1.0))
-                } else {
-                    0.5 * (lo + hi)
+                // s(t) on the interval as the cubic Hermite of its end values and slopes (the
+                // speeds): O(h⁴) accurate, inverted by safeguarded Newton without curve calls.
+                let h = hi - lo;
+                let (m0, m1) = (speeds[j] * h, speeds[j + 1] * h);
+                let hermite = |u: f64| {
+                    let (u2, u3) = (u * u, u * u * u);
+                    let value = (2.0 * u3 - 3.0 * u2 + 1.0) * s_lo
+                        + (u3 - 2.0 * u2 + u) * m0
+                        + (-2.0 * u3 + 3.0 * u2) * s_hi
+                        + (u3 - u2) * m1;
+                    let slope = (6.0 * u2 - 6.0 * u) * (s_lo - s_hi)
+                        + (3.0 * u2 - 4.0 * u + 1.0) * m0
+                        + (3.0 * u2 - 2.0 * u) * m1;
+                    (value, slope)
                 };
-                for _ in 0..30 {
-                    let g = gl(lo, t) - r;
+                let (mut a, mut b) = (0.0, 1.0);
+                let mut u = if s_hi > s_lo {
+                    ((target - s_lo) / (s_hi - s_lo)).clamp(0.0, 1.0)
+                } else {
+                    0.5
+                };
+                for _ in 0..20 {
+                    let (value, slope) = hermite(u);
+                    let g = value - target;
                     if !g.is_finite() {
                         return Err(bad_curve());
                     }
-                    if g.abs() <= 1e-13 * (1.0 + length) {
+                    if g.abs() <= 1e-12 * (1.0 + length) {
                         break;
                     }
                     if g > 0.0 {
-                        b = t;
+                        b = u;
                     } else {
-                        a = t;
+                        a = u;
                     }
-                    let sp = speed(t);
-                    let newton = t - g / sp;
-                    t = if sp > 0.0 && newton > a && newton < b { newton } else { 0.5 * (a + b) };
-                    if b - a <= 1e-15 * (1.0 + t.abs()) {
-                        break;
-                    }
+                    let newton = u - g / slope;
+                    u = if slope > 0.0 && newton > a && newton < b {
+                        newton
+                    } else {
+                        0.5 * (a + b)
+                    };
                 }
-                t
+                lo + h * u
             };
             let (p, d, dd) = curve(t);
             let sp = norm2(d);

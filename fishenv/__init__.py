@@ -23,7 +23,12 @@ __all__ = ["ENV_IDS", "FishEnv", "FishenvError", "InternalError", "__version__",
 
 def _register() -> None:
     for env_id, preset in ENV_IDS.items():
-        register(id=env_id, entry_point="fishenv.envs:FishEnv", kwargs={"preset": preset})
+        register(
+            id=env_id,
+            entry_point="fishenv.envs:FishEnv",
+            vector_entry_point="fishenv.vector:FishVectorEnv",
+            kwargs={"preset": preset},
+        )
 
 
 _register()

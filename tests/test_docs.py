@@ -9,12 +9,13 @@ import pytest
 import fishenv
 import fishenv.agents
 import fishenv.envs
+import fishenv.vector
 
 
 @pytest.mark.parametrize(
     ("module", "at_least"),
-    [(fishenv, 4), (fishenv.envs, 6), (fishenv.agents, 7)],
-    ids=["fishenv", "fishenv.envs", "fishenv.agents"],
+    [(fishenv, 4), (fishenv.envs, 6), (fishenv.agents, 7), (fishenv.vector, 5)],
+    ids=["fishenv", "fishenv.envs", "fishenv.agents", "fishenv.vector"],
 )
 def test_doctests(module, at_least):
     result = doctest.testmod(module, verbose=False, report=True, raise_on_error=False)

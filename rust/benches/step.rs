@@ -52,4 +52,28 @@ fn random_track(c: &mut Criterion) {
 }
 
 criterion_group!(benches, env_step, model_step, random_track);
-criterion_main!(benches);
+criterion_main!(benches, vec_benches);
+
+fn vec_env_step(c: &mut Criterion) {
+    use fishenv_core::vec_env::{Buffers, VecEnv};
+    let n = 8192;
+    for threads in [1, 2] {
+        let mut v = VecEnv::new(ScenarioConfig::circle_obstacles(), n, threads).unwrap();
+        let mut obs = vec![0.0f32; n * OBS_DIM];
+        let mut rewards = vec![0.0; n];
+        let (mut term, mut trunc) = (vec![false; n], vec![false; n]);
+        let mut info = v.info_buffers();
+        let seeds: Vec<Option<u64>> = (0..n as u64).map(Some).collect();
+        v.reset(&seeds, Buffers::new(&mut obs, &mut rewards, &mut term, &mut trunc, &mut info))
+            .unwrap();
+        let actions: Vec<f32> = (0..2 * n).map(|i| 0.05 * ((i % 7) as f32 / 7.0 - 0.3)).collect();
+        c.bench_function(&format!("vec_env_step/CircleObstacles/{n}x{threads}"), |b| {
+            b.iter(|| {
+                let out = Buffers::new(&mut obs, &mut rewards, &mut term, &mut trunc, &mut info);
+                v.step(black_box(&actions), out).unwrap()
+            })
+        });
+    }
+}
+
+criterion_group!(vec_benches, vec_env_step);

@@ -27,6 +27,7 @@
 //! * [`env`]: the environment core (observation, reward, termination, rendering);
 //! * [`agents`]: the reference agents (NMPC by SQP with clarabel, Pure Pursuit, DWA);
 //! * [`rollout`]: closed-loop episodes of an agent on an env, entirely in Rust;
+//! * [`vec_env`]: N envs stepped in one call (next-step autoreset, optional threads);
 //! * `python` (feature `python`): the pyo3 bindings, the only place that knows Python.
 pub mod agents;
 pub mod env;
@@ -36,6 +37,7 @@ pub mod obstacles;
 pub mod path;
 pub mod rollout;
 pub mod scenario;
+pub mod vec_env;
 
 #[cfg(feature = "python")]
 mod python;

@@ -326,8 +326,8 @@ impl ScenarioConfig {
 /// A built scenario: the config's values with the path constructed and derived numbers set.
 #[derive(Debug, Clone)]
 pub struct Scenario {
-    /// The config it was built from.
-    pub config: ScenarioConfig,
+    /// The config it was built from (shared by every episode and every clone of the env).
+    pub config: Arc<ScenarioConfig>,
     /// The model.
     pub model: FishModel,
     /// The reference path (shared, read-only).
@@ -344,7 +344,11 @@ pub struct Scenario {
 
 impl Scenario {
     /// Builds a scenario on `path` from a validated config (extra obstacles are appended).
-    pub fn on_path(config: &ScenarioConfig, path: Arc<Path>, extra: Vec<Obstacle>) -> Result<Self> {
+    pub fn on_path(
+        config: &Arc<ScenarioConfig>,
+        path: Arc<Path>,
+        extra: Vec<Obstacle>,
+    ) -> Result<Self> {
         let timing = Timing::new(config.speed, config.speed_ramp)?;
         let start = match config.start {
             Some(s) => State::from_column_slice(&s),
@@ -361,7 +365,7 @@ impl Scenario {
             .max_episode_steps
             .unwrap_or_else(|| ((1.5 * duration + 10.0) / config.dt).ceil() as usize);
         Ok(Scenario {
-            config: config.clone(),
+            config: Arc::clone(config),
             model: config.model(),
             path,
             timing,

@@ -144,3 +144,14 @@ fn no_allocation_per_step() {
         assert_eq!(count, 0, "{} allocated {count} times in 1000 steps", config.name);
     }
 }
+
+#[test]
+fn an_env_stays_small() {
+    // The batch keeps N of these (fixed paths and the config are shared): memory per env and
+    // cache misses per batch step both scale with it.
+    let size = std::mem::size_of::<FishEnv>();
+    assert!(size <= 1024, "FishEnv is {size} bytes");
+    let env = FishEnv::new(ScenarioConfig::circle_obstacles()).unwrap();
+    let clone = env.clone();
+    assert!(std::ptr::eq(env.config(), clone.config()), "clones share the config");
+}

@@ -4,6 +4,7 @@ mod env;
 mod model;
 mod nmpc;
 mod path;
+mod vec_env;
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;

@@ -51,7 +51,7 @@ pub struct StepInfo {
 /// One robotic-fish environment.
 #[derive(Debug, Clone)]
 pub struct FishEnv {
-    config: ScenarioConfig,
+    config: Arc<ScenarioConfig>,
     /// The built scenario; `None` until the first reset.
     scenario: Option<Scenario>,
     fixed_path: Option<Arc<Path>>,
@@ -73,6 +73,7 @@ impl FishEnv {
     /// Validates `config` and builds its fixed path; the env needs a `reset` before `step`.
     pub fn new(config: ScenarioConfig) -> Result<Self> {
         config.validate()?;
+        let config = Arc::new(config);
         let fixed_path = config.fixed_path()?.map(Arc::new);
         match (&fixed_path, &config.path) {
             // Build once now so every configuration error surfaces at construction.
@@ -190,6 +191,8 @@ impl FishEnv {
             self.rng = ChaCha8Rng::seed_from_u64(seed);
         }
         let scenario = match (&self.fixed_path, &self.config.path) {
+            // A fixed path's scenario never changes: reuse it (a reset then allocates nothing).
+            (Some(_), _) if self.scenario.is_some() => self.scenario.take().expect("checked"),
             (Some(path), _) => Scenario::on_path(&self.config, path.clone(), Vec::new())?,
             (None, PathSpec::Random(track)) => {
                 let path =
@@ -257,9 +260,11 @@ impl FishEnv {
         self.state = next;
         self.time += dt;
         self.steps += 1;
-        let path = scenario.path.clone();
+        // Borrow the path; an Arc clone here would make every thread of a batch bump the
+        // same shared reference count on every step.
+        let path = &scenario.path;
         let previous = self.s_projected;
-        let projection = self.project();
+        let projection = path.project_near([next[X], next[Y]], previous);
         let mut delta = projection.s - previous;
         if path.is_closed() {
             let length = path.length();
@@ -309,8 +314,9 @@ impl FishEnv {
 
         obs[0] = clipped(state[U], SPEED_BOUND);
         obs[1] = clipped(state[V], SPEED_BOUND);
-        obs[2] = clipped(heading_error.sin(), 1.0);
-        obs[3] = clipped(heading_error.cos(), 1.0);
+        let (heading_sin, heading_cos) = heading_error.sin_cos();
+        obs[2] = clipped(heading_sin, 1.0);
+        obs[3] = clipped(heading_cos, 1.0);
         obs[4] = clipped(projection.signed_distance, ERROR_BOUND);
         obs[5] = clipped(along_track_error, ERROR_BOUND);
         for k in 0..N_LOOKAHEAD {

@@ -6,6 +6,7 @@ mod agents;
 mod config;
 mod env;
 mod errors;
+mod vec_env;
 
 use pyo3::prelude::*;
 
@@ -17,6 +18,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("InternalError", m.py().get_type::<errors::InternalError>())?;
     m.add_class::<env::PyFishEnv>()?;
     m.add_class::<agents::PyAgent>()?;
+    m.add_class::<vec_env::PyVecEnv>()?;
     m.add_function(wrap_pyfunction!(agents::agent_keys, m)?)?;
     m.add_function(wrap_pyfunction!(config::config_keys, m)?)?;
     Ok(())

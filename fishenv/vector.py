@@ -1,0 +1,193 @@
+"""The native vector env: N fishenv envs stepped in one Rust call.
+
+`gymnasium.make_vec("fishenv/RandomTrack-v0", num_envs=N)` returns a `FishVectorEnv`
+(every id registers it as its `vector_entry_point`). Physics, observation, reward and
+autoreset happen in Rust, with the GIL released and, with `num_threads > 1`, split over a
+thread pool; the outputs are numpy arrays the core writes in place.
+"""
+
+from __future__ import annotations
+
+import operator
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from fishenv import _core
+
+_END_REASONS = np.array(_core.VecEnvCore.end_reasons(), dtype=object)
+
+
+class FishVectorEnv(VectorEnv):
+    """N robotic-fish envs of one scenario, stepped together in Rust.
+
+    Equivalent to N `gymnasium.make(id)` envs: sub-env i of `reset(seed=s)` is seeded with
+    s + i (a list gives one seed per sub-env; None continues each sub-env's own generator),
+    and N = 1 matches the single env step for step, bit for bit. Autoreset is Gymnasium's
+    next-step mode (`metadata["autoreset_mode"]`): the step after a sub-env ends resets it,
+    ignores its action and returns its reset observation with reward 0.
+
+    Args:
+        num_envs: number of sub-envs, ≥ 1.
+        preset: the scenario preset (set by the registered id).
+        render_mode: None or "rgb_array" (frames of the first `render_envs` sub-envs).
+        num_threads: threads stepping the batch (1: the calling thread).
+        copy: return copies of the output arrays (default); False returns the core's own
+            arrays, overwritten by the next step (zero-copy).
+        render_envs: how many sub-envs `render()` draws (default 4).
+        **config: the scenario keywords of `fishenv.config_keys()`, as for the single env.
+
+    Info: the single env's keys as arrays of shape (num_envs,) (`obstacle_distances`:
+    (num_envs, slots)), each with Gymnasium's `_key` mask (all True), plus `end_reason`
+    (object array, "" while running) and `autoreset` (the sub-envs reset by this step).
+
+    >>> import gymnasium as gym
+    >>> import fishenv
+    >>> envs = gym.make_vec("fishenv/CircleObstacles-v0", num_envs=4)
+    >>> obs, info = envs.reset(seed=0)
+    >>> obs.shape, envs.metadata["autoreset_mode"].value
+    ((4, 29), 'NextStep')
+    >>> obs, rewards, terminations, truncations, info = envs.step(envs.action_space.sample())
+    >>> rewards.shape, info["tracking_error"].shape
+    ((4,), (4,))
+    """
+
+    metadata = {
+        "autoreset_mode": AutoresetMode.NEXT_STEP,
+        "render_modes": ["rgb_array"],
+        "render_fps": 20,
+    }
+
+    def __init__(
+        self,
+        num_envs: int = 1,
+        preset: str = "Track",
+        render_mode: str | None = None,
+        num_threads: int = 1,
+        copy: bool = True,
+        render_envs: int = 4,
+        **config: Any,
+    ):
+        for name, value in (("num_envs", num_envs), ("num_threads", num_threads)):
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+                raise TypeError(f"`{name}` must be an int, got {type(value).__name__}")
+            if value < 1:
+                raise ValueError(f"invalid `{name}`: must be >= 1, got {value}")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(
+                f"invalid `render_mode`: must be one of {self.metadata['render_modes']} "
+                f"or None, got {render_mode!r}"
+            )
+        self._core = _core.VecEnvCore(preset, int(num_envs), int(num_threads), config)
+        self.num_envs = int(num_envs)
+        self.render_mode = render_mode
+        self._copy = bool(copy)
+        self._render_envs = max(1, min(int(render_envs), self.num_envs))
+        self.metadata = {**self.metadata, "render_fps": max(1, round(1.0 / self._core.dt))}
+        self.single_action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
+        low, high = self._core.observation_bounds()
+        self.single_observation_space = spaces.Box(low, high, dtype=np.float32)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self._obs, self._rewards, self._terminated, self._truncated = self._core.outputs()
+        self._mask = np.ones(self.num_envs, dtype=bool)
+        self._mask.flags.writeable = False
+        self._seeded = False
+        self._has_reset = False
+        if render_mode is not None:
+            self._core.record_trail(True)
+
+    def _seeds(self, seed: int | list[int | None] | None) -> list[int | None]:
+        n = self.num_envs
+        if seed is None:
+            if self._seeded:
+                return [None] * n
+            # First reset without a seed: draw one from Gymnasium's entropy-seeded generator.
+            seed = int(self.np_random.integers(2**63 - n))
+        if isinstance(seed, (list, tuple)):
+            if len(seed) != n:
+                raise ValueError(f"invalid `seed`: a list needs {n} entries, got {len(seed)}")
+            return [None if s is None else self._check_seed(s) for s in seed]
+        first = self._check_seed(seed)
+        if first + n > 2**64:
+            raise ValueError(f"invalid `seed`: seed + num_envs must be below 2**64, got {first}")
+        return [first + i for i in range(n)]
+
+    @staticmethod
+    def _check_seed(seed: Any) -> int:
+        try:
+            value = operator.index(seed)
+        except TypeError:
+            raise TypeError(
+                f"`seed` must be an int, a list of ints or None, got {seed!r}"
+            ) from None
+        if not 0 <= value < 2**64:
+            raise ValueError(f"invalid `seed`: must be in [0, 2**64), got {value}")
+        return value
+
+    def reset(
+        self,
+        *,
+        seed: int | list[int | None] | None = None,
+        options: dict[str, Any] | None = None,
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        if options:
+            raise ValueError(f"invalid `options`: no reset options are supported, got {options!r}")
+        seeds = self._seeds(seed)
+        if isinstance(seed, int):
+            super().reset(seed=seed)
+        self._core.reset(seeds)
+        self._seeded = True
+        self._has_reset = True
+        obs = self._obs.copy() if self._copy else self._obs
+        return obs, self._info()
+
+    def step(
+        self, actions: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        if not self._has_reset:
+            raise gym.error.ResetNeeded("call reset() before step()")
+        array = np.asarray(actions)
+        if array.dtype.kind != "f":
+            raise ValueError(
+                f"invalid `actions`: must have a floating-point dtype, got {array.dtype}"
+            )
+        if array.shape != (self.num_envs, 2):
+            raise ValueError(
+                f"invalid `actions`: must have shape ({self.num_envs}, 2), got {array.shape}"
+            )
+        self._core.step(np.ascontiguousarray(array, dtype=np.float32))
+        if self._copy:
+            out = (
+                self._obs.copy(),
+                self._rewards.copy(),
+                self._terminated.copy(),
+                self._truncated.copy(),
+            )
+        else:
+            out = (self._obs, self._rewards, self._terminated, self._truncated)
+        return (*out, self._info())
+
+    def _info(self) -> dict[str, Any]:
+        raw = self._core.info()
+        codes = raw.pop("end_reason_code")
+        info: dict[str, Any] = {}
+        for key, value in raw.items():
+            info[key] = value
+            info[f"_{key}"] = self._mask
+        info["end_reason"] = _END_REASONS[codes]
+        info["_end_reason"] = self._mask
+        return info
+
+    def render(self) -> tuple[np.ndarray, ...] | None:
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode to make_vec()")
+            return None
+        return tuple(self._core.render(i) for i in range(self._render_envs))
+
+    def close_extras(self, **kwargs: Any) -> None:
+        self._has_reset = False

@@ -1,0 +1,228 @@
+//! `VecEnvCore`: the Rust batch as a Python object (wrapped by `fishenv.vector.FishVectorEnv`).
+//! It owns numpy output arrays, allocated once; each step writes into them with the GIL
+//! released, and returns the same arrays (the wrapper copies them unless `copy=False`).
+
+use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray2, PyUntypedArrayMethods};
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use super::config::scenario_config;
+use super::errors::{guard, to_py};
+use crate::env::{observation, OBS_DIM};
+use crate::vec_env::{Buffers, InfoBuffers, VecEnv, END_REASONS};
+
+/// The output arrays handed to Python: observations, rewards, terminations, truncations.
+type Outputs = (Py<PyArray2<f32>>, Py<PyArray1<f64>>, Py<PyArray1<bool>>, Py<PyArray1<bool>>);
+
+/// The batch core. Holds the Rust batch as `inner` and its numpy output arrays.
+#[pyclass(name = "VecEnvCore", module = "fishenv._core")]
+pub struct PyVecEnv {
+    inner: VecEnv,
+    obs: Py<PyArray2<f32>>,
+    rewards: Py<PyArray1<f64>>,
+    terminated: Py<PyArray1<bool>>,
+    truncated: Py<PyArray1<bool>>,
+    info: InfoBuffers,
+}
+
+impl PyVecEnv {
+    /// Runs `f` on the batch and its output buffers, with the GIL released.
+    fn with_buffers<F>(&mut self, py: Python<'_>, f: F) -> PyResult<()>
+    where
+        F: FnOnce(&mut VecEnv, Buffers<'_>) -> crate::Result<()> + Send,
+    {
+        let mut obs = self.obs.bind(py).try_readwrite().map_err(|e| busy(&e))?;
+        let mut rewards = self.rewards.bind(py).try_readwrite().map_err(|e| busy(&e))?;
+        let mut terminated = self.terminated.bind(py).try_readwrite().map_err(|e| busy(&e))?;
+        let mut truncated = self.truncated.bind(py).try_readwrite().map_err(|e| busy(&e))?;
+        let buffers = Buffers::new(
+            obs.as_slice_mut().map_err(|e| busy(&e))?,
+            rewards.as_slice_mut().map_err(|e| busy(&e))?,
+            terminated.as_slice_mut().map_err(|e| busy(&e))?,
+            truncated.as_slice_mut().map_err(|e| busy(&e))?,
+            &mut self.info,
+        );
+        let inner = &mut self.inner;
+        py.detach(|| f(inner, buffers)).map_err(|e| to_py(py, e))
+    }
+}
+
+fn busy(e: &dyn std::fmt::Display) -> PyErr {
+    PyValueError::new_err(format!("the batch's output arrays are in use elsewhere: {e}"))
+}
+
+#[pymethods]
+impl PyVecEnv {
+    /// `VecEnvCore(preset, num_envs, num_threads=1, config=None)`.
+    #[new]
+    #[pyo3(signature = (preset, num_envs, num_threads = 1, config = None))]
+    fn new(
+        py: Python<'_>,
+        preset: &str,
+        num_envs: i64,
+        num_threads: i64,
+        config: Option<&Bound<'_, PyDict>>,
+    ) -> PyResult<Self> {
+        guard(|| {
+            let n = usize::try_from(num_envs).map_err(|_| {
+                PyValueError::new_err(format!("invalid `num_envs`: must be >= 1, got {num_envs}"))
+            })?;
+            let threads = usize::try_from(num_threads).map_err(|_| {
+                PyValueError::new_err(format!(
+                    "invalid `num_threads`: must be >= 1, got {num_threads}"
+                ))
+            })?;
+            let config = scenario_config(preset, config)?;
+            let inner = VecEnv::new(config, n, threads).map_err(|e| to_py(py, e))?;
+            let info = inner.info_buffers();
+            Ok(PyVecEnv {
+                obs: PyArray2::zeros(py, [n, OBS_DIM], false).unbind(),
+                rewards: PyArray1::zeros(py, n, false).unbind(),
+                terminated: PyArray1::from_vec(py, vec![false; n]).unbind(),
+                truncated: PyArray1::from_vec(py, vec![false; n]).unbind(),
+                info,
+                inner,
+            })
+        })
+    }
+
+    /// Number of sub-envs.
+    #[getter]
+    fn num_envs(&self) -> usize {
+        self.inner.len()
+    }
+
+    /// Threads stepping the batch.
+    #[getter]
+    fn num_threads(&self) -> usize {
+        self.inner.threads()
+    }
+
+    /// Sampling time (s).
+    #[getter]
+    fn dt(&self) -> f64 {
+        self.inner.envs()[0].config().dt
+    }
+
+    /// (low, high) of one sub-env's observation space.
+    fn observation_bounds<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> (Bound<'py, PyArray1<f32>>, Bound<'py, PyArray1<f32>>) {
+        let (low, high) = observation::bounds();
+        (PyArray1::from_slice(py, &low), PyArray1::from_slice(py, &high))
+    }
+
+    /// Keep the sub-envs' trails for rendering.
+    fn record_trail(&mut self, on: bool) {
+        self.inner.record_trail(on)
+    }
+
+    /// Resets every sub-env; `seeds` has one int or None per sub-env.
+    fn reset(&mut self, py: Python<'_>, seeds: Vec<Option<u64>>) -> PyResult<()> {
+        guard(|| self.with_buffers(py, move |v, b| v.reset(&seeds, b)))
+    }
+
+    /// Steps every sub-env with `actions` (float32, shape (num_envs, 2)); next-step autoreset.
+    fn step(&mut self, py: Python<'_>, actions: PyReadonlyArray2<'_, f32>) -> PyResult<()> {
+        guard(|| {
+            let n = self.inner.len();
+            if actions.shape() != [n, 2] {
+                return Err(PyValueError::new_err(format!(
+                    "invalid `actions`: must have shape ({n}, 2), got {:?}",
+                    actions.shape()
+                )));
+            }
+            let owned;
+            let flat: &[f32] = match actions.as_slice() {
+                Ok(s) => s,
+                Err(_) => {
+                    owned = actions.as_array().iter().copied().collect::<Vec<f32>>();
+                    &owned
+                }
+            };
+            self.with_buffers(py, move |v, b| v.step(flat, b))
+        })
+    }
+
+    /// The output arrays: (obs, rewards, terminated, truncated) — the same objects every step.
+    fn outputs<'py>(&self, py: Python<'py>) -> Outputs {
+        (
+            self.obs.clone_ref(py),
+            self.rewards.clone_ref(py),
+            self.terminated.clone_ref(py),
+            self.truncated.clone_ref(py),
+        )
+    }
+
+    /// The last reset's or step's info as new numpy arrays, keyed as the single env's info.
+    fn info<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let i = &self.info;
+        let n = self.inner.len();
+        let d = PyDict::new(py);
+        d.set_item("tracking_error", PyArray1::from_slice(py, &i.tracking_error))?;
+        d.set_item("cross_track_error", PyArray1::from_slice(py, &i.cross_track_error))?;
+        d.set_item("along_track_error", PyArray1::from_slice(py, &i.along_track_error))?;
+        d.set_item("progress", PyArray1::from_slice(py, &i.progress))?;
+        d.set_item("time", PyArray1::from_slice(py, &i.time))?;
+        let slots = self.inner.slots();
+        d.set_item(
+            "obstacle_distances",
+            PyArray1::from_slice(py, &i.obstacle_distances).reshape([n, slots])?,
+        )?;
+        d.set_item("safety_violation", PyArray1::from_slice(py, &i.safety_violation))?;
+        let cost: Vec<f64> =
+            i.safety_violation.iter().map(|&v| if v { 1.0 } else { 0.0 }).collect();
+        d.set_item("cost", PyArray1::from_vec(py, cost))?;
+        d.set_item("safety_violations", PyArray1::from_slice(py, &i.safety_violations))?;
+        for (k, name) in [
+            "reward_tracking",
+            "reward_effort",
+            "reward_obstacle",
+            "reward_progress",
+            "reward_terminal",
+        ]
+        .iter()
+        .enumerate()
+        {
+            let column: Vec<f64> = i.reward_terms.chunks_exact(5).map(|t| t[k]).collect();
+            d.set_item(*name, PyArray1::from_vec(py, column))?;
+        }
+        d.set_item("end_reason_code", PyArray1::from_slice(py, &i.end_reason))?;
+        d.set_item("autoreset", PyArray1::from_slice(py, &i.reset))?;
+        Ok(d)
+    }
+
+    /// Names of the end-reason codes 1, 2, ... (0 is "" : running).
+    #[staticmethod]
+    fn end_reasons() -> Vec<&'static str> {
+        std::iter::once("").chain(END_REASONS).collect()
+    }
+
+    /// An RGB frame of sub-env `index` (after reset), shape (height, width, 3).
+    #[pyo3(signature = (index, width = 480, height = 480))]
+    fn render<'py>(
+        &self,
+        py: Python<'py>,
+        index: usize,
+        width: usize,
+        height: usize,
+    ) -> PyResult<Bound<'py, numpy::PyArray3<u8>>> {
+        guard(|| {
+            let env = self.inner.envs().get(index).ok_or_else(|| {
+                PyValueError::new_err(format!(
+                    "invalid `index`: must be < {}, got {index}",
+                    self.inner.len()
+                ))
+            })?;
+            if !(16..=4096).contains(&width) || !(16..=4096).contains(&height) {
+                return Err(PyValueError::new_err(format!(
+                    "invalid `width`/`height`: must be in [16, 4096] pixels, got {width} x {height}"
+                )));
+            }
+            let canvas = env.render(width, height).map_err(|e| to_py(py, e))?;
+            PyArray1::from_vec(py, canvas.pixels).reshape([height, width, 3])
+        })
+    }
+}

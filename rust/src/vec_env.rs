@@ -1,0 +1,403 @@
+//! N environments stepped in one call, with next-step autoreset, writing into the caller's
+//! buffers, optionally split over a thread pool.
+//!
+//! Autoreset follows Gymnasium 1.x's next-step mode: a sub-env that ended at step t is reset
+//! by step t + 1, which ignores its action and reports the reset observation with reward 0,
+//! no termination and no truncation.
+
+use crate::env::{FishEnv, StepInfo, OBS_DIM};
+use crate::error::{Error, Result};
+use crate::scenario::ScenarioConfig;
+
+/// Per-env info of one batch step, struct-of-arrays (one entry per env unless noted).
+#[derive(Debug, Clone, Default)]
+pub struct InfoBuffers {
+    /// See [`StepInfo::tracking_error`] (m).
+    pub tracking_error: Vec<f64>,
+    /// See [`StepInfo::cross_track_error`] (m).
+    pub cross_track_error: Vec<f64>,
+    /// See [`StepInfo::along_track_error`] (m).
+    pub along_track_error: Vec<f64>,
+    /// See [`StepInfo::progress`] (m).
+    pub progress: Vec<f64>,
+    /// Simulation time of each env (s).
+    pub time: Vec<f64>,
+    /// Obstacle distances, `slots` per env, row-major (m; +inf for unused slots).
+    pub obstacle_distances: Vec<f64>,
+    /// See [`StepInfo::safety_violation`].
+    pub safety_violation: Vec<bool>,
+    /// See [`StepInfo::safety_violations`].
+    pub safety_violations: Vec<u32>,
+    /// Reward terms: tracking, effort, obstacle, progress, terminal; 5 per env, row-major.
+    pub reward_terms: Vec<f64>,
+    /// End reason code: 0 running, then [`EndReason`](crate::env::EndReason) in
+    /// [`END_REASONS`] order, +1.
+    pub end_reason: Vec<u8>,
+    /// Whether this step reset the env (next-step autoreset): its info is the reset info.
+    pub reset: Vec<bool>,
+}
+
+/// The end reasons in code order (code = index + 1).
+pub const END_REASONS: [&str; 5] = ["collision", "goal", "lost_track", "diverged", "time_limit"];
+
+impl InfoBuffers {
+    fn sized(n: usize, slots: usize) -> Self {
+        InfoBuffers {
+            tracking_error: vec![0.0; n],
+            cross_track_error: vec![0.0; n],
+            along_track_error: vec![0.0; n],
+            progress: vec![0.0; n],
+            time: vec![0.0; n],
+            obstacle_distances: vec![f64::INFINITY; n * slots],
+            safety_violation: vec![false; n],
+            safety_violations: vec![0; n],
+            reward_terms: vec![0.0; n * 5],
+            end_reason: vec![0; n],
+            reset: vec![false; n],
+        }
+    }
+}
+
+/// The caller's output buffers for a range of envs: every slice is split together.
+pub struct Buffers<'a> {
+    /// Observations, `OBS_DIM` per env.
+    pub obs: &'a mut [f32],
+    /// Rewards.
+    pub rewards: &'a mut [f64],
+    /// Terminations.
+    pub terminated: &'a mut [bool],
+    /// Truncations.
+    pub truncated: &'a mut [bool],
+    /// Info columns.
+    pub tracking_error: &'a mut [f64],
+    /// Info column.
+    pub cross_track_error: &'a mut [f64],
+    /// Info column.
+    pub along_track_error: &'a mut [f64],
+    /// Info column.
+    pub progress: &'a mut [f64],
+    /// Info column.
+    pub time: &'a mut [f64],
+    /// Info column, `slots` per env.
+    pub obstacle_distances: &'a mut [f64],
+    /// Info column.
+    pub safety_violation: &'a mut [bool],
+    /// Info column.
+    pub safety_violations: &'a mut [u32],
+    /// Info column, 5 per env.
+    pub reward_terms: &'a mut [f64],
+    /// Info column.
+    pub end_reason: &'a mut [u8],
+    /// Info column.
+    pub reset: &'a mut [bool],
+}
+
+impl<'a> Buffers<'a> {
+    /// Borrows the observation/reward/flag buffers and the info buffers of a batch.
+    pub fn new(
+        obs: &'a mut [f32],
+        rewards: &'a mut [f64],
+        terminated: &'a mut [bool],
+        truncated: &'a mut [bool],
+        info: &'a mut InfoBuffers,
+    ) -> Self {
+        Buffers {
+            obs,
+            rewards,
+            terminated,
+            truncated,
+            tracking_error: &mut info.tracking_error,
+            cross_track_error: &mut info.cross_track_error,
+            along_track_error: &mut info.along_track_error,
+            progress: &mut info.progress,
+            time: &mut info.time,
+            obstacle_distances: &mut info.obstacle_distances,
+            safety_violation: &mut info.safety_violation,
+            safety_violations: &mut info.safety_violations,
+            reward_terms: &mut info.reward_terms,
+            end_reason: &mut info.end_reason,
+            reset: &mut info.reset,
+        }
+    }
+
+    /// Checks every buffer holds `n` envs' worth.
+    fn check(&self, n: usize, slots: usize) -> Result<()> {
+        let sizes = [
+            ("observations", self.obs.len(), n * OBS_DIM),
+            ("rewards", self.rewards.len(), n),
+            ("terminated", self.terminated.len(), n),
+            ("truncated", self.truncated.len(), n),
+            ("info", self.tracking_error.len(), n),
+            ("info", self.cross_track_error.len(), n),
+            ("info", self.along_track_error.len(), n),
+            ("info", self.progress.len(), n),
+            ("info", self.time.len(), n),
+            ("info", self.obstacle_distances.len(), n * slots),
+            ("info", self.safety_violation.len(), n),
+            ("info", self.safety_violations.len(), n),
+            ("info", self.reward_terms.len(), n * 5),
+            ("info", self.end_reason.len(), n),
+            ("info", self.reset.len(), n),
+        ];
+        for (name, got, want) in sizes {
+            if got != want {
+                return Err(Error::argument(
+                    name,
+                    format!("buffer holds {got} entries, needs {want}"),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// Splits every buffer after `mid` envs.
+    fn split_at(self, mid: usize, slots: usize) -> (Buffers<'a>, Buffers<'a>) {
+        macro_rules! split {
+            ($($field:ident * $w:expr),*) => {{
+                $(let $field = self.$field.split_at_mut(mid * $w);)*
+                (
+                    Buffers { $($field: $field.0,)* },
+                    Buffers { $($field: $field.1,)* },
+                )
+            }};
+        }
+        split!(
+            obs * OBS_DIM,
+            rewards * 1,
+            terminated * 1,
+            truncated * 1,
+            tracking_error * 1,
+            cross_track_error * 1,
+            along_track_error * 1,
+            progress * 1,
+            time * 1,
+            obstacle_distances * slots,
+            safety_violation * 1,
+            safety_violations * 1,
+            reward_terms * 5,
+            end_reason * 1,
+            reset * 1
+        )
+    }
+
+    /// Writes env `i`'s outputs (local index within these buffers).
+    fn write(
+        &mut self,
+        i: usize,
+        slots: usize,
+        env: &FishEnv,
+        obs: &[f32; OBS_DIM],
+        info: &StepInfo,
+        reset: bool,
+    ) {
+        self.obs[i * OBS_DIM..(i + 1) * OBS_DIM].copy_from_slice(obs);
+        self.tracking_error[i] = info.tracking_error;
+        self.cross_track_error[i] = info.cross_track_error;
+        self.along_track_error[i] = info.along_track_error;
+        self.progress[i] = info.progress;
+        self.time[i] = env.time();
+        self.obstacle_distances[i * slots..(i + 1) * slots]
+            .copy_from_slice(env.obstacle_distances());
+        self.safety_violation[i] = info.safety_violation;
+        self.safety_violations[i] = info.safety_violations;
+        let r = &info.reward;
+        self.reward_terms[i * 5..(i + 1) * 5]
+            .copy_from_slice(&[r.tracking, r.effort, r.obstacle, r.progress, r.terminal]);
+        self.end_reason[i] = match info.end_reason {
+            None => 0,
+            Some(e) => 1 + END_REASONS.iter().position(|n| *n == e.name()).unwrap_or(0) as u8,
+        };
+        self.reset[i] = reset;
+        let (term, trunc) = match info.end_reason {
+            Some(e) if !reset && e.is_termination() => (true, false),
+            Some(_) if !reset => (false, true),
+            _ => (false, false),
+        };
+        self.terminated[i] = term;
+        self.truncated[i] = trunc;
+        self.rewards[i] = if reset { 0.0 } else { info.reward.total };
+    }
+}
+
+/// A batch of N envs of one scenario config.
+pub struct VecEnv {
+    envs: Vec<FishEnv>,
+    /// The env ended at the last step and is reset by the next one.
+    pending_reset: Vec<bool>,
+    slots: usize,
+    pool: Option<rayon::ThreadPool>,
+    threads: usize,
+}
+
+impl std::fmt::Debug for VecEnv {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("VecEnv")
+            .field("num_envs", &self.envs.len())
+            .field("threads", &self.threads)
+            .finish()
+    }
+}
+
+/// Envs per task below which splitting over threads costs more than it saves.
+const MIN_CHUNK: usize = 64;
+
+impl VecEnv {
+    /// `n` envs of `config` (one validated prototype, cloned, so fixed paths are shared),
+    /// stepped by `threads` threads (1: the caller's thread only).
+    pub fn new(config: ScenarioConfig, n: usize, threads: usize) -> Result<Self> {
+        if n == 0 || n > 10_000_000 {
+            return Err(Error::argument("num_envs", format!("must be in [1, 10000000], got {n}")));
+        }
+        if threads == 0 || threads > 1024 {
+            return Err(Error::argument(
+                "num_threads",
+                format!("must be in [1, 1024], got {threads}"),
+            ));
+        }
+        let prototype = FishEnv::new(config)?;
+        let slots = prototype.config().obstacle_slots();
+        let pool = if threads > 1 {
+            let pool =
+                rayon::ThreadPoolBuilder::new().num_threads(threads).build().map_err(|e| {
+                    Error::argument("num_threads", format!("cannot start threads: {e}"))
+                })?;
+            Some(pool)
+        } else {
+            None
+        };
+        Ok(VecEnv { envs: vec![prototype; n], pending_reset: vec![false; n], slots, pool, threads })
+    }
+
+    /// Number of envs.
+    pub fn len(&self) -> usize {
+        self.envs.len()
+    }
+
+    /// Always false: `new` needs n ≥ 1.
+    pub fn is_empty(&self) -> bool {
+        self.envs.is_empty()
+    }
+
+    /// Obstacle-distance entries per env.
+    pub fn slots(&self) -> usize {
+        self.slots
+    }
+
+    /// Threads stepping the batch.
+    pub fn threads(&self) -> usize {
+        self.threads
+    }
+
+    /// The sub-envs (read-only).
+    pub fn envs(&self) -> &[FishEnv] {
+        &self.envs
+    }
+
+    /// Fresh info buffers sized for this batch.
+    pub fn info_buffers(&self) -> InfoBuffers {
+        InfoBuffers::sized(self.envs.len(), self.slots)
+    }
+
+    /// Keep each sub-env's trail for rendering.
+    pub fn record_trail(&mut self, on: bool) {
+        for e in &mut self.envs {
+            e.record_trail(on);
+        }
+    }
+
+    /// Resets every env: `seeds[i]` reseeds env i (`None` continues its stream). Writes the
+    /// reset observations and infos (rewards 0, flags false).
+    pub fn reset(&mut self, seeds: &[Option<u64>], mut out: Buffers<'_>) -> Result<()> {
+        let n = self.envs.len();
+        if seeds.len() != n {
+            return Err(Error::argument("seed", format!("needs {n} seeds, got {}", seeds.len())));
+        }
+        out.check(n, self.slots)?;
+        for (i, (env, seed)) in self.envs.iter_mut().zip(seeds).enumerate() {
+            let obs = env.reset(*seed)?;
+            let info = *env.last_info().expect("reset sets info");
+            out.write(i, self.slots, env, &obs, &info, true);
+            out.reset[i] = false;
+        }
+        self.pending_reset.fill(false);
+        Ok(())
+    }
+
+    /// Steps every env with its normalised action (`actions[2i..2i+2]`), resetting those that
+    /// ended at the previous step instead. A non-finite action rejects the whole call before
+    /// any env moves.
+    pub fn step(&mut self, actions: &[f32], out: Buffers<'_>) -> Result<()> {
+        let n = self.envs.len();
+        if actions.len() != 2 * n {
+            return Err(Error::argument(
+                "actions",
+                format!("must have shape ({n}, 2), got {} values", actions.len()),
+            ));
+        }
+        out.check(n, self.slots)?;
+        if let Some(bad) = actions.iter().position(|a| !a.is_finite()) {
+            return Err(Error::argument(
+                "actions",
+                format!("must be finite; env {} has {}", bad / 2, actions[bad]),
+            ));
+        }
+        if self.envs.iter().any(|e| e.scenario().is_none()) {
+            return Err(Error::state("call reset() before step()"));
+        }
+        let slots = self.slots;
+        let chunk = n.div_ceil(self.threads).max(MIN_CHUNK);
+        match &self.pool {
+            Some(pool) if n > chunk => pool.install(|| {
+                step_split(&mut self.envs, &mut self.pending_reset, actions, out, slots, chunk)
+            }),
+            _ => step_range(&mut self.envs, &mut self.pending_reset, actions, out, slots),
+        }
+    }
+}
+
+/// Splits the batch in halves down to `chunk` envs and steps the halves in parallel.
+fn step_split(
+    envs: &mut [FishEnv],
+    pending: &mut [bool],
+    actions: &[f32],
+    out: Buffers<'_>,
+    slots: usize,
+    chunk: usize,
+) -> Result<()> {
+    if envs.len() <= chunk {
+        return step_range(envs, pending, actions, out, slots);
+    }
+    let mid = envs.len() / 2;
+    let (e0, e1) = envs.split_at_mut(mid);
+    let (p0, p1) = pending.split_at_mut(mid);
+    let (a0, a1) = actions.split_at(2 * mid);
+    let (o0, o1) = out.split_at(mid, slots);
+    let (r0, r1) = rayon::join(
+        || step_split(e0, p0, a0, o0, slots, chunk),
+        || step_split(e1, p1, a1, o1, slots, chunk),
+    );
+    r0.and(r1)
+}
+
+/// Steps a contiguous range of envs on this thread.
+fn step_range(
+    envs: &mut [FishEnv],
+    pending: &mut [bool],
+    actions: &[f32],
+    mut out: Buffers<'_>,
+    slots: usize,
+) -> Result<()> {
+    let mut obs = [0.0f32; OBS_DIM];
+    for (i, (env, reset_now)) in envs.iter_mut().zip(pending.iter_mut()).enumerate() {
+        let (info, reset) = if *reset_now {
+            obs = env.reset(None)?;
+            (*env.last_info().expect("reset sets info"), true)
+        } else {
+            let action = [actions[2 * i] as f64, actions[2 * i + 1] as f64];
+            (env.step(action, &mut obs)?, false)
+        };
+        out.write(i, slots, env, &obs, &info, reset);
+        *reset_now = !reset && info.end_reason.is_some();
+    }
+    Ok(())
+}

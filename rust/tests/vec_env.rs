@@ -1,0 +1,131 @@
+//! The batch: equal to N single envs (next-step autoreset), thread-count independent,
+//! rejected steps change nothing, no allocation per step.
+
+use fishenv_core::env::{FishEnv, OBS_DIM};
+use fishenv_core::scenario::ScenarioConfig;
+use fishenv_core::vec_env::{Buffers, InfoBuffers, VecEnv};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use crate::allocations_during;
+
+struct Batch {
+    obs: Vec<f32>,
+    rewards: Vec<f64>,
+    terminated: Vec<bool>,
+    truncated: Vec<bool>,
+    info: InfoBuffers,
+}
+
+impl Batch {
+    fn new(v: &VecEnv) -> Self {
+        let n = v.len();
+        Batch {
+            obs: vec![0.0; n * OBS_DIM],
+            rewards: vec![0.0; n],
+            terminated: vec![false; n],
+            truncated: vec![false; n],
+            info: v.info_buffers(),
+        }
+    }
+
+    fn buffers(&mut self) -> Buffers<'_> {
+        Buffers::new(
+            &mut self.obs,
+            &mut self.rewards,
+            &mut self.terminated,
+            &mut self.truncated,
+            &mut self.info,
+        )
+    }
+}
+
+fn actions(rng: &mut ChaCha8Rng, n: usize) -> Vec<f32> {
+    (0..2 * n).map(|_| rng.random_range(-1.2f32..1.2)).collect()
+}
+
+/// Steps `n` single envs the way the batch does (next-step autoreset) and compares.
+fn equal_to_single_envs(name: &str, n: usize, threads: usize, steps: usize) {
+    let config = ScenarioConfig::preset(name).unwrap();
+    let mut batch_env = VecEnv::new(config.clone(), n, threads).unwrap();
+    let mut singles: Vec<FishEnv> = (0..n).map(|_| FishEnv::new(config.clone()).unwrap()).collect();
+    let mut pending = vec![false; n];
+    let mut b = Batch::new(&batch_env);
+    let seeds: Vec<Option<u64>> = (0..n as u64).map(|i| Some(100 + i)).collect();
+    batch_env.reset(&seeds, b.buffers()).unwrap();
+    for (i, env) in singles.iter_mut().enumerate() {
+        let obs = env.reset(Some(100 + i as u64)).unwrap();
+        assert_eq!(&b.obs[i * OBS_DIM..(i + 1) * OBS_DIM], &obs[..]);
+    }
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    let mut ends = 0;
+    for _ in 0..steps {
+        let a = actions(&mut rng, n);
+        batch_env.step(&a, b.buffers()).unwrap();
+        for (i, env) in singles.iter_mut().enumerate() {
+            let mut obs = [0.0f32; OBS_DIM];
+            let (reward, term, trunc) = if pending[i] {
+                obs = env.reset(None).unwrap();
+                pending[i] = false;
+                (0.0, false, false)
+            } else {
+                let info = env.step([a[2 * i] as f64, a[2 * i + 1] as f64], &mut obs).unwrap();
+                pending[i] = info.end_reason.is_some();
+                ends += pending[i] as usize;
+                let term = info.end_reason.is_some_and(|e| e.is_termination());
+                (info.reward.total, term, info.end_reason.is_some() && !term)
+            };
+            assert_eq!(&b.obs[i * OBS_DIM..(i + 1) * OBS_DIM], &obs[..], "{name} env {i}");
+            assert_eq!(b.rewards[i], reward);
+            assert_eq!((b.terminated[i], b.truncated[i]), (term, trunc));
+            assert_eq!(b.info.time[i], env.time());
+        }
+    }
+    assert!(ends > 0, "some episodes ended, so autoreset was exercised");
+}
+
+#[test]
+fn one_env_and_64_envs_equal_single_envs_through_resets() {
+    for name in ["CircleObstacles", "RandomTrack"] {
+        equal_to_single_envs(name, 1, 1, 400);
+        equal_to_single_envs(name, 64, 1, 300);
+        equal_to_single_envs(name, 200, 2, 300);
+    }
+}
+
+#[test]
+fn rejected_step_changes_nothing() {
+    let mut v = VecEnv::new(ScenarioConfig::s_curve(), 8, 1).unwrap();
+    let mut b = Batch::new(&v);
+    assert!(v.step(&[0.0; 16], b.buffers()).is_err(), "step before reset");
+    v.reset(&[Some(1); 8], b.buffers()).unwrap();
+    let before: Vec<_> = v.envs().iter().map(|e| (*e.state(), e.time())).collect();
+    let mut bad = vec![0.1f32; 16];
+    bad[11] = f32::NAN;
+    let err = v.step(&bad, b.buffers()).unwrap_err().to_string();
+    assert!(err.contains("actions") && err.contains("env 5"), "{err}");
+    assert!(v.step(&[0.0; 14], b.buffers()).unwrap_err().to_string().contains("(8, 2)"));
+    let after: Vec<_> = v.envs().iter().map(|e| (*e.state(), e.time())).collect();
+    assert_eq!(before, after);
+    assert!(v.reset(&[None; 3], b.buffers()).unwrap_err().to_string().contains("8 seeds"));
+    assert!(VecEnv::new(ScenarioConfig::s_curve(), 0, 1)
+        .unwrap_err()
+        .to_string()
+        .contains("num_envs"));
+}
+
+#[test]
+fn no_allocation_per_batch_step() {
+    // One thread: the counting allocator sees this thread's allocations only.
+    let mut v = VecEnv::new(ScenarioConfig::circle_obstacles(), 256, 1).unwrap();
+    let mut b = Batch::new(&v);
+    v.reset(&vec![Some(3); 256], b.buffers()).unwrap();
+    let a = vec![0.05f32; 512];
+    v.step(&a, b.buffers()).unwrap();
+    let count = allocations_during(|| {
+        for _ in 0..100 {
+            v.step(&a, b.buffers()).unwrap();
+        }
+    });
+    assert_eq!(count, 0);
+}

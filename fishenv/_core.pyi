@@ -90,7 +90,10 @@ class VecEnvCore:
     def outputs(
         self,
     ) -> tuple[
-        npt.NDArray[np.float32], npt.NDArray[np.float64], npt.NDArray[np.bool_], npt.NDArray[np.bool_]
+        npt.NDArray[np.float32],
+        npt.NDArray[np.float64],
+        npt.NDArray[np.bool_],
+        npt.NDArray[np.bool_],
     ]: ...
     def info(self) -> dict[str, Any]: ...
     @staticmethod

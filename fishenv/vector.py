@@ -138,8 +138,8 @@ class FishVectorEnv(VectorEnv):
         if options:
             raise ValueError(f"invalid `options`: no reset options are supported, got {options!r}")
         seeds = self._seeds(seed)
-        if isinstance(seed, int):
-            super().reset(seed=seed)
+        if seed is not None and not isinstance(seed, (list, tuple)):
+            super().reset(seed=operator.index(seed))
         self._core.reset(seeds)
         self._seeded = True
         self._has_reset = True

@@ -343,6 +343,13 @@ pub struct Scenario {
 }
 
 impl Scenario {
+    /// The fish-centre-to-obstacle-centre distance (m) a controller keeps from `obstacle`:
+    /// the safety distance, or the collision distance (radius + body radius) if larger, plus
+    /// `margin`.
+    pub fn required_clearance(&self, obstacle: &Obstacle, margin: f64) -> f64 {
+        self.config.safety_distance.max(obstacle.radius + self.config.body_radius) + margin
+    }
+
     /// Builds a scenario on `path` from a validated config (extra obstacles are appended).
     pub fn on_path(
         config: &Arc<ScenarioConfig>,

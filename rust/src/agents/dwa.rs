@@ -234,12 +234,8 @@ impl Agent for Dwa {
         let scenario = env.scenario().expect("checked");
         let c = self.config;
         let a_max = scenario.config.max_acceleration;
-        let clearance_base = scenario.config.safety_distance;
-        let body = scenario.config.body_radius;
-        let required = |i: usize| {
-            let o = &scenario.obstacles[i];
-            clearance_base.max(o.radius + body) + c.clearance_margin
-        };
+        let required =
+            |i: usize| scenario.required_clearance(&scenario.obstacles[i], c.clearance_margin);
         let escaping = self.update_escape(env, required);
         self.required_sq.clear();
         self.required_sq.extend((0..scenario.obstacles.len()).map(|i| required(i).powi(2)));

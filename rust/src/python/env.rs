@@ -40,6 +40,22 @@ fn info_dict<'py>(py: Python<'py>, env: &FishEnv, info: &StepInfo) -> PyResult<B
     Ok(d)
 }
 
+/// The env's frame as a (height, width, 3) uint8 array; sizes checked.
+pub(crate) fn render_array<'py>(
+    py: Python<'py>,
+    env: &FishEnv,
+    width: usize,
+    height: usize,
+) -> PyResult<Bound<'py, PyArray3<u8>>> {
+    if !(16..=4096).contains(&width) || !(16..=4096).contains(&height) {
+        return Err(pyo3::exceptions::PyValueError::new_err(format!(
+            "invalid `width`/`height`: must be in [16, 4096] pixels, got {width} x {height}"
+        )));
+    }
+    let canvas = env.render(width, height).map_err(|e| to_py(py, e))?;
+    PyArray1::from_vec(py, canvas.pixels).reshape([height, width, 3])
+}
+
 impl PyFishEnv {
     fn scenario(&self) -> PyResult<&Scenario> {
         self.inner.scenario().ok_or_else(|| {
@@ -243,14 +259,6 @@ impl PyFishEnv {
         width: usize,
         height: usize,
     ) -> PyResult<Bound<'py, PyArray3<u8>>> {
-        guard(|| {
-            if !(16..=4096).contains(&width) || !(16..=4096).contains(&height) {
-                return Err(pyo3::exceptions::PyValueError::new_err(format!(
-                    "invalid `width`/`height`: must be in [16, 4096] pixels, got {width} x {height}"
-                )));
-            }
-            let canvas = self.inner.render(width, height).map_err(|e| to_py(py, e))?;
-            PyArray1::from_vec(py, canvas.pixels).reshape([height, width, 3])
-        })
+        guard(|| render_array(py, &self.inner, width, height))
     }
 }

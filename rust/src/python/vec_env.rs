@@ -8,6 +8,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use super::config::scenario_config;
+use super::env::render_array;
 use super::errors::{guard, to_py};
 use crate::env::{observation, OBS_DIM};
 use crate::vec_env::{Buffers, InfoBuffers, VecEnv, END_REASONS};
@@ -216,13 +217,7 @@ impl PyVecEnv {
                     self.inner.len()
                 ))
             })?;
-            if !(16..=4096).contains(&width) || !(16..=4096).contains(&height) {
-                return Err(PyValueError::new_err(format!(
-                    "invalid `width`/`height`: must be in [16, 4096] pixels, got {width} x {height}"
-                )));
-            }
-            let canvas = env.render(width, height).map_err(|e| to_py(py, e))?;
-            PyArray1::from_vec(py, canvas.pixels).reshape([height, width, 3])
+            render_array(py, env, width, height)
         })
     }
 }

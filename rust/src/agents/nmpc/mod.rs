@@ -297,7 +297,6 @@ impl Nmpc {
         let d = self.dims.expect("reset");
         let scenario = env.scenario().expect("checked");
         let c = &self.config;
-        let required_base = scenario.config.safety_distance + c.clearance_margin;
         let mut violations = [0.0f64; 32];
         let mut cost = 0.0;
         xs[0] = *state;
@@ -324,8 +323,7 @@ impl Nmpc {
             }
             for (m, &o) in self.nearest.iter().enumerate() {
                 let ob = &scenario.obstacles[o];
-                let required =
-                    required_base.max(ob.radius + scenario.config.body_radius + c.clearance_margin);
+                let required = scenario.required_clearance(ob, c.clearance_margin);
                 let gap = required - ob.centre_distance([x[X], x[Y]]);
                 violations[m] = violations[m].max(gap);
             }
@@ -477,7 +475,6 @@ impl Nmpc {
             }
         }
         // Clearance rows: −n̂ᵀ J_p z − σ_m ≤ d̄ − d_req; slack rows: −σ ≤ 0.
-        let required_base = scenario.config.safety_distance + c.clearance_margin;
         let clearance_row = |m: usize, k: usize| 2 * nu + m * d.np + (k - 1);
         // A values, column-major: for each input column the two box entries then the
         // clearance rows; for each slack column its Np clearance entries then its slack row.
@@ -498,8 +495,7 @@ impl Nmpc {
                     self.a_values[n] = -(nx * sx + ny * sy);
                     n += 1;
                     if j == 0 {
-                        let required = required_base
-                            .max(ob.radius + scenario.config.body_radius + c.clearance_margin);
+                        let required = scenario.required_clearance(ob, c.clearance_margin);
                         self.b[clearance_row(m, k)] = dist - required;
                     }
                 }

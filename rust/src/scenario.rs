@@ -18,7 +18,10 @@ pub fn track_keyword(error: Error) -> Error {
                 "n_waypoints" => "track_waypoints".to_string(),
                 other => format!("track_{other}"),
             };
-            let message = if message.contains("no random track met") {
+            let message = if message.contains("must fit") {
+                // A cross-field bound: either setting may be the one to change.
+                format!("{message} (the settings: `track_extent`, `track_segment_length`)")
+            } else if message.contains("no random track met") {
                 // Every drawing setting can make the constraints unreachable: name them all.
                 format!(
                     "{message} (the settings: `track_waypoints`, `track_extent`, \

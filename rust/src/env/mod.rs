@@ -63,6 +63,8 @@ pub struct FishEnv {
     s_projected: f64,
     /// Arc length travelled, unwrapped on closed paths.
     s_travelled: f64,
+    /// Projection of the start on a fixed path, computed at the first reset.
+    start_projection: Option<f64>,
     safety_violations: u32,
     obstacle_distances: Vec<f64>,
     last_info: Option<StepInfo>,
@@ -98,6 +100,7 @@ impl FishEnv {
             steps: 0,
             s_projected: 0.0,
             s_travelled: 0.0,
+            start_projection: None,
             safety_violations: 0,
             obstacle_distances: Vec::new(),
             last_info: None,
@@ -210,7 +213,15 @@ impl FishEnv {
         self.steps = 0;
         self.safety_violations = 0;
         let position = [self.state[X], self.state[Y]];
-        self.s_projected = scenario.path.project(position).s;
+        // A fixed path and start give the same start projection every episode: the global
+        // projection (a scan of the whole path) then runs once, not at every reset.
+        self.s_projected = match self.start_projection {
+            Some(s) if self.fixed_path.is_some() => s,
+            _ => scenario.path.project(position).s,
+        };
+        if self.fixed_path.is_some() {
+            self.start_projection = Some(self.s_projected);
+        }
         if scenario.path.is_closed() && self.s_projected > 0.5 * scenario.path.length() {
             // Just behind the start of a loop: count it as negative progress, not a lap.
             self.s_travelled = self.s_projected - scenario.path.length();

@@ -35,7 +35,8 @@ def record_policy_episode(env: gym.Env, policy: Policy, seed: int | None) -> dic
         action = policy(obs, env)
         act_times.append(time.perf_counter() - start)
         obs, reward, terminated, truncated, info = env.step(action)
-        actions.append(np.asarray(action, dtype=np.float64).reshape(2))
+        # What the env applied: finite actions are clipped to the box (the step accepted it).
+        actions.append(np.clip(np.asarray(action, dtype=np.float64).reshape(2), -1.0, 1.0))
         rewards.append(reward)
         for key, values in columns.items():
             values.append(info[key])

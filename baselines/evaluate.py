@@ -52,6 +52,13 @@ PAPER = {
 }
 
 
+def _seed(text: str) -> int:
+    value = int(text)
+    if not 0 <= value < 2**64:
+        raise argparse.ArgumentTypeError(f"seeds must be in [0, 2**64), got {value}")
+    return value
+
+
 class EvaluationError(Exception):
     """A name, file or policy the evaluation cannot use."""
 
@@ -112,8 +119,8 @@ def policy_runner(spec: str) -> Runner:
         raise EvaluationError(f"--policy {spec!r}: expected module:callable")
     try:
         policy = getattr(importlib.import_module(module_name), attr)
-    except (ImportError, AttributeError) as exc:
-        raise EvaluationError(f"--policy {spec!r}: {exc}") from None
+    except Exception as exc:  # noqa: BLE001 - any failure importing the user's module
+        raise EvaluationError(f"--policy {spec!r}: {type(exc).__name__}: {exc}") from None
     if not callable(policy):
         raise EvaluationError(f"--policy {spec!r}: {attr} is not callable")
     return Runner(attr, lambda env, seed: record_policy_episode(env, lambda o, _e: policy(o), seed))
@@ -201,7 +208,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--agents", nargs="*", default=list(AGENTS), help="nmpc, pp, dwa")
     parser.add_argument("--scenarios", nargs="*", default=list(SCENARIOS))
-    parser.add_argument("--seeds", nargs="*", type=int, default=[0])
+    parser.add_argument("--seeds", nargs="*", type=_seed, default=[0])
     parser.add_argument("--policy", action="append", default=[], help="module:callable")
     parser.add_argument("--sb3", action="append", default=[], help="SB3 model .zip")
     parser.add_argument("--out", default="results", help="folder for metrics.json and figures")
@@ -226,6 +233,10 @@ def main(argv: list[str] | None = None) -> int:
             scenarios.append(resolve_scenario(spec))
         except (EvaluationError, ValueError, TypeError) as exc:
             errors.append(str(exc))
+    if not runners and not errors:
+        errors.append("nothing to evaluate: --agents, --policy and --sb3 are all empty")
+    if not args.seeds:
+        errors.append("nothing to evaluate: --seeds is empty")
     for message in errors:
         print(f"error: {message}", file=sys.stderr)
 
@@ -242,9 +253,9 @@ def main(argv: list[str] | None = None) -> int:
     }
     progress = _progress(len(scenarios) * len(runners) * len(args.seeds))
     started = time.perf_counter()
-    for scenario in scenarios:
+    for scenario in scenarios if args.seeds else []:
         env = scenario.make()
-        env.reset(seed=args.seeds[0] if args.seeds else 0)
+        env.reset(seed=args.seeds[0])
         core = env.unwrapped.core
         entry: dict[str, Any] = {
             "id": scenario.env_id,
@@ -278,7 +289,7 @@ def main(argv: list[str] | None = None) -> int:
         if first_records and not args.no_plots:
             from baselines.plots import scenario_figures
 
-            env.reset(seed=args.seeds[0] if args.seeds else 0)
+            env.reset(seed=args.seeds[0])
             figures = scenario_figures(
                 out,
                 scenario.label,

@@ -30,6 +30,7 @@ def episode_metrics(record: dict[str, Any], obstacles: np.ndarray, a_max: float,
         "max_tracking_m": float(tracking.max()) if len(tracking) else float("nan"),
         "rms_tracking_m": rms(tracking),
         "max_deviation_m": float(cross.max()) if len(cross) else float("nan"),
+        "obstacles": [[float(v) for v in row] for row in obstacles],
         "min_obstacle_distance_m": [float(d) for d in closest],
         "min_obstacle_distance_radii": [
             float(d / r) if r > 0 else float("inf")
@@ -65,8 +66,9 @@ def aggregate(rows: list[dict]) -> dict:
         out[key] = float(np.mean([r[key] for r in rows]))
     for key in ("min_obstacle_distance_m", "min_obstacle_distance_radii"):
         values = [r[key] for r in rows if r[key]]
-        if values and len({len(v) for v in values}) == 1:
-            out[key] = np.min(values, axis=0).tolist()  # the same obstacles in every episode
+        same_obstacles = all(r["obstacles"] == rows[0]["obstacles"] for r in rows)
+        if values and same_obstacles:
+            out[key] = np.min(values, axis=0).tolist()  # per obstacle, over the seeds
         else:
             out[key] = [float(min(min(v) for v in values))] if values else []
     return out

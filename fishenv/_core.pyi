@@ -64,7 +64,11 @@ class AgentCore:
     @property
     def horizons(self) -> tuple[int, int, float] | None: ...
     def run_episode(
-        self, env: FishEnvCore, seed: int | None = None, max_steps: int | None = None
+        self,
+        env: FishEnvCore,
+        seed: int | None = None,
+        max_steps: int | None = None,
+        reset: bool = True,
     ) -> dict[str, Any]: ...
 
 class VecEnvCore:

@@ -12,6 +12,7 @@ Every agent has the same API, so the evaluation harness treats it like a learned
 
 from __future__ import annotations
 
+import operator
 from typing import Any
 
 import numpy as np
@@ -64,8 +65,15 @@ class _RustAgent:
     def run_episode(
         self, env: Any, seed: int | None = None, max_steps: int | None = None
     ) -> dict[str, Any]:
-        """Reset `env` and the agent, run one closed-loop episode in Rust, return its record."""
-        return self._core.run_episode(_env_core(env), seed, max_steps)
+        """Reset `env` (through its wrappers, as `env.reset(seed=seed)`) and the agent, run one
+        closed-loop episode in Rust, return its record (a dict of numpy arrays)."""
+        core = _env_core(env)
+        if max_steps is not None:
+            max_steps = operator.index(max_steps)
+            if max_steps < 1:
+                raise ValueError(f"invalid `max_steps`: must be >= 1 or None, got {max_steps}")
+        env.reset(seed=seed)
+        return self._core.run_episode(core, None, max_steps, False)
 
     @property
     def last_solve(self) -> dict[str, Any]:

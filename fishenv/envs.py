@@ -86,7 +86,7 @@ class FishEnv(gym.Env[np.ndarray, np.ndarray]):
     Terminated on a collision (fish centre within an obstacle's radius plus `body_radius`),
     on reaching the end of the reference (within `goal_tolerance` of its arc length; one lap
     on closed paths), or on losing the track (cross-track error above `lose_track_distance`,
-    default 3 m). Truncated after `max_episode_steps` (default 1.5× the reference's duration
+    default 3 m). Truncated after `episode_steps` (default 1.5× the reference's duration
     plus 10 s). `info["end_reason"]` says which ("" while running). Entering the safety
     distance is a safety violation, counted in `info["cost"]` and `info["safety_violations"]`,
     not a termination.
@@ -98,7 +98,8 @@ class FishEnv(gym.Env[np.ndarray, np.ndarray]):
     type `TypeError`) naming it. The main ones: `waypoints` (list of (x, y), m), `closed`,
     `speed` (m/s), `speed_ramp` (m/s²), `obstacles` (list of (x, y, radius), m), `dt` (s),
     `start` ([u, v, ψ, X, Y]), `safety_distance` (m), `max_acceleration` (m/s²),
-    `integrator` ("euler" or "rk4"), `max_episode_steps`.
+    `integrator` ("euler" or "rk4"), `episode_steps` (the env's own step limit;
+    `gymnasium.make`'s own `max_episode_steps` adds Gymnasium's `TimeLimit` on top).
 
     >>> import gymnasium as gym
     >>> import fishenv

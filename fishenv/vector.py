@@ -27,9 +27,10 @@ class FishVectorEnv(VectorEnv):
 
     Equivalent to N `gymnasium.make(id)` envs: sub-env i of `reset(seed=s)` is seeded with
     s + i (a list gives one seed per sub-env; None continues each sub-env's own generator),
-    and N = 1 matches the single env step for step, bit for bit. Autoreset is Gymnasium's
-    next-step mode (`metadata["autoreset_mode"]`): the step after a sub-env ends resets it,
-    ignores its action and returns its reset observation with reward 0.
+    and N = 1 matches the single env step for step, bit for bit, for float32 actions (the
+    action space's dtype; other float dtypes are clipped and converted to float32 first).
+    Autoreset is Gymnasium's next-step mode (`metadata["autoreset_mode"]`): the step after a
+    sub-env ends resets it, ignores its action and returns its reset observation with reward 0.
 
     Args:
         num_envs: number of sub-envs, ≥ 1.
@@ -75,8 +76,9 @@ class FishVectorEnv(VectorEnv):
         for name, value in (("num_envs", num_envs), ("num_threads", num_threads)):
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
                 raise TypeError(f"`{name}` must be an int, got {type(value).__name__}")
-            if value < 1:
-                raise ValueError(f"invalid `{name}`: must be >= 1, got {value}")
+            limit = 10_000_000 if name == "num_envs" else 1024
+            if not 1 <= value <= limit:
+                raise ValueError(f"invalid `{name}`: must be in [1, {limit}], got {value}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
                 f"invalid `render_mode`: must be one of {self.metadata['render_modes']} "
@@ -111,7 +113,11 @@ class FishVectorEnv(VectorEnv):
         if isinstance(seed, (list, tuple)):
             if len(seed) != n:
                 raise ValueError(f"invalid `seed`: a list needs {n} entries, got {len(seed)}")
-            return [None if s is None else self._check_seed(s) for s in seed]
+            seeds = [None if s is None else self._check_seed(s) for s in seed]
+            if not self._seeded:
+                # A sub-env never seeded gets its own entropy-drawn seed, as a single env would.
+                seeds = [int(self.np_random.integers(2**63)) if s is None else s for s in seeds]
+            return seeds
         first = self._check_seed(seed)
         if first + n > 2**64:
             raise ValueError(f"invalid `seed`: seed + num_envs must be below 2**64, got {first}")
@@ -160,6 +166,10 @@ class FishVectorEnv(VectorEnv):
             raise ValueError(
                 f"invalid `actions`: must have shape ({self.num_envs}, 2), got {array.shape}"
             )
+        if array.dtype != np.float32:
+            # Clip before narrowing, so a huge finite action is clipped, as the single env does;
+            # NaN stays NaN and is rejected by the core.
+            array = np.clip(array, -1.0, 1.0)
         self._core.step(np.ascontiguousarray(array, dtype=np.float32))
         if self._copy:
             out = (

@@ -435,22 +435,24 @@ def test_cost_flags_safety_distance(env_id):
     rng = np.random.default_rng(0)
     seen = set()
 
-    def check(info, count):
+    def check(info, count, at_reset=False):
         d = info["obstacle_distances"]
         violated = bool(d.size and d.min() < safety)
         seen.add(violated)
         assert info["cost"] == (1.0 if violated else 0.0)
         assert info["safety_violation"] is violated
-        assert info["safety_violations"] == count + violated
-        return count + violated
+        # The count is of steps: the start state is flagged but not counted.
+        count = 0 if at_reset else count + violated
+        assert info["safety_violations"] == count
+        return count
 
-    count = check(info, 0)  # the start state itself counts
+    count = check(info, 0, at_reset=True)
     for _ in range(600):
         _, _, terminated, truncated, info = env.step(rng.uniform(-1, 1, 2).astype(np.float32))
         count = check(info, count)
         if terminated or truncated:
             _, info = env.reset()
-            count = check(info, 0)
+            count = check(info, 0, at_reset=True)
     assert seen == {True, False}
 
 

@@ -261,3 +261,28 @@ def test_python_dwa_settings_are_checked():
     with pytest.raises(TypeError, match="`samples_per_axis`"):
         PythonDWA(env, samples_per_axis=2.5)
     assert PythonDWA(env, samples_per_axis=5).act(env).shape == (2,)
+
+
+def test_dwa_escape_takes_it_around_a_wide_obstacle_straight_ahead():
+    # A 0.8 m obstacle on a straight: every 1 s rollout that keeps 1.0 m clearance scores
+    # worse than waiting, so the fish stalls until the escape moves its goal sideways.
+    env = gym.make(
+        "fishenv/Track-v0",
+        waypoints=[(0, 0), (10, 0)],
+        obstacles=[(3, 0, 0.8)],
+        safety_distance=1.0,
+    )
+    env.reset(seed=0)
+    agent = DWA()
+    agent.reset(env)
+    escaping, closest = 0, np.inf
+    while True:
+        action = agent.act(env)
+        escaping += agent.last_solve["escaping"]
+        _, _, terminated, truncated, info = env.step(action)
+        closest = min(closest, info["obstacle_distances"][0])
+        if terminated or truncated:
+            break
+    assert info["end_reason"] == "goal"
+    assert escaping > 0
+    assert closest >= 1.0

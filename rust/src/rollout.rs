@@ -25,15 +25,19 @@ pub struct Episode {
     pub end_reason: Option<EndReason>,
 }
 
-/// Resets `env` with `seed` and `agent` on it, then steps until the episode ends (or
-/// `max_steps`). Buffers are reserved up front for the episode's step limit.
+/// Resets `env` with `seed` (unless `reset_env` is false: the caller just reset it) and
+/// `agent` on it, then steps until the episode ends (or `max_steps`). Buffers are reserved up
+/// front for the episode's step limit.
 pub fn run_episode(
     env: &mut FishEnv,
     agent: &mut dyn Agent,
     seed: Option<u64>,
     max_steps: Option<usize>,
+    reset_env: bool,
 ) -> Result<Episode> {
-    env.reset(seed)?;
+    if reset_env {
+        env.reset(seed)?;
+    }
     agent.reset(env)?;
     let limit = env.scenario().map(|s| s.max_episode_steps).unwrap_or(0);
     let limit = max_steps.map_or(limit, |m| m.min(limit));

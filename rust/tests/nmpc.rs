@@ -13,7 +13,7 @@ use rand_chacha::ChaCha8Rng;
 fn run(config: ScenarioConfig, nmpc: NmpcConfig) -> Episode {
     let mut env = FishEnv::new(config).unwrap();
     let mut agent = Nmpc::new(nmpc).unwrap();
-    run_episode(&mut env, &mut agent, Some(0), None).unwrap()
+    run_episode(&mut env, &mut agent, Some(0), None, true).unwrap()
 }
 
 /// Seconds after the fish passes each obstacle's arc length until |cross-track| ≤ `within`

@@ -191,9 +191,14 @@ impl Dwa {
         }
         let scenario = env.scenario().expect("checked");
         let position = [env.state()[X], env.state()[Y]];
-        let blocking =
-            scenario.obstacles.iter().enumerate().find(|(i, o)| {
-                o.centre_distance(position) < required(*i) + self.config.clearance_cap
+        // The nearest obstacle within reach: the same one `act` steers the goal around.
+        let blocking = scenario
+            .obstacles
+            .iter()
+            .enumerate()
+            .filter(|(i, o)| o.centre_distance(position) < required(*i) + self.config.clearance_cap)
+            .min_by(|(_, a), (_, b)| {
+                a.centre_distance(position).total_cmp(&b.centre_distance(position))
             });
         let Some((_, obstacle)) = blocking else {
             return false;
@@ -256,8 +261,8 @@ impl Agent for Dwa {
             if let Some(i) = nearest {
                 let p = scenario.path.at(env.path_arc_length() + c.horizon * ref_speed.max(0.1));
                 let (s, co) = p.heading.sin_cos();
-                let offset = self.escape_side
-                    * (required(i) + scenario.obstacles[i].radius + c.escape_offset);
+                // The required clearance already includes the radius.
+                let offset = self.escape_side * (required(i) + c.escape_offset);
                 goal = [goal[0] - s * offset, goal[1] + co * offset];
             }
         }

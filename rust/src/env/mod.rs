@@ -238,8 +238,14 @@ impl FishEnv {
         let projection = self.project();
         let mut obs = [0.0f32; OBS_DIM];
         let info = self.evaluate(&projection, &Control::zeros(), 0.0, &mut obs);
-        self.last_info =
-            Some(StepInfo { reward: RewardTerms::default(), end_reason: None, ..info });
+        // The count is of steps; the start state is not one.
+        self.safety_violations = 0;
+        self.last_info = Some(StepInfo {
+            reward: RewardTerms::default(),
+            end_reason: None,
+            safety_violations: 0,
+            ..info
+        });
         Ok(obs)
     }
 

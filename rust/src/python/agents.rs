@@ -116,10 +116,12 @@ pub(crate) fn run_in_rust<'py>(
     agent: &mut dyn Agent,
     seed: Option<u64>,
     max_steps: Option<usize>,
+    reset_env: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
     let inner = &mut env.inner;
-    let episode =
-        py.detach(|| run_episode(inner, agent, seed, max_steps)).map_err(|e| to_py(py, e))?;
+    let episode = py
+        .detach(|| run_episode(inner, agent, seed, max_steps, reset_env))
+        .map_err(|e| to_py(py, e))?;
     episode_dict(py, &episode, env.inner.config().obstacle_slots())
 }
 
@@ -363,15 +365,17 @@ impl PyAgent {
         }
     }
 
-    /// Resets `env` (with `seed`) and the agent, and runs one closed-loop episode in Rust.
-    #[pyo3(signature = (env, seed = None, max_steps = None))]
+    /// Resets `env` (with `seed`; skipped with `reset=False`, after the caller's own reset)
+    /// and the agent, and runs one closed-loop episode in Rust.
+    #[pyo3(signature = (env, seed = None, max_steps = None, reset = true))]
     fn run_episode<'py>(
         &mut self,
         py: Python<'py>,
         mut env: PyRefMut<'py, PyFishEnv>,
         seed: Option<u64>,
         max_steps: Option<usize>,
+        reset: bool,
     ) -> PyResult<Bound<'py, PyDict>> {
-        guard(|| run_in_rust(py, &mut env, self.inner.agent(), seed, max_steps))
+        guard(|| run_in_rust(py, &mut env, self.inner.agent(), seed, max_steps, reset))
     }
 }

@@ -24,7 +24,8 @@ const KEYS: &[(&str, &str)] = &[
     ("yaw_regularisation", "m/s, epsilon of the regularised yaw law, (0, 10]"),
     ("integrator", "\"euler\" or \"rk4\""),
     ("body_radius", "m, [0, 100]"),
-    ("max_episode_steps", "int, [1, 1e8]"),
+    ("max_episode_steps", "int, [1, 1e8]: the env's own step limit (FishEnv(), make_vec)"),
+    ("episode_steps", "int, [1, 1e8]: the same limit, under a name gymnasium.make passes on"),
     ("lose_track_distance", "m, (0, 1e4]"),
     ("goal_tolerance", "m, [0, 1e3]"),
     ("reward_tracking", "weight, [0, 1e6]"),
@@ -169,7 +170,7 @@ pub(crate) fn scenario_config(
                     Integrator::parse(&name).map_err(|e| PyValueError::new_err(e.to_string()))?;
             }
             "body_radius" => c.body_radius = real(k, v)?,
-            "max_episode_steps" => {
+            "max_episode_steps" | "episode_steps" => {
                 c.max_episode_steps = if v.is_none() { None } else { Some(nonneg_usize(k, v)?) }
             }
             "lose_track_distance" => c.lose_track_distance = real(k, v)?,

@@ -98,6 +98,7 @@ class FishVectorEnv(VectorEnv):
         self._obs, self._rewards, self._terminated, self._truncated = self._core.outputs()
         self._mask = np.ones(self.num_envs, dtype=bool)
         self._mask.flags.writeable = False
+        self._masks: dict[str, np.ndarray] | None = None
         self._seeded = False
         self._has_reset = False
         if render_mode is not None:
@@ -183,14 +184,12 @@ class FishVectorEnv(VectorEnv):
         return (*out, self._info())
 
     def _info(self) -> dict[str, Any]:
-        raw = self._core.info()
-        codes = raw.pop("end_reason_code")
-        info: dict[str, Any] = {}
-        for key, value in raw.items():
-            info[key] = value
-            info[f"_{key}"] = self._mask
-        info["end_reason"] = _END_REASONS[codes]
-        info["_end_reason"] = self._mask
+        info = self._core.info()
+        info["end_reason"] = _END_REASONS[info.pop("end_reason_code")]
+        if self._masks is None:
+            # Every sub-env reports every key at every step: one shared all-True mask per key.
+            self._masks = {f"_{key}": self._mask for key in info}
+        info.update(self._masks)
         return info
 
     def render(self) -> tuple[np.ndarray, ...] | None:

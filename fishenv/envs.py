@@ -25,6 +25,17 @@ ENV_IDS: dict[str, str] = {
 }
 
 
+def checked_seed(seed: Any) -> int:
+    """`seed` as an int in [0, 2**64) (the Rust generator's range), or an error naming it."""
+    try:
+        value = operator.index(seed)
+    except TypeError:
+        raise TypeError(f"`seed` must be an int or None, got {type(seed).__name__}") from None
+    if not 0 <= value < 2**64:
+        raise ValueError(f"invalid `seed`: must be in [0, 2**64) or None, got {value}")
+    return value
+
+
 def config_keys() -> dict[str, str]:
     """Every scenario keyword the envs accept, with its unit and allowed range."""
     return dict(_core.config_keys())
@@ -141,14 +152,7 @@ class FishEnv(gym.Env[np.ndarray, np.ndarray]):
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
         if seed is not None:
-            try:
-                seed = operator.index(seed)
-            except TypeError:
-                raise TypeError(
-                    f"`seed` must be an int or None, got {type(seed).__name__}"
-                ) from None
-            if not 0 <= seed < 2**64:
-                raise ValueError(f"invalid `seed`: must be in [0, 2**64) or None, got {seed}")
+            seed = checked_seed(seed)
         super().reset(seed=seed)
         if options:
             raise ValueError(f"invalid `options`: no reset options are supported, got {options!r}")

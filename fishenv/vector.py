@@ -18,6 +18,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from fishenv import _core
+from fishenv.envs import checked_seed
 
 _END_REASONS = np.array(_core.VecEnvCore.end_reasons(), dtype=object)
 
@@ -114,27 +115,15 @@ class FishVectorEnv(VectorEnv):
         if isinstance(seed, (list, tuple)):
             if len(seed) != n:
                 raise ValueError(f"invalid `seed`: a list needs {n} entries, got {len(seed)}")
-            seeds = [None if s is None else self._check_seed(s) for s in seed]
+            seeds = [None if s is None else checked_seed(s) for s in seed]
             if not self._seeded:
                 # A sub-env never seeded gets its own entropy-drawn seed, as a single env would.
                 seeds = [int(self.np_random.integers(2**63)) if s is None else s for s in seeds]
             return seeds
-        first = self._check_seed(seed)
+        first = checked_seed(seed)
         if first + n > 2**64:
             raise ValueError(f"invalid `seed`: seed + num_envs must be below 2**64, got {first}")
         return [first + i for i in range(n)]
-
-    @staticmethod
-    def _check_seed(seed: Any) -> int:
-        try:
-            value = operator.index(seed)
-        except TypeError:
-            raise TypeError(
-                f"`seed` must be an int, a list of ints or None, got {seed!r}"
-            ) from None
-        if not 0 <= value < 2**64:
-            raise ValueError(f"invalid `seed`: must be in [0, 2**64), got {value}")
-        return value
 
     def reset(
         self,

@@ -19,36 +19,34 @@ import gymnasium as gym
 import numpy as np
 
 import fishenv
+from baselines.episodes import record_policy_episode
 from fishenv.agents import NMPC
 
 PAPER_IDS = ["fishenv/SCurve-v0", "fishenv/Cloverleaf-v0", "fishenv/CircleObstacles-v0"]
 
 
-def summarise(times: np.ndarray, cross: np.ndarray, tracking: np.ndarray, dist: np.ndarray) -> dict:
+def summarise(record: dict, times: np.ndarray) -> dict:
+    """One table row from an episode record and the per-step solver times (s)."""
+    dist = record["obstacle_distances"]
     finite = dist[np.isfinite(dist)]
     return {
         "median_us": float(np.median(times) * 1e6),
         "p95_us": float(np.percentile(times, 95) * 1e6),
         "p99_us": float(np.percentile(times, 99) * 1e6),
-        "max_cross_track_m": float(np.max(np.abs(cross))),
-        "max_tracking_m": float(np.max(tracking)),
+        "max_cross_track_m": float(np.max(np.abs(record["cross_track_error"]))),
+        "max_tracking_m": float(np.max(record["tracking_error"])),
         "min_obstacle_m": float(finite.min()) if finite.size else float("nan"),
+        "steps": int(record["steps"]),
+        "end": record["end_reason"],
     }
 
 
 def rust_nmpc(env_id: str, seed: int) -> dict:
-    env = gym.make(env_id)
-    episode = NMPC().run_episode(env, seed=seed)
-    row = summarise(
-        episode["act_times"],
-        episode["cross_track_error"],
-        episode["tracking_error"],
-        episode["obstacle_distances"],
-    )
-    row.update(
-        steps=episode["steps"], end=episode["end_reason"], fallbacks=int(episode["fallbacks"].sum())
-    )
-    return row
+    episode = NMPC().run_episode(gym.make(env_id), seed=seed)
+    return {
+        **summarise(episode, episode["act_times"]),
+        "fallbacks": int(episode["fallbacks"].sum()),
+    }
 
 
 def casadi_nmpc(env_id: str, seed: int) -> dict:
@@ -57,21 +55,17 @@ def casadi_nmpc(env_id: str, seed: int) -> dict:
     env = gym.make(env_id)
     env.reset(seed=seed)
     agent = CasadiNMPC(env)
-    times, cross, tracking, dist = [], [], [], []
-    failures = 0
-    while True:
-        action = agent.act(env)
-        times.append(agent.last_solve_time)
+    solve_times, failures = [], 0
+
+    def act(_obs: np.ndarray, e: gym.Env) -> np.ndarray:
+        nonlocal failures
+        action = agent.act(e)
+        solve_times.append(agent.last_solve_time)  # the solver call only, as Rust times its act
         failures += agent.last_status != "Solve_Succeeded"
-        _, _, terminated, truncated, info = env.step(action)
-        cross.append(info["cross_track_error"])
-        tracking.append(info["tracking_error"])
-        dist.append(info["obstacle_distances"])
-        if terminated or truncated:
-            break
-    row = summarise(np.array(times), np.array(cross), np.array(tracking), np.array(dist))
-    row.update(steps=len(times), end=info["end_reason"], fallbacks=failures)
-    return row
+        return action
+
+    record = record_policy_episode(env, act, seed)
+    return {**summarise(record, np.array(solve_times)), "fallbacks": failures}
 
 
 def main(argv: list[str] | None = None) -> None:

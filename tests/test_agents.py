@@ -7,6 +7,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
+from baselines.episodes import record_policy_episode
 from fishenv.agents import NMPC, nmpc_keys
 
 PAPER_IDS = ["fishenv/SCurve-v0", "fishenv/Cloverleaf-v0", "fishenv/CircleObstacles-v0"]
@@ -16,20 +17,16 @@ def python_episode(env_id: str, agent: NMPC, seed: int) -> dict[str, np.ndarray]
     env = gym.make(env_id)
     env.reset(seed=seed)
     agent.reset(env)
-    states, rewards = [env.unwrapped.state], []
-    while True:
-        action = agent.act(env)
+
+    def act(_obs, e):
+        """The agent's action, checked before the env sees it."""
+        action = agent.act(e)
         assert action.dtype == np.float32 and action.shape == (2,)
-        assert env.action_space.contains(action)
-        _, reward, terminated, truncated, info = env.step(action)
-        states.append(env.unwrapped.state)
-        rewards.append(reward)
-        if terminated or truncated:
-            return {
-                "states": np.array(states),
-                "rewards": np.array(rewards),
-                "end": info["end_reason"],
-            }
+        assert e.action_space.contains(action)
+        return action
+
+    # Recorded as the harness records any policy stepped through gymnasium.make.
+    return record_policy_episode(env, act, seed)
 
 
 @pytest.mark.parametrize("env_id", PAPER_IDS)
@@ -38,7 +35,7 @@ def test_rust_episode_equals_the_gymnasium_loop_bit_for_bit(env_id):
     python = python_episode(env_id, NMPC(), seed=0)
     np.testing.assert_array_equal(rust["states"], python["states"])
     np.testing.assert_array_equal(rust["rewards"], python["rewards"])
-    assert rust["end_reason"] == python["end"] == "goal"
+    assert rust["end_reason"] == python["end_reason"] == "goal"
 
 
 @pytest.mark.parametrize(

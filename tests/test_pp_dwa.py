@@ -10,6 +10,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
+from baselines.episodes import record_policy_episode
 from baselines.python_dwa import PythonDWA
 from fishenv.agents import DWA, NMPC, PurePursuit
 
@@ -38,20 +39,16 @@ def python_episode(env_id: str, agent, seed: int, **config) -> dict[str, np.ndar
     env = gym.make(env_id, **config)
     env.reset(seed=seed)
     agent.reset(env)
-    states, rewards = [env.unwrapped.state], []
-    while True:
-        action = agent.act(env)
+
+    def act(_obs, e):
+        """The agent's action, checked before the env sees it."""
+        action = agent.act(e)
         assert action.dtype == np.float32 and action.shape == (2,)
-        assert np.all(np.isfinite(action)) and env.action_space.contains(action)
-        _, reward, terminated, truncated, info = env.step(action)
-        states.append(env.unwrapped.state)
-        rewards.append(reward)
-        if terminated or truncated:
-            return {
-                "states": np.array(states),
-                "rewards": np.array(rewards),
-                "end": info["end_reason"],
-            }
+        assert np.all(np.isfinite(action)) and e.action_space.contains(action)
+        return action
+
+    # Recorded as the harness records any policy stepped through gymnasium.make.
+    return record_policy_episode(env, act, seed)
 
 
 @pytest.mark.parametrize("env_id", ["fishenv/SCurve-v0", "fishenv/Cloverleaf-v0"])
@@ -93,7 +90,7 @@ def test_rust_episode_equals_the_gymnasium_loop_bit_for_bit(agent, env_id):
     python = python_episode(env_id, AGENTS[agent](), seed=0)
     np.testing.assert_array_equal(rust["states"], python["states"])
     np.testing.assert_array_equal(rust["rewards"], python["rewards"])
-    assert rust["end_reason"] == python["end"]
+    assert rust["end_reason"] == python["end_reason"]
     assert np.all(np.isfinite(rust["actions"])) and np.all(np.abs(rust["actions"]) <= 1)
 
 

@@ -40,6 +40,24 @@ impl Obstacle {
     }
 }
 
+/// Keeps `nearest` sorted by distance while offering it obstacle `index` at `distance`: the
+/// k nearest of a stream in a fixed array (k = `nearest.len()`), without allocating. Start
+/// from `[(f64::INFINITY, usize::MAX); k]`; unfilled slots keep `usize::MAX`.
+#[inline]
+pub fn insert_nearest(nearest: &mut [(f64, usize)], distance: f64, index: usize) {
+    let Some(last) = nearest.len().checked_sub(1) else {
+        return;
+    };
+    if distance < nearest[last].0 {
+        let mut j = last;
+        while j > 0 && nearest[j - 1].0 > distance {
+            nearest[j] = nearest[j - 1];
+            j -= 1;
+        }
+        nearest[j] = (distance, index);
+    }
+}
+
 /// How random obstacles are placed near a track (`RandomTrack-v0`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct RandomObstacleConfig {

@@ -13,6 +13,7 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::error::{Error, Result};
 use crate::model::{self, wrap_angle, Control, State, PSI, U, V, X, Y};
+use crate::obstacles::insert_nearest;
 use crate::path::{Path, Projection};
 use crate::scenario::{track_keyword, PathSpec, Scenario, ScenarioConfig};
 
@@ -357,14 +358,7 @@ impl FishEnv {
             collision |= d < o.radius + config.body_radius;
             obstacle_penalty +=
                 config.reward.obstacle_gain * speed_sq / (d * d + config.reward.obstacle_zeta);
-            if d < nearest[N_OBSTACLES - 1].0 {
-                let mut j = N_OBSTACLES - 1;
-                while j > 0 && nearest[j - 1].0 > d {
-                    nearest[j] = nearest[j - 1];
-                    j -= 1;
-                }
-                nearest[j] = (d, i);
-            }
+            insert_nearest(&mut nearest, d, i);
         }
         for (k, &(_, i)) in nearest.iter().enumerate() {
             let o = OBSTACLE_OFFSET + 4 * k;

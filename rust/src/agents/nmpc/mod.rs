@@ -47,6 +47,7 @@ use crate::error::{Error, Result};
 use crate::model::{
     step_with_jacobians, Control, ControlJacobian, State, StateJacobian, NX, PSI, U, V, X, Y,
 };
+use crate::obstacles::insert_nearest;
 
 /// How the last action was chosen.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -613,15 +614,7 @@ impl Nmpc {
         let m = self.nearest.len();
         let mut best: [(f64, usize); 32] = [(f64::INFINITY, usize::MAX); 32];
         for (i, o) in obstacles.iter().enumerate() {
-            let d = o.centre_distance(position) - o.radius;
-            if d < best[m - 1].0 {
-                let mut j = m - 1;
-                while j > 0 && best[j - 1].0 > d {
-                    best[j] = best[j - 1];
-                    j -= 1;
-                }
-                best[j] = (d, i);
-            }
+            insert_nearest(&mut best[..m], o.centre_distance(position) - o.radius, i);
         }
         for (slot, (_, i)) in self.nearest.iter_mut().zip(best.iter()) {
             *slot = *i;

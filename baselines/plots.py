@@ -67,25 +67,20 @@ def scenario_figures(
     fig.savefig(written[-1], dpi=120, bbox_inches="tight")
     plt.close(fig)
 
-    fig, ax = plt.subplots(figsize=(7.0, 3.6))
-    for name, rec in records.items():
-        ax.plot(np.abs(rec["cross_track_error"]), lw=1.0, label=name)
-    ax.set(xlabel="sample", ylabel="tracking error |e_ct| (m)", title=f"{label}: tracking error")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    written.append(out / f"{label}_tracking_error.png")
-    fig.savefig(written[-1], dpi=120, bbox_inches="tight")
-    plt.close(fig)
-
-    fig, ax = plt.subplots(figsize=(7.0, 3.6))
-    for name, rec in records.items():
-        ax.plot(rec["states"][:, 2], lw=1.0, label=name)
-    ax.set(xlabel="sample", ylabel="heading ψ (rad)", title=f"{label}: heading angle")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    written.append(out / f"{label}_heading.png")
-    fig.savefig(written[-1], dpi=120, bbox_inches="tight")
-    plt.close(fig)
+    for suffix, ylabel, title, series in (
+        ("tracking_error", "tracking error |e_ct| (m)", "tracking error",
+         lambda rec: np.abs(rec["cross_track_error"])),
+        ("heading", "heading ψ (rad)", "heading angle", lambda rec: rec["states"][:, 2]),
+    ):  # fmt: skip
+        fig, ax = plt.subplots(figsize=(7.0, 3.6))
+        for name, rec in records.items():
+            ax.plot(series(rec), lw=1.0, label=name)
+        ax.set(xlabel="sample", ylabel=ylabel, title=f"{label}: {title}")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+        written.append(out / f"{label}_{suffix}.png")
+        fig.savefig(written[-1], dpi=120, bbox_inches="tight")
+        plt.close(fig)
 
     if len(obstacles):
         n = len(obstacles)

@@ -185,6 +185,11 @@ class FishEnv(gym.Env[np.ndarray, np.ndarray]):
         self._viewer.show(frame)
         return None
 
+    def __getstate__(self) -> dict[str, Any]:
+        # pickle / deepcopy / cloudpickle copy the Rust core exactly (FishEnvCore.__reduce__);
+        # a human-mode window belongs to this process, so a copy opens its own.
+        return {**self.__dict__, "_viewer": None}
+
     def close(self) -> None:
         if self._viewer is not None:
             self._viewer.close()

@@ -28,6 +28,7 @@
 //! * [`agents`]: the reference agents (NMPC by SQP with clarabel, Pure Pursuit, DWA);
 //! * [`rollout`]: closed-loop episodes of an agent on an env, entirely in Rust;
 //! * [`vec_env`]: N envs stepped in one call (next-step autoreset, optional threads);
+//! * [`snapshot`]: envs and agents as versioned bytes (pickle, deepcopy);
 //! * `python` (feature `python`): the pyo3 bindings, the only place that knows Python.
 pub mod agents;
 pub mod env;
@@ -37,6 +38,7 @@ pub mod obstacles;
 pub mod path;
 pub mod rollout;
 pub mod scenario;
+pub mod snapshot;
 pub mod vec_env;
 
 #[cfg(feature = "python")]

@@ -3,9 +3,10 @@
 use crate::error::{Error, Result};
 use crate::path::Path;
 use rand::{Rng, RngExt};
+use serde::{Deserialize, Serialize};
 
 /// A circle in the world frame.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Obstacle {
     /// Centre (m).
     pub centre: [f64; 2],
@@ -59,7 +60,7 @@ pub fn insert_nearest(nearest: &mut [(f64, usize)], distance: f64, index: usize)
 }
 
 /// How random obstacles are placed near a track (`RandomTrack-v0`).
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RandomObstacleConfig {
     /// Number of obstacles drawn per track, uniformly in `[min_count, max_count]`. Default 0..=3.
     pub min_count: usize,

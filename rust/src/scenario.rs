@@ -2,6 +2,7 @@
 //! rules. [`ScenarioConfig`] is the one typed source of defaults (one documented field each,
 //! with units); the paper's presets are constructors; `build` validates every field.
 
+use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 
 use crate::error::{check_positive, check_range, Error, Result};
@@ -37,7 +38,7 @@ pub fn track_keyword(error: Error) -> Error {
 }
 
 /// Where the reference path comes from.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub enum PathSpec {
     /// The paper's S-curve from (0, 5) to (10, 1.5) ([`Path::s_curve`]).
     SCurve,
@@ -52,7 +53,7 @@ pub enum PathSpec {
 }
 
 /// Weights of the reward terms (see the env docs). All dimensionless multipliers except where noted.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct RewardConfig {
     /// Weight on the squared distance to the time-indexed reference point (1/m²). Default 1.
     pub tracking: f64,
@@ -110,7 +111,7 @@ impl RewardConfig {
 
 /// Every setting of a scenario, with its default. Presets fill it with the paper's values;
 /// keyword arguments from Python override single fields; [`ScenarioConfig::build`] validates.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ScenarioConfig {
     /// Preset name this config started from (reported in metadata and JSON).
     pub name: String,
@@ -327,7 +328,7 @@ impl ScenarioConfig {
 }
 
 /// A built scenario: the config's values with the path constructed and derived numbers set.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Scenario {
     /// The config it was built from (shared by every episode and every clone of the env).
     pub config: Arc<ScenarioConfig>,

@@ -5,6 +5,7 @@ mod fuzz;
 mod model;
 mod nmpc;
 mod path;
+mod snapshot;
 mod vec_env;
 
 use std::alloc::{GlobalAlloc, Layout, System};

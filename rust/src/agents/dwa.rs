@@ -23,6 +23,7 @@
 //! `escape_time`. If no sample is admissible, the one with the largest clearance is applied
 //! and the step is reported as a fallback.
 
+use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
 use super::{checked_state, normalised, Agent};
@@ -31,7 +32,7 @@ use crate::error::{check_positive, check_range, Error, Result};
 use crate::model::{step, Control, PSI, U, V, X, Y};
 
 /// Settings of [`Dwa`], each with its unit and default.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct DwaConfig {
     /// Samples per acceleration axis (n × n in all), [2, 101]. Default 21.
     pub samples_per_axis: usize,
@@ -114,7 +115,7 @@ impl DwaConfig {
 }
 
 /// What the last `act` did.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct DwaReport {
     /// Samples simulated.
     pub samples: usize,
@@ -131,7 +132,7 @@ pub struct DwaReport {
 }
 
 /// The DWA agent. Its progress history is allocated at `reset`.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Dwa {
     config: DwaConfig,
     /// Progress along the path at each of the last steps (ring buffer over `stuck_time`).

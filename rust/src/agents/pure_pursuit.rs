@@ -11,6 +11,7 @@
 //! of the position is G(ζ)·a with G = ∂(Ẋ, Ẏ)/∂(u, v, ψ) · ∂(u̇, v̇, ψ̇)/∂a, invertible for the
 //! regularised fish model; a = G⁻¹ A_des, scaled into the bounds.
 
+use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
 use super::{checked_state, normalised, Agent};
@@ -19,7 +20,7 @@ use crate::error::{check_positive, check_range, Error, Result};
 use crate::model::{Control, Dynamics, State, PSI, U, V, X, Y};
 
 /// Settings of [`PurePursuit`], with the paper's values as defaults.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct PurePursuitConfig {
     /// k in L = k·V + L₀ (s). Default 0.1 s (the paper's "lookahead gain").
     pub lookahead_gain: f64,
@@ -93,7 +94,7 @@ pub(crate) fn accelerations_for(g: [[f64; 2]; 2], target: [f64; 2], a_max: f64) 
 }
 
 /// Pure Pursuit. Memoryless: no work memory to allocate.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct PurePursuit {
     config: PurePursuitConfig,
     /// `reset` has run (an `act` before it is an error, as for every agent).

@@ -1,6 +1,7 @@
 //! The environment core: `reset(seed)` / `step(action)` on a [`Scenario`], with the
 //! observation, reward and termination rules. The Python `gymnasium.Env` is a thin shell over it.
 
+use serde::{Deserialize, Serialize};
 pub mod observation;
 mod render;
 pub mod reward;
@@ -16,6 +17,7 @@ use crate::model::{self, wrap_angle, Control, State, PSI, U, V, X, Y};
 use crate::obstacles::insert_nearest;
 use crate::path::{Path, Projection};
 use crate::scenario::{track_keyword, PathSpec, Scenario, ScenarioConfig};
+use crate::snapshot;
 
 pub use observation::{Observation, OBS_DIM};
 pub use render::Canvas;
@@ -25,7 +27,7 @@ pub use reward::{EndReason, RewardTerms};
 const TRAIL_CAPACITY: usize = 4096;
 
 /// What one step reports besides the observation.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct StepInfo {
     /// Distance from the fish to the time-indexed reference point p_ref(t) (m).
     pub tracking_error: f64,
@@ -49,12 +51,15 @@ pub struct StepInfo {
     pub acceleration: [f64; 2],
 }
 
-/// One robotic-fish environment.
-#[derive(Debug, Clone)]
+/// One robotic-fish environment. [`FishEnv::snapshot`] / [`FishEnv::from_snapshot`] copy it
+/// as bytes (pickle); the copy continues bit-identically.
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct FishEnv {
     config: Arc<ScenarioConfig>,
     /// The built scenario; `None` until the first reset.
     scenario: Option<Scenario>,
+    /// Rebuilt from the config on restore rather than stored twice.
+    #[serde(skip)]
     fixed_path: Option<Arc<Path>>,
     rng: ChaCha8Rng,
     state: State,
@@ -107,6 +112,25 @@ impl FishEnv {
             last_info: None,
             trail: None,
         })
+    }
+
+    /// The env as versioned bytes ([`crate::snapshot`]).
+    pub fn snapshot(&self) -> Vec<u8> {
+        snapshot::to_bytes("FishEnv", self)
+    }
+
+    /// An env restored from [`FishEnv::snapshot`]'s bytes, continuing where that one was.
+    pub fn from_snapshot(bytes: &[u8]) -> Result<Self> {
+        let mut env: FishEnv = snapshot::from_bytes("FishEnv", bytes)?;
+        env.config.validate()?;
+        env.fixed_path = match &env.scenario {
+            Some(sc) if !matches!(env.config.path, PathSpec::Random(_)) => Some(sc.path.clone()),
+            _ => env.config.fixed_path()?.map(Arc::new),
+        };
+        if let Some(trail) = &mut env.trail {
+            trail.reserve(TRAIL_CAPACITY.saturating_sub(trail.len()));
+        }
+        Ok(env)
     }
 
     /// Keeps the last positions for rendering (off by default: it costs a copy per step).

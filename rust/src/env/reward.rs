@@ -1,9 +1,10 @@
 //! The reward and the reasons an episode ends.
 
 use crate::scenario::RewardConfig;
+use serde::{Deserialize, Serialize};
 
 /// Why an episode ended.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum EndReason {
     /// The fish's centre came within an obstacle's radius plus the body radius (terminated).
     Collision,
@@ -44,7 +45,7 @@ impl EndReason {
 /// with e_ref the distance to the time-indexed reference (m), d_o the distance to obstacle o's
 /// centre (m) and Δs the progress along the path in this step (m). The obstacle term is the
 /// paper's Eq. 19 with v_i = u² + v².
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct RewardTerms {
     /// − w_track · e_ref².
     pub tracking: f64,

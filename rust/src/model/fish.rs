@@ -2,6 +2,7 @@
 
 use super::{Control, ControlJacobian, Dynamics, State, StateJacobian, PSI, U, V, X, Y};
 use crate::error::{check_range, Result};
+use serde::{Deserialize, Serialize};
 
 /// The paper's model, Eq. 10:
 ///
@@ -14,7 +15,7 @@ use crate::error::{check_range, Result};
 /// division a / b is replaced by the smooth, odd, bounded a·b / (b² + ε²), which equals a / b
 /// for |b| ≫ ε, is 0 at b = 0, and never exceeds |a| / (2ε). ε (`yaw_regularisation`, m/s) is
 /// the one model parameter; the env, NMPC's prediction and the PP/DWA rollouts all use this code.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct FishModel {
     /// ε in a·b/(b² + ε²), m/s. Default 0.1 m/s.
     pub yaw_regularisation: f64,

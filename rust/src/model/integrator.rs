@@ -2,9 +2,10 @@
 
 use super::{Control, ControlJacobian, Dynamics, State, StateJacobian};
 use crate::error::{Error, Result};
+use serde::{Deserialize, Serialize};
 
 /// How a continuous model is advanced over one sampling time.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 pub enum Integrator {
     /// Forward Euler, ζ⁺ = ζ + T f(ζ, a): the paper's prediction model (Eq. 21). Default.
     #[default]

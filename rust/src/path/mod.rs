@@ -23,6 +23,7 @@
 //! `at` and `project_near` are O(1) / O(segments walked) and allocate nothing, so an
 //! environment can call them every step.
 
+use serde::{Deserialize, Serialize};
 mod curves;
 mod random;
 mod spline;
@@ -71,7 +72,7 @@ pub struct Projection {
 /// One stored sample. `dheading` is the shortest signed heading change to the next sample and
 /// `inv_chord2` is 1 / |p_{i+1} - p_i|^2 (0 for a degenerate chord), both precomputed so that
 /// lookups and projections do no trigonometry and no division.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 struct Sample {
     x: f64,
     y: f64,
@@ -86,7 +87,7 @@ struct Sample {
 ///
 /// Invariants: at least 2 samples; sample `i` lies at arc length `i * spacing`; the last sample
 /// lies at `length`; for a closed path the last sample is an exact copy of the first.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Path {
     samples: Vec<Sample>,
     ds: f64,

@@ -25,11 +25,12 @@ use super::spline::CubicSpline;
 use super::{Path, DEFAULT_SPACING};
 use crate::error::{check_positive, check_range, Error, Result};
 use rand::{Rng, RngExt};
+use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
 /// Random track generator settings. Every field has a documented default
 /// ([`RandomTrackConfig::default`]); [`RandomTrackConfig::validate`] names the field at fault.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RandomTrackConfig {
     /// Closed loop (true) or open random walk (false). Default: false.
     pub closed: bool,

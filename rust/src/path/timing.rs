@@ -1,6 +1,7 @@
 //! Reference timing: a path's arc length as a function of time.
 
 use crate::error::{check_range, Result};
+use serde::{Deserialize, Serialize};
 
 /// Largest accepted reference speed (m/s).
 const MAX_SPEED: f64 = 20.0;
@@ -21,7 +22,7 @@ const MAX_ACCELERATION: f64 = 100.0;
 ///
 /// `s(t)` is C1 (continuous with continuous speed) and unbounded; the caller clamps it to an
 /// open path's length or wraps it on a closed path.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Timing {
     /// Cruise speed (m/s), in (0, 20].
     pub speed: f64,

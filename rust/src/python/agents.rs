@@ -4,7 +4,7 @@
 use numpy::{PyArray1, PyArray2, PyArrayMethods};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyBytes, PyDict};
 
 use super::config::{integer, nonneg_usize, real};
 use super::env::PyFishEnv;
@@ -14,6 +14,7 @@ use crate::agents::nmpc::{Nmpc, NmpcConfig};
 use crate::agents::pure_pursuit::{PurePursuit, PurePursuitConfig};
 use crate::agents::Agent;
 use crate::rollout::{run_episode, Episode};
+use crate::snapshot;
 
 /// Keywords of `NMPC(**config)` with units.
 const NMPC_KEYS: &[(&str, &str)] = &[
@@ -221,7 +222,8 @@ pub(crate) fn agent_keys(kind: &str) -> PyResult<Vec<(&'static str, &'static str
     }
 }
 
-/// One of the Rust agents.
+/// One of the Rust agents (serialisable for pickle).
+#[derive(serde::Serialize, serde::Deserialize)]
 enum AnyAgent {
     Nmpc(Box<Nmpc>),
     PurePursuit(PurePursuit),
@@ -236,6 +238,20 @@ impl AnyAgent {
             AnyAgent::Dwa(a) => a,
         }
     }
+}
+
+/// An agent restored from `AgentCore.__reduce__`'s bytes (pickle, deepcopy).
+#[pyfunction]
+pub(crate) fn _restore_agent(py: Python<'_>, state: &[u8]) -> PyResult<PyAgent> {
+    guard(|| {
+        let inner: AnyAgent = snapshot::from_bytes("AgentCore", state).map_err(|e| to_py(py, e))?;
+        let kind = match &inner {
+            AnyAgent::Nmpc(_) => "nmpc",
+            AnyAgent::PurePursuit(_) => "pure_pursuit",
+            AnyAgent::Dwa(_) => "dwa",
+        };
+        Ok(PyAgent { inner, kind })
+    })
 }
 
 /// A Rust reference agent; `fishenv.agents.NMPC`, `PurePursuit` and `DWA` wrap it.
@@ -272,6 +288,16 @@ impl PyAgent {
             };
             Ok(PyAgent { inner, kind })
         })
+    }
+
+    /// Pickle support: the agent as versioned bytes, restored by `_core._restore_agent`.
+    fn __reduce__<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> PyResult<(Bound<'py, PyAny>, (Bound<'py, PyBytes>,))> {
+        let bytes = snapshot::to_bytes("AgentCore", &self.inner);
+        let restore = py.import("fishenv._core")?.getattr("_restore_agent")?;
+        Ok((restore, (PyBytes::new(py, &bytes),)))
     }
 
     /// The agent kind.

@@ -3,7 +3,7 @@
 use numpy::{PyArray1, PyArray2, PyArray3, PyArrayMethods};
 use pyo3::intern;
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyTuple};
+use pyo3::types::{PyBytes, PyDict, PyTuple};
 
 use super::action::read_action;
 use super::config::scenario_config;
@@ -56,6 +56,15 @@ pub(crate) fn render_array<'py>(
     PyArray1::from_vec(py, canvas.pixels).reshape([height, width, 3])
 }
 
+/// An env restored from `FishEnvCore.__reduce__`'s bytes (pickle, deepcopy).
+#[pyfunction]
+pub(crate) fn _restore_env(py: Python<'_>, state: &[u8]) -> PyResult<PyFishEnv> {
+    guard(|| {
+        let inner = FishEnv::from_snapshot(state).map_err(|e| to_py(py, e))?;
+        Ok(PyFishEnv { inner })
+    })
+}
+
 impl PyFishEnv {
     fn scenario(&self) -> PyResult<&Scenario> {
         self.inner.scenario().ok_or_else(|| {
@@ -75,6 +84,16 @@ impl PyFishEnv {
             let inner = FishEnv::new(config).map_err(|e| to_py(py, e))?;
             Ok(PyFishEnv { inner })
         })
+    }
+
+    /// Pickle support: the env as versioned bytes, restored by `_core._restore_env`.
+    fn __reduce__<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> PyResult<(Bound<'py, PyAny>, (Bound<'py, PyBytes>,))> {
+        let bytes = self.inner.snapshot();
+        let restore = py.import("fishenv._core")?.getattr("_restore_env")?;
+        Ok((restore, (PyBytes::new(py, &bytes),)))
     }
 
     /// Keep the trail of positions for rendering.

@@ -21,5 +21,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<vec_env::PyVecEnv>()?;
     m.add_function(wrap_pyfunction!(agents::agent_keys, m)?)?;
     m.add_function(wrap_pyfunction!(config::config_keys, m)?)?;
+    m.add_function(wrap_pyfunction!(env::_restore_env, m)?)?;
+    m.add_function(wrap_pyfunction!(agents::_restore_agent, m)?)?;
     Ok(())
 }

@@ -88,6 +88,14 @@ impl PyVecEnv {
         })
     }
 
+    /// The batch is not picklable (N copies of every track); a clear error instead of pyo3's.
+    fn __reduce__(&self) -> PyResult<()> {
+        Err(pyo3::exceptions::PyTypeError::new_err(
+            "a FishVectorEnv cannot be pickled or deep-copied: pickle its single envs \
+             (gymnasium.make) or build the batch again with gymnasium.make_vec",
+        ))
+    }
+
     /// Number of sub-envs.
     #[getter]
     fn num_envs(&self) -> usize {

@@ -1,11 +1,12 @@
 //! NMPC settings: one documented field each, with units, defaults and `validate()`.
 
 use crate::error::{check_positive, check_range, Error, Result};
+use serde::{Deserialize, Serialize};
 
 /// Settings of [`super::Nmpc`]. `None` fields are adopted from the scenario at `reset`:
 /// the paper's horizons (Np = 5, Nc = 3 without obstacles; Np = 10, Nc = 3 with them) and
 /// the env's sampling time.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct NmpcConfig {
     /// Prediction horizon Np (steps), [1, 200]. Default: from the scenario.
     pub prediction_horizon: Option<usize>,

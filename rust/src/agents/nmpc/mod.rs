@@ -25,11 +25,13 @@
 //! condenses the states out (the QP's variables are the Nc·2 normalised input corrections plus
 //! the slacks), and solves the QP with clarabel. The first plan of a control step is the
 //! previous solution shifted by one step (warm start). The clarabel solver is built once, on
-//! the first QP, and afterwards only its data are updated; the work memory is allocated at
+//! the first QP, and afterwards only its data are updated (clarabel keeps the first data's
+//! equilibration, so a restored copy rebuilds from those); the work memory is allocated at
 //! `reset`. A QP that is not solved, or a non-finite solution, never becomes the action: the
 //! agent falls back to the shifted previous plan, then to braking (see [`super::braking`]),
 //! and says so in [`SolveReport`].
 
+use serde::{Deserialize, Serialize};
 mod config;
 
 pub use config::NmpcConfig;
@@ -50,7 +52,7 @@ use crate::model::{
 use crate::obstacles::insert_nearest;
 
 /// How the last action was chosen.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum SolveStatus {
     /// Every QP solved; the action is the optimised plan's first input.
     Solved,
@@ -79,11 +81,12 @@ impl SolveStatus {
 }
 
 /// What the last `act` did.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct SolveReport {
     /// Outcome.
     pub status: SolveStatus,
     /// clarabel's status of the last QP solved in this step.
+    #[serde(with = "SolverStatusDef")]
     pub qp_status: SolverStatus,
     /// SQP iterations run (QPs attempted).
     pub sqp_iterations: usize,
@@ -111,8 +114,26 @@ impl Default for SolveReport {
     }
 }
 
+/// Mirror of clarabel's `SolverStatus` for serde (clarabel does not derive it).
+#[derive(Serialize, Deserialize)]
+#[serde(remote = "SolverStatus")]
+enum SolverStatusDef {
+    Unsolved,
+    Solved,
+    PrimalInfeasible,
+    DualInfeasible,
+    AlmostSolved,
+    AlmostPrimalInfeasible,
+    AlmostDualInfeasible,
+    MaxIterations,
+    MaxTime,
+    NumericalError,
+    InsufficientProgress,
+    CallbackTerminated,
+}
+
 /// Problem sizes fixed at `reset`.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 struct Dims {
     np: usize,
     nc: usize,
@@ -127,7 +148,20 @@ struct Dims {
     dt: f64,
 }
 
+/// The QP data the clarabel solver was built from. Clarabel keeps the equilibration of its
+/// first data for every later update, so a restored agent rebuilds its solver from these to
+/// solve bit-identically to the agent it was copied from.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+struct FirstQp {
+    p_values: Vec<f64>,
+    gradient: Vec<f64>,
+    a_values: Vec<f64>,
+    b: Vec<f64>,
+}
+
 /// The NMPC agent. Work memory is allocated by `reset` and reused by every `act`.
+/// Serialisable (pickle): everything but the clarabel solver, rebuilt on the next solve.
+#[derive(Serialize, Deserialize)]
 pub struct Nmpc {
     config: NmpcConfig,
     dims: Option<Dims>,
@@ -161,7 +195,9 @@ pub struct Nmpc {
     a_values: Vec<f64>,
     b: Vec<f64>,
     row_buf: Vec<f64>,
+    #[serde(skip)]
     solver: Option<DefaultSolver<f64>>,
+    first_qp: Option<FirstQp>,
     last: SolveReport,
 }
 
@@ -200,6 +236,7 @@ impl Nmpc {
             b: Vec::new(),
             row_buf: Vec::new(),
             solver: None,
+            first_qp: None,
             last: SolveReport::default(),
         })
     }
@@ -542,39 +579,52 @@ impl Nmpc {
         if !finite {
             return (SolverStatus::NumericalError, 0);
         }
-        match &mut self.solver {
-            Some(solver) => {
-                let updated = solver.update_P(&self.p_values).is_ok()
-                    && solver.update_q(&self.gradient).is_ok()
-                    && solver.update_A(&self.a_values).is_ok()
-                    && solver.update_b(&self.b).is_ok();
-                if !updated {
+        if self.solver.is_none() {
+            // A restored agent rebuilds from the first data and then takes the current ones.
+            let restored = self.first_qp.is_some();
+            let settings = self.settings();
+            let first = self.first_qp.get_or_insert_with(|| FirstQp {
+                p_values: self.p_values.clone(),
+                gradient: self.gradient.clone(),
+                a_values: self.a_values.clone(),
+                b: self.b.clone(),
+            });
+            let p = CscMatrix::new(
+                d.nz,
+                d.nz,
+                self.p_pattern.0.clone(),
+                self.p_pattern.1.clone(),
+                first.p_values.clone(),
+            );
+            let a = CscMatrix::new(
+                d.rows,
+                d.nz,
+                self.a_pattern.0.clone(),
+                self.a_pattern.1.clone(),
+                first.a_values.clone(),
+            );
+            let cones = [SupportedConeT::NonnegativeConeT(d.rows)];
+            match DefaultSolver::new(&p, &first.gradient, &a, &first.b, &cones, settings) {
+                Ok(s) => self.solver = Some(s),
+                Err(_) => {
+                    self.first_qp = None;
                     return (SolverStatus::NumericalError, 0);
                 }
             }
-            None => {
-                let p = CscMatrix::new(
-                    d.nz,
-                    d.nz,
-                    self.p_pattern.0.clone(),
-                    self.p_pattern.1.clone(),
-                    self.p_values.clone(),
-                );
-                let a = CscMatrix::new(
-                    d.rows,
-                    d.nz,
-                    self.a_pattern.0.clone(),
-                    self.a_pattern.1.clone(),
-                    self.a_values.clone(),
-                );
-                let cones = [SupportedConeT::NonnegativeConeT(d.rows)];
-                match DefaultSolver::new(&p, &self.gradient, &a, &self.b, &cones, self.settings()) {
-                    Ok(s) => self.solver = Some(s),
-                    Err(_) => return (SolverStatus::NumericalError, 0),
-                }
+            if !restored {
+                let solver = self.solver.as_mut().expect("built above");
+                solver.solve();
+                return (solver.solution.status, solver.solution.iterations);
             }
         }
         let solver = self.solver.as_mut().expect("built above");
+        let updated = solver.update_P(&self.p_values).is_ok()
+            && solver.update_q(&self.gradient).is_ok()
+            && solver.update_A(&self.a_values).is_ok()
+            && solver.update_b(&self.b).is_ok();
+        if !updated {
+            return (SolverStatus::NumericalError, 0);
+        }
         solver.solve();
         (solver.solution.status, solver.solution.iterations)
     }
@@ -668,6 +718,7 @@ impl Agent for Nmpc {
         let dims = Dims { np, nc, nu, m, nz: nu + m, rows: 2 * nu + m * np + m, dt };
         if self.dims != Some(dims) {
             self.solver = None;
+            self.first_qp = None;
             self.build_patterns(&dims);
             self.xs = vec![State::zeros(); np + 1];
             self.predicted = vec![State::zeros(); np + 1];

@@ -1,0 +1,57 @@
+//! Snapshots of envs and agents as bytes, for Python's `pickle`, `copy.deepcopy` and
+//! `cloudpickle`: serde derives encoded with postcard behind a header that names the format,
+//! the crate version and the kind of object. A restored object continues bit-identically; a
+//! snapshot of another kind, another fishenv version or with damaged bytes is refused with an
+//! error naming the problem, never misread.
+
+use serde::de::DeserializeOwned;
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+
+/// First bytes of every snapshot.
+const MAGIC: [u8; 8] = *b"FISHENV\0";
+/// Bumped whenever the encoding of any snapshotted type changes.
+const FORMAT: u16 = 1;
+/// The crate version written into and required of every snapshot.
+const VERSION: &str = env!("CARGO_PKG_VERSION");
+
+#[derive(Serialize, Deserialize)]
+struct Header<'a> {
+    magic: [u8; 8],
+    format: u16,
+    version: &'a str,
+    kind: &'a str,
+}
+
+/// Encodes `value` as a snapshot of `kind` (e.g. "FishEnv").
+pub fn to_bytes<T: Serialize>(kind: &str, value: &T) -> Vec<u8> {
+    let header = Header { magic: MAGIC, format: FORMAT, version: VERSION, kind };
+    let mut bytes = postcard::to_stdvec(&header).expect("headers always encode");
+    bytes.extend(postcard::to_stdvec(value).expect("fishenv types always encode"));
+    bytes
+}
+
+/// Decodes a snapshot of `kind` written by [`to_bytes`] of this fishenv version.
+pub fn from_bytes<T: DeserializeOwned>(kind: &str, bytes: &[u8]) -> Result<T> {
+    let bad = |message: String| Error::argument("state", message);
+    let (header, body) = postcard::take_from_bytes::<Header>(bytes)
+        .ok()
+        .filter(|(h, _)| h.magic == MAGIC)
+        .ok_or_else(|| bad(format!("not a fishenv {kind} snapshot")))?;
+    if header.format != FORMAT || header.version != VERSION {
+        return Err(bad(format!(
+            "a snapshot written by fishenv {} (format {}) cannot be restored by fishenv {VERSION} \
+             (format {FORMAT}); recreate the object instead",
+            header.version, header.format
+        )));
+    }
+    if header.kind != kind {
+        return Err(bad(format!("a {} snapshot, expected a {kind} snapshot", header.kind)));
+    }
+    match postcard::take_from_bytes::<T>(body) {
+        Ok((value, [])) => Ok(value),
+        Ok(_) => Err(bad(format!("damaged {kind} snapshot (trailing bytes)"))),
+        Err(e) => Err(bad(format!("damaged {kind} snapshot ({e})"))),
+    }
+}

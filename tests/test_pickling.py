@@ -1,0 +1,238 @@
+"""Pickling (issue 6): `pickle`, `copy.deepcopy` and `cloudpickle` copies of envs and agents,
+mid-episode, continue bit-identically — in this process and in a fresh one, as SB3's
+SubprocVecEnv and RLlib's workers need — and damaged or foreign snapshots are refused."""
+
+from __future__ import annotations
+
+import copy
+import pickle
+import subprocess
+import sys
+
+import cloudpickle
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import fishenv
+from fishenv import _core
+from fishenv.agents import DWA, NMPC, PurePursuit
+
+COPIERS = {
+    "pickle": lambda obj: pickle.loads(pickle.dumps(obj)),
+    "deepcopy": copy.deepcopy,
+    "cloudpickle": lambda obj: cloudpickle.loads(cloudpickle.dumps(obj)),
+}
+
+
+def _actions(n: int, seed: int = 0) -> np.ndarray:
+    return np.random.default_rng(seed).uniform(-1.2, 1.2, size=(n, 2)).astype(np.float32)
+
+
+def _continue(env: gym.Env, actions: np.ndarray) -> list:
+    """Every output of stepping `env` with `actions`, resetting (unseeded) on episode ends."""
+    out = []
+    for action in actions:
+        obs, reward, terminated, truncated, info = env.step(action)
+        out.append((obs, reward, terminated, truncated, info))
+        if terminated or truncated:
+            out.append(env.reset())
+    return out
+
+
+def _assert_same(a: list, b: list) -> None:
+    assert len(a) == len(b)
+    for k, (x, y) in enumerate(zip(a, b, strict=True)):
+        assert len(x) == len(y)
+        for u, v in zip(x, y, strict=True):
+            if isinstance(u, dict):
+                assert u.keys() == v.keys(), k
+                for key in u:
+                    np.testing.assert_array_equal(u[key], v[key], err_msg=f"{key} at {k}")
+            else:
+                assert np.array_equal(u, v), f"output {k}: {u!r} != {v!r}"
+                assert np.asarray(u).dtype == np.asarray(v).dtype
+
+
+@pytest.mark.parametrize("how", list(COPIERS))
+@pytest.mark.parametrize("env_id", list(fishenv.ENV_IDS))
+def test_mid_episode_copies_continue_bit_identically(env_id, how):
+    env = gym.make(env_id)
+    env.reset(seed=7)
+    for action in _actions(37, seed=1):
+        env.step(action)
+    clone = COPIERS[how](env)
+    assert clone.unwrapped.core is not env.unwrapped.core
+    # 100 steps, and on until an episode has ended and the next one has run a while.
+    actions = _actions(400, seed=2)
+    _assert_same(_continue(env, actions), _continue(clone, actions))
+    # The copy is independent: stepping it leaves the original where it was.
+    before = env.unwrapped.state
+    clone.step(np.ones(2, dtype=np.float32))
+    np.testing.assert_array_equal(env.unwrapped.state, before)
+
+
+def test_a_copy_before_the_first_reset_resets_like_the_original():
+    env = gym.make("fishenv/RandomTrack-v0")
+    clone = pickle.loads(pickle.dumps(env))
+    a, b = env.reset(seed=3), clone.reset(seed=3)
+    np.testing.assert_array_equal(a[0], b[0])
+    _assert_same(_continue(env, _actions(200)), _continue(clone, _actions(200)))
+
+
+def test_a_copy_renders_the_same_frame_and_keeps_the_trail():
+    env = gym.make("fishenv/CircleObstacles-v0", render_mode="rgb_array")
+    env.reset(seed=0)
+    for action in _actions(30):
+        env.step(action)
+    clone = copy.deepcopy(env)
+    np.testing.assert_array_equal(env.render(), clone.render())
+
+
+def test_a_copy_continues_in_a_fresh_process():
+    env = gym.make("fishenv/RandomTrack-v0")
+    env.reset(seed=5)
+    for action in _actions(20):
+        env.step(action)
+    actions = _actions(300, seed=9)
+    script = (
+        "import pickle, sys\n"
+        "env, actions = pickle.load(sys.stdin.buffer)\n"
+        "out = []\n"
+        "for a in actions:\n"
+        "    r = env.step(a)\n"
+        "    out.append(r)\n"
+        "    if r[2] or r[3]:\n"
+        "        out.append(env.reset())\n"
+        "pickle.dump(out, sys.stdout.buffer)\n"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", script],
+        input=pickle.dumps((env, actions)),
+        capture_output=True,
+        check=True,
+        timeout=120,
+    )
+    _assert_same(_continue(env, actions), pickle.loads(done.stdout))
+
+
+@pytest.mark.parametrize("agent_cls", [NMPC, PurePursuit, DWA])
+@pytest.mark.parametrize("how", list(COPIERS))
+@pytest.mark.parametrize("env_id", ["fishenv/CircleObstacles-v0", "fishenv/RandomTrack-v0"])
+def test_agent_copies_act_bit_identically(agent_cls, how, env_id):
+    env = gym.make(env_id)
+    env.reset(seed=2)
+    agent = agent_cls()
+    agent.reset(env)
+    for _ in range(40):
+        env.step(agent.act(env))
+    env_copy, agent_copy = COPIERS[how](env), COPIERS[how](agent)
+    assert type(agent_copy) is agent_cls
+    for k in range(100):
+        a, b = agent.act(env), agent_copy.act(env_copy)
+        assert a.dtype == b.dtype == np.float32
+        np.testing.assert_array_equal(a, b, err_msg=f"{agent_cls.__name__} action at step {k}")
+        assert agent.last_solve["status"] == agent_copy.last_solve["status"]
+        env.step(a)
+        env_copy.step(b)
+
+
+@pytest.mark.parametrize("agent_cls", [NMPC, PurePursuit, DWA])
+def test_identical_situations_give_identical_actions(agent_cls):
+    envs = [gym.make("fishenv/CircleObstacles-v0") for _ in range(2)]
+    agents = [agent_cls(), agent_cls()]
+    for env, agent in zip(envs, agents, strict=True):
+        env.reset(seed=4)
+        agent.reset(env)
+    for k in range(150):
+        a, b = (agent.act(env) for agent, env in zip(agents, envs, strict=True))
+        np.testing.assert_array_equal(a, b, err_msg=f"step {k}")
+        for env, action in zip(envs, (a, b), strict=True):
+            env.step(action)
+
+
+def test_an_unreset_agent_pickles_and_configured_keywords_survive():
+    agent = NMPC(prediction_horizon=8, control_horizon=2)
+    clone = pickle.loads(pickle.dumps(agent))
+    env = gym.make("fishenv/SCurve-v0")
+    env.reset(seed=0)
+    clone.reset(env)
+    assert clone.horizons[:2] == (8, 2)
+
+
+@pytest.mark.parametrize("env_id", list(fishenv.ENV_IDS))
+def test_every_info_value_is_plain_and_pickles(env_id):
+    env = gym.make(env_id)
+    _, info = env.reset(seed=0)
+    infos = [info]
+    for action in _actions(300):
+        *_, terminated, truncated, info = env.step(action)
+        infos.append(info)
+        if terminated or truncated:
+            infos.append(env.reset()[1])
+    for info in infos:
+        for key, value in info.items():
+            assert isinstance(value, (bool, int, float, str, np.ndarray, np.generic)), key
+        again = pickle.loads(pickle.dumps(info))
+        for key in info:
+            np.testing.assert_array_equal(info[key], again[key])
+
+
+def test_damaged_and_foreign_snapshots_are_refused_with_a_clear_error():
+    env = gym.make("fishenv/SCurve-v0").unwrapped
+    env.reset(seed=0)
+    restore_env, env_bytes = env.core.__reduce__()
+    assert restore_env is _core._restore_env
+    with pytest.raises(ValueError, match=r"invalid `state`: not a fishenv FishEnv snapshot"):
+        _core._restore_env(b"junk")
+    with pytest.raises(ValueError, match=r"invalid `state`: damaged FishEnv snapshot"):
+        _core._restore_env(env_bytes[0][:-9])
+    _, agent_bytes = NMPC()._core.__reduce__()
+    with pytest.raises(ValueError, match=r"a AgentCore snapshot, expected a FishEnv snapshot"):
+        _core._restore_env(agent_bytes[0])
+    other = env_bytes[0].replace(fishenv.__version__.encode(), b"9" * len(fishenv.__version__), 1)
+    with pytest.raises(ValueError, match=r"written by fishenv 9+ .* cannot be restored"):
+        _core._restore_env(other)
+
+
+def test_the_vector_env_refuses_pickling_with_a_clear_error():
+    envs = gym.make_vec("fishenv/SCurve-v0", num_envs=2, vectorization_mode="vector_entry_point")
+    with pytest.raises(TypeError, match="FishVectorEnv cannot be pickled"):
+        pickle.dumps(envs)
+    envs.close()
+
+
+def test_sb3_subproc_vec_env_equals_the_dummy_vec_env():
+    vec_env = pytest.importorskip("stable_baselines3.common.vec_env")
+
+    def make(rank: int):
+        def thunk():
+            import fishenv  # noqa: F401  (a spawned worker registers the ids itself)
+
+            env = gym.make("fishenv/RandomTrack-v0")
+            env.reset(seed=100 + rank)
+            return env
+
+        return thunk
+
+    fns = [make(i) for i in range(8)]
+    actions = np.random.default_rng(0).uniform(-1, 1, size=(10_000, 8, 2)).astype(np.float32)
+    runs = []
+    for cls, kwargs in (
+        (vec_env.DummyVecEnv, {}),
+        (vec_env.SubprocVecEnv, {"start_method": "spawn"}),
+    ):
+        envs = cls(fns, **kwargs)
+        envs.seed(100)
+        obs = [envs.reset()]
+        rewards, dones = [], []
+        for action in actions:
+            o, r, d, _ = envs.step(action)
+            obs.append(o)
+            rewards.append(np.asarray(r, dtype=np.float32))  # DummyVecEnv's dtype
+            dones.append(d)
+        envs.close()
+        runs.append((np.array(obs), np.array(rewards), np.array(dones)))
+    for a, b in zip(*runs, strict=True):
+        np.testing.assert_array_equal(a, b)
+    assert runs[0][2].sum() > 8, "episodes ended and were reset inside the workers"

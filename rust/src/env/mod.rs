@@ -13,7 +13,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 use crate::error::{Error, Result};
-use crate::model::{self, wrap_angle, Control, State, PSI, U, V, X, Y};
+use crate::model::{self, wrap_angle, Control, Integrator, State, PSI, U, V, X, Y};
 use crate::obstacles::insert_nearest;
 use crate::path::{Path, Projection};
 use crate::scenario::{track_keyword, PathSpec, Scenario, ScenarioConfig};
@@ -72,6 +72,8 @@ pub struct FishEnv {
     /// Projection of the start on a fixed path, computed at the first reset.
     start_projection: Option<f64>,
     safety_violations: u32,
+    /// (sin ψ, cos ψ) of `state`, set by every evaluate and used by the next Euler step.
+    heading_trig: (f64, f64),
     obstacle_distances: Vec<f64>,
     last_info: Option<StepInfo>,
     trail: Option<VecDeque<[f64; 2]>>,
@@ -108,6 +110,7 @@ impl FishEnv {
             s_travelled: 0.0,
             start_projection: None,
             safety_violations: 0,
+            heading_trig: (0.0, 1.0),
             obstacle_distances: Vec::new(),
             last_info: None,
             trail: None,
@@ -296,8 +299,15 @@ impl FishEnv {
             return Err(Error::state("call reset() before step()"));
         };
         let dt = scenario.config.dt;
-        let mut next =
-            model::step(&scenario.model, scenario.config.integrator, &self.state, &control, dt);
+        let mut next = match scenario.config.integrator {
+            // Euler (Eq. 21) with the heading's sine and cosine kept from the last evaluate.
+            Integrator::Euler => {
+                let (sin, cos) = self.heading_trig;
+                self.state
+                    + scenario.model.derivative_with_heading(&self.state, &control, sin, cos) * dt
+            }
+            integrator => model::step(&scenario.model, integrator, &self.state, &control, dt),
+        };
         next[PSI] = wrap_angle(next[PSI]);
         self.state = next;
         self.time += dt;
@@ -309,8 +319,12 @@ impl FishEnv {
         let projection = path.project_near([next[X], next[Y]], previous);
         let mut delta = projection.s - previous;
         if path.is_closed() {
+            // Unwrap a crossing of the loop's start; `round` (a libm call) only when one can be.
             let length = path.length();
-            delta -= length * (delta / length).round();
+            let laps = delta / length;
+            if laps.abs() >= 0.5 {
+                delta -= length * laps.round();
+            }
         }
         self.s_projected = projection.s;
         self.s_travelled += delta;
@@ -346,6 +360,7 @@ impl FishEnv {
         let state = &self.state;
         let position = [state[X], state[Y]];
         let (sin, cos) = state[PSI].sin_cos();
+        self.heading_trig = (sin, cos);
 
         let s_ref = self.reference_arc_length(self.time);
         let reference = path.at(s_ref).position;

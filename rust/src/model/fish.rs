@@ -55,6 +55,21 @@ impl FishModel {
     }
 
     /// The yaw rate ψ̇ (rad/s) at body speeds (u, v) under accelerations (a_x, a_y).
+    /// ζ̇ with sin ψ and cos ψ given (the env keeps them from its last observation, so its
+    /// Euler step does no trigonometry of its own); equal bit for bit to `derivative`.
+    #[inline]
+    pub fn derivative_with_heading(
+        &self,
+        state: &State,
+        control: &Control,
+        sin: f64,
+        cos: f64,
+    ) -> State {
+        let (u, v) = (state[U], state[V]);
+        let (a_x, a_y) = (control[0], control[1]);
+        State::new(a_x, a_y, self.yaw_rate(u, v, a_x, a_y), u * cos - v * sin, u * sin + v * cos)
+    }
+
     #[inline]
     pub fn yaw_rate(&self, u: f64, v: f64, a_x: f64, a_y: f64) -> f64 {
         a_y * self.inverse_value(u) - a_x * self.inverse_value(v)
@@ -64,10 +79,8 @@ impl FishModel {
 impl Dynamics for FishModel {
     #[inline]
     fn derivative(&self, state: &State, control: &Control) -> State {
-        let (u, v, psi) = (state[U], state[V], state[PSI]);
-        let (a_x, a_y) = (control[0], control[1]);
-        let (s, c) = psi.sin_cos();
-        State::new(a_x, a_y, self.yaw_rate(u, v, a_x, a_y), u * c - v * s, u * s + v * c)
+        let (s, c) = state[PSI].sin_cos();
+        self.derivative_with_heading(state, control, s, c)
     }
 
     fn derivative_with_jacobians(

@@ -1,9 +1,12 @@
 //! N environments stepped in one call, with next-step autoreset, writing into the caller's
 //! buffers, optionally split over a thread pool.
 //!
-//! Autoreset follows Gymnasium 1.x's next-step mode: a sub-env that ended at step t is reset
-//! by step t + 1, which ignores its action and reports the reset observation with reward 0,
-//! no termination and no truncation.
+//! Autoreset follows Gymnasium 1.x's next-step mode by default: a sub-env that ended at step t
+//! is reset by step t + 1, which ignores its action and reports the reset observation with
+//! reward 0, no termination and no truncation. [`Autoreset::SameStep`] (Stable-Baselines3's
+//! `VecEnv` convention) resets it within step t instead: the step's observation becomes the
+//! new episode's first, the last one goes to the `final_obs` buffer, and the step's reward,
+//! flags and info stay those of the step that ended.
 
 use crate::env::{FishEnv, StepInfo, OBS_DIM};
 use crate::error::{Error, Result};
@@ -35,6 +38,16 @@ pub struct InfoBuffers {
     pub end_reason: Vec<u8>,
     /// Whether this step reset the env (next-step autoreset): its info is the reset info.
     pub reset: Vec<bool>,
+}
+
+/// When an ended sub-env is reset.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Autoreset {
+    /// By the next step (Gymnasium 1.x's default), which ignores that sub-env's action.
+    #[default]
+    NextStep,
+    /// Within the step that ended it (SB3); the last observation goes to `final_obs`.
+    SameStep,
 }
 
 /// The end reasons in code order (code = index + 1).
@@ -88,8 +101,12 @@ pub struct Buffers<'a> {
     pub reward_terms: &'a mut [f64],
     /// Info column.
     pub end_reason: &'a mut [u8],
-    /// Info column.
+    /// Info column: next-step mode, this step reset the env (its info is the reset info);
+    /// same-step mode, the env ended and was reset in this step (its info is the last step's).
     pub reset: &'a mut [bool],
+    /// Same-step autoreset only: the last observation of each episode that ended at this
+    /// step, `OBS_DIM` per env (rows of other envs are left as they were). Empty otherwise.
+    pub final_obs: &'a mut [f32],
 }
 
 impl<'a> Buffers<'a> {
@@ -117,12 +134,21 @@ impl<'a> Buffers<'a> {
             reward_terms: &mut info.reward_terms,
             end_reason: &mut info.end_reason,
             reset: &mut info.reset,
+            final_obs: &mut [],
         }
     }
 
+    /// Adds the buffer of last observations that same-step autoreset needs.
+    pub fn with_final_obs(mut self, final_obs: &'a mut [f32]) -> Self {
+        self.final_obs = final_obs;
+        self
+    }
+
     /// Checks every buffer holds `n` envs' worth.
-    fn check(&self, n: usize, slots: usize) -> Result<()> {
+    fn check(&self, n: usize, slots: usize, autoreset: Autoreset) -> Result<()> {
+        let final_obs = if autoreset == Autoreset::SameStep { n * OBS_DIM } else { 0 };
         let sizes = [
+            ("final_obs", self.final_obs.len(), final_obs),
             ("observations", self.obs.len(), n * OBS_DIM),
             ("rewards", self.rewards.len(), n),
             ("terminated", self.terminated.len(), n),
@@ -152,6 +178,8 @@ impl<'a> Buffers<'a> {
 
     /// Splits every buffer after `mid` envs.
     fn split_at(self, mid: usize, slots: usize) -> (Buffers<'a>, Buffers<'a>) {
+        // `final_obs` is empty (next-step mode) or OBS_DIM per env.
+        let final_width = if self.final_obs.is_empty() { 0 } else { OBS_DIM };
         macro_rules! split {
             ($($field:ident * $w:expr),*) => {{
                 $(let $field = self.$field.split_at_mut(mid * $w);)*
@@ -176,7 +204,8 @@ impl<'a> Buffers<'a> {
             safety_violations * 1,
             reward_terms * 5,
             end_reason * 1,
-            reset * 1
+            reset * 1,
+            final_obs * final_width
         )
     }
 
@@ -227,6 +256,7 @@ pub struct VecEnv {
     slots: usize,
     pool: Option<rayon::ThreadPool>,
     threads: usize,
+    autoreset: Autoreset,
 }
 
 impl std::fmt::Debug for VecEnv {
@@ -265,7 +295,14 @@ impl VecEnv {
         } else {
             None
         };
-        Ok(VecEnv { envs: vec![prototype; n], pending_reset: vec![false; n], slots, pool, threads })
+        Ok(VecEnv {
+            envs: vec![prototype; n],
+            pending_reset: vec![false; n],
+            slots,
+            pool,
+            threads,
+            autoreset: Autoreset::NextStep,
+        })
     }
 
     /// Number of envs.
@@ -286,6 +323,16 @@ impl VecEnv {
     /// Threads stepping the batch.
     pub fn threads(&self) -> usize {
         self.threads
+    }
+
+    /// When ended sub-envs are reset (next-step by default).
+    pub fn autoreset(&self) -> Autoreset {
+        self.autoreset
+    }
+
+    /// Chooses when ended sub-envs are reset; a pending next-step reset is kept.
+    pub fn set_autoreset(&mut self, mode: Autoreset) {
+        self.autoreset = mode;
     }
 
     /// The sub-envs (read-only).
@@ -312,7 +359,7 @@ impl VecEnv {
         if seeds.len() != n {
             return Err(Error::argument("seed", format!("needs {n} seeds, got {}", seeds.len())));
         }
-        out.check(n, self.slots)?;
+        out.check(n, self.slots, self.autoreset)?;
         for (i, (env, seed)) in self.envs.iter_mut().zip(seeds).enumerate() {
             let obs = env.reset(*seed)?;
             let info = *env.last_info().expect("reset sets info");
@@ -334,7 +381,7 @@ impl VecEnv {
                 format!("must have shape ({n}, 2), got {} values", actions.len()),
             ));
         }
-        out.check(n, self.slots)?;
+        out.check(n, self.slots, self.autoreset)?;
         if let Some(bad) = actions.iter().position(|a| !a.is_finite()) {
             return Err(Error::argument(
                 "actions",
@@ -344,15 +391,22 @@ impl VecEnv {
         if self.envs.iter().any(|e| e.scenario().is_none()) {
             return Err(Error::state("call reset() before step()"));
         }
-        let slots = self.slots;
+        let shape = Shape { slots: self.slots, same_step: self.autoreset == Autoreset::SameStep };
         let chunk = n.div_ceil(self.threads).max(MIN_CHUNK);
         match &self.pool {
             Some(pool) if n > chunk => pool.install(|| {
-                step_split(&mut self.envs, &mut self.pending_reset, actions, out, slots, chunk)
+                step_split(&mut self.envs, &mut self.pending_reset, actions, out, shape, chunk)
             }),
-            _ => step_range(&mut self.envs, &mut self.pending_reset, actions, out, slots),
+            _ => step_range(&mut self.envs, &mut self.pending_reset, actions, out, shape),
         }
     }
+}
+
+/// What every chunk of a batch step needs to know besides its envs and buffers.
+#[derive(Clone, Copy)]
+struct Shape {
+    slots: usize,
+    same_step: bool,
 }
 
 /// Splits the batch in halves down to `chunk` envs and steps the halves in parallel.
@@ -361,20 +415,20 @@ fn step_split(
     pending: &mut [bool],
     actions: &[f32],
     out: Buffers<'_>,
-    slots: usize,
+    shape: Shape,
     chunk: usize,
 ) -> Result<()> {
     if envs.len() <= chunk {
-        return step_range(envs, pending, actions, out, slots);
+        return step_range(envs, pending, actions, out, shape);
     }
     let mid = envs.len() / 2;
     let (e0, e1) = envs.split_at_mut(mid);
     let (p0, p1) = pending.split_at_mut(mid);
     let (a0, a1) = actions.split_at(2 * mid);
-    let (o0, o1) = out.split_at(mid, slots);
+    let (o0, o1) = out.split_at(mid, shape.slots);
     let (r0, r1) = rayon::join(
-        || step_split(e0, p0, a0, o0, slots, chunk),
-        || step_split(e1, p1, a1, o1, slots, chunk),
+        || step_split(e0, p0, a0, o0, shape, chunk),
+        || step_split(e1, p1, a1, o1, shape, chunk),
     );
     r0.and(r1)
 }
@@ -385,7 +439,7 @@ fn step_range(
     pending: &mut [bool],
     actions: &[f32],
     mut out: Buffers<'_>,
-    slots: usize,
+    shape: Shape,
 ) -> Result<()> {
     let mut obs = [0.0f32; OBS_DIM];
     for (i, (env, reset_now)) in envs.iter_mut().zip(pending.iter_mut()).enumerate() {
@@ -396,8 +450,17 @@ fn step_range(
             let action = [actions[2 * i] as f64, actions[2 * i + 1] as f64];
             (env.step(action, &mut obs)?, false)
         };
-        out.write(i, slots, env, &obs, &info, reset);
-        *reset_now = !reset && info.end_reason.is_some();
+        out.write(i, shape.slots, env, &obs, &info, reset);
+        let ended = !reset && info.end_reason.is_some();
+        if ended && shape.same_step {
+            let row = i * OBS_DIM..(i + 1) * OBS_DIM;
+            out.final_obs[row.clone()].copy_from_slice(&obs);
+            out.obs[row].copy_from_slice(&env.reset(None)?);
+            out.reset[i] = true;
+            *reset_now = false;
+        } else {
+            *reset_now = ended;
+        }
     }
     Ok(())
 }

@@ -129,3 +129,61 @@ fn no_allocation_per_batch_step() {
     });
     assert_eq!(count, 0);
 }
+
+/// Same-step autoreset (SB3): an ended sub-env is reset within the step; its last observation
+/// goes to `final_obs`, its reward, flags and info stay the last step's. Equal to single envs
+/// that reset (unseeded) right after an episode ends, on 1 and 2 threads.
+#[test]
+fn same_step_autoreset_equals_single_envs_reset_at_once() {
+    use fishenv_core::vec_env::Autoreset;
+    for threads in [1, 2] {
+        let (n, config) = (130, ScenarioConfig::preset("RandomTrack").unwrap());
+        let mut batch_env = VecEnv::new(config.clone(), n, threads).unwrap();
+        batch_env.set_autoreset(Autoreset::SameStep);
+        let mut singles: Vec<FishEnv> =
+            (0..n).map(|_| FishEnv::new(config.clone()).unwrap()).collect();
+        let mut b = Batch::new(&batch_env);
+        let mut final_obs = vec![0.0f32; n * OBS_DIM];
+        let seeds: Vec<Option<u64>> = (0..n as u64).map(|i| Some(500 + i)).collect();
+        batch_env.reset(&seeds, b.buffers().with_final_obs(&mut final_obs)).unwrap();
+        for (i, env) in singles.iter_mut().enumerate() {
+            env.reset(Some(500 + i as u64)).unwrap();
+        }
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let mut ends = 0;
+        for _ in 0..400 {
+            let a = actions(&mut rng, n);
+            batch_env.step(&a, b.buffers().with_final_obs(&mut final_obs)).unwrap();
+            for (i, env) in singles.iter_mut().enumerate() {
+                let row = i * OBS_DIM..(i + 1) * OBS_DIM;
+                let mut obs = [0.0f32; OBS_DIM];
+                let info = env.step([a[2 * i] as f64, a[2 * i + 1] as f64], &mut obs).unwrap();
+                assert_eq!(b.rewards[i], info.reward.total);
+                assert_eq!(b.info.tracking_error[i], info.tracking_error);
+                assert_eq!(b.info.reset[i], info.end_reason.is_some());
+                let term = info.end_reason.is_some_and(|e| e.is_termination());
+                assert_eq!(
+                    (b.terminated[i], b.truncated[i]),
+                    (term, info.end_reason.is_some() && !term)
+                );
+                if info.end_reason.is_some() {
+                    ends += 1;
+                    assert_eq!(&final_obs[row.clone()], &obs[..], "last observation of env {i}");
+                    obs = env.reset(None).unwrap();
+                }
+                assert_eq!(&b.obs[row], &obs[..], "env {i}, {threads} threads");
+            }
+        }
+        assert!(ends > 50, "only {ends} episodes ended");
+    }
+}
+
+#[test]
+fn same_step_autoreset_needs_its_final_obs_buffer() {
+    use fishenv_core::vec_env::Autoreset;
+    let mut batch_env = VecEnv::new(ScenarioConfig::s_curve(), 4, 1).unwrap();
+    batch_env.set_autoreset(Autoreset::SameStep);
+    let mut b = Batch::new(&batch_env);
+    let error = batch_env.reset(&[Some(0); 4], b.buffers()).unwrap_err();
+    assert_eq!(error.to_string(), "invalid `final_obs`: buffer holds 0 entries, needs 116");
+}

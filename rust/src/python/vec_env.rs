@@ -11,7 +11,7 @@ use super::config::scenario_config;
 use super::env::render_array;
 use super::errors::{guard, to_py};
 use crate::env::{observation, OBS_DIM};
-use crate::vec_env::{Buffers, InfoBuffers, VecEnv, END_REASONS};
+use crate::vec_env::{Autoreset, Buffers, InfoBuffers, VecEnv, END_REASONS};
 
 /// The output arrays handed to Python: observations, rewards, terminations, truncations.
 type Outputs = (Py<PyArray2<f32>>, Py<PyArray1<f64>>, Py<PyArray1<bool>>, Py<PyArray1<bool>>);
@@ -24,6 +24,9 @@ pub struct PyVecEnv {
     rewards: Py<PyArray1<f64>>,
     terminated: Py<PyArray1<bool>>,
     truncated: Py<PyArray1<bool>>,
+    /// Same-step autoreset: last observations of the episodes that ended, (n, OBS_DIM);
+    /// (0, OBS_DIM) in next-step mode.
+    final_obs: Py<PyArray2<f32>>,
     info: InfoBuffers,
 }
 
@@ -37,13 +40,15 @@ impl PyVecEnv {
         let mut rewards = self.rewards.bind(py).try_readwrite().map_err(|e| busy(&e))?;
         let mut terminated = self.terminated.bind(py).try_readwrite().map_err(|e| busy(&e))?;
         let mut truncated = self.truncated.bind(py).try_readwrite().map_err(|e| busy(&e))?;
+        let mut final_obs = self.final_obs.bind(py).try_readwrite().map_err(|e| busy(&e))?;
         let buffers = Buffers::new(
             obs.as_slice_mut().map_err(|e| busy(&e))?,
             rewards.as_slice_mut().map_err(|e| busy(&e))?,
             terminated.as_slice_mut().map_err(|e| busy(&e))?,
             truncated.as_slice_mut().map_err(|e| busy(&e))?,
             &mut self.info,
-        );
+        )
+        .with_final_obs(final_obs.as_slice_mut().map_err(|e| busy(&e))?);
         let inner = &mut self.inner;
         py.detach(|| f(inner, buffers)).map_err(|e| to_py(py, e))
     }
@@ -55,15 +60,17 @@ fn busy(e: &dyn std::fmt::Display) -> PyErr {
 
 #[pymethods]
 impl PyVecEnv {
-    /// `VecEnvCore(preset, num_envs, num_threads=1, config=None)`.
+    /// `VecEnvCore(preset, num_envs, num_threads=1, config=None, same_step=False)`;
+    /// `same_step=True` resets ended sub-envs within the step (SB3's convention).
     #[new]
-    #[pyo3(signature = (preset, num_envs, num_threads = 1, config = None))]
+    #[pyo3(signature = (preset, num_envs, num_threads = 1, config = None, same_step = false))]
     fn new(
         py: Python<'_>,
         preset: &str,
         num_envs: i64,
         num_threads: i64,
         config: Option<&Bound<'_, PyDict>>,
+        same_step: bool,
     ) -> PyResult<Self> {
         guard(|| {
             let n = usize::try_from(num_envs).map_err(|_| {
@@ -75,13 +82,18 @@ impl PyVecEnv {
                 ))
             })?;
             let config = scenario_config(preset, config)?;
-            let inner = VecEnv::new(config, n, threads).map_err(|e| to_py(py, e))?;
+            let mut inner = VecEnv::new(config, n, threads).map_err(|e| to_py(py, e))?;
+            if same_step {
+                inner.set_autoreset(Autoreset::SameStep);
+            }
             let info = inner.info_buffers();
             Ok(PyVecEnv {
                 obs: PyArray2::zeros(py, [n, OBS_DIM], false).unbind(),
                 rewards: PyArray1::zeros(py, n, false).unbind(),
                 terminated: PyArray1::from_vec(py, vec![false; n]).unbind(),
                 truncated: PyArray1::from_vec(py, vec![false; n]).unbind(),
+                final_obs: PyArray2::zeros(py, [if same_step { n } else { 0 }, OBS_DIM], false)
+                    .unbind(),
                 info,
                 inner,
             })
@@ -133,7 +145,8 @@ impl PyVecEnv {
         guard(|| self.with_buffers(py, move |v, b| v.reset(&seeds, b)))
     }
 
-    /// Steps every sub-env with `actions` (float32, shape (num_envs, 2)); next-step autoreset.
+    /// Steps every sub-env with `actions` (float32, shape (num_envs, 2)), resetting ended ones
+    /// by the next step or (same_step) within this one.
     fn step(&mut self, py: Python<'_>, actions: PyReadonlyArray2<'_, f32>) -> PyResult<()> {
         guard(|| {
             let n = self.inner.len();
@@ -163,6 +176,12 @@ impl PyVecEnv {
             self.terminated.clone_ref(py),
             self.truncated.clone_ref(py),
         )
+    }
+
+    /// Same-step autoreset: the (num_envs, OBS_DIM) array of last observations, rows valid
+    /// where `info()["autoreset"]` is set after a step — the same object every step.
+    fn final_observations(&self, py: Python<'_>) -> Py<PyArray2<f32>> {
+        self.final_obs.clone_ref(py)
     }
 
     /// The last reset's or step's info as new numpy arrays, keyed as the single env's info.

@@ -411,3 +411,18 @@ def test_random_track_config_is_rejected_at_make_or_resets(kwargs):
     for seed in range(3):
         obs, _ = env.reset(seed=seed)
         assert np.isfinite(obs).all()
+
+
+# Found by the property tests above: the error names the keyword the caller passed.
+@pytest.mark.parametrize(
+    ("env_id", "kwargs", "named"),
+    [
+        (TRACK, {"episode_steps": 0}, "`episode_steps`"),
+        (TRACK, {"max_episode_steps": 0}, "`max_episode_steps`"),
+        (RANDOM, {"track_extent": 0.5}, "`track_extent`"),
+        (RANDOM, {"track_extent": 0.3}, "`track_extent`"),
+    ],
+)
+def test_errors_name_the_keyword_given(env_id, kwargs, named):
+    with pytest.raises(ValueError, match=named):
+        gym.make(env_id, **kwargs)

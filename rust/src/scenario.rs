@@ -15,11 +15,18 @@ pub fn track_keyword(error: Error) -> Error {
     match error {
         Error::InvalidConfig { field, message } => {
             let keyword = match field.as_str() {
-                "closed" => field,
+                "closed" => field.clone(),
                 "n_waypoints" => "track_waypoints".to_string(),
+                // The margin is not a keyword: the extent is what the caller set too small.
+                "margin" => "track_extent".to_string(),
                 other => format!("track_{other}"),
             };
-            let message = if message.contains("must fit") {
+            let message = if field == "margin" {
+                format!(
+                    "must leave room inside the track's margin from the square's sides \
+                     (the margin {message})"
+                )
+            } else if message.contains("must fit") {
                 // A cross-field bound: either setting may be the one to change.
                 format!("{message} (the settings: `track_extent`, `track_segment_length`)")
             } else if message.contains("no random track met") {
@@ -256,12 +263,7 @@ impl ScenarioConfig {
         check_positive("lose_track_distance", self.lose_track_distance, 1e4, "m")?;
         check_range("goal_tolerance", self.goal_tolerance, 0.0, 1e3, "m")?;
         if let Some(steps) = self.max_episode_steps {
-            if steps == 0 || steps > 100_000_000 {
-                return Err(Error::config(
-                    "max_episode_steps",
-                    format!("must be an integer in [1, 100000000], got {steps}"),
-                ));
-            }
+            check_episode_steps("max_episode_steps", steps)?;
         }
         if let Some(start) = self.start {
             if start.iter().any(|x| !x.is_finite()) || start[..2].iter().any(|x| x.abs() > 100.0) {
@@ -325,6 +327,17 @@ impl ScenarioConfig {
             PathSpec::Random(_) => return Ok(None),
         }))
     }
+}
+
+/// Checks a step limit, naming `field` (`max_episode_steps` or its alias `episode_steps`).
+pub fn check_episode_steps(field: &str, steps: usize) -> Result<()> {
+    if steps == 0 || steps > 100_000_000 {
+        return Err(Error::config(
+            field,
+            format!("must be an integer in [1, 100000000], got {steps}"),
+        ));
+    }
+    Ok(())
 }
 
 /// A built scenario: the config's values with the path constructed and derived numbers set.

@@ -8,7 +8,7 @@ use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyString};
 use super::errors::type_name;
 use crate::model::Integrator;
 use crate::obstacles::{Obstacle, RandomObstacleConfig};
-use crate::scenario::{PathSpec, ScenarioConfig};
+use crate::scenario::{check_episode_steps, PathSpec, ScenarioConfig};
 
 /// Every keyword a scenario accepts, with its unit or type (shown in the unknown-key error).
 const KEYS: &[(&str, &str)] = &[
@@ -171,7 +171,15 @@ pub(crate) fn scenario_config(
             }
             "body_radius" => c.body_radius = real(k, v)?,
             "max_episode_steps" | "episode_steps" => {
-                c.max_episode_steps = if v.is_none() { None } else { Some(nonneg_usize(k, v)?) }
+                c.max_episode_steps = if v.is_none() {
+                    None
+                } else {
+                    // Checked here so the error names the keyword the caller used.
+                    let steps = nonneg_usize(k, v)?;
+                    check_episode_steps(k, steps)
+                        .map_err(|e| PyValueError::new_err(e.to_string()))?;
+                    Some(steps)
+                }
             }
             "lose_track_distance" => c.lose_track_distance = real(k, v)?,
             "goal_tolerance" => c.goal_tolerance = real(k, v)?,

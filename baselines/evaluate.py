@@ -22,6 +22,7 @@ import math
 import platform
 import sys
 import time
+import zipfile
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -126,36 +127,117 @@ def policy_runner(spec: str) -> Runner:
     return Runner(attr, lambda env, seed: record_policy_episode(env, lambda o, _e: policy(o), seed))
 
 
+#: SB3 algorithms `--sb3` loads, and the module of the policy class each one saves.
+SB3_POLICY_MODULES = {
+    "ppo": "stable_baselines3.common.policies",
+    "a2c": "stable_baselines3.common.policies",
+    "sac": "stable_baselines3.sac.policies",
+    "td3": "stable_baselines3.td3.policies",
+    "ddpg": "stable_baselines3.td3.policies",
+}
+
+
+def _sb3_algo(path: Path) -> tuple[str, str]:
+    """(algorithm, how it was decided) for an SB3 model file: `config.json` beside it (as
+    `baselines.train` writes) if there is one, checked against the policy class in the file;
+    otherwise the policy class alone. Raises `EvaluationError` naming what does not match."""
+    label = f"--sb3 {path}"
+    try:
+        with zipfile.ZipFile(path) as archive:
+            names = set(archive.namelist())
+            if not {"data", "policy.pth"} <= names:
+                raise EvaluationError(
+                    f"{label}: not a Stable-Baselines3 model file (a zip with 'data' and "
+                    f"'policy.pth'; this one holds {sorted(names)[:5]})"
+                )
+            data = json.loads(archive.read("data"))
+    except (zipfile.BadZipFile, OSError, json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise EvaluationError(f"{label}: not a Stable-Baselines3 model file ({exc})") from None
+    module = data.get("policy_class", {}).get("__module__", "?")
+    config_path = path.parent / "config.json"
+    if config_path.exists():
+        try:
+            algo = json.loads(config_path.read_text())["algo"]
+        except (OSError, json.JSONDecodeError, KeyError, TypeError) as exc:
+            raise EvaluationError(
+                f"{label}: {config_path} beside it has no readable 'algo' ({exc!r})"
+            ) from None
+        if algo not in SB3_POLICY_MODULES:
+            raise EvaluationError(
+                f"{label}: {config_path} says algo {algo!r}; --sb3 loads "
+                f"{', '.join(SB3_POLICY_MODULES)}"
+            )
+        if SB3_POLICY_MODULES[algo] != module:
+            holds = [a for a, m in SB3_POLICY_MODULES.items() if m == module] or [module]
+            raise EvaluationError(
+                f"{label}: {config_path} says algo {algo!r}, but the file holds a "
+                f"{'/'.join(holds)} policy ({module})"
+            )
+        return algo, str(config_path)
+    if module == SB3_POLICY_MODULES["ppo"]:
+        return ("ppo" if "n_epochs" in data else "a2c"), "the policy class"
+    if module == SB3_POLICY_MODULES["sac"]:
+        return "sac", "the policy class"
+    if module == SB3_POLICY_MODULES["td3"]:
+        return "td3", "the policy class"  # TD3.load also loads DDPG files (DDPG is a TD3)
+    raise EvaluationError(
+        f"{label}: the file holds a policy of {module}; --sb3 loads "
+        f"{', '.join(SB3_POLICY_MODULES)} models"
+    )
+
+
 def sb3_runner(path: str) -> Runner:
-    """A Stable-Baselines3 model file (PPO, SAC, TD3, A2C or DDPG), acting deterministically."""
+    """A Stable-Baselines3 model file (PPO, A2C, SAC, TD3 or DDPG), acting deterministically.
+
+    The algorithm comes from `config.json` beside the file (as `baselines.train` writes it)
+    or from the policy class saved in it. The model must observe fishenv's Box(29,) and act
+    in its Box(-1, 1, (2,)); a mismatch, a file that is not an SB3 model, or an algorithm
+    that does not match the file raises `EvaluationError` naming it. Sets torch to one
+    thread for the process."""
     try:
         import stable_baselines3 as sb3
+        import torch
     except ImportError:
         raise EvaluationError(
             f'--sb3 {path}: needs Stable-Baselines3: pip install "fishenv[sb3]"'
         ) from None
-    if not Path(path).exists():
+    # One observation per forward pass: torch's intra-op threads cost more than they give
+    # (a SAC action took 7.5 ms with 2 threads, 0.5 ms with 1, on this 2-core machine).
+    torch.set_num_threads(1)
+    file = Path(path)
+    if not file.is_file():
         raise EvaluationError(f"--sb3 {path}: no such file")
-    errors = []
-    for algo in ("PPO", "SAC", "TD3", "A2C", "DDPG"):
-        try:
-            model = getattr(sb3, algo).load(path, device="cpu")
-            break
-        except Exception as exc:  # noqa: BLE001 - try the next algorithm, report all
-            errors.append(f"{algo}: {exc}")
-    else:
-        raise EvaluationError(f"--sb3 {path}: not a loadable SB3 model ({'; '.join(errors)})")
-    expected = gym.make("fishenv/SCurve-v0").observation_space.shape
-    if model.observation_space.shape != expected:
+    algo, source = _sb3_algo(file)
+    try:
+        model = getattr(sb3, algo.upper()).load(file, device="cpu")
+    except Exception as exc:  # noqa: BLE001 - any failure inside SB3's loader
         raise EvaluationError(
-            f"--sb3 {path}: the model observes shape {model.observation_space.shape}, "
-            f"fishenv observes {expected}"
-        )
+            f"--sb3 {path}: cannot load as {algo.upper()} (from {source}): "
+            f"{type(exc).__name__}: {exc}"
+        ) from None
+    env = gym.make("fishenv/SCurve-v0")
+    for what, theirs, ours in (
+        ("observation", model.observation_space, env.observation_space),
+        ("action", model.action_space, env.action_space),
+    ):
+        if not (
+            isinstance(theirs, gym.spaces.Box)
+            and theirs.shape == ours.shape
+            and np.array_equal(theirs.low, ours.low)
+            and np.array_equal(theirs.high, ours.high)
+        ):
+            shape = getattr(theirs, "shape", None)
+            raise EvaluationError(
+                f"--sb3 {path}: the model's {what} space is {theirs} (shape {shape}), "
+                f"fishenv's is {ours} (shape {ours.shape})"
+            )
 
     def act(obs: np.ndarray, _env: gym.Env) -> np.ndarray:
         return np.asarray(model.predict(obs, deterministic=True)[0], dtype=np.float32)
 
-    return Runner(Path(path).stem, lambda env, seed: record_policy_episode(env, act, seed))
+    # "model.zip" (as baselines.train names it) says nothing: name it after its folder.
+    name = file.parent.name if file.stem == "model" and file.parent.name else file.stem
+    return Runner(name, lambda env, seed: record_policy_episode(env, act, seed))
 
 
 def _progress(total: int) -> Any:

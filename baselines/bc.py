@@ -29,6 +29,8 @@ from typing import Any
 
 import numpy as np
 
+from baselines.cli import positive
+
 #: The line printed or raised when torch or Minari is missing.
 INSTALL_HINT = 'baselines.bc needs torch and Minari: pip install "fishenv[bc]"'
 
@@ -198,24 +200,17 @@ def save(checkpoint: dict[str, Any], info: dict[str, Any], out: Path) -> Path:
     return model_path
 
 
-def _positive(text: str) -> int:
-    value = int(text)
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
-    return value
-
-
 def main(argv: list[str] | None = None, progress: Callable[[str], None] = print) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--dataset-id", default="fishenv/RandomTrack/nmpc-v0")
     parser.add_argument("--datasets-path", default=None, help="sets MINARI_DATASETS_PATH")
     parser.add_argument("--out", default="results/bc")
-    parser.add_argument("--epochs", type=_positive, default=30)
-    parser.add_argument("--hidden", type=_positive, nargs="+", default=[64, 64])
+    parser.add_argument("--epochs", type=positive, default=30)
+    parser.add_argument("--hidden", type=positive, nargs="+", default=[64, 64])
     parser.add_argument("--lr", type=float, default=1e-3)
-    parser.add_argument("--batch-size", type=_positive, default=256)
+    parser.add_argument("--batch-size", type=positive, default=256)
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--threads", type=_positive, default=1, help="torch CPU threads")
+    parser.add_argument("--threads", type=positive, default=1, help="torch CPU threads")
     args = parser.parse_args(argv)
 
     if args.datasets_path is not None:

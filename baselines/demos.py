@@ -39,6 +39,7 @@ import gymnasium as gym
 import numpy as np
 
 import fishenv
+from baselines.cli import json_object
 from fishenv.agents import AGENTS
 from fishenv.envs import checked_seed
 
@@ -317,24 +318,14 @@ def _datasets_path() -> str:
     return os.environ.get("MINARI_DATASETS_PATH", str(Path.home() / ".minari" / "datasets"))
 
 
-def _json_object(text: str) -> dict[str, Any]:
-    try:
-        value = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise argparse.ArgumentTypeError(f"not JSON: {exc}") from None
-    if not isinstance(value, dict):
-        raise argparse.ArgumentTypeError("must be a JSON object of keywords")
-    return value
-
-
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--agent", default="nmpc", help="nmpc, pp, dwa or module:callable")
     parser.add_argument("--env-id", default="fishenv/RandomTrack-v0")
     parser.add_argument("--episodes", type=int, default=None, help="with one seed: how many")
     parser.add_argument("--seeds", type=int, nargs="+", default=[0])
-    parser.add_argument("--env-kwargs", type=_json_object, default={}, help="JSON keywords")
-    parser.add_argument("--agent-kwargs", type=_json_object, default={}, help="JSON keywords")
+    parser.add_argument("--env-kwargs", type=json_object, default={}, help="JSON keywords")
+    parser.add_argument("--agent-kwargs", type=json_object, default={}, help="JSON keywords")
     parser.add_argument("--dataset-id", default="fishenv/RandomTrack/nmpc-v0")
     parser.add_argument("--out", default=None, help="sets MINARI_DATASETS_PATH")
     parser.add_argument("--overwrite", action="store_true", help="replace an existing dataset")

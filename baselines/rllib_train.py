@@ -22,29 +22,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-
-def _json_object(text: str) -> dict[str, Any]:
-    try:
-        value = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise argparse.ArgumentTypeError(f"--env-config: not JSON: {exc}") from None
-    if not isinstance(value, dict):
-        raise argparse.ArgumentTypeError("--env-config: must be a JSON object of keywords")
-    return value
-
-
-def _non_negative(text: str) -> int:
-    value = int(text)
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be >= 0, got {value}")
-    return value
-
-
-def _positive(text: str) -> int:
-    value = int(text)
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {value}")
-    return value
+from baselines.cli import json_object, non_negative, positive
 
 
 def _episode_return(result: dict[str, Any]) -> float | None:
@@ -56,18 +34,18 @@ def _episode_return(result: dict[str, Any]) -> float | None:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--env-id", default="fishenv/RandomTrack-v0")
-    parser.add_argument("--env-config", type=_json_object, default={}, help="JSON keywords")
-    parser.add_argument("--iterations", type=_positive, default=10)
-    parser.add_argument("--workers", type=_non_negative, default=0, help="remote env runners")
-    parser.add_argument("--envs-per-worker", type=_positive, default=1)
-    parser.add_argument("--batch", type=_positive, default=4000, help="env steps per iteration")
-    parser.add_argument("--minibatch", type=_positive, default=500)
-    parser.add_argument("--epochs", type=_positive, default=10)
-    parser.add_argument("--seed", type=_non_negative, default=0)
+    parser.add_argument("--env-config", type=json_object, default={}, help="JSON keywords")
+    parser.add_argument("--iterations", type=positive, default=10)
+    parser.add_argument("--workers", type=non_negative, default=0, help="remote env runners")
+    parser.add_argument("--envs-per-worker", type=positive, default=1)
+    parser.add_argument("--batch", type=positive, default=4000, help="env steps per iteration")
+    parser.add_argument("--minibatch", type=positive, default=500)
+    parser.add_argument("--epochs", type=positive, default=10)
+    parser.add_argument("--seed", type=non_negative, default=0)
     parser.add_argument("--out", default="results/rllib", help="progress.json and checkpoint")
     parser.add_argument("--address", default=None, help='Ray cluster address, e.g. "auto"')
     parser.add_argument(
-        "--num-cpus", type=_positive, default=None, help="CPUs of a new local Ray instance"
+        "--num-cpus", type=positive, default=None, help="CPUs of a new local Ray instance"
     )
     args = parser.parse_args(argv)
 

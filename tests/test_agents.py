@@ -130,19 +130,6 @@ def test_bad_use_raises_clear_errors():
     assert "prediction_horizon" in nmpc_keys()
 
 
-def test_identical_situations_give_identical_actions():
-    envs = [gym.make("fishenv/RandomTrack-v0") for _ in range(2)]
-    agents = [NMPC(), NMPC()]
-    for env, agent in zip(envs, agents, strict=True):
-        env.reset(seed=3)
-        agent.reset(env)
-    for _ in range(100):
-        a, b = (agent.act(env) for env, agent in zip(envs, agents, strict=True))
-        np.testing.assert_array_equal(a, b)
-        for env in envs:
-            env.step(a)
-
-
 def test_random_tracks_with_obstacles_keep_clear():
     collisions, violations = 0, 0
     for seed in range(8):

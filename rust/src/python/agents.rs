@@ -295,9 +295,11 @@ impl PyAgent {
         &self,
         py: Python<'py>,
     ) -> PyResult<(Bound<'py, PyAny>, (Bound<'py, PyBytes>,))> {
-        let bytes = snapshot::to_bytes("AgentCore", &self.inner);
-        let restore = py.import("fishenv._core")?.getattr("_restore_agent")?;
-        Ok((restore, (PyBytes::new(py, &bytes),)))
+        guard(|| {
+            let bytes = snapshot::to_bytes("AgentCore", &self.inner);
+            let restore = py.import("fishenv._core")?.getattr("_restore_agent")?;
+            Ok((restore, (PyBytes::new(py, &bytes),)))
+        })
     }
 
     /// The agent kind.

@@ -91,9 +91,11 @@ impl PyFishEnv {
         &self,
         py: Python<'py>,
     ) -> PyResult<(Bound<'py, PyAny>, (Bound<'py, PyBytes>,))> {
-        let bytes = self.inner.snapshot();
-        let restore = py.import("fishenv._core")?.getattr("_restore_env")?;
-        Ok((restore, (PyBytes::new(py, &bytes),)))
+        guard(|| {
+            let bytes = self.inner.snapshot();
+            let restore = py.import("fishenv._core")?.getattr("_restore_env")?;
+            Ok((restore, (PyBytes::new(py, &bytes),)))
+        })
     }
 
     /// Keep the trail of positions for rendering.

@@ -1,7 +1,7 @@
 """Record expert demonstrations as a Minari dataset (optional extra: pip install "fishenv[minari]").
 
     python -m baselines.demos [--agent nmpc] [--env-id fishenv/RandomTrack-v0]
-                              [--episodes 50] [--seeds 0] [--env-kwargs JSON]
+                              [--episodes N] [--seeds 0] [--env-kwargs JSON]
                               [--agent-kwargs JSON] [--dataset-id fishenv/RandomTrack/nmpc-v0]
                               [--out DIR] [--overwrite] [--author NAME]
 

@@ -5,7 +5,8 @@ autoreset: the step that ends an episode returns the first observation of the ne
 puts the last one in `infos[i]["terminal_observation"]`. `FishSB3VecEnv` steps the Rust
 batch of `fishenv.vector.FishVectorEnv` in its same-step mode (one call per step, the GIL
 released), equal bit for bit to SB3's `DummyVecEnv` over `gymnasium.make` envs seeded the
-same way.
+same way for float32 actions (the action space's dtype, what SB3's algorithms pass; wider
+floats are clipped, then narrowed to float32, as for `FishVectorEnv`).
 
 Needs the optional extra: `pip install "fishenv[sb3]"`. `import fishenv` never imports this
 module (the core stays free of torch).
@@ -163,7 +164,9 @@ class FishSB3VecEnv(VecEnv):
                 f"{array.dtype} {array.shape}"
             )
         if array.dtype != np.float32:
-            array = np.clip(array, -1.0, 1.0)  # clip before narrowing, as the env does
+            # Clip finite values before narrowing, as the env does; NaN and ±inf stay, so
+            # `step_wait` rejects them (clipping would turn inf into ±1).
+            array = np.where(np.isfinite(array), np.clip(array, -1.0, 1.0), array)
         self._actions = np.ascontiguousarray(array, dtype=np.float32)
 
     def step_wait(self) -> VecEnvStepReturn:

@@ -157,9 +157,9 @@ class FishVectorEnv(VectorEnv):
                 f"invalid `actions`: must have shape ({self.num_envs}, 2), got {array.shape}"
             )
         if array.dtype != np.float32:
-            # Clip before narrowing, so a huge finite action is clipped, as the single env does;
-            # NaN stays NaN and is rejected by the core.
-            array = np.clip(array, -1.0, 1.0)
+            # Clip finite values before narrowing, as the single env does; NaN and ±inf stay
+            # as they are, so the core rejects them (clipping would turn inf into ±1).
+            array = np.where(np.isfinite(array), np.clip(array, -1.0, 1.0), array)
         self._core.step(np.ascontiguousarray(array, dtype=np.float32))
         if self._copy:
             out = (

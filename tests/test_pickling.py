@@ -57,15 +57,18 @@ def _assert_same(a: list, b: list) -> None:
 @pytest.mark.parametrize("how", list(COPIERS))
 @pytest.mark.parametrize("env_id", list(fishenv.ENV_IDS))
 def test_mid_episode_copies_continue_bit_identically(env_id, how):
-    env = gym.make(env_id)
+    # A tight lost-track distance ends episodes within the run on the fixed paths too.
+    env = gym.make(env_id, lose_track_distance=0.5)
     env.reset(seed=7)
     for action in _actions(37, seed=1):
         env.step(action)
     clone = COPIERS[how](env)
     assert clone.unwrapped.core is not env.unwrapped.core
-    # 100 steps, and on until an episode has ended and the next one has run a while.
+    # 400 steps from the copy, through episode ends and the resets after them.
     actions = _actions(400, seed=2)
-    _assert_same(_continue(env, actions), _continue(clone, actions))
+    ours = _continue(env, actions)
+    _assert_same(ours, _continue(clone, actions))
+    assert sum(len(out) == 5 and (out[2] or out[3]) for out in ours) >= 2, "episodes ended"
     # The copy is independent: stepping it leaves the original where it was.
     before = env.unwrapped.state
     clone.step(np.ones(2, dtype=np.float32))
@@ -138,8 +141,9 @@ def test_agent_copies_act_bit_identically(agent_cls, how, env_id):
 
 
 @pytest.mark.parametrize("agent_cls", [NMPC, PurePursuit, DWA])
-def test_identical_situations_give_identical_actions(agent_cls):
-    envs = [gym.make("fishenv/CircleObstacles-v0") for _ in range(2)]
+@pytest.mark.parametrize("env_id", ["fishenv/CircleObstacles-v0", "fishenv/RandomTrack-v0"])
+def test_identical_situations_give_identical_actions(agent_cls, env_id):
+    envs = [gym.make(env_id) for _ in range(2)]
     agents = [agent_cls(), agent_cls()]
     for env, agent in zip(envs, agents, strict=True):
         env.reset(seed=4)
@@ -203,6 +207,7 @@ def test_the_vector_env_refuses_pickling_with_a_clear_error():
 
 
 def test_sb3_subproc_vec_env_equals_the_dummy_vec_env():
+    # Cross-process determinism (SB3 pickles the env factories, not envs, into its workers).
     vec_env = pytest.importorskip("stable_baselines3.common.vec_env")
 
     def make(rank: int):

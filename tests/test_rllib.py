@@ -236,7 +236,7 @@ def test_ppo_trains_two_iterations_in_local_mode(ray_session):
     again, weights_again, _ = _train(2)
     assert [r["env_runners"].get("episode_return_mean") for r in again] == returns
     assert all(np.array_equal(weights[k], weights_again[k]) for k in weights)
-    _, other, _ = _train(1, seed=1)
+    _, other, _ = _train(2, seed=1)
     assert any(not np.array_equal(weights[k], other[k]) for k in weights)
 
 

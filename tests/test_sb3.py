@@ -77,7 +77,10 @@ def test_adapter_equals_dummy_vec_env_and_single_envs_bit_for_bit(env_id):
     np.testing.assert_array_equal(obs, theirs.reset())
     for i, env in enumerate(singles):
         np.testing.assert_array_equal(obs[i], env.reset(seed=seed + i)[0])
-    assert ours.reset_infos[0]["tracking_error"] == theirs.reset_infos[0]["tracking_error"]
+    for mine, their in zip(ours.reset_infos, theirs.reset_infos, strict=True):
+        assert mine.keys() == their.keys()
+        for key in their:
+            np.testing.assert_array_equal(mine[key], their[key], err_msg=key)
     rng = np.random.default_rng(0)
     ends = {"terminated": 0, "truncated": 0}
     for _ in range(300):
@@ -442,3 +445,11 @@ def test_missing_sb3_says_what_to_install_in_one_line(monkeypatch, tmp_path, cap
     assert "stable_baselines3" in train.missing_dependencies(progress=False)
     with pytest.raises(evaluate.EvaluationError, match=r'pip install "fishenv\[sb3\]"'):
         evaluate.sb3_runner("model.zip")
+
+
+@pytest.mark.parametrize("bad", [np.inf, -np.inf, np.nan])
+def test_adapter_rejects_non_finite_wide_float_actions(bad):
+    venv = FishSB3VecEnv("fishenv/SCurve-v0", 2)
+    venv.reset()
+    with pytest.raises(ValueError, match="`actions`.*finite"):
+        venv.step(np.array([[0.5, 0.5], [bad, 0.0]], dtype=np.float64))

@@ -168,3 +168,14 @@ def test_render_draws_the_first_sub_envs():
     assert len(frames) == 4 and all(
         f.shape == (480, 480, 3) and f.dtype == np.uint8 for f in frames
     )
+
+
+@pytest.mark.parametrize("bad", [np.inf, -np.inf, np.nan])
+def test_non_finite_wide_float_actions_are_rejected_not_clipped(bad):
+    # float64 actions are clipped before narrowing to float32; ±inf must not become ±1.
+    envs = gym.make_vec("fishenv/SCurve-v0", num_envs=2, vectorization_mode="vector_entry_point")
+    envs.reset(seed=0)
+    actions = np.array([[0.5, 0.5], [bad, 0.0]], dtype=np.float64)
+    with pytest.raises(ValueError, match="`actions`: must be finite"):
+        envs.step(actions)
+    envs.close()

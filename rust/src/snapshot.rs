@@ -1,8 +1,9 @@
 //! Snapshots of envs and agents as bytes, for Python's `pickle`, `copy.deepcopy` and
 //! `cloudpickle`: serde derives encoded with postcard behind a header that names the format,
 //! the crate version and the kind of object. A restored object continues bit-identically; a
-//! snapshot of another kind, another fishenv version or with damaged bytes is refused with an
-//! error naming the problem, never misread.
+//! snapshot of another kind, another fishenv version or format, or with truncated or
+//! malformed bytes is refused with an error naming the problem. There is no checksum: like
+//! any pickle, a snapshot is trusted input.
 
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
@@ -11,8 +12,8 @@ use crate::error::{Error, Result};
 
 /// First bytes of every snapshot.
 const MAGIC: [u8; 8] = *b"FISHENV\0";
-/// Bumped whenever the encoding of any snapshotted type changes.
-const FORMAT: u16 = 1;
+/// Bumped whenever the encoding of any snapshotted type changes (2: `FishEnv::heading_trig`).
+const FORMAT: u16 = 2;
 /// The crate version written into and required of every snapshot.
 const VERSION: &str = env!("CARGO_PKG_VERSION");
 

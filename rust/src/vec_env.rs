@@ -330,9 +330,17 @@ impl VecEnv {
         self.autoreset
     }
 
-    /// Chooses when ended sub-envs are reset; a pending next-step reset is kept.
-    pub fn set_autoreset(&mut self, mode: Autoreset) {
+    /// Chooses when ended sub-envs are reset. Refused while a next-step reset is pending
+    /// (the next step would report it in the other mode's terms): switch after `reset`.
+    pub fn set_autoreset(&mut self, mode: Autoreset) -> Result<()> {
+        if mode != self.autoreset && self.pending_reset.iter().any(|&p| p) {
+            return Err(Error::state(
+                "cannot change the autoreset mode while a sub-env awaits its next-step reset; \
+                 call reset() first",
+            ));
+        }
         self.autoreset = mode;
+        Ok(())
     }
 
     /// The sub-envs (read-only).

@@ -47,8 +47,11 @@ fn restored_envs_continue_bit_identically_through_resets() {
 #[test]
 fn a_restored_env_steps_without_allocating() {
     let mut env = FishEnv::new(ScenarioConfig::circle_obstacles()).unwrap();
+    env.record_trail(true);
     env.reset(Some(1)).unwrap();
     let mut copy = FishEnv::from_snapshot(&env.snapshot()).unwrap();
+    // The restored trail holds one point; its capacity must cover the next steps as the
+    // original's does.
     let mut obs = [0.0f32; OBS_DIM];
     let count = allocations_during(|| {
         for _ in 0..200 {

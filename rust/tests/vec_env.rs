@@ -139,7 +139,7 @@ fn same_step_autoreset_equals_single_envs_reset_at_once() {
     for threads in [1, 2] {
         let (n, config) = (130, ScenarioConfig::preset("RandomTrack").unwrap());
         let mut batch_env = VecEnv::new(config.clone(), n, threads).unwrap();
-        batch_env.set_autoreset(Autoreset::SameStep);
+        batch_env.set_autoreset(Autoreset::SameStep).unwrap();
         let mut singles: Vec<FishEnv> =
             (0..n).map(|_| FishEnv::new(config.clone()).unwrap()).collect();
         let mut b = Batch::new(&batch_env);
@@ -182,8 +182,26 @@ fn same_step_autoreset_equals_single_envs_reset_at_once() {
 fn same_step_autoreset_needs_its_final_obs_buffer() {
     use fishenv_core::vec_env::Autoreset;
     let mut batch_env = VecEnv::new(ScenarioConfig::s_curve(), 4, 1).unwrap();
-    batch_env.set_autoreset(Autoreset::SameStep);
+    batch_env.set_autoreset(Autoreset::SameStep).unwrap();
     let mut b = Batch::new(&batch_env);
     let error = batch_env.reset(&[Some(0); 4], b.buffers()).unwrap_err();
     assert_eq!(error.to_string(), "invalid `final_obs`: buffer holds 0 entries, needs 116");
+}
+
+#[test]
+fn the_autoreset_mode_cannot_change_while_a_reset_is_pending() {
+    use fishenv_core::vec_env::Autoreset;
+    let mut config = ScenarioConfig::s_curve();
+    config.max_episode_steps = Some(2);
+    let mut batch_env = VecEnv::new(config, 2, 1).unwrap();
+    let mut b = Batch::new(&batch_env);
+    batch_env.reset(&[Some(0), Some(1)], b.buffers()).unwrap();
+    for _ in 0..2 {
+        batch_env.step(&[0.1; 4], b.buffers()).unwrap();
+    }
+    assert!(b.truncated.iter().all(|&t| t), "both episodes ended at the step limit");
+    assert!(batch_env.set_autoreset(Autoreset::SameStep).is_err());
+    batch_env.reset(&[None, None], b.buffers()).unwrap();
+    batch_env.set_autoreset(Autoreset::SameStep).unwrap();
+    assert_eq!(batch_env.autoreset(), Autoreset::SameStep);
 }

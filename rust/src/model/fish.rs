@@ -54,7 +54,6 @@ impl FishModel {
         b / (b * b + self.yaw_regularisation * self.yaw_regularisation)
     }
 
-    /// The yaw rate ψ̇ (rad/s) at body speeds (u, v) under accelerations (a_x, a_y).
     /// ζ̇ with sin ψ and cos ψ given (the env keeps them from its last observation, so its
     /// Euler step does no trigonometry of its own); equal bit for bit to `derivative`.
     #[inline]
@@ -70,6 +69,7 @@ impl FishModel {
         State::new(a_x, a_y, self.yaw_rate(u, v, a_x, a_y), u * cos - v * sin, u * sin + v * cos)
     }
 
+    /// The yaw rate ψ̇ (rad/s) at body speeds (u, v) under accelerations (a_x, a_y).
     #[inline]
     pub fn yaw_rate(&self, u: f64, v: f64, a_x: f64, a_y: f64) -> f64 {
         a_y * self.inverse_value(u) - a_x * self.inverse_value(v)

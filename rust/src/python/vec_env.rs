@@ -84,7 +84,7 @@ impl PyVecEnv {
             let config = scenario_config(preset, config)?;
             let mut inner = VecEnv::new(config, n, threads).map_err(|e| to_py(py, e))?;
             if same_step {
-                inner.set_autoreset(Autoreset::SameStep);
+                inner.set_autoreset(Autoreset::SameStep).expect("a new batch has no pending reset");
             }
             let info = inner.info_buffers();
             Ok(PyVecEnv {

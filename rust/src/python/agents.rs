@@ -39,12 +39,7 @@ const NMPC_KEYS: &[(&str, &str)] = &[
 
 fn nmpc_config(config: Option<&Bound<'_, PyDict>>) -> PyResult<NmpcConfig> {
     let mut c = NmpcConfig::default();
-    let Some(config) = config else {
-        return Ok(c);
-    };
-    for (key, value) in config.iter() {
-        let key: String =
-            key.extract().map_err(|_| PyTypeError::new_err("keyword names must be strings"))?;
+    for (key, value) in keyword_items(config)? {
         let (k, v) = (key.as_str(), &value);
         let optional = v.is_none();
         match k {

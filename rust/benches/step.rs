@@ -1,4 +1,5 @@
-//! Criterion benches of the hot paths: one env step per preset, the model step and its Jacobians.
+//! Criterion benches of the hot paths: one env step per preset, the model step and its
+//! Jacobians, a random track, and a batch step of 8192 envs (smooth and random actions).
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use fishenv_core::env::{FishEnv, OBS_DIM};
@@ -56,23 +57,32 @@ criterion_main!(benches, vec_benches);
 
 fn vec_env_step(c: &mut Criterion) {
     use fishenv_core::vec_env::{Buffers, VecEnv};
+    use rand::{RngExt, SeedableRng};
     let n = 8192;
-    for threads in [1, 2] {
-        let mut v = VecEnv::new(ScenarioConfig::circle_obstacles(), n, threads).unwrap();
-        let mut obs = vec![0.0f32; n * OBS_DIM];
-        let mut rewards = vec![0.0; n];
-        let (mut term, mut trunc) = (vec![false; n], vec![false; n]);
-        let mut info = v.info_buffers();
-        let seeds: Vec<Option<u64>> = (0..n as u64).map(Some).collect();
-        v.reset(&seeds, Buffers::new(&mut obs, &mut rewards, &mut term, &mut trunc, &mut info))
-            .unwrap();
-        let actions: Vec<f32> = (0..2 * n).map(|i| 0.05 * ((i % 7) as f32 / 7.0 - 0.3)).collect();
-        c.bench_function(&format!("vec_env_step/CircleObstacles/{n}x{threads}"), |b| {
-            b.iter(|| {
-                let out = Buffers::new(&mut obs, &mut rewards, &mut term, &mut trunc, &mut info);
-                v.step(black_box(&actions), out).unwrap()
-            })
-        });
+    // Smooth actions (the same few values for every env: predictable branches) and per-env
+    // random ones in U(-0.3, 0.3), as `baselines/bench_vector.py` draws them.
+    let smooth: Vec<f32> = (0..2 * n).map(|i| 0.05 * ((i % 7) as f32 / 7.0 - 0.3)).collect();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
+    let random: Vec<f32> = (0..2 * n).map(|_| rng.random_range(-0.3f32..0.3)).collect();
+    for (label, actions) in [("smooth", &smooth), ("random", &random)] {
+        for threads in [1, 2] {
+            let mut v = VecEnv::new(ScenarioConfig::circle_obstacles(), n, threads).unwrap();
+            let mut obs = vec![0.0f32; n * OBS_DIM];
+            let mut rewards = vec![0.0; n];
+            let (mut term, mut trunc) = (vec![false; n], vec![false; n]);
+            let mut info = v.info_buffers();
+            let seeds: Vec<Option<u64>> = (0..n as u64).map(Some).collect();
+            let out = Buffers::new(&mut obs, &mut rewards, &mut term, &mut trunc, &mut info);
+            v.reset(&seeds, out).unwrap();
+            let name = format!("vec_env_step/CircleObstacles/{label}/{n}x{threads}");
+            c.bench_function(&name, |b| {
+                b.iter(|| {
+                    let out =
+                        Buffers::new(&mut obs, &mut rewards, &mut term, &mut trunc, &mut info);
+                    v.step(black_box(actions), out).unwrap()
+                })
+            });
+        }
     }
 }
 

@@ -42,6 +42,7 @@ except ImportError:
 
 from fishenv import _core
 from fishenv.envs import FishEnv, checked_seed
+from fishenv.vector import batch_actions
 
 _END_REASONS = _core.VecEnvCore.end_reasons()
 
@@ -157,17 +158,7 @@ class FishSB3VecEnv(VecEnv):
         """Stores the actions of the next `step_wait`: float, shape (num_envs, 2), in [-1, 1]
         (finite values outside are clipped; non-finite ones make `step_wait` raise
         `ValueError` and leave every sub-env as it was)."""
-        array = np.asarray(actions)
-        if array.dtype.kind != "f" or array.shape != (self.num_envs, 2):
-            raise ValueError(
-                f"invalid `actions`: must be floats of shape ({self.num_envs}, 2), got "
-                f"{array.dtype} {array.shape}"
-            )
-        if array.dtype != np.float32:
-            # Clip finite values before narrowing, as the env does; NaN and ±inf stay, so
-            # `step_wait` rejects them (clipping would turn inf into ±1).
-            array = np.where(np.isfinite(array), np.clip(array, -1.0, 1.0), array)
-        self._actions = np.ascontiguousarray(array, dtype=np.float32)
+        self._actions = batch_actions(actions, self.num_envs)
 
     def step_wait(self) -> VecEnvStepReturn:
         """Steps every sub-env with the stored actions; those whose episode ended are reset

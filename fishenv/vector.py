@@ -23,6 +23,25 @@ from fishenv.envs import checked_seed
 _END_REASONS = np.array(_core.VecEnvCore.end_reasons(), dtype=object)
 
 
+def batch_actions(actions: Any, num_envs: int) -> np.ndarray:
+    """`actions` as the contiguous float32 (num_envs, 2) array the batch core steps with.
+
+    Wider floats are clipped to [-1, 1] before narrowing, as the single env clips; NaN and
+    ±inf stay as they are, so the core rejects them (clipping would turn inf into ±1).
+
+    Raises:
+        ValueError: a non-float dtype or a shape other than (num_envs, 2), naming `actions`.
+    """
+    array = np.asarray(actions)
+    if array.dtype.kind != "f":
+        raise ValueError(f"invalid `actions`: must have a floating-point dtype, got {array.dtype}")
+    if array.shape != (num_envs, 2):
+        raise ValueError(f"invalid `actions`: must have shape ({num_envs}, 2), got {array.shape}")
+    if array.dtype != np.float32:
+        array = np.where(np.isfinite(array), np.clip(array, -1.0, 1.0), array)
+    return np.ascontiguousarray(array, dtype=np.float32)
+
+
 class FishVectorEnv(VectorEnv):
     """N robotic-fish envs of one scenario, stepped together in Rust.
 
@@ -147,20 +166,7 @@ class FishVectorEnv(VectorEnv):
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         if not self._has_reset:
             raise gym.error.ResetNeeded("call reset() before step()")
-        array = np.asarray(actions)
-        if array.dtype.kind != "f":
-            raise ValueError(
-                f"invalid `actions`: must have a floating-point dtype, got {array.dtype}"
-            )
-        if array.shape != (self.num_envs, 2):
-            raise ValueError(
-                f"invalid `actions`: must have shape ({self.num_envs}, 2), got {array.shape}"
-            )
-        if array.dtype != np.float32:
-            # Clip finite values before narrowing, as the single env does; NaN and ±inf stay
-            # as they are, so the core rejects them (clipping would turn inf into ±1).
-            array = np.where(np.isfinite(array), np.clip(array, -1.0, 1.0), array)
-        self._core.step(np.ascontiguousarray(array, dtype=np.float32))
+        self._core.step(batch_actions(actions, self.num_envs))
         if self._copy:
             out = (
                 self._obs.copy(),

@@ -188,7 +188,9 @@ class FishSB3VecEnv(VecEnv):
         columns = self._core.info()
         columns.pop("autoreset")
         reasons = [_END_REASONS[c] for c in columns.pop("end_reason_code").tolist()]
-        distances = list(columns.pop("obstacle_distances"))
+        columns["cost"] = columns["safety_violation"].astype(np.float64)
+        # Copied: the core overwrites its arrays at the next step.
+        distances = list(columns.pop("obstacle_distances").copy())
         keys = [*columns, "obstacle_distances", "end_reason"]
         rows = zip(*(c.tolist() for c in columns.values()), distances, reasons, strict=True)
         return [dict(zip(keys, row, strict=True)) for row in rows]

@@ -58,7 +58,8 @@ class FishVectorEnv(VectorEnv):
         render_mode: None or "rgb_array" (frames of the first `render_envs` sub-envs).
         num_threads: threads stepping the batch (1: the calling thread).
         copy: return copies of the output arrays (default); False returns the core's own
-            arrays, overwritten by the next step (zero-copy).
+            arrays (observations, rewards, flags and every info array but `cost`), overwritten
+            in place by the next step (zero-copy).
         render_envs: how many sub-envs `render()` draws (default 4).
         **config: the scenario keywords of `fishenv.config_keys()`, as for the single env.
 
@@ -118,7 +119,15 @@ class FishVectorEnv(VectorEnv):
         self._obs, self._rewards, self._terminated, self._truncated = self._core.outputs()
         self._mask = np.ones(self.num_envs, dtype=bool)
         self._mask.flags.writeable = False
-        self._masks: dict[str, np.ndarray] | None = None
+        # The core's info arrays, overwritten in place by every reset and step.
+        self._columns: dict[str, np.ndarray] = self._core.info()
+        self._end_codes: np.ndarray = self._columns.pop("end_reason_code")
+        # `end_reason` as strings, updated only where a code changed since the last call.
+        self._end_reason = _END_REASONS[np.zeros(self.num_envs, dtype=np.uint8)]
+        self._shown_codes = np.zeros(self.num_envs, dtype=np.uint8)
+        # Every sub-env reports every key at every step: one shared all-True mask per key.
+        keys = [*self._columns, "cost", "end_reason"]
+        self._masks = {f"_{key}": self._mask for key in keys}
         self._seeded = False
         self._has_reset = False
         if render_mode is not None:
@@ -179,11 +188,18 @@ class FishVectorEnv(VectorEnv):
         return (*out, self._info())
 
     def _info(self) -> dict[str, Any]:
-        info = self._core.info()
-        info["end_reason"] = _END_REASONS[info.pop("end_reason_code")]
-        if self._masks is None:
-            # Every sub-env reports every key at every step: one shared all-True mask per key.
-            self._masks = {f"_{key}": self._mask for key in info}
+        changed = np.flatnonzero(self._end_codes != self._shown_codes)
+        if changed.size:
+            codes = self._end_codes[changed]
+            self._end_reason[changed] = _END_REASONS[codes]
+            self._shown_codes[changed] = codes
+        if self._copy:
+            info = {key: column.copy() for key, column in self._columns.items()}
+            info["end_reason"] = self._end_reason.copy()
+        else:
+            info = dict(self._columns)
+            info["end_reason"] = self._end_reason
+        info["cost"] = info["safety_violation"].astype(np.float64)
         info.update(self._masks)
         return info
 

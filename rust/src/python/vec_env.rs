@@ -1,6 +1,7 @@
 //! `VecEnvCore`: the Rust batch as a Python object (wrapped by `fishenv.vector.FishVectorEnv`).
-//! It owns numpy output arrays, allocated once; each step writes into them with the GIL
-//! released, and returns the same arrays (the wrapper copies them unless `copy=False`).
+//! It owns numpy output arrays (observations, rewards, flags and every info column),
+//! allocated once; each step writes into them with the GIL released, and hands out the same
+//! arrays (the wrapper copies them unless `copy=False`).
 
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::exceptions::PyValueError;
@@ -11,7 +12,7 @@ use super::config::scenario_config;
 use super::env::render_array;
 use super::errors::{guard, to_py};
 use crate::env::{observation, OBS_DIM};
-use crate::vec_env::{Autoreset, Buffers, InfoBuffers, VecEnv, END_REASONS};
+use crate::vec_env::{Autoreset, Buffers, VecEnv, END_REASONS};
 
 /// The output arrays handed to Python: observations, rewards, terminations, truncations.
 type Outputs = (Py<PyArray2<f32>>, Py<PyArray1<f64>>, Py<PyArray1<bool>>, Py<PyArray1<bool>>);
@@ -27,7 +28,44 @@ pub struct PyVecEnv {
     /// Same-step autoreset: last observations of the episodes that ended, (n, OBS_DIM);
     /// (0, OBS_DIM) in next-step mode.
     final_obs: Py<PyArray2<f32>>,
-    info: InfoBuffers,
+    info: InfoArrays,
+}
+
+/// The info columns as numpy arrays (see [`crate::vec_env::InfoBuffers`] for each one).
+struct InfoArrays {
+    tracking_error: Py<PyArray1<f64>>,
+    cross_track_error: Py<PyArray1<f64>>,
+    along_track_error: Py<PyArray1<f64>>,
+    progress: Py<PyArray1<f64>>,
+    time: Py<PyArray1<f64>>,
+    /// (n, slots).
+    obstacle_distances: Py<PyArray2<f64>>,
+    safety_violation: Py<PyArray1<bool>>,
+    safety_violations: Py<PyArray1<u32>>,
+    /// (n, 5): tracking, effort, obstacle, progress, terminal.
+    reward_terms: Py<PyArray2<f64>>,
+    end_reason: Py<PyArray1<u8>>,
+    reset: Py<PyArray1<bool>>,
+}
+
+impl InfoArrays {
+    fn new(py: Python<'_>, n: usize, slots: usize) -> Self {
+        let f64s = || PyArray1::<f64>::zeros(py, n, false).unbind();
+        let bools = || PyArray1::from_vec(py, vec![false; n]).unbind();
+        InfoArrays {
+            tracking_error: f64s(),
+            cross_track_error: f64s(),
+            along_track_error: f64s(),
+            progress: f64s(),
+            time: f64s(),
+            obstacle_distances: PyArray2::zeros(py, [n, slots], false).unbind(),
+            safety_violation: bools(),
+            safety_violations: PyArray1::zeros(py, n, false).unbind(),
+            reward_terms: PyArray2::zeros(py, [n, 5], false).unbind(),
+            end_reason: PyArray1::zeros(py, n, false).unbind(),
+            reset: bools(),
+        }
+    }
 }
 
 impl PyVecEnv {
@@ -36,19 +74,54 @@ impl PyVecEnv {
     where
         F: FnOnce(&mut VecEnv, Buffers<'_>) -> crate::Result<()> + Send,
     {
-        let mut obs = self.obs.bind(py).try_readwrite().map_err(|e| busy(&e))?;
-        let mut rewards = self.rewards.bind(py).try_readwrite().map_err(|e| busy(&e))?;
-        let mut terminated = self.terminated.bind(py).try_readwrite().map_err(|e| busy(&e))?;
-        let mut truncated = self.truncated.bind(py).try_readwrite().map_err(|e| busy(&e))?;
-        let mut final_obs = self.final_obs.bind(py).try_readwrite().map_err(|e| busy(&e))?;
-        let buffers = Buffers::new(
-            obs.as_slice_mut().map_err(|e| busy(&e))?,
-            rewards.as_slice_mut().map_err(|e| busy(&e))?,
-            terminated.as_slice_mut().map_err(|e| busy(&e))?,
-            truncated.as_slice_mut().map_err(|e| busy(&e))?,
-            &mut self.info,
-        )
-        .with_final_obs(final_obs.as_slice_mut().map_err(|e| busy(&e))?);
+        let i = &self.info;
+        // Each borrow fails (and nothing is stepped) if Python holds a conflicting one.
+        macro_rules! borrow {
+            ($($name:ident = $array:expr),* $(,)?) => {
+                $(let mut $name = $array.bind(py).try_readwrite().map_err(|e| busy(&e))?;)*
+            };
+        }
+        borrow!(
+            obs = self.obs,
+            rewards = self.rewards,
+            terminated = self.terminated,
+            truncated = self.truncated,
+            final_obs = self.final_obs,
+            tracking_error = i.tracking_error,
+            cross_track_error = i.cross_track_error,
+            along_track_error = i.along_track_error,
+            progress = i.progress,
+            time = i.time,
+            obstacle_distances = i.obstacle_distances,
+            safety_violation = i.safety_violation,
+            safety_violations = i.safety_violations,
+            reward_terms = i.reward_terms,
+            end_reason = i.end_reason,
+            reset = i.reset,
+        );
+        macro_rules! slice {
+            ($name:ident) => {
+                $name.as_slice_mut().map_err(|e| busy(&e))?
+            };
+        }
+        let buffers = Buffers {
+            obs: slice!(obs),
+            rewards: slice!(rewards),
+            terminated: slice!(terminated),
+            truncated: slice!(truncated),
+            tracking_error: slice!(tracking_error),
+            cross_track_error: slice!(cross_track_error),
+            along_track_error: slice!(along_track_error),
+            progress: slice!(progress),
+            time: slice!(time),
+            obstacle_distances: slice!(obstacle_distances),
+            safety_violation: slice!(safety_violation),
+            safety_violations: slice!(safety_violations),
+            reward_terms: slice!(reward_terms),
+            end_reason: slice!(end_reason),
+            reset: slice!(reset),
+            final_obs: slice!(final_obs),
+        };
         let inner = &mut self.inner;
         py.detach(|| f(inner, buffers)).map_err(|e| to_py(py, e))
     }
@@ -86,7 +159,7 @@ impl PyVecEnv {
             if same_step {
                 inner.set_autoreset(Autoreset::SameStep).expect("a new batch has no pending reset");
             }
-            let info = inner.info_buffers();
+            let info = InfoArrays::new(py, n, inner.slots());
             Ok(PyVecEnv {
                 obs: PyArray2::zeros(py, [n, OBS_DIM], false).unbind(),
                 rewards: PyArray1::zeros(py, n, false).unbind(),
@@ -184,26 +257,23 @@ impl PyVecEnv {
         self.final_obs.clone_ref(py)
     }
 
-    /// The last reset's or step's info as new numpy arrays, keyed as the single env's info.
+    /// The info columns, keyed as the single env's info: the core's own arrays, the same
+    /// objects every call, overwritten in place by every reset and step. `obstacle_distances`
+    /// is (num_envs, slots); the `reward_*` entries are columns of one (num_envs, 5) array;
+    /// `end_reason_code` indexes `end_reasons()`; `autoreset` marks the sub-envs this step
+    /// reset.
     fn info<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let i = &self.info;
-        let n = self.inner.len();
         let d = PyDict::new(py);
-        d.set_item("tracking_error", PyArray1::from_slice(py, &i.tracking_error))?;
-        d.set_item("cross_track_error", PyArray1::from_slice(py, &i.cross_track_error))?;
-        d.set_item("along_track_error", PyArray1::from_slice(py, &i.along_track_error))?;
-        d.set_item("progress", PyArray1::from_slice(py, &i.progress))?;
-        d.set_item("time", PyArray1::from_slice(py, &i.time))?;
-        let slots = self.inner.slots();
-        d.set_item(
-            "obstacle_distances",
-            PyArray1::from_slice(py, &i.obstacle_distances).reshape([n, slots])?,
-        )?;
-        d.set_item("safety_violation", PyArray1::from_slice(py, &i.safety_violation))?;
-        let cost: Vec<f64> =
-            i.safety_violation.iter().map(|&v| if v { 1.0 } else { 0.0 }).collect();
-        d.set_item("cost", PyArray1::from_vec(py, cost))?;
-        d.set_item("safety_violations", PyArray1::from_slice(py, &i.safety_violations))?;
+        d.set_item("tracking_error", i.tracking_error.bind(py))?;
+        d.set_item("cross_track_error", i.cross_track_error.bind(py))?;
+        d.set_item("along_track_error", i.along_track_error.bind(py))?;
+        d.set_item("progress", i.progress.bind(py))?;
+        d.set_item("time", i.time.bind(py))?;
+        d.set_item("obstacle_distances", i.obstacle_distances.bind(py))?;
+        d.set_item("safety_violation", i.safety_violation.bind(py))?;
+        d.set_item("safety_violations", i.safety_violations.bind(py))?;
+        let terms = i.reward_terms.bind(py);
         for (k, name) in [
             "reward_tracking",
             "reward_effort",
@@ -214,11 +284,10 @@ impl PyVecEnv {
         .iter()
         .enumerate()
         {
-            let column: Vec<f64> = i.reward_terms.chunks_exact(5).map(|t| t[k]).collect();
-            d.set_item(*name, PyArray1::from_vec(py, column))?;
+            d.set_item(*name, terms.call_method1("__getitem__", ((py.Ellipsis(), k),))?)?;
         }
-        d.set_item("end_reason_code", PyArray1::from_slice(py, &i.end_reason))?;
-        d.set_item("autoreset", PyArray1::from_slice(py, &i.reset))?;
+        d.set_item("end_reason_code", i.end_reason.bind(py))?;
+        d.set_item("autoreset", i.reset.bind(py))?;
         Ok(d)
     }
 

@@ -46,16 +46,17 @@ impl Obstacle {
 /// from `[(f64::INFINITY, usize::MAX); k]`; unfilled slots keep `usize::MAX`.
 #[inline]
 pub fn insert_nearest(nearest: &mut [(f64, usize)], distance: f64, index: usize) {
-    let Some(last) = nearest.len().checked_sub(1) else {
-        return;
-    };
-    if distance < nearest[last].0 {
-        let mut j = last;
-        while j > 0 && nearest[j - 1].0 > distance {
-            nearest[j] = nearest[j - 1];
-            j -= 1;
-        }
-        nearest[j] = (distance, index);
+    // A compare-and-swap pass instead of a search and shift: no data-dependent branch (the
+    // batch sees random distances), the same result, ties kept in arrival order.
+    let mut carried = (distance, index);
+    let mut inserted = false;
+    for slot in nearest.iter_mut() {
+        // Once inserted, every later entry moves one slot down and the last one falls out.
+        let take = inserted | (carried.0 < slot.0);
+        inserted = take;
+        let kept = *slot;
+        *slot = if take { carried } else { kept };
+        carried = if take { kept } else { carried };
     }
 }
 

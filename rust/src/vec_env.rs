@@ -8,28 +8,28 @@
 //! new episode's first, the last one goes to the `final_obs` buffer, and the step's reward,
 //! flags and info stay those of the step that ended.
 
-use crate::env::{FishEnv, StepInfo, OBS_DIM};
+use crate::env::{FishEnv, OBS_DIM};
 use crate::error::{Error, Result};
 use crate::scenario::ScenarioConfig;
 
 /// Per-env info of one batch step, struct-of-arrays (one entry per env unless noted).
 #[derive(Debug, Clone, Default)]
 pub struct InfoBuffers {
-    /// See [`StepInfo::tracking_error`] (m).
+    /// See [`StepInfo::tracking_error`](crate::env::StepInfo::tracking_error) (m).
     pub tracking_error: Vec<f64>,
-    /// See [`StepInfo::cross_track_error`] (m).
+    /// See [`StepInfo::cross_track_error`](crate::env::StepInfo::cross_track_error) (m).
     pub cross_track_error: Vec<f64>,
-    /// See [`StepInfo::along_track_error`] (m).
+    /// See [`StepInfo::along_track_error`](crate::env::StepInfo::along_track_error) (m).
     pub along_track_error: Vec<f64>,
-    /// See [`StepInfo::progress`] (m).
+    /// See [`StepInfo::progress`](crate::env::StepInfo::progress) (m).
     pub progress: Vec<f64>,
     /// Simulation time of each env (s).
     pub time: Vec<f64>,
     /// Obstacle distances, `slots` per env, row-major (m; +inf for unused slots).
     pub obstacle_distances: Vec<f64>,
-    /// See [`StepInfo::safety_violation`].
+    /// See [`StepInfo::safety_violation`](crate::env::StepInfo::safety_violation).
     pub safety_violation: Vec<bool>,
-    /// See [`StepInfo::safety_violations`].
+    /// See [`StepInfo::safety_violations`](crate::env::StepInfo::safety_violations).
     pub safety_violations: Vec<u32>,
     /// Reward terms: tracking, effort, obstacle, progress, terminal; 5 per env, row-major.
     pub reward_terms: Vec<f64>,
@@ -209,17 +209,10 @@ impl<'a> Buffers<'a> {
         )
     }
 
-    /// Writes env `i`'s outputs (local index within these buffers).
-    fn write(
-        &mut self,
-        i: usize,
-        slots: usize,
-        env: &FishEnv,
-        obs: &[f32; OBS_DIM],
-        info: &StepInfo,
-        reset: bool,
-    ) {
-        self.obs[i * OBS_DIM..(i + 1) * OBS_DIM].copy_from_slice(obs);
+    /// Writes env `i`'s outputs (local index within these buffers) from its last info; its
+    /// observation row is already written.
+    fn write(&mut self, i: usize, slots: usize, env: &FishEnv, reset: bool) {
+        let info = env.last_info().expect("reset or step sets info");
         self.tracking_error[i] = info.tracking_error;
         self.cross_track_error[i] = info.cross_track_error;
         self.along_track_error[i] = info.along_track_error;
@@ -245,6 +238,11 @@ impl<'a> Buffers<'a> {
         self.terminated[i] = term;
         self.truncated[i] = trunc;
         self.rewards[i] = if reset { 0.0 } else { info.reward.total };
+    }
+
+    /// Env `i`'s observation row.
+    fn obs_row(&mut self, i: usize) -> &mut [f32; OBS_DIM] {
+        (&mut self.obs[i * OBS_DIM..(i + 1) * OBS_DIM]).try_into().expect("OBS_DIM entries")
     }
 }
 
@@ -369,9 +367,8 @@ impl VecEnv {
         }
         out.check(n, self.slots, self.autoreset)?;
         for (i, (env, seed)) in self.envs.iter_mut().zip(seeds).enumerate() {
-            let obs = env.reset(*seed)?;
-            let info = *env.last_info().expect("reset sets info");
-            out.write(i, self.slots, env, &obs, &info, true);
+            *out.obs_row(i) = env.reset(*seed)?;
+            out.write(i, self.slots, env, true);
             out.reset[i] = false;
         }
         self.pending_reset.fill(false);
@@ -449,20 +446,19 @@ fn step_range(
     mut out: Buffers<'_>,
     shape: Shape,
 ) -> Result<()> {
-    let mut obs = [0.0f32; OBS_DIM];
     for (i, (env, reset_now)) in envs.iter_mut().zip(pending.iter_mut()).enumerate() {
-        let (info, reset) = if *reset_now {
-            obs = env.reset(None)?;
-            (*env.last_info().expect("reset sets info"), true)
+        let reset = *reset_now;
+        if reset {
+            *out.obs_row(i) = env.reset(None)?;
         } else {
             let action = [actions[2 * i] as f64, actions[2 * i + 1] as f64];
-            (env.step(action, &mut obs)?, false)
-        };
-        out.write(i, shape.slots, env, &obs, &info, reset);
-        let ended = !reset && info.end_reason.is_some();
+            env.advance(action, out.obs_row(i))?;
+        }
+        out.write(i, shape.slots, env, reset);
+        let ended = !reset && env.last_info().is_some_and(|info| info.end_reason.is_some());
         if ended && shape.same_step {
             let row = i * OBS_DIM..(i + 1) * OBS_DIM;
-            out.final_obs[row.clone()].copy_from_slice(&obs);
+            out.final_obs[row.clone()].copy_from_slice(&out.obs[row.clone()]);
             out.obs[row].copy_from_slice(&env.reset(None)?);
             out.reset[i] = true;
             *reset_now = false;

@@ -265,15 +265,13 @@ impl FishEnv {
         }
         let projection = self.project();
         let mut obs = [0.0f32; OBS_DIM];
-        let info = self.evaluate(&projection, &Control::zeros(), 0.0, &mut obs);
+        self.evaluate(&projection, &Control::zeros(), 0.0, &mut obs);
         // The count is of steps; the start state is not one.
         self.safety_violations = 0;
-        self.last_info = Some(StepInfo {
-            reward: RewardTerms::default(),
-            end_reason: None,
-            safety_violations: 0,
-            ..info
-        });
+        let info = self.last_info.as_mut().expect("evaluate sets info");
+        info.reward = RewardTerms::default();
+        info.end_reason = None;
+        info.safety_violations = 0;
         Ok(obs)
     }
 
@@ -294,6 +292,13 @@ impl FishEnv {
     /// Advances one sampling time under the normalised `action` and writes the observation
     /// into `obs`. A rejected call (non-finite action, no reset yet) changes nothing.
     pub fn step(&mut self, action: [f64; 2], obs: &mut Observation) -> Result<StepInfo> {
+        self.advance(action, obs)?;
+        Ok(*self.last_info.as_ref().expect("advance sets info"))
+    }
+
+    /// [`FishEnv::step`] without returning the info: read it with [`FishEnv::last_info`].
+    /// The batch's hot path, which copies the info once, into its output columns.
+    pub fn advance(&mut self, action: [f64; 2], obs: &mut Observation) -> Result<()> {
         let control = self.acceleration_of(action)?;
         let Some(scenario) = &self.scenario else {
             return Err(Error::state("call reset() before step()"));
@@ -334,9 +339,8 @@ impl FishEnv {
             }
             trail.push_back([self.state[X], self.state[Y]]);
         }
-        let info = self.evaluate(&projection, &control, delta, obs);
-        self.last_info = Some(info);
-        Ok(info)
+        self.evaluate(&projection, &control, delta, obs);
+        Ok(())
     }
 
     fn project(&self) -> Projection {
@@ -344,15 +348,15 @@ impl FishEnv {
         path.project_near([self.state[X], self.state[Y]], self.s_projected)
     }
 
-    /// Observation, reward and termination of the current state; updates obstacle distances
-    /// and the safety-violation count.
+    /// Observation, reward and termination of the current state into `obs` and `last_info`;
+    /// updates obstacle distances and the safety-violation count.
     fn evaluate(
         &mut self,
         projection: &Projection,
         control: &Control,
         progress_delta: f64,
         obs: &mut Observation,
-    ) -> StepInfo {
+    ) {
         use observation::*;
         let scenario = self.scenario.as_ref().expect("reset before evaluate");
         let path = &scenario.path;
@@ -362,8 +366,18 @@ impl FishEnv {
         let (sin, cos) = state[PSI].sin_cos();
         self.heading_trig = (sin, cos);
 
-        let s_ref = self.reference_arc_length(self.time);
-        let reference = path.at(s_ref).position;
+        // `reference_arc_length` with the scenario already borrowed.
+        let (length, closed) = (path.length(), path.is_closed());
+        let reference_s = |t: f64| {
+            let s = scenario.timing.arc_length_at(t);
+            if closed {
+                s
+            } else {
+                s.min(length)
+            }
+        };
+        let s_ref = reference_s(self.time);
+        let reference = path.position_at(s_ref);
         let (rx, ry) = (position[0] - reference[0], position[1] - reference[1]);
         let tracking_error = (rx * rx + ry * ry).sqrt();
         let along_track_error = self.s_travelled - s_ref;
@@ -378,7 +392,7 @@ impl FishEnv {
         obs[5] = clipped(along_track_error, ERROR_BOUND);
         for k in 0..N_LOOKAHEAD {
             let t = self.time + (k + 1) as f64 * LOOKAHEAD_STEP;
-            let p = path.at(self.reference_arc_length(t)).position;
+            let p = path.position_at(reference_s(t));
             let (bx, by) = to_body(p[0] - position[0], p[1] - position[1], sin, cos);
             obs[LOOKAHEAD_OFFSET + 2 * k] = clipped(bx, POSITION_BOUND);
             obs[LOOKAHEAD_OFFSET + 2 * k + 1] = clipped(by, POSITION_BOUND);
@@ -445,7 +459,7 @@ impl FishEnv {
             progress_delta,
             end_reason,
         );
-        StepInfo {
+        self.last_info = Some(StepInfo {
             tracking_error,
             cross_track_error: projection.signed_distance,
             along_track_error,
@@ -456,7 +470,7 @@ impl FishEnv {
             reward,
             end_reason,
             acceleration: [control[0], control[1]],
-        }
+        });
     }
 
     /// Draws the scene into an RGB canvas of `width` × `height` pixels.

@@ -476,6 +476,16 @@ impl Path {
         self.interpolate(i, f)
     }
 
+    /// Position at arc length `s` (m): [`Path::at`]'s position without its heading and
+    /// curvature, for callers that need only where the path is.
+    #[inline]
+    pub fn position_at(&self, s: f64) -> [f64; 2] {
+        let (i, f) = self.locate(s);
+        let a = &self.samples[i];
+        let b = &self.samples[i + 1];
+        [a.x + f * (b.x - a.x), a.y + f * (b.y - a.y)]
+    }
+
     /// First point (s = 0).
     pub fn start(&self) -> PathPoint {
         self.at(0.0)

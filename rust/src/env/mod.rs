@@ -383,19 +383,18 @@ impl FishEnv {
         let along_track_error = self.s_travelled - s_ref;
         let heading_error = wrap_angle(state[PSI] - projection.point.heading);
 
-        obs[0] = clipped(state[U], SPEED_BOUND);
-        obs[1] = clipped(state[V], SPEED_BOUND);
-        let (heading_sin, heading_cos) = heading_error.sin_cos();
-        obs[2] = clipped(heading_sin, 1.0);
-        obs[3] = clipped(heading_cos, 1.0);
-        obs[4] = clipped(projection.signed_distance, ERROR_BOUND);
-        obs[5] = clipped(along_track_error, ERROR_BOUND);
+        // Raw entries, clipped to their bounds in one pass at the end.
+        let mut raw = [0.0f64; OBS_DIM];
+        raw[0] = state[U];
+        raw[1] = state[V];
+        (raw[2], raw[3]) = heading_error.sin_cos();
+        raw[4] = projection.signed_distance;
+        raw[5] = along_track_error;
         for k in 0..N_LOOKAHEAD {
             let t = self.time + (k + 1) as f64 * LOOKAHEAD_STEP;
             let p = path.position_at(reference_s(t));
             let (bx, by) = to_body(p[0] - position[0], p[1] - position[1], sin, cos);
-            obs[LOOKAHEAD_OFFSET + 2 * k] = clipped(bx, POSITION_BOUND);
-            obs[LOOKAHEAD_OFFSET + 2 * k + 1] = clipped(by, POSITION_BOUND);
+            (raw[LOOKAHEAD_OFFSET + 2 * k], raw[LOOKAHEAD_OFFSET + 2 * k + 1]) = (bx, by);
         }
 
         // Distances, collisions, safety, and the nearest obstacles (insertion into a fixed array).
@@ -418,19 +417,14 @@ impl FishEnv {
             if let Some(ob) = scenario.obstacles.get(i) {
                 let (bx, by) =
                     to_body(ob.centre[0] - position[0], ob.centre[1] - position[1], sin, cos);
-                obs[o] = clipped(bx, POSITION_BOUND);
-                obs[o + 1] = clipped(by, POSITION_BOUND);
-                obs[o + 2] = ob.radius.min(RADIUS_BOUND) as f32;
-                obs[o + 3] = 1.0;
+                raw[o..o + 4].copy_from_slice(&[bx, by, ob.radius, 1.0]);
             } else {
-                obs[o] = POSITION_BOUND as f32;
-                obs[o + 1] = 0.0;
-                obs[o + 2] = 0.0;
-                obs[o + 3] = 0.0;
+                raw[o..o + 4].copy_from_slice(&[POSITION_BOUND, 0.0, 0.0, 0.0]);
             }
         }
         let fraction = self.s_travelled / path.length();
-        obs[PROGRESS_INDEX] = if fraction.is_nan() { 0.0 } else { fraction.clamp(0.0, 1.0) as f32 };
+        raw[PROGRESS_INDEX] = fraction;
+        clip_into(&raw, obs);
 
         let safety_violation = min_distance < config.safety_distance;
         if safety_violation {

@@ -39,41 +39,51 @@ pub const OBS_DIM: usize = PROGRESS_INDEX + 1;
 /// One observation.
 pub type Observation = [f32; OBS_DIM];
 
+/// (low, high) of every entry (f64): the space's bounds and the clip applied to each entry.
+pub(crate) const BOUNDS: ([f64; OBS_DIM], [f64; OBS_DIM]) = {
+    let mut low = [0.0; OBS_DIM];
+    let mut high = [0.0; OBS_DIM];
+    let (mut i, mut k) = (0, 0);
+    while i < 2 {
+        (low[i], high[i]) = (-SPEED_BOUND, SPEED_BOUND);
+        (low[i + 2], high[i + 2]) = (-1.0, 1.0);
+        (low[i + 4], high[i + 4]) = (-ERROR_BOUND, ERROR_BOUND);
+        i += 1;
+    }
+    i = LOOKAHEAD_OFFSET;
+    while i < OBSTACLE_OFFSET {
+        (low[i], high[i]) = (-POSITION_BOUND, POSITION_BOUND);
+        i += 1;
+    }
+    while k < N_OBSTACLES {
+        let o = OBSTACLE_OFFSET + 4 * k;
+        (low[o], high[o]) = (-POSITION_BOUND, POSITION_BOUND);
+        (low[o + 1], high[o + 1]) = (-POSITION_BOUND, POSITION_BOUND);
+        (low[o + 2], high[o + 2]) = (0.0, RADIUS_BOUND);
+        (low[o + 3], high[o + 3]) = (0.0, 1.0);
+        k += 1;
+    }
+    (low[PROGRESS_INDEX], high[PROGRESS_INDEX]) = (0.0, 1.0);
+    (low, high)
+};
+
 /// (low, high) of the observation space.
 pub fn bounds() -> (Observation, Observation) {
-    let mut low = [0.0f32; OBS_DIM];
-    let mut high = [0.0f32; OBS_DIM];
-    let mut set = |i: usize, lo: f64, hi: f64| {
-        low[i] = lo as f32;
-        high[i] = hi as f32;
-    };
-    set(0, -SPEED_BOUND, SPEED_BOUND);
-    set(1, -SPEED_BOUND, SPEED_BOUND);
-    set(2, -1.0, 1.0);
-    set(3, -1.0, 1.0);
-    set(4, -ERROR_BOUND, ERROR_BOUND);
-    set(5, -ERROR_BOUND, ERROR_BOUND);
-    for i in LOOKAHEAD_OFFSET..OBSTACLE_OFFSET {
-        set(i, -POSITION_BOUND, POSITION_BOUND);
-    }
-    for k in 0..N_OBSTACLES {
-        let o = OBSTACLE_OFFSET + 4 * k;
-        set(o, -POSITION_BOUND, POSITION_BOUND);
-        set(o + 1, -POSITION_BOUND, POSITION_BOUND);
-        set(o + 2, 0.0, RADIUS_BOUND);
-        set(o + 3, 0.0, 1.0);
-    }
-    set(PROGRESS_INDEX, 0.0, 1.0);
-    (low, high)
+    (BOUNDS.0.map(|b| b as f32), BOUNDS.1.map(|b| b as f32))
 }
 
-/// Writes `value` clipped to ±`bound` as f32 (NaN becomes 0 so the bound always holds).
+/// Writes every raw entry clipped to its [`BOUNDS`] as f32; NaN becomes 0 (inside every
+/// bound), so the bounds always hold. Written as plain selects over fixed-size arrays so the
+/// compiler turns the pass into packed min/max/convert instructions.
 #[inline]
-pub(crate) fn clipped(value: f64, bound: f64) -> f32 {
-    if value.is_nan() {
-        0.0
-    } else {
-        value.clamp(-bound, bound) as f32
+pub(crate) fn clip_into(raw: &[f64; OBS_DIM], obs: &mut Observation) {
+    let (low, high) = &BOUNDS;
+    for k in 0..OBS_DIM {
+        let v = raw[k];
+        let v = if v < low[k] { low[k] } else { v };
+        let v = if v > high[k] { high[k] } else { v };
+        // NaN passes both selects unchanged.
+        obs[k] = if v.is_nan() { 0.0 } else { v as f32 };
     }
 }
 

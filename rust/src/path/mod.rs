@@ -448,9 +448,12 @@ impl Path {
             s.clamp(0.0, self.length)
         };
         let x = s * self.inv_ds;
-        // `as usize` saturates (x >= 0 here); `min` keeps s == length in the last segment.
-        let i = (x as usize).min(n - 1);
+        // Through i64, not usize: x86-64 converts f64 <-> i64 in one instruction, f64 <-> u64 in
+        // ~15. The cast saturates (0 <= x <= MAX_SEGMENTS here); `min` keeps s == length in the
+        // last segment.
+        let i = (x as i64).min(n as i64 - 1);
         let f = (x - i as f64).clamp(0.0, 1.0);
+        let i = i as usize;
         (i, f)
     }
 
@@ -478,7 +481,7 @@ impl Path {
 
     /// Position at arc length `s` (m): [`Path::at`]'s position without its heading and
     /// curvature, for callers that need only where the path is.
-    #[inline]
+    #[inline(always)]
     pub fn position_at(&self, s: f64) -> [f64; 2] {
         let (i, f) = self.locate(s);
         let a = &self.samples[i];
@@ -519,7 +522,7 @@ impl Path {
         let cross =
             (b.x - a.x) * (p[1] - point.position[1]) - (b.y - a.y) * (p[0] - point.position[0]);
         let distance = d2.sqrt();
-        let s = ((i as f64 + f) * self.ds).min(self.length);
+        let s = ((i as i64 as f64 + f) * self.ds).min(self.length);
         let s = if self.closed && s >= self.length { 0.0 } else { s };
         Projection {
             s,

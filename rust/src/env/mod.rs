@@ -3,6 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 pub mod observation;
+mod reference;
 mod render;
 pub mod reward;
 
@@ -18,6 +19,7 @@ use crate::obstacles::insert_nearest;
 use crate::path::{Path, Projection};
 use crate::scenario::{track_keyword, PathSpec, Scenario, ScenarioConfig};
 use crate::snapshot;
+use reference::{reference_arc_length, ReferencePoints, ReferenceTable};
 
 pub use observation::{Observation, OBS_DIM};
 pub use render::Canvas;
@@ -61,6 +63,9 @@ pub struct FishEnv {
     /// Rebuilt from the config on restore rather than stored twice.
     #[serde(skip)]
     fixed_path: Option<Arc<Path>>,
+    /// The reference at every step on a fixed path (shared by clones; rebuilt on restore).
+    #[serde(skip)]
+    reference_table: Option<Arc<ReferenceTable>>,
     rng: ChaCha8Rng,
     state: State,
     time: f64,
@@ -85,10 +90,12 @@ impl FishEnv {
         config.validate()?;
         let config = Arc::new(config);
         let fixed_path = config.fixed_path()?.map(Arc::new);
+        let mut reference_table = None;
         match (&fixed_path, &config.path) {
             // Build once now so every configuration error surfaces at construction.
             (Some(path), _) => {
-                Scenario::on_path(&config, path.clone(), Vec::new())?;
+                let scenario = Scenario::on_path(&config, path.clone(), Vec::new())?;
+                reference_table = Some(Arc::new(ReferenceTable::new(&scenario)));
             }
             // Draw one track, so settings no track can satisfy fail here and not at reset.
             (None, PathSpec::Random(track)) => {
@@ -102,6 +109,7 @@ impl FishEnv {
             config,
             scenario: None,
             fixed_path,
+            reference_table,
             rng: ChaCha8Rng::seed_from_u64(0),
             state: State::zeros(),
             time: 0.0,
@@ -130,6 +138,10 @@ impl FishEnv {
             Some(sc) if !matches!(env.config.path, PathSpec::Random(_)) => Some(sc.path.clone()),
             _ => env.config.fixed_path()?.map(Arc::new),
         };
+        if let Some(path) = &env.fixed_path {
+            let scenario = Scenario::on_path(&env.config, path.clone(), Vec::new())?;
+            env.reference_table = Some(Arc::new(ReferenceTable::new(&scenario)));
+        }
         if let Some(trail) = &mut env.trail {
             trail.reserve(TRAIL_CAPACITY.saturating_sub(trail.len()));
         }
@@ -190,17 +202,7 @@ impl FishEnv {
 
     /// Arc length of the time-indexed reference at time `t` (clamped on open paths).
     pub fn reference_arc_length(&self, t: f64) -> f64 {
-        match &self.scenario {
-            Some(sc) => {
-                let s = sc.timing.arc_length_at(t);
-                if sc.path.is_closed() {
-                    s
-                } else {
-                    s.min(sc.path.length())
-                }
-            }
-            None => 0.0,
-        }
+        self.scenario.as_ref().map_or(0.0, |sc| reference_arc_length(sc, t))
     }
 
     /// The time-indexed reference at time `t`: position (m) and velocity (m/s) — the path's
@@ -366,18 +368,16 @@ impl FishEnv {
         let (sin, cos) = state[PSI].sin_cos();
         self.heading_trig = (sin, cos);
 
-        // `reference_arc_length` with the scenario already borrowed.
-        let (length, closed) = (path.length(), path.is_closed());
-        let reference_s = |t: f64| {
-            let s = scenario.timing.arc_length_at(t);
-            if closed {
-                s
-            } else {
-                s.min(length)
+        let computed;
+        let points = match self.reference_table.as_ref().and_then(|t| t.get(self.steps, self.time))
+        {
+            Some(points) => points,
+            None => {
+                computed = ReferencePoints::at(scenario, self.time);
+                &computed
             }
         };
-        let s_ref = reference_s(self.time);
-        let reference = path.position_at(s_ref);
+        let (s_ref, reference) = (points.arc_length, points.position);
         let (rx, ry) = (position[0] - reference[0], position[1] - reference[1]);
         let tracking_error = (rx * rx + ry * ry).sqrt();
         let along_track_error = self.s_travelled - s_ref;
@@ -390,9 +390,7 @@ impl FishEnv {
         (raw[2], raw[3]) = heading_error.sin_cos();
         raw[4] = projection.signed_distance;
         raw[5] = along_track_error;
-        for k in 0..N_LOOKAHEAD {
-            let t = self.time + (k + 1) as f64 * LOOKAHEAD_STEP;
-            let p = path.position_at(reference_s(t));
+        for (k, p) in points.lookahead.iter().enumerate() {
             let (bx, by) = to_body(p[0] - position[0], p[1] - position[1], sin, cos);
             (raw[LOOKAHEAD_OFFSET + 2 * k], raw[LOOKAHEAD_OFFSET + 2 * k + 1]) = (bx, by);
         }

@@ -13,7 +13,7 @@ use crate::error::{Error, Result};
 /// First bytes of every snapshot.
 const MAGIC: [u8; 8] = *b"FISHENV\0";
 /// Bumped whenever the encoding of any snapshotted type changes (2: `FishEnv::heading_trig`).
-const FORMAT: u16 = 2;
+const FORMAT: u16 = 3;
 /// The crate version written into and required of every snapshot.
 const VERSION: &str = env!("CARGO_PKG_VERSION");
 

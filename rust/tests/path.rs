@@ -215,6 +215,39 @@ fn circle_preset() {
     assert_eq!(Path::circle_preset(), p);
 }
 
+/// The projection's tangent is (cos, sin) of its heading to a few ulps, on every preset, on
+/// random tracks, and on a coarse path whose samples turn by more than the series covers.
+#[test]
+fn projection_tangent_is_the_heading_cos_sin() {
+    let coarse = Path::from_parametric(
+        |t| ([t.cos(), t.sin()], [-t.sin(), t.cos()], [-t.cos(), -t.sin()]),
+        0.0,
+        2.0 * PI,
+        true,
+        0.3,
+    )
+    .unwrap();
+    let mut paths: Vec<Path> = presets().iter().map(|(_, p)| p.clone()).collect();
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    for _ in 0..3 {
+        paths.push(Path::random_track(&mut rng, &RandomTrackConfig::default()).unwrap());
+    }
+    paths.push(coarse);
+    let mut worst: f64 = 0.0;
+    for path in &paths {
+        let mut rng = ChaCha8Rng::seed_from_u64(6);
+        for k in 0..4000 {
+            let s = path.length() * k as f64 / 4000.0;
+            let p = path.at(s).position;
+            let offset = [rand::RngExt::random_range(&mut rng, -0.3..0.3), 0.1];
+            let pr = path.project_near([p[0] + offset[0], p[1] + offset[1]], s);
+            let (sin, cos) = pr.point.heading.sin_cos();
+            worst = worst.max((pr.tangent[0] - cos).abs()).max((pr.tangent[1] - sin).abs());
+        }
+    }
+    assert!(worst <= 1e-15, "tangent off its heading's (cos, sin) by {worst:e}");
+}
+
 #[test]
 fn spline_through_waypoints() {
     let wps = [[0.0, 0.0], [2.0, 1.0], [3.0, 3.0], [1.0, 4.0], [-1.0, 2.5]];

@@ -381,13 +381,15 @@ impl FishEnv {
         let (rx, ry) = (position[0] - reference[0], position[1] - reference[1]);
         let tracking_error = (rx * rx + ry * ry).sqrt();
         let along_track_error = self.s_travelled - s_ref;
-        let heading_error = wrap_angle(state[PSI] - projection.point.heading);
 
         // Raw entries, clipped to their bounds in one pass at the end.
         let mut raw = [0.0f64; OBS_DIM];
         raw[0] = state[U];
         raw[1] = state[V];
-        (raw[2], raw[3]) = heading_error.sin_cos();
+        // sin, cos of the heading error ψ − ψ_path, from the two headings' sines and cosines.
+        let [tangent_cos, tangent_sin] = projection.tangent;
+        raw[2] = sin * tangent_cos - cos * tangent_sin;
+        raw[3] = cos * tangent_cos + sin * tangent_sin;
         raw[4] = projection.signed_distance;
         raw[5] = along_track_error;
         for (k, p) in points.lookahead.iter().enumerate() {

@@ -67,11 +67,15 @@ pub struct Projection {
     pub distance: f64,
     /// `distance` with a sign: > 0 when the position lies left of the direction of travel.
     pub signed_distance: f64,
+    /// (cos, sin) of `point.heading`: the unit tangent there (within a few ulps of
+    /// `point.heading.sin_cos()`, without computing it).
+    pub tangent: [f64; 2],
 }
 
-/// One stored sample. `dheading` is the shortest signed heading change to the next sample and
-/// `inv_chord2` is 1 / |p_{i+1} - p_i|^2 (0 for a degenerate chord), both precomputed so that
-/// lookups and projections do no trigonometry and no division.
+/// One stored sample (64 bytes: one cache line). `dheading` is the shortest signed heading
+/// change to the next sample, `inv_chord2` is 1 / |p_{i+1} - p_i|^2 (0 for a degenerate
+/// chord) and (`sin_heading`, `cos_heading`) the heading's sine and cosine, all precomputed so
+/// that lookups and projections do no trigonometry and no division.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 struct Sample {
     x: f64,
@@ -80,6 +84,8 @@ struct Sample {
     dheading: f64,
     curvature: f64,
     inv_chord2: f64,
+    sin_heading: f64,
+    cos_heading: f64,
 }
 
 /// An arc-length parameterised planar curve, open or closed, stored as samples uniformly
@@ -133,6 +139,11 @@ const GL_W: [f64; 5] = [
     0.478_628_670_499_366_5,
     0.236_926_885_056_189_1,
 ];
+
+/// Taylor coefficients of sin x / x and cos x in x²: −1/3!, 1/5!, −1/7!, 1/9! and −1/2!, 1/4!,
+/// −1/6!, 1/8!, −1/10!.
+const SIN_TAYLOR: [f64; 4] = [-1.0 / 6.0, 1.0 / 120.0, -1.0 / 5040.0, 1.0 / 362_880.0];
+const COS_TAYLOR: [f64; 5] = [-0.5, 1.0 / 24.0, -1.0 / 720.0, 1.0 / 40_320.0, -1.0 / 3_628_800.0];
 
 #[inline]
 pub(super) fn norm2(v: [f64; 2]) -> f64 {
@@ -370,6 +381,7 @@ impl Path {
                 return Err(bad_curve());
             }
             prev_heading = heading;
+            let (sin_heading, cos_heading) = heading.sin_cos();
             samples.push(Sample {
                 x: p[0],
                 y: p[1],
@@ -377,6 +389,8 @@ impl Path {
                 dheading: 0.0,
                 curvature,
                 inv_chord2: 0.0,
+                sin_heading,
+                cos_heading,
             });
         }
         if closed {
@@ -529,7 +543,37 @@ impl Path {
             point,
             distance,
             signed_distance: if cross < 0.0 { -distance } else { distance },
+            tangent: self.tangent(i, f),
         }
+    }
+
+    /// (cos, sin) of the heading at fraction `f` of segment `i` (the heading `interpolate`
+    /// gives): sample i's stored (cos, sin) rotated by δ = f · dheading.
+    #[inline]
+    fn tangent(&self, i: usize, f: f64) -> [f64; 2] {
+        let a = &self.samples[i];
+        let delta = f * a.dheading;
+        // Samples 0.02 m apart turn by |δ| <= 0.03 rad at the curvatures of a trackable path;
+        // there the series below (to δ⁹ and δ¹⁰) is exact to below 1e-18. Sharper turns
+        // between samples take `sin_cos`.
+        let (sin_d, cos_d) = if delta.abs() < 0.1 {
+            let d2 = delta * delta;
+            let sin = delta
+                * (1.0
+                    + d2 * (SIN_TAYLOR[0]
+                        + d2 * (SIN_TAYLOR[1] + d2 * (SIN_TAYLOR[2] + d2 * SIN_TAYLOR[3]))));
+            let cos = 1.0
+                + d2 * (COS_TAYLOR[0]
+                    + d2 * (COS_TAYLOR[1]
+                        + d2 * (COS_TAYLOR[2] + d2 * (COS_TAYLOR[3] + d2 * COS_TAYLOR[4]))));
+            (sin, cos)
+        } else {
+            delta.sin_cos()
+        };
+        [
+            a.cos_heading * cos_d - a.sin_heading * sin_d,
+            a.sin_heading * cos_d + a.cos_heading * sin_d,
+        ]
     }
 
     /// Global nearest point: scans every segment of the polyline (O(n_segments)). Ties go to

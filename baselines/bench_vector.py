@@ -168,7 +168,7 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--env", default="fishenv/CircleObstacles-v0", help="env id")
     parser.add_argument("--seconds", type=float, default=2.0, help="wall time per row (s)")
-    parser.add_argument("--repeats", type=int, default=1, help="best of this many runs per row")
+    parser.add_argument("--repeats", type=int, default=3, help="best of this many runs per row")
     parser.add_argument("--action-scale", type=float, default=0.3, help="actions ~ U(-s, s)")
     parser.add_argument("--memory-n", type=int, default=MEMORY_N, help="envs for the RSS rows")
     args = parser.parse_args(argv)

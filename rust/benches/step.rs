@@ -59,12 +59,15 @@ fn vec_env_step(c: &mut Criterion) {
     use fishenv_core::vec_env::{Buffers, VecEnv};
     use rand::{RngExt, SeedableRng};
     let n = 8192;
-    // Smooth actions (the same few values for every env: predictable branches) and per-env
-    // random ones in U(-0.3, 0.3), as `baselines/bench_vector.py` draws them.
-    let smooth: Vec<f32> = (0..2 * n).map(|i| 0.05 * ((i % 7) as f32 / 7.0 - 0.3)).collect();
+    // Smooth actions (the same few values for every env, every step: predictable branches)
+    // and, as `baselines/bench_vector.py` draws them, a pool of 64 per-env random action
+    // arrays in U(-0.3, 0.3) cycled step by step.
+    let smooth: Vec<Vec<f32>> =
+        vec![(0..2 * n).map(|i| 0.05 * ((i % 7) as f32 / 7.0 - 0.3)).collect()];
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
-    let random: Vec<f32> = (0..2 * n).map(|_| rng.random_range(-0.3f32..0.3)).collect();
-    for (label, actions) in [("smooth", &smooth), ("random", &random)] {
+    let random: Vec<Vec<f32>> =
+        (0..64).map(|_| (0..2 * n).map(|_| rng.random_range(-0.3f32..0.3)).collect()).collect();
+    for (label, pool) in [("smooth", &smooth), ("random", &random)] {
         for threads in [1, 2] {
             let mut v = VecEnv::new(ScenarioConfig::circle_obstacles(), n, threads).unwrap();
             let mut obs = vec![0.0f32; n * OBS_DIM];
@@ -75,11 +78,13 @@ fn vec_env_step(c: &mut Criterion) {
             let out = Buffers::new(&mut obs, &mut rewards, &mut term, &mut trunc, &mut info);
             v.reset(&seeds, out).unwrap();
             let name = format!("vec_env_step/CircleObstacles/{label}/{n}x{threads}");
+            let mut call = 0usize;
             c.bench_function(&name, |b| {
                 b.iter(|| {
                     let out =
                         Buffers::new(&mut obs, &mut rewards, &mut term, &mut trunc, &mut info);
-                    v.step(black_box(actions), out).unwrap()
+                    call += 1;
+                    v.step(black_box(&pool[call % pool.len()]), out).unwrap()
                 })
             });
         }

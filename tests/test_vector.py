@@ -60,13 +60,13 @@ def test_equal_to_single_envs_bit_for_bit_through_resets(env_id, num_envs):
                 pending[i] = False
                 resets += 1
                 assert info["autoreset"][i]
+                assert info["end_reason"][i] == ""  # the reset's info, not the ended step's
             else:
                 single_obs, reward, term, trunc, single_info = env.step(actions[i])
                 pending[i] = term or trunc
-                assert info["end_reason"][i] == single_info["end_reason"]
-                np.testing.assert_array_equal(
-                    info["obstacle_distances"][i], single_info["obstacle_distances"]
-                )
+                for key, value in single_info.items():
+                    np.testing.assert_array_equal(info[key][i], value, err_msg=key)
+                    assert info[f"_{key}"][i]
             np.testing.assert_array_equal(obs[i], single_obs)
             assert (rewards[i], terms[i], truncs[i]) == (reward, term, trunc)
     assert resets > 0
@@ -111,10 +111,18 @@ def test_copy_false_hands_out_the_cores_own_arrays():
     obs0, _ = envs.reset(seed=0)
     obs1, *_ = envs.step(np.zeros((2, 2), np.float32))
     assert obs0 is obs1  # zero-copy: the same buffer, overwritten in place
+    *_, info1 = envs.step(np.full((2, 2), 0.5, np.float32))
+    *_, info2 = envs.step(np.full((2, 2), 0.5, np.float32))
+    for key in ("tracking_error", "obstacle_distances", "reward_effort", "end_reason"):
+        assert info1[key] is info2[key], key  # the core's info arrays too
     copied = gym.make_vec("fishenv/SCurve-v0", num_envs=2)
-    a, _ = copied.reset(seed=0)
-    b, *_ = copied.step(np.full((2, 2), 0.5, np.float32))
+    a, info_a = copied.reset(seed=0)
+    kept = {key: np.copy(value) for key, value in info_a.items()}
+    b, *_, info_b = copied.step(np.full((2, 2), 0.5, np.float32))
     assert a is not b and not np.array_equal(a, b)
+    assert not np.array_equal(info_a["time"], info_b["time"])
+    for key, value in info_a.items():  # an earlier info is not overwritten by later steps
+        np.testing.assert_array_equal(value, kept[key], err_msg=key)
 
 
 def test_max_episode_steps_truncates_in_the_core():

@@ -251,6 +251,8 @@ pub struct VecEnv {
     envs: Vec<FishEnv>,
     /// The env ended at the last step and is reset by the next one.
     pending_reset: Vec<bool>,
+    /// Every env was reset by the last `reset`, which succeeded (steps refused otherwise).
+    ready: bool,
     slots: usize,
     pool: Option<rayon::ThreadPool>,
     threads: usize,
@@ -296,6 +298,7 @@ impl VecEnv {
         Ok(VecEnv {
             envs: vec![prototype; n],
             pending_reset: vec![false; n],
+            ready: false,
             slots,
             pool,
             threads,
@@ -366,12 +369,14 @@ impl VecEnv {
             return Err(Error::argument("seed", format!("needs {n} seeds, got {}", seeds.len())));
         }
         out.check(n, self.slots, self.autoreset)?;
+        self.ready = false;
         for (i, (env, seed)) in self.envs.iter_mut().zip(seeds).enumerate() {
             *out.obs_row(i) = env.reset(*seed)?;
             out.write(i, self.slots, env, true);
             out.reset[i] = false;
         }
         self.pending_reset.fill(false);
+        self.ready = true;
         Ok(())
     }
 
@@ -387,13 +392,15 @@ impl VecEnv {
             ));
         }
         out.check(n, self.slots, self.autoreset)?;
-        if let Some(bad) = actions.iter().position(|a| !a.is_finite()) {
+        // One pass without an early exit (it vectorises); the position only on failure.
+        if !actions.iter().fold(true, |finite, a| finite & a.is_finite()) {
+            let bad = actions.iter().position(|a| !a.is_finite()).expect("a non-finite action");
             return Err(Error::argument(
                 "actions",
                 format!("must be finite; env {} has {}", bad / 2, actions[bad]),
             ));
         }
-        if self.envs.iter().any(|e| e.scenario().is_none()) {
+        if !self.ready {
             return Err(Error::state("call reset() before step()"));
         }
         let shape = Shape { slots: self.slots, same_step: self.autoreset == Autoreset::SameStep };

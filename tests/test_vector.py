@@ -66,7 +66,6 @@ def test_equal_to_single_envs_bit_for_bit_through_resets(env_id, num_envs):
                 pending[i] = term or trunc
                 for key, value in single_info.items():
                     np.testing.assert_array_equal(info[key][i], value, err_msg=key)
-                    assert info[f"_{key}"][i]
             np.testing.assert_array_equal(obs[i], single_obs)
             assert (rewards[i], terms[i], truncs[i]) == (reward, term, trunc)
     assert resets > 0

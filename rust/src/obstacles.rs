@@ -148,3 +148,42 @@ impl RandomObstacleConfig {
         obstacles
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::insert_nearest;
+    use rand::{RngExt, SeedableRng};
+
+    /// The search-and-shift insertion `insert_nearest` replaced.
+    fn shifted(nearest: &mut [(f64, usize)], distance: f64, index: usize) {
+        let Some(last) = nearest.len().checked_sub(1) else { return };
+        if distance < nearest[last].0 {
+            let mut j = last;
+            while j > 0 && nearest[j - 1].0 > distance {
+                nearest[j] = nearest[j - 1];
+                j -= 1;
+            }
+            nearest[j] = (distance, index);
+        }
+    }
+
+    #[test]
+    fn same_as_search_and_shift_with_ties_nan_and_infinities() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
+        // Few distinct values, so ties are common.
+        let values = [0.0, -0.0, 0.5, 1.0, 1.0, 2.0, -1.0, f64::INFINITY, f64::NAN];
+        for _ in 0..20_000 {
+            let k = rng.random_range(0..5usize);
+            let (mut a, mut b) =
+                (vec![(f64::INFINITY, usize::MAX); k], vec![(f64::INFINITY, usize::MAX); k]);
+            for index in 0..rng.random_range(0..8usize) {
+                let d = values[rng.random_range(0..values.len())];
+                insert_nearest(&mut a, d, index);
+                shifted(&mut b, d, index);
+                let same =
+                    a.iter().zip(&b).all(|(x, y)| x.0.to_bits() == y.0.to_bits() && x.1 == y.1);
+                assert!(same, "{a:?} vs {b:?}");
+            }
+        }
+    }
+}

@@ -362,7 +362,9 @@ impl VecEnv {
     }
 
     /// Resets every env: `seeds[i]` reseeds env i (`None` continues its stream). Writes the
-    /// reset observations and infos (rewards 0, flags false).
+    /// reset observations and infos (rewards 0, flags false). If an env's reset fails, the
+    /// error is returned and steps are refused until a reset succeeds (the batch would
+    /// otherwise be half in new episodes, half in old ones).
     pub fn reset(&mut self, seeds: &[Option<u64>], mut out: Buffers<'_>) -> Result<()> {
         let n = self.envs.len();
         if seeds.len() != n {

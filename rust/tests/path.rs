@@ -215,6 +215,16 @@ fn circle_preset() {
     assert_eq!(Path::circle_preset(), p);
 }
 
+#[test]
+fn position_at_is_the_position_of_at() {
+    for (name, path) in presets() {
+        for k in -100..=1100 {
+            let s = path.length() * k as f64 / 1000.0;
+            assert_eq!(path.position_at(s), path.at(s).position, "{name} at {s}");
+        }
+    }
+}
+
 /// The projection's tangent is (cos, sin) of its heading to a few ulps, on every preset, on
 /// random tracks, and on a coarse path whose samples turn by more than the series covers.
 #[test]

@@ -139,8 +139,12 @@ impl FishEnv {
             _ => env.config.fixed_path()?.map(Arc::new),
         };
         if let Some(path) = &env.fixed_path {
-            let scenario = Scenario::on_path(&env.config, path.clone(), Vec::new())?;
-            env.reference_table = Some(Arc::new(ReferenceTable::new(&scenario)));
+            env.reference_table = Some(Arc::new(match &env.scenario {
+                Some(scenario) => ReferenceTable::new(scenario),
+                None => {
+                    ReferenceTable::new(&Scenario::on_path(&env.config, path.clone(), Vec::new())?)
+                }
+            }));
         }
         if let Some(trail) = &mut env.trail {
             trail.reserve(TRAIL_CAPACITY.saturating_sub(trail.len()));

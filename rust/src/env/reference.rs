@@ -51,9 +51,15 @@ impl ReferencePoints {
 
 /// [`ReferencePoints`] at each step of an episode on a fixed path, keyed by the step count
 /// and the time it reached.
-#[derive(Debug)]
 pub(crate) struct ReferenceTable {
     rows: Vec<(f64, ReferencePoints)>,
+}
+
+impl std::fmt::Debug for ReferenceTable {
+    // Thousands of rows: a printed env shows how many, not each.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ReferenceTable").field("rows", &self.rows.len()).finish()
+    }
 }
 
 impl ReferenceTable {
@@ -110,6 +116,19 @@ mod tests {
         }
         let random = FishEnv::new(ScenarioConfig::preset("RandomTrack").unwrap()).unwrap();
         assert!(random.reference_table.is_none(), "a random track changes every reset");
+    }
+
+    #[test]
+    fn a_restored_env_has_its_table_again() {
+        let mut env = FishEnv::new(ScenarioConfig::preset("Cloverleaf").unwrap()).unwrap();
+        for reset in [false, true] {
+            if reset {
+                env.reset(Some(0)).unwrap();
+            }
+            let copy = FishEnv::from_snapshot(&env.snapshot()).unwrap();
+            let (table, original) = (copy.reference_table.unwrap(), env.reference_table.clone());
+            assert_eq!(table.rows, original.unwrap().rows, "after reset: {reset}");
+        }
     }
 
     #[test]

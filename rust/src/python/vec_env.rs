@@ -44,27 +44,42 @@ struct InfoArrays {
     safety_violations: Py<PyArray1<u32>>,
     /// (n, 5): tracking, effort, obstacle, progress, terminal.
     reward_terms: Py<PyArray2<f64>>,
+    /// Column views of `reward_terms`, made once so `info()` hands out the same objects.
+    reward_columns: [Py<PyAny>; 5],
     end_reason: Py<PyArray1<u8>>,
     reset: Py<PyArray1<bool>>,
 }
 
+/// The info keys of the `reward_terms` columns, in column order.
+const REWARD_KEYS: [&str; 5] =
+    ["reward_tracking", "reward_effort", "reward_obstacle", "reward_progress", "reward_terminal"];
+
 impl InfoArrays {
-    fn new(py: Python<'_>, n: usize, slots: usize) -> Self {
+    fn new(py: Python<'_>, n: usize, slots: usize) -> PyResult<Self> {
         let f64s = || PyArray1::<f64>::zeros(py, n, false).unbind();
         let bools = || PyArray1::from_vec(py, vec![false; n]).unbind();
-        InfoArrays {
+        let reward_terms = PyArray2::<f64>::zeros(py, [n, 5], false);
+        let column = |k: usize| -> PyResult<Py<PyAny>> {
+            Ok(reward_terms.get_item((py.Ellipsis(), k))?.unbind())
+        };
+        let reward_columns = [column(0)?, column(1)?, column(2)?, column(3)?, column(4)?];
+        Ok(InfoArrays {
             tracking_error: f64s(),
             cross_track_error: f64s(),
             along_track_error: f64s(),
             progress: f64s(),
             time: f64s(),
-            obstacle_distances: PyArray2::zeros(py, [n, slots], false).unbind(),
+            // +inf (no obstacle) until the first reset, as the Rust batch's own buffers.
+            obstacle_distances: PyArray1::from_vec(py, vec![f64::INFINITY; n * slots])
+                .reshape([n, slots])?
+                .unbind(),
             safety_violation: bools(),
             safety_violations: PyArray1::zeros(py, n, false).unbind(),
-            reward_terms: PyArray2::zeros(py, [n, 5], false).unbind(),
+            reward_terms: reward_terms.unbind(),
+            reward_columns,
             end_reason: PyArray1::zeros(py, n, false).unbind(),
             reset: bools(),
-        }
+        })
     }
 }
 
@@ -159,7 +174,7 @@ impl PyVecEnv {
             if same_step {
                 inner.set_autoreset(Autoreset::SameStep).expect("a new batch has no pending reset");
             }
-            let info = InfoArrays::new(py, n, inner.slots());
+            let info = InfoArrays::new(py, n, inner.slots())?;
             Ok(PyVecEnv {
                 obs: PyArray2::zeros(py, [n, OBS_DIM], false).unbind(),
                 rewards: PyArray1::zeros(py, n, false).unbind(),
@@ -273,18 +288,8 @@ impl PyVecEnv {
         d.set_item("obstacle_distances", i.obstacle_distances.bind(py))?;
         d.set_item("safety_violation", i.safety_violation.bind(py))?;
         d.set_item("safety_violations", i.safety_violations.bind(py))?;
-        let terms = i.reward_terms.bind(py);
-        for (k, name) in [
-            "reward_tracking",
-            "reward_effort",
-            "reward_obstacle",
-            "reward_progress",
-            "reward_terminal",
-        ]
-        .iter()
-        .enumerate()
-        {
-            d.set_item(*name, terms.call_method1("__getitem__", ((py.Ellipsis(), k),))?)?;
+        for (name, column) in REWARD_KEYS.iter().zip(&i.reward_columns) {
+            d.set_item(*name, column.bind(py))?;
         }
         d.set_item("end_reason_code", i.end_reason.bind(py))?;
         d.set_item("autoreset", i.reset.bind(py))?;

@@ -14,9 +14,8 @@
 //! ```
 //! (difference of `I refs` and of `Mispredicts`, divided by 100 × 8192).
 
-use fishenv_core::env::OBS_DIM;
 use fishenv_core::scenario::ScenarioConfig;
-use fishenv_core::vec_env::{Buffers, VecEnv};
+use fishenv_core::vec_env::VecEnv;
 use rand::{RngExt, SeedableRng};
 
 fn main() {
@@ -25,21 +24,16 @@ fn main() {
     };
     let (steps, threads, n) = (arg(1, 1000), arg(2, 1), arg(3, 8192));
     let mut batch = VecEnv::new(ScenarioConfig::circle_obstacles(), n, threads).unwrap();
-    let mut obs = vec![0.0f32; n * OBS_DIM];
-    let mut rewards = vec![0.0; n];
-    let (mut terminated, mut truncated) = (vec![false; n], vec![false; n]);
-    let mut info = batch.info_buffers();
+    let mut outputs = batch.outputs();
     let seeds: Vec<Option<u64>> = (0..n as u64).map(Some).collect();
-    let out = Buffers::new(&mut obs, &mut rewards, &mut terminated, &mut truncated, &mut info);
-    batch.reset(&seeds, out).unwrap();
+    batch.reset(&seeds, outputs.buffers()).unwrap();
     // As bench_vector draws them: 64 per-env random action arrays in U(-0.3, 0.3), cycled.
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
     let pool: Vec<Vec<f32>> =
         (0..64).map(|_| (0..2 * n).map(|_| rng.random_range(-0.3f32..0.3)).collect()).collect();
     let start = std::time::Instant::now();
     for k in 0..steps {
-        let out = Buffers::new(&mut obs, &mut rewards, &mut terminated, &mut truncated, &mut info);
-        batch.step(&pool[k % pool.len()], out).unwrap();
+        batch.step(&pool[k % pool.len()], outputs.buffers()).unwrap();
     }
     let seconds = start.elapsed().as_secs_f64();
     let env_steps = (steps * n) as f64;

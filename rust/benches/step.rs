@@ -56,7 +56,7 @@ criterion_group!(benches, env_step, model_step, random_track);
 criterion_main!(benches, vec_benches);
 
 fn vec_env_step(c: &mut Criterion) {
-    use fishenv_core::vec_env::{Buffers, VecEnv};
+    use fishenv_core::vec_env::VecEnv;
     use rand::{RngExt, SeedableRng};
     let n = 8192;
     // Smooth actions (the same few values for every env, every step: predictable branches)
@@ -70,21 +70,15 @@ fn vec_env_step(c: &mut Criterion) {
     for (label, pool) in [("smooth", &smooth), ("random", &random)] {
         for threads in [1, 2] {
             let mut v = VecEnv::new(ScenarioConfig::circle_obstacles(), n, threads).unwrap();
-            let mut obs = vec![0.0f32; n * OBS_DIM];
-            let mut rewards = vec![0.0; n];
-            let (mut term, mut trunc) = (vec![false; n], vec![false; n]);
-            let mut info = v.info_buffers();
+            let mut outputs = v.outputs();
             let seeds: Vec<Option<u64>> = (0..n as u64).map(Some).collect();
-            let out = Buffers::new(&mut obs, &mut rewards, &mut term, &mut trunc, &mut info);
-            v.reset(&seeds, out).unwrap();
+            v.reset(&seeds, outputs.buffers()).unwrap();
             let name = format!("vec_env_step/CircleObstacles/{label}/{n}x{threads}");
             let mut call = 0usize;
             c.bench_function(&name, |b| {
                 b.iter(|| {
-                    let out =
-                        Buffers::new(&mut obs, &mut rewards, &mut term, &mut trunc, &mut info);
                     call += 1;
-                    v.step(black_box(&pool[call % pool.len()]), out).unwrap()
+                    v.step(black_box(&pool[call % pool.len()]), outputs.buffers()).unwrap()
                 })
             });
         }

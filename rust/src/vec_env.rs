@@ -31,7 +31,8 @@ pub struct InfoBuffers {
     pub safety_violation: Vec<bool>,
     /// See [`StepInfo::safety_violations`](crate::env::StepInfo::safety_violations).
     pub safety_violations: Vec<u32>,
-    /// Reward terms: tracking, effort, obstacle, progress, terminal; 5 per env, row-major.
+    /// Reward terms in [`RewardTerms::terms`](crate::env::RewardTerms::terms) order; 5 per
+    /// env, row-major.
     pub reward_terms: Vec<f64>,
     /// End reason code: 0 running, then [`EndReason`](crate::env::EndReason) in
     /// [`END_REASONS`] order, +1.
@@ -68,6 +69,35 @@ impl InfoBuffers {
             end_reason: vec![0; n],
             reset: vec![false; n],
         }
+    }
+}
+
+/// Owned output buffers of a whole batch ([`VecEnv::outputs`]), lent to `reset` and `step`
+/// through [`Outputs::buffers`].
+#[derive(Debug, Clone)]
+pub struct Outputs {
+    /// Observations, `OBS_DIM` per env.
+    pub obs: Vec<f32>,
+    /// Rewards.
+    pub rewards: Vec<f64>,
+    /// Terminations.
+    pub terminated: Vec<bool>,
+    /// Truncations.
+    pub truncated: Vec<bool>,
+    /// Info columns.
+    pub info: InfoBuffers,
+}
+
+impl Outputs {
+    /// All of them as the [`Buffers`] a reset or step writes into.
+    pub fn buffers(&mut self) -> Buffers<'_> {
+        Buffers::new(
+            &mut self.obs,
+            &mut self.rewards,
+            &mut self.terminated,
+            &mut self.truncated,
+            &mut self.info,
+        )
     }
 }
 
@@ -222,9 +252,7 @@ impl<'a> Buffers<'a> {
             .copy_from_slice(env.obstacle_distances());
         self.safety_violation[i] = info.safety_violation;
         self.safety_violations[i] = info.safety_violations;
-        let r = &info.reward;
-        self.reward_terms[i * 5..(i + 1) * 5]
-            .copy_from_slice(&[r.tracking, r.effort, r.obstacle, r.progress, r.terminal]);
+        self.reward_terms[i * 5..(i + 1) * 5].copy_from_slice(&info.reward.terms());
         self.end_reason[i] = match info.end_reason {
             None => 0,
             Some(e) => 1 + END_REASONS.iter().position(|n| *n == e.name()).unwrap_or(0) as u8,
@@ -349,9 +377,17 @@ impl VecEnv {
         &self.envs
     }
 
-    /// Fresh info buffers sized for this batch.
-    pub fn info_buffers(&self) -> InfoBuffers {
-        InfoBuffers::sized(self.envs.len(), self.slots)
+    /// Fresh output buffers sized for this batch (Rust callers; the Python core writes into
+    /// numpy arrays of its own instead).
+    pub fn outputs(&self) -> Outputs {
+        let n = self.envs.len();
+        Outputs {
+            obs: vec![0.0; n * OBS_DIM],
+            rewards: vec![0.0; n],
+            terminated: vec![false; n],
+            truncated: vec![false; n],
+            info: InfoBuffers::sized(n, self.slots),
+        }
     }
 
     /// Keep each sub-env's trail for rendering.

@@ -3,42 +3,11 @@
 
 use fishenv_core::env::{FishEnv, OBS_DIM};
 use fishenv_core::scenario::ScenarioConfig;
-use fishenv_core::vec_env::{Buffers, InfoBuffers, VecEnv};
+use fishenv_core::vec_env::VecEnv;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use crate::allocations_during;
-
-struct Batch {
-    obs: Vec<f32>,
-    rewards: Vec<f64>,
-    terminated: Vec<bool>,
-    truncated: Vec<bool>,
-    info: InfoBuffers,
-}
-
-impl Batch {
-    fn new(v: &VecEnv) -> Self {
-        let n = v.len();
-        Batch {
-            obs: vec![0.0; n * OBS_DIM],
-            rewards: vec![0.0; n],
-            terminated: vec![false; n],
-            truncated: vec![false; n],
-            info: v.info_buffers(),
-        }
-    }
-
-    fn buffers(&mut self) -> Buffers<'_> {
-        Buffers::new(
-            &mut self.obs,
-            &mut self.rewards,
-            &mut self.terminated,
-            &mut self.truncated,
-            &mut self.info,
-        )
-    }
-}
 
 fn actions(rng: &mut ChaCha8Rng, n: usize) -> Vec<f32> {
     (0..2 * n).map(|_| rng.random_range(-1.2f32..1.2)).collect()
@@ -50,7 +19,7 @@ fn equal_to_single_envs(name: &str, n: usize, threads: usize, steps: usize) {
     let mut batch_env = VecEnv::new(config.clone(), n, threads).unwrap();
     let mut singles: Vec<FishEnv> = (0..n).map(|_| FishEnv::new(config.clone()).unwrap()).collect();
     let mut pending = vec![false; n];
-    let mut b = Batch::new(&batch_env);
+    let mut b = batch_env.outputs();
     let seeds: Vec<Option<u64>> = (0..n as u64).map(|i| Some(100 + i)).collect();
     batch_env.reset(&seeds, b.buffers()).unwrap();
     for (i, env) in singles.iter_mut().enumerate() {
@@ -96,7 +65,7 @@ fn one_env_and_64_envs_equal_single_envs_through_resets() {
 #[test]
 fn rejected_step_changes_nothing() {
     let mut v = VecEnv::new(ScenarioConfig::s_curve(), 8, 1).unwrap();
-    let mut b = Batch::new(&v);
+    let mut b = v.outputs();
     assert!(v.step(&[0.0; 16], b.buffers()).is_err(), "step before reset");
     v.reset(&[Some(1); 8], b.buffers()).unwrap();
     let before: Vec<_> = v.envs().iter().map(|e| (*e.state(), e.time())).collect();
@@ -118,7 +87,7 @@ fn rejected_step_changes_nothing() {
 fn no_allocation_per_batch_step() {
     // One thread: the counting allocator sees this thread's allocations only.
     let mut v = VecEnv::new(ScenarioConfig::circle_obstacles(), 256, 1).unwrap();
-    let mut b = Batch::new(&v);
+    let mut b = v.outputs();
     v.reset(&vec![Some(3); 256], b.buffers()).unwrap();
     let a = vec![0.05f32; 512];
     v.step(&a, b.buffers()).unwrap();
@@ -142,7 +111,7 @@ fn same_step_autoreset_equals_single_envs_reset_at_once() {
         batch_env.set_autoreset(Autoreset::SameStep).unwrap();
         let mut singles: Vec<FishEnv> =
             (0..n).map(|_| FishEnv::new(config.clone()).unwrap()).collect();
-        let mut b = Batch::new(&batch_env);
+        let mut b = batch_env.outputs();
         let mut final_obs = vec![0.0f32; n * OBS_DIM];
         let seeds: Vec<Option<u64>> = (0..n as u64).map(|i| Some(500 + i)).collect();
         batch_env.reset(&seeds, b.buffers().with_final_obs(&mut final_obs)).unwrap();
@@ -183,7 +152,7 @@ fn same_step_autoreset_needs_its_final_obs_buffer() {
     use fishenv_core::vec_env::Autoreset;
     let mut batch_env = VecEnv::new(ScenarioConfig::s_curve(), 4, 1).unwrap();
     batch_env.set_autoreset(Autoreset::SameStep).unwrap();
-    let mut b = Batch::new(&batch_env);
+    let mut b = batch_env.outputs();
     let error = batch_env.reset(&[Some(0); 4], b.buffers()).unwrap_err();
     assert_eq!(error.to_string(), "invalid `final_obs`: buffer holds 0 entries, needs 116");
 }
@@ -194,7 +163,7 @@ fn the_autoreset_mode_cannot_change_while_a_reset_is_pending() {
     let mut config = ScenarioConfig::s_curve();
     config.max_episode_steps = Some(2);
     let mut batch_env = VecEnv::new(config, 2, 1).unwrap();
-    let mut b = Batch::new(&batch_env);
+    let mut b = batch_env.outputs();
     batch_env.reset(&[Some(0), Some(1)], b.buffers()).unwrap();
     for _ in 0..2 {
         batch_env.step(&[0.1; 4], b.buffers()).unwrap();

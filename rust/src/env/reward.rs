@@ -62,6 +62,20 @@ pub struct RewardTerms {
 }
 
 impl RewardTerms {
+    /// The info keys of the five terms, in [`RewardTerms::terms`] order.
+    pub const KEYS: [&'static str; 5] = [
+        "reward_tracking",
+        "reward_effort",
+        "reward_obstacle",
+        "reward_progress",
+        "reward_terminal",
+    ];
+
+    /// The five terms (not the total), in [`RewardTerms::KEYS`] order.
+    pub fn terms(&self) -> [f64; 5] {
+        [self.tracking, self.effort, self.obstacle, self.progress, self.terminal]
+    }
+
     /// The terms for one step.
     pub fn new(
         weights: &RewardConfig,

@@ -4,7 +4,7 @@
 use numpy::{PyArray1, PyArray2, PyArrayMethods};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyBytes, PyDict};
+use pyo3::types::PyDict;
 
 use super::config::{integer, nonneg_usize, real};
 use super::env::PyFishEnv;
@@ -286,15 +286,8 @@ impl PyAgent {
     }
 
     /// Pickle support: the agent as versioned bytes, restored by `_core._restore_agent`.
-    fn __reduce__<'py>(
-        &self,
-        py: Python<'py>,
-    ) -> PyResult<(Bound<'py, PyAny>, (Bound<'py, PyBytes>,))> {
-        guard(|| {
-            let bytes = snapshot::to_bytes("AgentCore", &self.inner);
-            let restore = py.import("fishenv._core")?.getattr("_restore_agent")?;
-            Ok((restore, (PyBytes::new(py, &bytes),)))
-        })
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<super::Reduced<'py>> {
+        guard(|| super::reduce(py, "_restore_agent", &snapshot::to_bytes("AgentCore", &self.inner)))
     }
 
     /// The agent kind.

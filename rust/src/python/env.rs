@@ -3,7 +3,7 @@
 use numpy::{PyArray1, PyArray2, PyArray3, PyArrayMethods};
 use pyo3::intern;
 use pyo3::prelude::*;
-use pyo3::types::{PyBytes, PyDict, PyTuple};
+use pyo3::types::{PyDict, PyTuple};
 
 use super::action::read_action;
 use super::config::scenario_config;
@@ -87,15 +87,8 @@ impl PyFishEnv {
     }
 
     /// Pickle support: the env as versioned bytes, restored by `_core._restore_env`.
-    fn __reduce__<'py>(
-        &self,
-        py: Python<'py>,
-    ) -> PyResult<(Bound<'py, PyAny>, (Bound<'py, PyBytes>,))> {
-        guard(|| {
-            let bytes = self.inner.snapshot();
-            let restore = py.import("fishenv._core")?.getattr("_restore_env")?;
-            Ok((restore, (PyBytes::new(py, &bytes),)))
-        })
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<super::Reduced<'py>> {
+        guard(|| super::reduce(py, "_restore_env", &self.inner.snapshot()))
     }
 
     /// Keep the trail of positions for rendering.

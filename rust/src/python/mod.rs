@@ -9,6 +9,17 @@ mod errors;
 mod vec_env;
 
 use pyo3::prelude::*;
+use pyo3::types::PyBytes;
+
+/// What `__reduce__` returns for a snapshot: `(fishenv._core.<restore>, (bytes,))`.
+type Reduced<'py> = (Bound<'py, PyAny>, (Bound<'py, PyBytes>,));
+
+/// The `__reduce__` value of a core object whose snapshot is `bytes`, restored by the
+/// module function `restore` (pickle, deepcopy, cloudpickle).
+fn reduce<'py>(py: Python<'py>, restore: &str, bytes: &[u8]) -> PyResult<Reduced<'py>> {
+    let restore = py.import("fishenv._core")?.getattr(restore)?;
+    Ok((restore, (PyBytes::new(py, bytes),)))
+}
 
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {

@@ -11,11 +11,11 @@ use pyo3::types::PyDict;
 use super::config::scenario_config;
 use super::env::render_array;
 use super::errors::{guard, to_py};
-use crate::env::{observation, OBS_DIM};
+use crate::env::{observation, RewardTerms, OBS_DIM};
 use crate::vec_env::{Autoreset, Buffers, VecEnv, END_REASONS};
 
 /// The output arrays handed to Python: observations, rewards, terminations, truncations.
-type Outputs = (Py<PyArray2<f32>>, Py<PyArray1<f64>>, Py<PyArray1<bool>>, Py<PyArray1<bool>>);
+type OutputArrays = (Py<PyArray2<f32>>, Py<PyArray1<f64>>, Py<PyArray1<bool>>, Py<PyArray1<bool>>);
 
 /// The batch core. Holds the Rust batch as `inner` and its numpy output arrays.
 #[pyclass(name = "VecEnvCore", module = "fishenv._core")]
@@ -42,17 +42,13 @@ struct InfoArrays {
     obstacle_distances: Py<PyArray2<f64>>,
     safety_violation: Py<PyArray1<bool>>,
     safety_violations: Py<PyArray1<u32>>,
-    /// (n, 5): tracking, effort, obstacle, progress, terminal.
+    /// (n, 5), columns in `RewardTerms::KEYS` order.
     reward_terms: Py<PyArray2<f64>>,
     /// Column views of `reward_terms`, made once so `info()` hands out the same objects.
     reward_columns: [Py<PyAny>; 5],
     end_reason: Py<PyArray1<u8>>,
     reset: Py<PyArray1<bool>>,
 }
-
-/// The info keys of the `reward_terms` columns, in column order.
-const REWARD_KEYS: [&str; 5] =
-    ["reward_tracking", "reward_effort", "reward_obstacle", "reward_progress", "reward_terminal"];
 
 impl InfoArrays {
     fn new(py: Python<'_>, n: usize, slots: usize) -> PyResult<Self> {
@@ -257,7 +253,7 @@ impl PyVecEnv {
     }
 
     /// The output arrays: (obs, rewards, terminated, truncated) — the same objects every step.
-    fn outputs<'py>(&self, py: Python<'py>) -> Outputs {
+    fn outputs<'py>(&self, py: Python<'py>) -> OutputArrays {
         (
             self.obs.clone_ref(py),
             self.rewards.clone_ref(py),
@@ -288,7 +284,7 @@ impl PyVecEnv {
         d.set_item("obstacle_distances", i.obstacle_distances.bind(py))?;
         d.set_item("safety_violation", i.safety_violation.bind(py))?;
         d.set_item("safety_violations", i.safety_violations.bind(py))?;
-        for (name, column) in REWARD_KEYS.iter().zip(&i.reward_columns) {
+        for (name, column) in RewardTerms::KEYS.iter().zip(&i.reward_columns) {
             d.set_item(*name, column.bind(py))?;
         }
         d.set_item("end_reason_code", i.end_reason.bind(py))?;

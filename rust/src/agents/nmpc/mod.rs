@@ -589,20 +589,11 @@ impl Nmpc {
                 a_values: self.a_values.clone(),
                 b: self.b.clone(),
             });
-            let p = CscMatrix::new(
-                d.nz,
-                d.nz,
-                self.p_pattern.0.clone(),
-                self.p_pattern.1.clone(),
-                first.p_values.clone(),
-            );
-            let a = CscMatrix::new(
-                d.rows,
-                d.nz,
-                self.a_pattern.0.clone(),
-                self.a_pattern.1.clone(),
-                first.a_values.clone(),
-            );
+            let csc = |rows: usize, (colptr, rowval): &(Vec<usize>, Vec<usize>), values: &[f64]| {
+                CscMatrix::new(rows, d.nz, colptr.clone(), rowval.clone(), values.to_vec())
+            };
+            let p = csc(d.nz, &self.p_pattern, &first.p_values);
+            let a = csc(d.rows, &self.a_pattern, &first.a_values);
             let cones = [SupportedConeT::NonnegativeConeT(d.rows)];
             match DefaultSolver::new(&p, &first.gradient, &a, &first.b, &cones, settings) {
                 Ok(s) => self.solver = Some(s),

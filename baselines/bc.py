@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 
 from baselines.cli import positive
+from baselines.demos import datasets_path
 
 #: The line printed or raised when torch or Minari is missing.
 INSTALL_HINT = 'baselines.bc needs torch and Minari: pip install "fishenv[bc]"'
@@ -223,7 +224,7 @@ def main(argv: list[str] | None = None, progress: Callable[[str], None] = print)
         except (FileNotFoundError, ValueError) as exc:
             raise ValueError(
                 f"cannot load --dataset-id {args.dataset_id!r} from "
-                f"{os.environ.get('MINARI_DATASETS_PATH', '~/.minari/datasets')}: {exc}; "
+                f"{datasets_path()}: {exc}; "
                 f"record it with python -m baselines.demos"
             ) from None
         obs, act = load_transitions(dataset)

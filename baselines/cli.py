@@ -1,9 +1,11 @@
-"""Argument types shared by the `baselines` command lines (argparse names the option)."""
+"""Argument types and loaders shared by the `baselines` command lines."""
 
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
+from collections.abc import Callable
 from typing import Any
 
 
@@ -36,3 +38,24 @@ def positive(text: str) -> int:
 def non_negative(text: str) -> int:
     """An integer >= 0."""
     return _int_at_least(text, 0)
+
+
+def load_callable(
+    spec: str,
+    label: str,
+    error: type[Exception] = ValueError,
+    catch: tuple[type[Exception], ...] = (Exception,),
+) -> Callable[..., Any]:
+    """The callable a `module:attr` spec names (e.g. a policy obs -> action).
+
+    A failure of type `catch` while importing or looking it up, or a value that is not
+    callable, raises `error` as "`label` 'spec': ...", naming the cause.
+    """
+    module_name, _, attr = spec.partition(":")
+    try:
+        value = getattr(importlib.import_module(module_name), attr)
+    except catch as exc:
+        raise error(f"{label} {spec!r}: {type(exc).__name__}: {exc}") from None
+    if not callable(value):
+        raise error(f"{label} {spec!r}: {attr} is not callable")
+    return value

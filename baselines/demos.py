@@ -22,10 +22,11 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import functools
 import gc
-import importlib
 import importlib.metadata
 import json
+import operator
 import os
 import subprocess
 import sys
@@ -39,7 +40,8 @@ import gymnasium as gym
 import numpy as np
 
 import fishenv
-from baselines.cli import json_object
+from baselines.cli import json_object, load_callable
+from baselines.episodes import record_policy_episode
 from fishenv.agents import AGENTS
 from fishenv.envs import checked_seed
 
@@ -101,13 +103,7 @@ class Expert:
         elif ":" in spec:
             if agent_kwargs:
                 raise ValueError(f"--agent-kwargs apply to {', '.join(AGENTS)} only, not {spec}")
-            module_name, _, attr = spec.partition(":")
-            try:
-                self.policy = getattr(importlib.import_module(module_name), attr)
-            except (ImportError, AttributeError) as exc:
-                raise ValueError(f"--agent {spec!r}: {type(exc).__name__}: {exc}") from None
-            if not callable(self.policy):
-                raise ValueError(f"--agent {spec!r}: {attr} is not callable")
+            self.policy = load_callable(spec, "--agent", catch=(ImportError, AttributeError))
         else:
             raise ValueError(
                 f"unknown --agent {spec!r}; use one of {', '.join(AGENTS)} or module:callable"
@@ -204,14 +200,10 @@ def _random_return(env_id: str, env_kwargs: dict[str, Any], seeds: Sequence[int]
     env = gym.make(env_id, **env_kwargs)
     returns = []
     for seed in seeds:
-        env.reset(seed=seed)
-        env.action_space.seed(seed)
-        total, done = 0.0, False
-        while not done:
-            _, reward, terminated, truncated, _ = env.step(env.action_space.sample())
-            total += float(reward)
-            done = terminated or truncated
-        returns.append(total)
+        env.action_space.seed(seed)  # reset leaves the action space's generator alone
+        episode = record_policy_episode(env, lambda _obs, e: e.action_space.sample(), seed)
+        # Summed in step order from 0.0, as the recording loop of `record` sums.
+        returns.append(functools.reduce(operator.add, episode["rewards"].tolist(), 0.0))
     env.close()
     return float(np.mean(returns))
 
@@ -242,7 +234,7 @@ def record(
     if dataset_id in minari.list_local_datasets():
         if not overwrite:
             raise ValueError(
-                f"dataset {dataset_id!r} exists in {_datasets_path()}; use --overwrite or "
+                f"dataset {dataset_id!r} exists in {datasets_path()}; use --overwrite or "
                 f"another version"
             )
         minari.delete_dataset(dataset_id)
@@ -314,7 +306,8 @@ def _quiet_minari_tempdirs() -> Iterator[None]:
         yield
 
 
-def _datasets_path() -> str:
+def datasets_path() -> str:
+    """Where Minari reads and writes datasets: `MINARI_DATASETS_PATH`, or its default."""
     return os.environ.get("MINARI_DATASETS_PATH", str(Path.home() / ".minari" / "datasets"))
 
 
@@ -356,7 +349,7 @@ def main(argv: list[str] | None = None) -> int:
     summary = {reason: ends.count(reason) for reason in sorted(set(ends))}
     print(
         f"wrote {args.dataset_id}: {dataset.total_episodes} episodes, {dataset.total_steps} "
-        f"steps, ends {summary}, into {_datasets_path()}"
+        f"steps, ends {summary}, into {datasets_path()}"
     )
     return 0
 

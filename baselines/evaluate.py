@@ -16,7 +16,6 @@ finished is still written.
 from __future__ import annotations
 
 import argparse
-import importlib
 import json
 import math
 import platform
@@ -31,6 +30,7 @@ import gymnasium as gym
 import numpy as np
 
 import fishenv
+from baselines.cli import load_callable
 from baselines.episodes import record_policy_episode
 from baselines.metrics import aggregate, episode_metrics
 from fishenv.agents import AGENTS
@@ -118,12 +118,8 @@ def policy_runner(spec: str) -> Runner:
     module_name, _, attr = spec.partition(":")
     if not module_name or not attr:
         raise EvaluationError(f"--policy {spec!r}: expected module:callable")
-    try:
-        policy = getattr(importlib.import_module(module_name), attr)
-    except Exception as exc:  # noqa: BLE001 - any failure importing the user's module
-        raise EvaluationError(f"--policy {spec!r}: {type(exc).__name__}: {exc}") from None
-    if not callable(policy):
-        raise EvaluationError(f"--policy {spec!r}: {attr} is not callable")
+    # Any failure importing the user's module is reported, naming it.
+    policy = load_callable(spec, "--policy", EvaluationError)
     return Runner(attr, lambda env, seed: record_policy_episode(env, lambda o, _e: policy(o), seed))
 
 
@@ -215,11 +211,12 @@ def sb3_runner(path: str) -> Runner:
             f"--sb3 {path}: cannot load as {algo.upper()} (from {source}): "
             f"{type(exc).__name__}: {exc}"
         ) from None
-    env = gym.make("fishenv/SCurve-v0")
-    for what, theirs, ours in (
-        ("observation", model.observation_space, env.observation_space),
-        ("action", model.action_space, env.action_space),
-    ):
+    with gym.make("fishenv/SCurve-v0") as env:  # only for its spaces
+        pairs = (
+            ("observation", model.observation_space, env.observation_space),
+            ("action", model.action_space, env.action_space),
+        )
+    for what, theirs, ours in pairs:
         if not (
             isinstance(theirs, gym.spaces.Box)
             and theirs.shape == ours.shape

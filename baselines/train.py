@@ -34,6 +34,7 @@ import gymnasium as gym
 import numpy as np
 
 import fishenv
+from baselines.cli import json_object
 
 #: Default hyper-parameters per algorithm (keywords of the SB3 class), chosen to learn within
 #: about 15 minutes on a 2-core CPU (see README, Stable-Baselines3 section).
@@ -154,7 +155,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--out", default=None, help="default results/sb3-ALGO-seedS")
     parser.add_argument("--device", default="cpu", help="torch device (cpu, cuda, auto)")
     parser.add_argument("--threads", type=_positive_int("--threads"), default=1)
-    parser.add_argument("--env-kwargs", default="{}", help="JSON object of scenario keywords")
+    parser.add_argument(
+        "--env-kwargs", type=json_object, default={}, help="JSON object of scenario keywords"
+    )
     parser.add_argument(
         "--hp", type=_hp, action="append", default=[], metavar="KEY=VALUE", help="SB3 keyword"
     )
@@ -165,12 +168,6 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     for name, value in ALGO_DEFAULTS[args.algo].items():
         if getattr(args, name) is None:
             setattr(args, name, value)
-    try:
-        args.env_kwargs = json.loads(args.env_kwargs)
-    except json.JSONDecodeError as exc:
-        parser.error(f"--env-kwargs: not JSON ({exc})")
-    if not isinstance(args.env_kwargs, dict):
-        parser.error(f"--env-kwargs: must be a JSON object, got {args.env_kwargs!r}")
     training = set(range(args.seed, args.seed + args.num_envs))
     overlap = sorted(training.intersection(args.eval_seeds))
     if overlap:
@@ -227,7 +224,7 @@ def evaluate_held_out(
             squared_error += infos[i]["tracking_error"] ** 2
             if dones[i]:
                 running[i] = False
-                ends[i] = infos[i]["end_reason"] or "time_limit"
+                ends[i] = infos[i]["end_reason"]
     venv.close()
 
     def rate(reason: str) -> float:

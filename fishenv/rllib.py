@@ -101,9 +101,9 @@ def _split(env_config: Mapping[str, Any] | None) -> tuple[str, dict[str, Any], d
         env_config = {}
     if not isinstance(env_config, Mapping):
         raise TypeError(f"`env_config` must be a dict, got {type(env_config).__name__}")
-    scenario_keys = config_keys()
+    known = allowed_keys()
     for key in env_config:
-        if key not in _OWN_KEYS and key not in scenario_keys:
+        if key not in known:
             allowed = ", ".join(repr(k) for k in _OWN_KEYS)
             raise ValueError(
                 f"unknown env_config key {key!r}; allowed: {allowed} and the scenario "
@@ -123,7 +123,7 @@ def _split(env_config: Mapping[str, Any] | None) -> tuple[str, dict[str, Any], d
             "with 'num_envs' (RLlib adds 'num_envs' in gym_env_vectorize_mode="
             "'vector_entry_point')"
         )
-    scenario = {k: v for k, v in env_config.items() if k in scenario_keys}
+    scenario = {k: v for k, v in env_config.items() if k not in _OWN_KEYS}
     return env_id, own, scenario
 
 

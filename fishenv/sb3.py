@@ -42,9 +42,7 @@ except ImportError:
 
 from fishenv import _core
 from fishenv.envs import FishEnv, checked_seed
-from fishenv.vector import batch_actions
-
-_END_REASONS = _core.VecEnvCore.end_reasons()
+from fishenv.vector import _END_REASONS, batch_actions
 
 #: Sub-env attributes `get_attr` answers (every sub-env shares them).
 SHARED_ATTRIBUTES = ("render_mode", "dt", "spec", "observation_space", "action_space")
@@ -187,8 +185,7 @@ class FishSB3VecEnv(VecEnv):
         """The batch's info as one dict per sub-env, with the single env's keys and types."""
         columns = self._core.info()
         columns.pop("autoreset")
-        reasons = [_END_REASONS[c] for c in columns.pop("end_reason_code").tolist()]
-        columns["cost"] = columns["safety_violation"].astype(np.float64)
+        reasons = _END_REASONS[columns.pop("end_reason_code")].tolist()
         # Copied: the core overwrites its arrays at the next step.
         distances = list(columns.pop("obstacle_distances").copy())
         keys = [*columns, "obstacle_distances", "end_reason"]

@@ -58,8 +58,8 @@ class FishVectorEnv(VectorEnv):
         render_mode: None or "rgb_array" (frames of the first `render_envs` sub-envs).
         num_threads: threads stepping the batch (1: the calling thread).
         copy: return copies of the output arrays (default); False returns the core's own
-            arrays (observations, rewards, flags and every info array but `cost`), overwritten
-            in place by the next step (zero-copy).
+            arrays (observations, rewards, flags and every info array), overwritten in place
+            by the next step (zero-copy).
         render_envs: how many sub-envs `render()` draws (default 4).
         **config: the scenario keywords of `fishenv.config_keys()`, as for the single env.
 
@@ -126,7 +126,7 @@ class FishVectorEnv(VectorEnv):
         self._end_reason = _END_REASONS[np.zeros(self.num_envs, dtype=np.uint8)]
         self._shown_codes = np.zeros(self.num_envs, dtype=np.uint8)
         # Every sub-env reports every key at every step: one shared all-True mask per key.
-        keys = [*self._columns, "cost", "end_reason"]
+        keys = [*self._columns, "end_reason"]
         self._masks = {f"_{key}": self._mask for key in keys}
         self._seeded = False
         self._has_reset = False
@@ -199,7 +199,6 @@ class FishVectorEnv(VectorEnv):
         else:
             info = dict(self._columns)
             info["end_reason"] = self._end_reason
-        info["cost"] = info["safety_violation"].astype(np.float64)
         info.update(self._masks)
         return info
 

@@ -29,6 +29,9 @@ pub struct InfoBuffers {
     pub obstacle_distances: Vec<f64>,
     /// See [`StepInfo::safety_violation`](crate::env::StepInfo::safety_violation).
     pub safety_violation: Vec<bool>,
+    /// `safety_violation` as 1.0 / 0.0: the constraint cost of safe RL (the single env's
+    /// `info["cost"]`).
+    pub cost: Vec<f64>,
     /// See [`StepInfo::safety_violations`](crate::env::StepInfo::safety_violations).
     pub safety_violations: Vec<u32>,
     /// Reward terms in [`RewardTerms::terms`](crate::env::RewardTerms::terms) order; 5 per
@@ -64,6 +67,7 @@ impl InfoBuffers {
             time: vec![0.0; n],
             obstacle_distances: vec![f64::INFINITY; n * slots],
             safety_violation: vec![false; n],
+            cost: vec![0.0; n],
             safety_violations: vec![0; n],
             reward_terms: vec![0.0; n * 5],
             end_reason: vec![0; n],
@@ -126,6 +130,8 @@ pub struct Buffers<'a> {
     /// Info column.
     pub safety_violation: &'a mut [bool],
     /// Info column.
+    pub cost: &'a mut [f64],
+    /// Info column.
     pub safety_violations: &'a mut [u32],
     /// Info column, 5 per env.
     pub reward_terms: &'a mut [f64],
@@ -160,6 +166,7 @@ impl<'a> Buffers<'a> {
             time: &mut info.time,
             obstacle_distances: &mut info.obstacle_distances,
             safety_violation: &mut info.safety_violation,
+            cost: &mut info.cost,
             safety_violations: &mut info.safety_violations,
             reward_terms: &mut info.reward_terms,
             end_reason: &mut info.end_reason,
@@ -190,6 +197,7 @@ impl<'a> Buffers<'a> {
             ("info", self.time.len(), n),
             ("info", self.obstacle_distances.len(), n * slots),
             ("info", self.safety_violation.len(), n),
+            ("info", self.cost.len(), n),
             ("info", self.safety_violations.len(), n),
             ("info", self.reward_terms.len(), n * 5),
             ("info", self.end_reason.len(), n),
@@ -231,6 +239,7 @@ impl<'a> Buffers<'a> {
             time * 1,
             obstacle_distances * slots,
             safety_violation * 1,
+            cost * 1,
             safety_violations * 1,
             reward_terms * 5,
             end_reason * 1,
@@ -251,6 +260,7 @@ impl<'a> Buffers<'a> {
         self.obstacle_distances[i * slots..(i + 1) * slots]
             .copy_from_slice(env.obstacle_distances());
         self.safety_violation[i] = info.safety_violation;
+        self.cost[i] = if info.safety_violation { 1.0 } else { 0.0 };
         self.safety_violations[i] = info.safety_violations;
         self.reward_terms[i * 5..(i + 1) * 5].copy_from_slice(&info.reward.terms());
         self.end_reason[i] = match info.end_reason {

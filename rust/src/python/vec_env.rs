@@ -41,6 +41,7 @@ struct InfoArrays {
     /// (n, slots).
     obstacle_distances: Py<PyArray2<f64>>,
     safety_violation: Py<PyArray1<bool>>,
+    cost: Py<PyArray1<f64>>,
     safety_violations: Py<PyArray1<u32>>,
     /// (n, 5), columns in `RewardTerms::KEYS` order.
     reward_terms: Py<PyArray2<f64>>,
@@ -70,6 +71,7 @@ impl InfoArrays {
                 .reshape([n, slots])?
                 .unbind(),
             safety_violation: bools(),
+            cost: f64s(),
             safety_violations: PyArray1::zeros(py, n, false).unbind(),
             reward_terms: reward_terms.unbind(),
             reward_columns,
@@ -105,6 +107,7 @@ impl PyVecEnv {
             time = i.time,
             obstacle_distances = i.obstacle_distances,
             safety_violation = i.safety_violation,
+            cost = i.cost,
             safety_violations = i.safety_violations,
             reward_terms = i.reward_terms,
             end_reason = i.end_reason,
@@ -127,6 +130,7 @@ impl PyVecEnv {
             time: slice!(time),
             obstacle_distances: slice!(obstacle_distances),
             safety_violation: slice!(safety_violation),
+            cost: slice!(cost),
             safety_violations: slice!(safety_violations),
             reward_terms: slice!(reward_terms),
             end_reason: slice!(end_reason),
@@ -283,6 +287,7 @@ impl PyVecEnv {
         d.set_item("time", i.time.bind(py))?;
         d.set_item("obstacle_distances", i.obstacle_distances.bind(py))?;
         d.set_item("safety_violation", i.safety_violation.bind(py))?;
+        d.set_item("cost", i.cost.bind(py))?;
         d.set_item("safety_violations", i.safety_violations.bind(py))?;
         for (name, column) in RewardTerms::KEYS.iter().zip(&i.reward_columns) {
             d.set_item(*name, column.bind(py))?;

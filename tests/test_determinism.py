@@ -9,75 +9,18 @@ import sys
 import gymnasium as gym
 import numpy as np
 import pytest
+from _rollout import (
+    PRELUDE,
+    assert_info_equal,
+    assert_records_equal,
+    rollout,
+    rollout_hash,
+)
 
 import fishenv
 
 ENV_IDS = list(fishenv.ENV_IDS)
 N_STEPS = 1000
-
-# The rollout and its hash, shared verbatim with the fresh interpreter.
-ROLLOUT_SOURCE = '''
-import hashlib
-
-import gymnasium as gym
-import numpy as np
-
-import fishenv  # noqa: F401  (registers the ids)
-
-
-def rollout(env_id, seed, n_steps):
-    """Seeded rollout; resets with seed=None on episode end (continuing the env's stream)."""
-    env = gym.make(env_id)
-    actions = np.random.default_rng(seed).uniform(-1.2, 1.2, (n_steps, 2)).astype(np.float32)
-    obs, info = env.reset(seed=seed)
-    records = [("reset", obs, info)]
-    for action in actions:
-        obs, reward, terminated, truncated, info = env.step(action)
-        records.append(("step", obs, reward, terminated, truncated, info))
-        if terminated or truncated:
-            obs, info = env.reset()
-            records.append(("reset", obs, info))
-    env.close()
-    return records
-
-
-def rollout_hash(env_id, seed, n_steps):
-    digest = hashlib.sha256()
-    for record in rollout(env_id, seed, n_steps):
-        digest.update(record[1].tobytes())
-        if record[0] == "step":
-            digest.update(np.float64(record[2]).tobytes())
-            digest.update(bytes([record[3], record[4]]))
-    return digest.hexdigest()
-'''
-_namespace: dict = {}
-exec(compile(ROLLOUT_SOURCE, "<rollout>", "exec"), _namespace)
-rollout = _namespace["rollout"]
-rollout_hash = _namespace["rollout_hash"]
-
-
-def _assert_info_equal(a: dict, b: dict) -> None:
-    assert a.keys() == b.keys()
-    for key in a:
-        if isinstance(a[key], np.ndarray):
-            assert a[key].dtype == b[key].dtype, key
-            assert np.array_equal(a[key], b[key]), key
-        else:
-            assert type(a[key]) is type(b[key]), key
-            assert a[key] == b[key], key
-
-
-def _assert_records_equal(ra: list, rb: list) -> None:
-    assert len(ra) == len(rb)
-    for a, b in zip(ra, rb, strict=True):
-        assert a[0] == b[0]
-        assert a[1].dtype == b[1].dtype == np.float32
-        assert np.array_equal(a[1], b[1])
-        if a[0] == "step":
-            assert a[2] == b[2] and a[3] is b[3] and a[4] is b[4]
-            _assert_info_equal(a[5], b[5])
-        else:
-            _assert_info_equal(a[2], b[2])
 
 
 @pytest.mark.parametrize("env_id", ENV_IDS)
@@ -85,7 +28,7 @@ def test_same_seed_gives_identical_rollouts(env_id):
     first = rollout(env_id, 7, N_STEPS)
     second = rollout(env_id, 7, N_STEPS)
     assert sum(r[0] == "step" for r in first) == N_STEPS
-    _assert_records_equal(first, second)
+    assert_records_equal(first, second)
     # A different action stream changes the rollout (the comparison can fail).
     other = rollout(env_id, 8, N_STEPS)
     assert not all(
@@ -95,9 +38,10 @@ def test_same_seed_gives_identical_rollouts(env_id):
 
 def test_rollout_hash_matches_a_fresh_process():
     here = {env_id: rollout_hash(env_id, 11, N_STEPS) for env_id in ENV_IDS}
+    # The same rollout code, imported by the fresh interpreter.
     script = (
-        ROLLOUT_SOURCE
-        + "\nimport json, sys\n"
+        PRELUDE
+        + "import json\nfrom _rollout import rollout_hash\n"
         + f"print(json.dumps({{i: rollout_hash(i, 11, {N_STEPS}) for i in {ENV_IDS!r}}}))\n"
     )
     done = subprocess.run(
@@ -147,7 +91,7 @@ def test_seeded_reset_then_unseeded_resets_reproduce(env_id):
         assert np.array_equal(oa, ob)
         assert np.array_equal(pa, pb)
         assert np.array_equal(xa, xb)
-        _assert_info_equal(ia, ib)
+        assert_info_equal(ia, ib)
     if env_id == "fishenv/RandomTrack-v0":
         # The unseeded resets continue the stream: a new track each time.
         assert not np.array_equal(a[0][1], a[1][1])
@@ -174,7 +118,7 @@ def test_fixed_presets_ignore_the_seed():
         a, ia = env.reset(seed=1)
         b, ib = env.reset(seed=123456789)
         assert np.array_equal(a, b)
-        _assert_info_equal(ia, ib)
+        assert_info_equal(ia, ib)
 
 
 def test_integrators_differ_but_each_is_deterministic():

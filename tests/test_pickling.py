@@ -13,6 +13,13 @@ import cloudpickle
 import gymnasium as gym
 import numpy as np
 import pytest
+from _rollout import (
+    PRELUDE,
+    assert_records_equal,
+    continue_rollout,
+    episodes_ended,
+)
+from _rollout import actions as _actions
 
 import fishenv
 from fishenv import _core
@@ -23,35 +30,6 @@ COPIERS = {
     "deepcopy": copy.deepcopy,
     "cloudpickle": lambda obj: cloudpickle.loads(cloudpickle.dumps(obj)),
 }
-
-
-def _actions(n: int, seed: int = 0) -> np.ndarray:
-    return np.random.default_rng(seed).uniform(-1.2, 1.2, size=(n, 2)).astype(np.float32)
-
-
-def _continue(env: gym.Env, actions: np.ndarray) -> list:
-    """Every output of stepping `env` with `actions`, resetting (unseeded) on episode ends."""
-    out = []
-    for action in actions:
-        obs, reward, terminated, truncated, info = env.step(action)
-        out.append((obs, reward, terminated, truncated, info))
-        if terminated or truncated:
-            out.append(env.reset())
-    return out
-
-
-def _assert_same(a: list, b: list) -> None:
-    assert len(a) == len(b)
-    for k, (x, y) in enumerate(zip(a, b, strict=True)):
-        assert len(x) == len(y)
-        for u, v in zip(x, y, strict=True):
-            if isinstance(u, dict):
-                assert u.keys() == v.keys(), k
-                for key in u:
-                    np.testing.assert_array_equal(u[key], v[key], err_msg=f"{key} at {k}")
-            else:
-                assert np.array_equal(u, v), f"output {k}: {u!r} != {v!r}"
-                assert np.asarray(u).dtype == np.asarray(v).dtype
 
 
 @pytest.mark.parametrize("how", list(COPIERS))
@@ -66,9 +44,9 @@ def test_mid_episode_copies_continue_bit_identically(env_id, how):
     assert clone.unwrapped.core is not env.unwrapped.core
     # 400 steps from the copy, through episode ends and the resets after them.
     actions = _actions(400, seed=2)
-    ours = _continue(env, actions)
-    _assert_same(ours, _continue(clone, actions))
-    assert sum(len(out) == 5 and (out[2] or out[3]) for out in ours) >= 2, "episodes ended"
+    ours = continue_rollout(env, actions)
+    assert_records_equal(ours, continue_rollout(clone, actions))
+    assert episodes_ended(ours) >= 2, "episodes ended"
     # The copy is independent: stepping it leaves the original where it was.
     before = env.unwrapped.state
     clone.step(np.ones(2, dtype=np.float32))
@@ -78,9 +56,9 @@ def test_mid_episode_copies_continue_bit_identically(env_id, how):
 def test_a_copy_before_the_first_reset_resets_like_the_original():
     env = gym.make("fishenv/RandomTrack-v0")
     clone = pickle.loads(pickle.dumps(env))
-    a, b = env.reset(seed=3), clone.reset(seed=3)
-    np.testing.assert_array_equal(a[0], b[0])
-    _assert_same(_continue(env, _actions(200)), _continue(clone, _actions(200)))
+    ours = [("reset", *env.reset(seed=3)), *continue_rollout(env, _actions(200))]
+    theirs = [("reset", *clone.reset(seed=3)), *continue_rollout(clone, _actions(200))]
+    assert_records_equal(ours, theirs)
 
 
 def test_a_copy_renders_the_same_frame_and_keeps_the_trail():
@@ -93,30 +71,29 @@ def test_a_copy_renders_the_same_frame_and_keeps_the_trail():
 
 
 def test_a_copy_continues_in_a_fresh_process():
-    env = gym.make("fishenv/RandomTrack-v0")
+    # A tight lost-track distance ends episodes within the run: the copy resets there too.
+    env = gym.make("fishenv/RandomTrack-v0", lose_track_distance=0.5)
     env.reset(seed=5)
     for action in _actions(20):
         env.step(action)
     actions = _actions(300, seed=9)
     script = (
-        "import pickle, sys\n"
-        "env, actions = pickle.load(sys.stdin.buffer)\n"
-        "out = []\n"
-        "for a in actions:\n"
-        "    r = env.step(a)\n"
-        "    out.append(r)\n"
-        "    if r[2] or r[3]:\n"
-        "        out.append(env.reset())\n"
-        "pickle.dump(out, sys.stdout.buffer)\n"
+        PRELUDE
+        + "import pickle\nfrom _rollout import continue_rollout\n"
+        + "env, actions = pickle.load(sys.stdin.buffer)\n"
+        + "pickle.dump(continue_rollout(env, actions), sys.stdout.buffer)\n"
     )
     done = subprocess.run(
         [sys.executable, "-c", script],
         input=pickle.dumps((env, actions)),
         capture_output=True,
-        check=True,
+        check=False,
         timeout=120,
     )
-    _assert_same(_continue(env, actions), pickle.loads(done.stdout))
+    assert done.returncode == 0, done.stderr.decode()
+    ours = continue_rollout(env, actions)
+    assert_records_equal(ours, pickle.loads(done.stdout))
+    assert episodes_ended(ours) >= 2, "episodes ended and the fresh copy reset after them"
 
 
 @pytest.mark.parametrize("agent_cls", [NMPC, PurePursuit, DWA])
@@ -138,21 +115,6 @@ def test_agent_copies_act_bit_identically(agent_cls, how, env_id):
         assert agent.last_solve["status"] == agent_copy.last_solve["status"]
         env.step(a)
         env_copy.step(b)
-
-
-@pytest.mark.parametrize("agent_cls", [NMPC, PurePursuit, DWA])
-@pytest.mark.parametrize("env_id", ["fishenv/CircleObstacles-v0", "fishenv/RandomTrack-v0"])
-def test_identical_situations_give_identical_actions(agent_cls, env_id):
-    envs = [gym.make(env_id) for _ in range(2)]
-    agents = [agent_cls(), agent_cls()]
-    for env, agent in zip(envs, agents, strict=True):
-        env.reset(seed=4)
-        agent.reset(env)
-    for k in range(150):
-        a, b = (agent.act(env) for agent, env in zip(agents, envs, strict=True))
-        np.testing.assert_array_equal(a, b, err_msg=f"step {k}")
-        for env, action in zip(envs, (a, b), strict=True):
-            env.step(action)
 
 
 def test_an_unreset_agent_pickles_and_configured_keywords_survive():

@@ -16,6 +16,8 @@ from fishenv.agents import DWA, NMPC, PurePursuit
 
 PAPER_IDS = ["fishenv/SCurve-v0", "fishenv/Cloverleaf-v0", "fishenv/CircleObstacles-v0"]
 AGENTS = {"pp": PurePursuit, "dwa": DWA}
+#: With NMPC too, the reference every ordering is measured against.
+ALL_AGENTS = {"nmpc": NMPC, **AGENTS}
 #: An obstacle straight ahead on a straight path (10 m along x, obstacle at x = 3 m).
 STRAIGHT_BLOCKED = {
     "waypoints": [(0, 0), (10, 0)],
@@ -27,7 +29,7 @@ STRAIGHT_BLOCKED = {
 @functools.cache
 def episode(agent: str, env_id: str) -> dict:
     """One closed-loop Rust episode, seed 0 (cached: several tests read the same one)."""
-    return {"nmpc": NMPC, **AGENTS}[agent]().run_episode(gym.make(env_id), seed=0)
+    return ALL_AGENTS[agent]().run_episode(gym.make(env_id), seed=0)
 
 
 def cross_track(agent: str, env_id: str) -> tuple[float, float]:
@@ -94,18 +96,22 @@ def test_rust_episode_equals_the_gymnasium_loop_bit_for_bit(agent, env_id):
     assert np.all(np.isfinite(rust["actions"])) and np.all(np.abs(rust["actions"]) <= 1)
 
 
-@pytest.mark.parametrize("agent", sorted(AGENTS))
-def test_identical_situations_give_identical_actions(agent):
-    envs = [gym.make("fishenv/RandomTrack-v0") for _ in range(2)]
-    agents = [AGENTS[agent](), AGENTS[agent]()]
+@pytest.mark.parametrize("env_id", ["fishenv/CircleObstacles-v0", "fishenv/RandomTrack-v0"])
+@pytest.mark.parametrize("agent", sorted(ALL_AGENTS))
+def test_identical_situations_give_identical_actions(agent, env_id):
+    # Two agents built alike, on two envs reset alike, act alike: no hidden shared state.
+    envs = [gym.make(env_id) for _ in range(2)]
+    agents = [ALL_AGENTS[agent](), ALL_AGENTS[agent]()]
     for env, a in zip(envs, agents, strict=True):
-        env.reset(seed=3)
+        env.reset(seed=4)
         a.reset(env)
-    for _ in range(100):
+    for k in range(150):
         actions = [a.act(env) for env, a in zip(envs, agents, strict=True)]
-        np.testing.assert_array_equal(actions[0], actions[1])
+        assert actions[0].dtype == actions[1].dtype == np.float32
+        np.testing.assert_array_equal(actions[0], actions[1], err_msg=f"step {k}")
         results = [env.step(action) for env, action in zip(envs, actions, strict=True)]
         np.testing.assert_array_equal(envs[0].unwrapped.state, envs[1].unwrapped.state)
+        assert results[0][1:4] == results[1][1:4], f"step {k}"
         if results[0][2] or results[0][3]:
             break
 

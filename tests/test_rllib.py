@@ -117,13 +117,23 @@ def test_seeded_envs_are_reproducible_across_processes():
         for _ in range(2)
     ]  # fmt: skip
     assert runs[0] == runs[1]
-    assert runs[0][0] != runs[0][1] != runs[0][2]
+    # All three envs differ pairwise (a chained `!=` would never compare the first and last).
+    assert len({json.dumps(track) for track in runs[0]}) == 3, runs[0]
 
 
 def test_worker_seed_is_a_spread_not_an_offset():
     seeds = {rllib.worker_seed(0, w, v) for w in range(8) for v in range(8)}
     assert len(seeds) == 64 and all(0 <= s < 2**63 for s in seeds)
-    assert rllib.worker_seed(5, 1, 2, 3) == rllib.worker_seed(5, 1, 2, 3)
+    # Distinct over base seed, worker, vector index and creation number together, where
+    # `seed + index` would collide (worker 1's env 0 = worker 0's env 1 = base seed 1's env 0).
+    grid = [(s, w, v, i) for s in range(3) for w in range(4) for v in range(4) for i in range(4)]
+    assert len({rllib.worker_seed(*key) for key in grid}) == len(grid)
+    # The documented derivation (SeedSequence over the indices, 63 bits), pinned as a literal
+    # too: a restarted run must meet the same tracks, across releases.
+    documented = np.random.SeedSequence(5, spawn_key=(1, 2, 3)).generate_state(1, np.uint64)
+    assert rllib.worker_seed(5, 1, 2, 3) == int(documented[0]) & (2**63 - 1)
+    assert rllib.worker_seed(5, 1, 2, 3) == 7370926490392741681
+    assert rllib.worker_seed(0) == rllib.worker_seed(0, 0, 0, 0) == 4189226428916626942
     with pytest.raises(ValueError, match="invalid `seed`"):
         rllib.worker_seed(-1)
 

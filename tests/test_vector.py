@@ -112,7 +112,7 @@ def test_copy_false_hands_out_the_cores_own_arrays():
     assert obs0 is obs1  # zero-copy: the same buffer, overwritten in place
     *_, info1 = envs.step(np.full((2, 2), 0.5, np.float32))
     *_, info2 = envs.step(np.full((2, 2), 0.5, np.float32))
-    for key in ("tracking_error", "obstacle_distances", "reward_effort", "end_reason"):
+    for key in ("tracking_error", "obstacle_distances", "reward_effort", "cost", "end_reason"):
         assert info1[key] is info2[key], key  # the core's info arrays too
     copied = gym.make_vec("fishenv/SCurve-v0", num_envs=2)
     a, info_a = copied.reset(seed=0)

@@ -7,14 +7,7 @@ use fishenv_core::scenario::ScenarioConfig;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::allocations_during;
-
-fn presets() -> Vec<ScenarioConfig> {
-    ["SCurve", "Cloverleaf", "CircleObstacles", "Track", "RandomTrack"]
-        .iter()
-        .map(|name| ScenarioConfig::preset(name).unwrap())
-        .collect()
-}
+use crate::{allocations_during, presets};
 
 /// Steps `env` with seeded random actions, resetting on episode ends; returns every output.
 fn rollout(env: &mut FishEnv, seed: u64, steps: usize) -> Vec<(Vec<f32>, f64, Option<EndReason>)> {
@@ -156,35 +149,37 @@ fn an_env_stays_small() {
     assert!(std::ptr::eq(env.config(), clone.config()), "clones share the config");
 }
 
-/// The heading error's sine and cosine come from the path tangent rather than from libm's
-/// `sin_cos` of the wrapped difference: the two agree to 2.3e-16 (absolute), so the float32
-/// observation differs at most in its last bit, and only rarely (measured here on
-/// Pure Pursuit episodes, which keep the heading error small, where a relative-accuracy loss
-/// would show first).
-#[test]
-fn heading_error_sin_cos_match_libm_to_the_last_float32_bit() {
-    use fishenv_core::agents::pure_pursuit::{PurePursuit, PurePursuitConfig};
-    use fishenv_core::agents::Agent;
+/// Steps every fixed-path preset with `agent` to the end of an episode, checking the heading
+/// error's sine and cosine in each observation (computed from the path tangent) against
+/// libm's `sin_cos` of the wrapped difference: in f64 the tangent formula is within 2e-15 of
+/// it, and the float32 entries are at most one bit apart. Returns (steps, entries one bit
+/// apart).
+fn heading_error_sin_cos_against_libm(
+    agent: &mut dyn fishenv_core::agents::Agent,
+) -> (usize, usize) {
     use fishenv_core::model::{wrap_angle, PSI, X, Y};
     let (mut steps, mut last_bit, mut worst) = (0usize, 0usize, 0.0f64);
     for config in presets().into_iter().filter(|c| c.name != "RandomTrack") {
         let mut env = FishEnv::new(config).unwrap();
-        let mut agent = PurePursuit::new(PurePursuitConfig::default()).unwrap();
         let mut obs = [0.0f32; OBS_DIM];
         env.reset(Some(0)).unwrap();
         agent.reset(&env).unwrap();
         loop {
             let info = env.step(agent.act(&env).unwrap(), &mut obs).unwrap();
             let (path, state) = (&env.scenario().unwrap().path, env.state());
-            let heading =
-                path.project_near([state[X], state[Y]], env.path_arc_length()).point.heading;
-            let (sin, cos) = wrap_angle(state[PSI] - heading).sin_cos();
+            let projection = path.project_near([state[X], state[Y]], env.path_arc_length());
+            let (sin, cos) = wrap_angle(state[PSI] - projection.point.heading).sin_cos();
+            // The observation's formula, in f64.
+            let (s, c) = state[PSI].sin_cos();
+            let [t_cos, t_sin] = projection.tangent;
+            worst = worst
+                .max((s * t_cos - c * t_sin - sin).abs())
+                .max((c * t_cos + s * t_sin - cos).abs());
             for (got, want) in [(obs[2], sin), (obs[3], cos)] {
                 let want = want as f32;
-                let ulps = (got.to_bits() as i64 - want.to_bits() as i64).abs();
-                assert!(ulps <= 1, "{got} vs {want}: {ulps} float32 ulps apart");
-                last_bit += usize::from(ulps == 1);
-                worst = worst.max((got as f64 - want as f64).abs());
+                let bits = (got.to_bits() as i64 - want.to_bits() as i64).abs();
+                assert!(bits <= 1, "{got} vs {want}: {bits} float32 ulps apart");
+                last_bit += usize::from(bits == 1);
             }
             steps += 1;
             if info.end_reason.is_some() {
@@ -192,7 +187,31 @@ fn heading_error_sin_cos_match_libm_to_the_last_float32_bit() {
             }
         }
     }
-    println!("{steps} steps: {last_bit} entries differ in the last float32 bit (worst {worst:e})");
+    assert!(worst <= 2e-15, "tangent formula {worst:e} from libm");
+    println!("{steps} steps: {last_bit} float32 entries one bit apart, f64 worst {worst:e}");
+    (steps, last_bit)
+}
+
+/// The heading error's sine and cosine come from the path tangent rather than libm: on Pure
+/// Pursuit episodes (small heading errors, where an absolute rather than relative error would
+/// show first) the float32 observations differ at most in their last bit, in at most one
+/// step in 1,000.
+#[test]
+fn heading_error_sin_cos_match_libm_to_the_last_float32_bit() {
+    use fishenv_core::agents::pure_pursuit::{PurePursuit, PurePursuitConfig};
+    let (steps, last_bit) = heading_error_sin_cos_against_libm(
+        &mut PurePursuit::new(PurePursuitConfig::default()).unwrap(),
+    );
+    assert!(steps > 1000, "{steps} steps");
+    assert!(last_bit * 1000 <= steps, "{last_bit} of {steps} steps differ in the last bit");
+}
+
+/// The same on NMPC episodes (tighter tracking).
+#[test]
+fn heading_error_nmpc_sin_cos_match_libm_to_the_last_float32_bit() {
+    use fishenv_core::agents::nmpc::{Nmpc, NmpcConfig};
+    let (steps, last_bit) =
+        heading_error_sin_cos_against_libm(&mut Nmpc::new(NmpcConfig::default()).unwrap());
     assert!(steps > 1000, "{steps} steps");
     assert!(last_bit * 1000 <= steps, "{last_bit} of {steps} steps differ in the last bit");
 }

@@ -8,7 +8,16 @@ mod path;
 mod snapshot;
 mod vec_env;
 
+use fishenv_core::scenario::ScenarioConfig;
 use std::alloc::{GlobalAlloc, Layout, System};
+
+/// Every preset's config.
+pub fn presets() -> Vec<ScenarioConfig> {
+    ["SCurve", "Cloverleaf", "CircleObstacles", "Track", "RandomTrack"]
+        .iter()
+        .map(|name| ScenarioConfig::preset(name).unwrap())
+        .collect()
+}
 use std::cell::Cell;
 
 thread_local! {

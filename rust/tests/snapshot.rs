@@ -10,11 +10,12 @@ use fishenv_core::{snapshot, Error};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::allocations_during;
+use crate::{allocations_during, presets};
 
 /// Steps both envs with the same seeded random actions (resetting on ends) and asserts equal
-/// outputs and states, bit for bit.
-fn assert_same_future(a: &mut FishEnv, b: &mut FishEnv, steps: usize, what: &str) {
+/// outputs and states, bit for bit; returns the number of resets.
+fn assert_same_future(a: &mut FishEnv, b: &mut FishEnv, steps: usize, what: &str) -> usize {
+    let mut resets = 0;
     let mut rng = ChaCha8Rng::seed_from_u64(77);
     let (mut oa, mut ob) = ([0.0f32; OBS_DIM], [0.0f32; OBS_DIM]);
     for k in 0..steps {
@@ -26,21 +27,27 @@ fn assert_same_future(a: &mut FishEnv, b: &mut FishEnv, steps: usize, what: &str
         if ia.end_reason.is_some() {
             let (ra, rb) = (a.reset(None).unwrap(), b.reset(None).unwrap());
             assert_eq!(ra.map(f32::to_bits), rb.map(f32::to_bits), "{what}: reset after {k}");
+            resets += 1;
         }
     }
+    resets
 }
 
 #[test]
 fn restored_envs_continue_bit_identically_through_resets() {
-    for name in ["SCurve", "Cloverleaf", "CircleObstacles", "Track", "RandomTrack"] {
-        let mut env = FishEnv::new(ScenarioConfig::preset(name).unwrap()).unwrap();
+    for mut config in presets() {
+        // Tight enough that random actions end episodes within the run.
+        config.lose_track_distance = 0.5;
+        let name = config.name.clone();
+        let mut env = FishEnv::new(config).unwrap();
         // Before the first reset too: the copy's first reset equals the original's.
         let mut fresh = FishEnv::from_snapshot(&env.snapshot()).unwrap();
         env.reset(Some(11)).unwrap();
         fresh.reset(Some(11)).unwrap();
-        assert_same_future(&mut env, &mut fresh, 50, name);
+        assert_same_future(&mut env, &mut fresh, 50, &name);
         let mut copy = FishEnv::from_snapshot(&env.snapshot()).unwrap();
-        assert_same_future(&mut env, &mut copy, 600, name);
+        let resets = assert_same_future(&mut env, &mut copy, 600, &name);
+        assert!(resets >= 1, "{name}: no episode ended in 600 steps");
     }
 }
 
@@ -59,6 +66,11 @@ fn a_restored_env_steps_without_allocating() {
         }
     });
     assert_eq!(count, 0);
+    // The copy kept its trail: it draws what the original draws after the same steps.
+    for _ in 0..200 {
+        env.step([0.3, 0.1], &mut obs).unwrap();
+    }
+    assert_eq!(copy.render(64, 64).unwrap().pixels, env.render(64, 64).unwrap().pixels);
 }
 
 #[test]

@@ -106,7 +106,8 @@ fn no_allocation_per_batch_step() {
 fn same_step_autoreset_equals_single_envs_reset_at_once() {
     use fishenv_core::vec_env::Autoreset;
     for threads in [1, 2] {
-        let (n, config) = (130, ScenarioConfig::preset("RandomTrack").unwrap());
+        // 4 × MIN_CHUNK (64): two threads split the batch.
+        let (n, config) = (256, ScenarioConfig::preset("RandomTrack").unwrap());
         let mut batch_env = VecEnv::new(config.clone(), n, threads).unwrap();
         batch_env.set_autoreset(Autoreset::SameStep).unwrap();
         let mut singles: Vec<FishEnv> =

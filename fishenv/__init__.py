@@ -16,9 +16,17 @@ from __future__ import annotations
 from gymnasium.envs.registration import register
 
 from fishenv._core import FishenvError, InternalError, __version__
-from fishenv.envs import ENV_IDS, FishEnv, config_keys
+from fishenv.envs import ENV_IDS, FishEnv, config_keys, info_columns
 
-__all__ = ["ENV_IDS", "FishEnv", "FishenvError", "InternalError", "__version__", "config_keys"]
+__all__ = [
+    "ENV_IDS",
+    "FishEnv",
+    "FishenvError",
+    "InternalError",
+    "__version__",
+    "config_keys",
+    "info_columns",
+]
 
 
 def _register() -> None:

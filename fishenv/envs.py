@@ -36,9 +36,29 @@ def checked_seed(seed: Any) -> int:
     return value
 
 
-def config_keys() -> dict[str, str]:
-    """Every scenario keyword the envs accept, with its unit and allowed range."""
-    return dict(_core.config_keys())
+def config_keys(env_id: str | None = None) -> dict[str, dict[str, Any]]:
+    """Every scenario keyword the envs accept, from the Rust core's keyword table.
+
+    Each maps to `kind`, `unit`, `default`, `doc` and, for numbers, the allowed range as
+    `low`, `high`, `low_inclusive`, `high_inclusive` (names: `choices`). Defaults are those
+    of `env_id` if given (a registered id), else of `Track-v0` (of `RandomTrack-v0` for the
+    random-track keywords); a keyword that does not apply to that id defaults to None.
+    """
+    if env_id is None:
+        return _core.config_keys()
+    if env_id not in ENV_IDS:
+        raise ValueError(f"invalid `env_id`: must be one of {sorted(ENV_IDS)}, got {env_id!r}")
+    return _core.config_keys(ENV_IDS[env_id])
+
+
+def info_columns() -> list[dict[str, str]]:
+    """Every `info` key of a step, from the Rust core's schema: `name`, `dtype` (numpy's
+    name; "str" for `end_reason`), `width` ("one" or "per_obstacle"), `unit` and `doc`.
+
+    The single env's `info`, the vector env's info arrays (plus their `_key` masks and
+    `autoreset`) and every episode record (`run_episode`, the harness) carry these keys.
+    """
+    return _core.info_columns()
 
 
 class FishEnv(gym.Env[np.ndarray, np.ndarray]):
@@ -209,6 +229,13 @@ class FishEnv(gym.Env[np.ndarray, np.ndarray]):
     def dt(self) -> float:
         """Sampling time (s)."""
         return self._core.dt
+
+    @property
+    def config(self) -> dict[str, Any]:
+        """The complete configuration: every keyword that applies to this env with its value
+        (JSON-serialisable), so `gymnasium.make(env.spec.id, **env.unwrapped.config)` builds
+        an env that gives the same rollout for the same seed."""
+        return self._core.config()
 
     @property
     def core(self) -> Any:

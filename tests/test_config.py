@@ -147,10 +147,23 @@ def test_max_episode_steps_errors_on_the_class(value):
 
 def test_config_keys_describe_every_keyword():
     keys = fishenv.config_keys()
-    assert len(keys) == len(set(keys)) >= 25
+    assert len(keys) >= 30
     for name in ("waypoints", "closed", "speed", "obstacles", "dt", "start", "safety_distance"):
-        assert name in keys and keys[name]
-    assert "m/s" in keys["speed"] and "s" in keys["dt"]
+        assert {"kind", "unit", "default", "doc"} <= set(keys[name]) and keys[name]["doc"]
+    assert keys["speed"]["unit"] == "m/s" and keys["dt"]["unit"] == "s"
+    # The ranges are the ones validation enforces (they once drifted apart in the docs).
+    assert (keys["dt"]["low"], keys["dt"]["high"]) == (1e-4, 1.0)
+    assert keys["dt"]["low_inclusive"] and keys["dt"]["high_inclusive"]
+    assert (keys["speed"]["low"], keys["speed"]["high"]) == (1e-3, 20.0)
+    assert keys["yaw_regularisation"]["low"] == 1e-6
+    assert keys["max_acceleration"]["low_inclusive"] is False
+    assert keys["integrator"]["choices"] == ["euler", "rk4"]
+    # Defaults are the Track preset's, or an id's own.
+    assert keys["dt"]["default"] == 0.05 and keys["track_extent"]["default"] == 5.0
+    scurve = fishenv.config_keys("fishenv/SCurve-v0")
+    assert scurve["dt"]["default"] == 0.02 and scurve["waypoints"]["default"] is None
+    with pytest.raises(ValueError, match="`env_id`"):
+        fishenv.config_keys("fishenv/Nope-v0")
 
 
 # --------------------------------------------------------------------------- overrides
@@ -161,9 +174,9 @@ def test_every_preset_accepts_overrides(env_id):
     env = gym.make(env_id, speed=0.3, obstacles=[(2, 6, 0.2)], safety_distance=0.4)
     env.reset(seed=0)
     core = env.unwrapped.core
-    config = core.config_dict()
+    config = env.unwrapped.config
     assert config["speed"] == 0.3
-    assert config["obstacles"] == [(2.0, 6.0, 0.2)]
+    assert config["obstacles"] == [[2.0, 6.0, 0.2]]
     assert core.safety_distance == 0.4
     obstacles = core.obstacles()
     np.testing.assert_array_equal(obstacles[0], [2.0, 6.0, 0.2])
@@ -207,11 +220,11 @@ def test_track_keywords_are_visible_in_the_config():
     )
     env.reset(seed=0)
     u = env.unwrapped
-    config = u.core.config_dict()
-    assert config["waypoints"] == square
+    config = u.config
+    assert config["waypoints"] == [list(p) for p in square]
     assert config["closed"] is True
     assert config["speed"] == 0.4 and config["speed_ramp"] == 0.8
-    assert config["obstacles"] == [(2.0, 2.0, 0.5), (5.0, 5.0, 0.1)]
+    assert config["obstacles"] == [[2.0, 2.0, 0.5], [5.0, 5.0, 0.1]]
     assert config["dt"] == 0.1 and u.dt == 0.1 and u.core.dt == 0.1
     assert config["start"] == start
     assert config["safety_distance"] == 0.6 == u.core.safety_distance
@@ -220,7 +233,7 @@ def test_track_keywords_are_visible_in_the_config():
     assert config["body_radius"] == 0.05
     assert config["lose_track_distance"] == 2.0
     assert config["goal_tolerance"] == 0.2
-    assert config["preset"] == "Track" == u.core.preset
+    assert u.core.preset == "Track" and "preset" not in config
     assert u.core.random_track is False
     np.testing.assert_array_equal(u.state, start)
     assert u.core.path_info()[1] is True
@@ -280,9 +293,9 @@ def test_numpy_scalars_and_arrays_are_accepted():
         start=np.zeros(5),
     )
     env.reset(seed=0)
-    config = env.unwrapped.core.config_dict()
+    config = env.unwrapped.config
     assert config["speed"] == 0.25 and config["dt"] == 0.04
-    assert config["waypoints"] == [(0.0, 0.0), (3.0, 0.0)]
+    assert config["waypoints"] == [[0.0, 0.0], [3.0, 0.0]]
 
 
 # --------------------------------------------------------------------------- property test

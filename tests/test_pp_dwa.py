@@ -63,7 +63,7 @@ def test_nmpc_tracks_tighter_than_pure_pursuit(env_id):
 
 def test_circle_obstacles_nmpc_and_dwa_avoid_and_nmpc_tracks_tighter():
     env_id = "fishenv/CircleObstacles-v0"
-    radius = np.array([o[2] for o in gym.make(env_id).unwrapped.core.config_dict()["obstacles"]])
+    radius = np.array([o[2] for o in gym.make(env_id).unwrapped.config["obstacles"]])
     for agent in ("nmpc", "dwa"):
         ep = episode(agent, env_id)
         assert ep["end_reason"] == "goal"

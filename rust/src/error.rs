@@ -9,8 +9,9 @@ pub type Result<T> = std::result::Result<T, Error>;
 /// Bad input. Outcomes of a well-formed call (a collision, a failed solve) are statuses, not errors.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Error {
-    /// A configuration field is missing, unknown or outside its allowed range.
-    InvalidConfig { field: String, message: String },
+    /// A configuration field is missing, unknown or outside its allowed range. `related`
+    /// names the other fields of a cross-field constraint (either may be the one to change).
+    InvalidConfig { field: String, message: String, related: Vec<String> },
     /// A call argument (an action, a seed, a state) is malformed or non-finite.
     InvalidArgument { argument: String, message: String },
     /// The call is not allowed in the object's current state (e.g. `step` before `reset`).
@@ -20,7 +21,28 @@ pub enum Error {
 impl Error {
     /// A configuration error naming `field`.
     pub fn config(field: impl Into<String>, message: impl Into<String>) -> Self {
-        Error::InvalidConfig { field: field.into(), message: message.into() }
+        Error::InvalidConfig { field: field.into(), message: message.into(), related: Vec::new() }
+    }
+
+    /// A configuration error naming `field` and the other fields of its constraint.
+    pub fn config_with(field: &str, message: impl Into<String>, related: &[&str]) -> Self {
+        Error::InvalidConfig {
+            field: field.to_string(),
+            message: message.into(),
+            related: related.iter().map(|r| r.to_string()).collect(),
+        }
+    }
+
+    /// The same error with every field name (`field` and `related`) passed through `rename`.
+    pub fn rename_fields(self, rename: impl Fn(&str) -> String) -> Self {
+        match self {
+            Error::InvalidConfig { field, message, related } => Error::InvalidConfig {
+                field: rename(&field),
+                message,
+                related: related.iter().map(|r| rename(r)).collect(),
+            },
+            other => other,
+        }
     }
 
     /// An argument error naming `argument`.
@@ -37,7 +59,17 @@ impl Error {
 impl fmt::Display for Error {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            Error::InvalidConfig { field, message } => write!(f, "invalid `{field}`: {message}"),
+            Error::InvalidConfig { field, message, related } => {
+                write!(f, "invalid `{field}`: {message}")?;
+                if !related.is_empty() {
+                    let names: Vec<String> = std::iter::once(field)
+                        .chain(related)
+                        .map(|name| format!("`{name}`"))
+                        .collect();
+                    write!(f, " (the settings: {})", names.join(", "))?;
+                }
+                Ok(())
+            }
             Error::InvalidArgument { argument, message } => {
                 write!(f, "invalid `{argument}`: {message}")
             }
@@ -48,24 +80,70 @@ impl fmt::Display for Error {
 
 impl std::error::Error for Error {}
 
+/// An allowed interval of a number, with open or closed ends: the one statement of a
+/// field's range, used by its validation and reported by `fishenv.config_keys()`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Range {
+    /// Lower end.
+    pub low: f64,
+    /// Upper end.
+    pub high: f64,
+    /// Whether `low` itself is allowed.
+    pub low_inclusive: bool,
+    /// Whether `high` itself is allowed.
+    pub high_inclusive: bool,
+}
+
+impl Range {
+    /// [low, high].
+    pub const fn closed(low: f64, high: f64) -> Self {
+        Range { low, high, low_inclusive: true, high_inclusive: true }
+    }
+
+    /// (low, high].
+    pub const fn open_closed(low: f64, high: f64) -> Self {
+        Range { low, high, low_inclusive: false, high_inclusive: true }
+    }
+
+    /// Whether `value` is finite and inside.
+    pub fn contains(&self, value: f64) -> bool {
+        value.is_finite()
+            && (value > self.low || (self.low_inclusive && value == self.low))
+            && (value < self.high || (self.high_inclusive && value == self.high))
+    }
+
+    /// Checks `value`, naming `field` and the range (with `unit`) otherwise.
+    pub fn check(&self, field: &str, value: f64, unit: &str) -> Result<()> {
+        if self.contains(value) {
+            return Ok(());
+        }
+        let unit = if unit.is_empty() { String::new() } else { format!(" {unit}") };
+        Err(Error::config(field, format!("must be a finite number in {self}{unit}, got {value}")))
+    }
+
+    /// Checks an integer `value`, naming `field` and the range otherwise.
+    pub fn check_integer(&self, field: &str, value: usize) -> Result<()> {
+        if self.contains(value as f64) {
+            return Ok(());
+        }
+        Err(Error::config(field, format!("must be an integer in {self}, got {value}")))
+    }
+}
+
+impl fmt::Display for Range {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let open = if self.low_inclusive { '[' } else { '(' };
+        let close = if self.high_inclusive { ']' } else { ')' };
+        write!(f, "{open}{}, {}{close}", self.low, self.high)
+    }
+}
+
 /// Checks that `value` is finite and inside `[lo, hi]`, naming `field` otherwise.
 pub fn check_range(field: &str, value: f64, lo: f64, hi: f64, unit: &str) -> Result<()> {
-    if !value.is_finite() || value < lo || value > hi {
-        return Err(Error::config(
-            field,
-            format!("must be a finite number in [{lo}, {hi}] {unit}, got {value}"),
-        ));
-    }
-    Ok(())
+    Range::closed(lo, hi).check(field, value, unit)
 }
 
 /// Checks that `value` is finite and strictly positive (at most `hi`), naming `field` otherwise.
 pub fn check_positive(field: &str, value: f64, hi: f64, unit: &str) -> Result<()> {
-    if !value.is_finite() || value <= 0.0 || value > hi {
-        return Err(Error::config(
-            field,
-            format!("must be a finite number in (0, {hi}] {unit}, got {value}"),
-        ));
-    }
-    Ok(())
+    Range::open_closed(0.0, hi).check(field, value, unit)
 }

@@ -23,7 +23,8 @@
 //! * [`model`]: state, control, the [`model::Dynamics`] trait, the paper's model, integrators, Jacobians;
 //! * [`path`]: arc-length parameterised reference paths, projection, timing, random tracks;
 //! * [`obstacles`]: circles and their seeded random placement;
-//! * [`scenario`]: the typed configuration with defaults and validation, the paper's presets;
+//! * [`scenario`]: the typed configuration with defaults, the paper's presets;
+//! * [`keywords`]: the table of scenario keywords (unit, range, doc; parse, validate, describe);
 //! * [`env`]: the environment core (observation, reward, termination, rendering);
 //! * [`agents`]: the reference agents (NMPC by SQP with clarabel, Pure Pursuit, DWA);
 //! * [`rollout`]: closed-loop episodes of an agent on an env, entirely in Rust;
@@ -33,6 +34,7 @@
 pub mod agents;
 pub mod env;
 pub mod error;
+pub mod keywords;
 pub mod model;
 pub mod obstacles;
 pub mod path;

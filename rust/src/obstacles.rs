@@ -1,6 +1,6 @@
 //! Circular obstacles: distances from the fish and seeded random placement near a track.
 
-use crate::error::{Error, Result};
+use crate::error::{Error, Range, Result};
 use crate::path::Path;
 use rand::{Rng, RngExt};
 use serde::{Deserialize, Serialize};
@@ -91,9 +91,14 @@ impl Default for RandomObstacleConfig {
 }
 
 impl RandomObstacleConfig {
+    /// Allowed obstacle counts per track.
+    pub const COUNT: Range = Range::closed(0.0, 32.0);
+    /// Allowed radii (m).
+    pub const RADIUS: Range = Range::open_closed(0.0, 5.0);
+
     /// Validates every field, naming it.
     pub fn validate(&self) -> Result<()> {
-        if self.min_count > self.max_count || self.max_count > 32 {
+        if self.min_count > self.max_count || !Self::COUNT.contains(self.max_count as f64) {
             return Err(Error::config(
                 "obstacle_count",
                 format!(
@@ -103,7 +108,7 @@ impl RandomObstacleConfig {
             ));
         }
         let [lo, hi] = self.radius_range;
-        if !(lo.is_finite() && hi.is_finite() && lo > 0.0 && lo <= hi && hi <= 5.0) {
+        if !(Self::RADIUS.contains(lo) && Self::RADIUS.contains(hi) && lo <= hi) {
             return Err(Error::config(
                 "obstacle_radius_range",
                 format!("must satisfy 0 < min <= max <= 5 m, got ({lo}, {hi})"),

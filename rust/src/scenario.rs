@@ -5,44 +5,10 @@
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 
-use crate::error::{check_positive, check_range, Error, Result};
+use crate::error::{Error, Range, Result};
 use crate::model::{FishModel, Integrator, State};
 use crate::obstacles::{Obstacle, RandomObstacleConfig};
 use crate::path::{Path, RandomTrackConfig, Timing};
-
-/// Renames a [`RandomTrackConfig`] error's field to the keyword the user spells (`track_*`).
-pub fn track_keyword(error: Error) -> Error {
-    match error {
-        Error::InvalidConfig { field, message } => {
-            let keyword = match field.as_str() {
-                "closed" => field.clone(),
-                "n_waypoints" => "track_waypoints".to_string(),
-                // The margin is not a keyword: the extent is what the caller set too small.
-                "margin" => "track_extent".to_string(),
-                other => format!("track_{other}"),
-            };
-            let message = if field == "margin" {
-                format!(
-                    "must leave room inside the track's margin from the square's sides \
-                     (the margin {message})"
-                )
-            } else if message.contains("must fit") {
-                // A cross-field bound: either setting may be the one to change.
-                format!("{message} (the settings: `track_extent`, `track_segment_length`)")
-            } else if message.contains("no random track met") {
-                // Every drawing setting can make the constraints unreachable: name them all.
-                format!(
-                    "{message} (the settings: `track_waypoints`, `track_extent`, \
-                     `track_segment_length`, `track_max_turn`, `closed`)"
-                )
-            } else {
-                message
-            };
-            Error::InvalidConfig { field: keyword, message }
-        }
-        other => other,
-    }
-}
 
 /// Where the reference path comes from.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -99,21 +65,10 @@ impl Default for RewardConfig {
 }
 
 impl RewardConfig {
-    fn validate(&self) -> Result<()> {
-        for (field, value) in [
-            ("reward_tracking", self.tracking),
-            ("reward_effort", self.effort),
-            ("reward_obstacle", self.obstacle),
-            ("obstacle_gain", self.obstacle_gain),
-            ("reward_progress", self.progress),
-            ("collision_penalty", self.collision_penalty),
-            ("lost_track_penalty", self.lost_track_penalty),
-            ("goal_bonus", self.goal_bonus),
-        ] {
-            check_range(field, value, 0.0, 1e6, "")?;
-        }
-        check_positive("obstacle_zeta", self.obstacle_zeta, 1e3, "m²")
-    }
+    /// Allowed weights, penalties and the bonus.
+    pub const WEIGHT: Range = Range::closed(0.0, 1e6);
+    /// Allowed ζ (m²): positive, so the penalty stays finite at zero distance.
+    pub const ZETA: Range = Range::open_closed(0.0, 1e3);
 }
 
 /// Every setting of a scenario, with its default. Presets fill it with the paper's values;
@@ -157,6 +112,23 @@ pub struct ScenarioConfig {
 }
 
 impl ScenarioConfig {
+    /// Allowed sampling times (s).
+    pub const DT: Range = Range::closed(1e-4, 1.0);
+    /// Allowed acceleration limits (m/s²).
+    pub const MAX_ACCELERATION: Range = Range::open_closed(0.0, 1e3);
+    /// Allowed safety distances and body radii (m).
+    pub const DISTANCE: Range = Range::closed(0.0, 100.0);
+    /// Allowed lose-track distances (m).
+    pub const LOSE_TRACK_DISTANCE: Range = Range::open_closed(0.0, 1e4);
+    /// Allowed goal tolerances (m).
+    pub const GOAL_TOLERANCE: Range = Range::closed(0.0, 1e3);
+    /// Allowed step limits.
+    pub const EPISODE_STEPS: Range = Range::closed(1.0, 1e8);
+    /// Largest |u|, |v| of a start state (m/s).
+    pub const START_SPEED: f64 = 100.0;
+    /// Largest |x|, |y| of a waypoint (m).
+    pub const WAYPOINT_BOUND: f64 = 1e4;
+
     fn base(name: &str, path: PathSpec, dt: f64) -> Self {
         ScenarioConfig {
             name: name.to_string(),
@@ -252,57 +224,10 @@ impl ScenarioConfig {
         FishModel { yaw_regularisation: self.yaw_regularisation }
     }
 
-    /// Validates every field that does not need the path (each error names its field).
+    /// Validates every field that does not need the path (each error names its field, by
+    /// its keyword: [`crate::keywords`] is the table of fields, ranges and units).
     pub fn validate(&self) -> Result<()> {
-        check_range("dt", self.dt, 1e-4, 1.0, "s")?;
-        Timing::new(self.speed, self.speed_ramp)?;
-        check_positive("max_acceleration", self.max_acceleration, 1e3, "m/s²")?;
-        self.model().validate()?;
-        check_range("safety_distance", self.safety_distance, 0.0, 100.0, "m")?;
-        check_range("body_radius", self.body_radius, 0.0, 100.0, "m")?;
-        check_positive("lose_track_distance", self.lose_track_distance, 1e4, "m")?;
-        check_range("goal_tolerance", self.goal_tolerance, 0.0, 1e3, "m")?;
-        if let Some(steps) = self.max_episode_steps {
-            check_episode_steps("max_episode_steps", steps)?;
-        }
-        if let Some(start) = self.start {
-            if start.iter().any(|x| !x.is_finite()) || start[..2].iter().any(|x| x.abs() > 100.0) {
-                return Err(Error::config(
-                    "start",
-                    format!("must be 5 finite numbers [u, v, psi, X, Y] with |u|, |v| <= 100 m/s, got {start:?}"),
-                ));
-            }
-        }
-        for (i, o) in self.obstacles.iter().enumerate() {
-            o.validate(i)?;
-        }
-        if let Some(r) = &self.random_obstacles {
-            r.validate()?;
-        }
-        if let PathSpec::Random(r) = &self.path {
-            // Name the fields by their keywords (`track_*`) as the user spelt them.
-            r.validate().map_err(track_keyword)?;
-        }
-        if let PathSpec::Waypoints { points, .. } = &self.path {
-            if let Some(bad) =
-                points.iter().position(|p| !p.iter().all(|c| c.is_finite() && c.abs() <= 1e4))
-            {
-                return Err(Error::config(
-                    "waypoints",
-                    format!(
-                        "point {bad} must be finite with |x|, |y| <= 1e4 m, got {:?}",
-                        points[bad]
-                    ),
-                ));
-            }
-        }
-        if let PathSpec::Circle { centre, radius } = &self.path {
-            if !centre.iter().all(|c| c.is_finite()) {
-                return Err(Error::config("circle_centre", "must be finite"));
-            }
-            check_positive("circle_radius", *radius, 1e4, "m")?;
-        }
-        self.reward.validate()
+        crate::keywords::validate(self)
     }
 
     /// Entries of the per-obstacle distance vector: the fixed obstacles plus the most random
@@ -318,26 +243,11 @@ impl ScenarioConfig {
             PathSpec::Cloverleaf => Path::cloverleaf(),
             PathSpec::Circle { centre, radius } => Path::circle(*centre, *radius)?,
             // The spline's own checks name internal fields; the user passed `waypoints`.
-            PathSpec::Waypoints { points, closed } => {
-                Path::spline(points, *closed).map_err(|e| match e {
-                    Error::InvalidConfig { message, .. } => Error::config("waypoints", message),
-                    other => other,
-                })?
-            }
+            PathSpec::Waypoints { points, closed } => Path::spline(points, *closed)
+                .map_err(|e| e.rename_fields(|_| "waypoints".to_string()))?,
             PathSpec::Random(_) => return Ok(None),
         }))
     }
-}
-
-/// Checks a step limit, naming `field` (`max_episode_steps` or its alias `episode_steps`).
-pub fn check_episode_steps(field: &str, steps: usize) -> Result<()> {
-    if steps == 0 || steps > 100_000_000 {
-        return Err(Error::config(
-            field,
-            format!("must be an integer in [1, 100000000], got {steps}"),
-        ));
-    }
-    Ok(())
 }
 
 /// A built scenario: the config's values with the path constructed and derived numbers set.

@@ -8,37 +8,24 @@
 //! new episode's first, the last one goes to the `final_obs` buffer, and the step's reward,
 //! flags and info stay those of the step that ended.
 
-use crate::env::{FishEnv, OBS_DIM};
+use crate::env::info::{N_BOOL, N_F64, N_INT};
+use crate::env::{EndReason, FishEnv, OBS_DIM};
 use crate::error::{Error, Result};
 use crate::scenario::ScenarioConfig;
 
-/// Per-env info of one batch step, struct-of-arrays (one entry per env unless noted).
+/// Per-env info of one batch step: one row-major block per dtype, the columns of
+/// [`crate::env::info`] in its order (`N_F64`, `N_BOOL`, `N_INT` entries per env).
 #[derive(Debug, Clone, Default)]
 pub struct InfoBuffers {
-    /// See [`StepInfo::tracking_error`](crate::env::StepInfo::tracking_error) (m).
-    pub tracking_error: Vec<f64>,
-    /// See [`StepInfo::cross_track_error`](crate::env::StepInfo::cross_track_error) (m).
-    pub cross_track_error: Vec<f64>,
-    /// See [`StepInfo::along_track_error`](crate::env::StepInfo::along_track_error) (m).
-    pub along_track_error: Vec<f64>,
-    /// See [`StepInfo::progress`](crate::env::StepInfo::progress) (m).
-    pub progress: Vec<f64>,
-    /// Simulation time of each env (s).
-    pub time: Vec<f64>,
+    /// The float64 columns ([`crate::env::info::F64_NAMES`]).
+    pub f64_columns: Vec<f64>,
+    /// The bool columns ([`crate::env::info::BOOL_NAMES`]).
+    pub bool_columns: Vec<bool>,
+    /// The int64 columns ([`crate::env::info::INT_NAMES`]).
+    pub int_columns: Vec<i64>,
     /// Obstacle distances, `slots` per env, row-major (m; +inf for unused slots).
     pub obstacle_distances: Vec<f64>,
-    /// See [`StepInfo::safety_violation`](crate::env::StepInfo::safety_violation).
-    pub safety_violation: Vec<bool>,
-    /// `safety_violation` as 1.0 / 0.0: the constraint cost of safe RL (the single env's
-    /// `info["cost"]`).
-    pub cost: Vec<f64>,
-    /// See [`StepInfo::safety_violations`](crate::env::StepInfo::safety_violations).
-    pub safety_violations: Vec<u32>,
-    /// Reward terms in [`RewardTerms::terms`](crate::env::RewardTerms::terms) order; 5 per
-    /// env, row-major.
-    pub reward_terms: Vec<f64>,
-    /// End reason code: 0 running, then [`EndReason`](crate::env::EndReason) in
-    /// [`END_REASONS`] order, +1.
+    /// End reason code ([`EndReason::code`]: 0 running).
     pub end_reason: Vec<u8>,
     /// Whether this step reset the env (next-step autoreset): its info is the reset info.
     pub reset: Vec<bool>,
@@ -54,22 +41,13 @@ pub enum Autoreset {
     SameStep,
 }
 
-/// The end reasons in code order (code = index + 1).
-pub const END_REASONS: [&str; 5] = ["collision", "goal", "lost_track", "diverged", "time_limit"];
-
 impl InfoBuffers {
     fn sized(n: usize, slots: usize) -> Self {
         InfoBuffers {
-            tracking_error: vec![0.0; n],
-            cross_track_error: vec![0.0; n],
-            along_track_error: vec![0.0; n],
-            progress: vec![0.0; n],
-            time: vec![0.0; n],
+            f64_columns: vec![0.0; n * N_F64],
+            bool_columns: vec![false; n * N_BOOL],
+            int_columns: vec![0; n * N_INT],
             obstacle_distances: vec![f64::INFINITY; n * slots],
-            safety_violation: vec![false; n],
-            cost: vec![0.0; n],
-            safety_violations: vec![0; n],
-            reward_terms: vec![0.0; n * 5],
             end_reason: vec![0; n],
             reset: vec![false; n],
         }
@@ -95,13 +73,20 @@ pub struct Outputs {
 impl Outputs {
     /// All of them as the [`Buffers`] a reset or step writes into.
     pub fn buffers(&mut self) -> Buffers<'_> {
-        Buffers::new(
-            &mut self.obs,
-            &mut self.rewards,
-            &mut self.terminated,
-            &mut self.truncated,
-            &mut self.info,
-        )
+        let info = &mut self.info;
+        Buffers {
+            obs: &mut self.obs,
+            rewards: &mut self.rewards,
+            terminated: &mut self.terminated,
+            truncated: &mut self.truncated,
+            f64_columns: &mut info.f64_columns,
+            bool_columns: &mut info.bool_columns,
+            int_columns: &mut info.int_columns,
+            obstacle_distances: &mut info.obstacle_distances,
+            end_reason: &mut info.end_reason,
+            reset: &mut info.reset,
+            final_obs: &mut [],
+        }
     }
 }
 
@@ -115,30 +100,18 @@ pub struct Buffers<'a> {
     pub terminated: &'a mut [bool],
     /// Truncations.
     pub truncated: &'a mut [bool],
-    /// Info columns.
-    pub tracking_error: &'a mut [f64],
-    /// Info column.
-    pub cross_track_error: &'a mut [f64],
-    /// Info column.
-    pub along_track_error: &'a mut [f64],
-    /// Info column.
-    pub progress: &'a mut [f64],
-    /// Info column.
-    pub time: &'a mut [f64],
-    /// Info column, `slots` per env.
+    /// See [`InfoBuffers::f64_columns`].
+    pub f64_columns: &'a mut [f64],
+    /// See [`InfoBuffers::bool_columns`].
+    pub bool_columns: &'a mut [bool],
+    /// See [`InfoBuffers::int_columns`].
+    pub int_columns: &'a mut [i64],
+    /// See [`InfoBuffers::obstacle_distances`].
     pub obstacle_distances: &'a mut [f64],
-    /// Info column.
-    pub safety_violation: &'a mut [bool],
-    /// Info column.
-    pub cost: &'a mut [f64],
-    /// Info column.
-    pub safety_violations: &'a mut [u32],
-    /// Info column, 5 per env.
-    pub reward_terms: &'a mut [f64],
-    /// Info column.
+    /// See [`InfoBuffers::end_reason`].
     pub end_reason: &'a mut [u8],
-    /// Info column: next-step mode, this step reset the env (its info is the reset info);
-    /// same-step mode, the env ended and was reset in this step (its info is the last step's).
+    /// Next-step mode, this step reset the env (its info is the reset info); same-step mode,
+    /// the env ended and was reset in this step (its info is the last step's).
     pub reset: &'a mut [bool],
     /// Same-step autoreset only: the last observation of each episode that ended at this
     /// step, `OBS_DIM` per env (rows of other envs are left as they were). Empty otherwise.
@@ -146,35 +119,6 @@ pub struct Buffers<'a> {
 }
 
 impl<'a> Buffers<'a> {
-    /// Borrows the observation/reward/flag buffers and the info buffers of a batch.
-    pub fn new(
-        obs: &'a mut [f32],
-        rewards: &'a mut [f64],
-        terminated: &'a mut [bool],
-        truncated: &'a mut [bool],
-        info: &'a mut InfoBuffers,
-    ) -> Self {
-        Buffers {
-            obs,
-            rewards,
-            terminated,
-            truncated,
-            tracking_error: &mut info.tracking_error,
-            cross_track_error: &mut info.cross_track_error,
-            along_track_error: &mut info.along_track_error,
-            progress: &mut info.progress,
-            time: &mut info.time,
-            obstacle_distances: &mut info.obstacle_distances,
-            safety_violation: &mut info.safety_violation,
-            cost: &mut info.cost,
-            safety_violations: &mut info.safety_violations,
-            reward_terms: &mut info.reward_terms,
-            end_reason: &mut info.end_reason,
-            reset: &mut info.reset,
-            final_obs: &mut [],
-        }
-    }
-
     /// Adds the buffer of last observations that same-step autoreset needs.
     pub fn with_final_obs(mut self, final_obs: &'a mut [f32]) -> Self {
         self.final_obs = final_obs;
@@ -190,16 +134,10 @@ impl<'a> Buffers<'a> {
             ("rewards", self.rewards.len(), n),
             ("terminated", self.terminated.len(), n),
             ("truncated", self.truncated.len(), n),
-            ("info", self.tracking_error.len(), n),
-            ("info", self.cross_track_error.len(), n),
-            ("info", self.along_track_error.len(), n),
-            ("info", self.progress.len(), n),
-            ("info", self.time.len(), n),
+            ("info", self.f64_columns.len(), n * N_F64),
+            ("info", self.bool_columns.len(), n * N_BOOL),
+            ("info", self.int_columns.len(), n * N_INT),
             ("info", self.obstacle_distances.len(), n * slots),
-            ("info", self.safety_violation.len(), n),
-            ("info", self.cost.len(), n),
-            ("info", self.safety_violations.len(), n),
-            ("info", self.reward_terms.len(), n * 5),
             ("info", self.end_reason.len(), n),
             ("info", self.reset.len(), n),
         ];
@@ -232,16 +170,10 @@ impl<'a> Buffers<'a> {
             rewards * 1,
             terminated * 1,
             truncated * 1,
-            tracking_error * 1,
-            cross_track_error * 1,
-            along_track_error * 1,
-            progress * 1,
-            time * 1,
+            f64_columns * N_F64,
+            bool_columns * N_BOOL,
+            int_columns * N_INT,
             obstacle_distances * slots,
-            safety_violation * 1,
-            cost * 1,
-            safety_violations * 1,
-            reward_terms * 5,
             end_reason * 1,
             reset * 1,
             final_obs * final_width
@@ -250,31 +182,18 @@ impl<'a> Buffers<'a> {
 
     /// Writes env `i`'s outputs (local index within these buffers) from its last info; its
     /// observation row is already written.
+    #[inline]
     fn write(&mut self, i: usize, slots: usize, env: &FishEnv, reset: bool) {
         let info = env.last_info().expect("reset or step sets info");
-        self.tracking_error[i] = info.tracking_error;
-        self.cross_track_error[i] = info.cross_track_error;
-        self.along_track_error[i] = info.along_track_error;
-        self.progress[i] = info.progress;
-        self.time[i] = env.time();
+        self.f64_columns[i * N_F64..(i + 1) * N_F64].copy_from_slice(&info.f64_row());
+        self.bool_columns[i * N_BOOL..(i + 1) * N_BOOL].copy_from_slice(&info.bool_row());
+        self.int_columns[i * N_INT..(i + 1) * N_INT].copy_from_slice(&info.int_row());
         self.obstacle_distances[i * slots..(i + 1) * slots]
             .copy_from_slice(env.obstacle_distances());
-        self.safety_violation[i] = info.safety_violation;
-        self.cost[i] = if info.safety_violation { 1.0 } else { 0.0 };
-        self.safety_violations[i] = info.safety_violations;
-        self.reward_terms[i * 5..(i + 1) * 5].copy_from_slice(&info.reward.terms());
-        self.end_reason[i] = match info.end_reason {
-            None => 0,
-            Some(e) => 1 + END_REASONS.iter().position(|n| *n == e.name()).unwrap_or(0) as u8,
-        };
+        self.end_reason[i] = EndReason::code(info.end_reason);
         self.reset[i] = reset;
-        let (term, trunc) = match info.end_reason {
-            Some(e) if !reset && e.is_termination() => (true, false),
-            Some(_) if !reset => (false, true),
-            _ => (false, false),
-        };
-        self.terminated[i] = term;
-        self.truncated[i] = trunc;
+        // A reset step reports the reset: reward 0, neither flag.
+        (self.terminated[i], self.truncated[i]) = if reset { (false, false) } else { info.flags() };
         self.rewards[i] = if reset { 0.0 } else { info.reward.total };
     }
 

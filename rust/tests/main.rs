@@ -2,9 +2,11 @@
 //! so tests can assert that hot paths do not allocate.
 mod env;
 mod fuzz;
+mod keywords;
 mod model;
 mod nmpc;
 mod path;
+mod reward;
 mod snapshot;
 mod vec_env;
 

@@ -1,6 +1,7 @@
 //! The batch: equal to N single envs (next-step autoreset), thread-count independent,
 //! rejected steps change nothing, no allocation per step.
 
+use fishenv_core::env::info::{F64_NAMES, N_F64};
 use fishenv_core::env::{FishEnv, OBS_DIM};
 use fishenv_core::scenario::ScenarioConfig;
 use fishenv_core::vec_env::VecEnv;
@@ -8,6 +9,15 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use crate::allocations_during;
+
+/// Index of the `time` column in a float64 info row.
+const TIME: usize = {
+    let mut i = 0;
+    while !matches!(F64_NAMES[i].as_bytes(), b"time") {
+        i += 1;
+    }
+    i
+};
 
 fn actions(rng: &mut ChaCha8Rng, n: usize) -> Vec<f32> {
     (0..2 * n).map(|_| rng.random_range(-1.2f32..1.2)).collect()
@@ -47,7 +57,11 @@ fn equal_to_single_envs(name: &str, n: usize, threads: usize, steps: usize) {
             assert_eq!(&b.obs[i * OBS_DIM..(i + 1) * OBS_DIM], &obs[..], "{name} env {i}");
             assert_eq!(b.rewards[i], reward);
             assert_eq!((b.terminated[i], b.truncated[i]), (term, trunc));
-            assert_eq!(b.info.time[i], env.time());
+            // Every info column, through the schema's row (the reset's info after a reset).
+            let row = env.last_info().unwrap().f64_row();
+            assert_eq!(&b.info.f64_columns[i * N_F64..(i + 1) * N_F64], &row[..]);
+            assert_eq!(b.info.f64_columns[i * N_F64 + TIME], env.time());
+            assert_eq!(b.info.int_columns[i], env.last_info().unwrap().safety_violations as i64);
         }
     }
     assert!(ends > 0, "some episodes ended, so autoreset was exercised");
@@ -129,7 +143,7 @@ fn same_step_autoreset_equals_single_envs_reset_at_once() {
                 let mut obs = [0.0f32; OBS_DIM];
                 let info = env.step([a[2 * i] as f64, a[2 * i + 1] as f64], &mut obs).unwrap();
                 assert_eq!(b.rewards[i], info.reward.total);
-                assert_eq!(b.info.tracking_error[i], info.tracking_error);
+                assert_eq!(&b.info.f64_columns[i * N_F64..(i + 1) * N_F64], &info.f64_row()[..]);
                 assert_eq!(b.info.reset[i], info.end_reason.is_some());
                 let term = info.end_reason.is_some_and(|e| e.is_termination());
                 assert_eq!(

@@ -2,10 +2,12 @@
 //! observation, reward and termination rules. The Python `gymnasium.Env` is a thin shell over it.
 
 use serde::{Deserialize, Serialize};
+pub mod info;
 pub mod observation;
 mod reference;
 mod render;
 pub mod reward;
+pub mod termination;
 
 use std::collections::VecDeque;
 use std::sync::Arc;
@@ -14,44 +16,23 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 use crate::error::{Error, Result};
+use crate::keywords::track_error;
 use crate::model::{self, wrap_angle, Control, Integrator, State, PSI, U, V, X, Y};
 use crate::obstacles::insert_nearest;
 use crate::path::{Path, Projection};
-use crate::scenario::{track_keyword, PathSpec, Scenario, ScenarioConfig};
+use crate::scenario::{PathSpec, Scenario, ScenarioConfig};
 use crate::snapshot;
 use reference::{reference_arc_length, ReferencePoints, ReferenceTable};
 
+pub use info::StepInfo;
 pub use observation::{Observation, OBS_DIM};
 pub use render::Canvas;
-pub use reward::{EndReason, RewardTerms};
+pub use reward::RewardTerms;
+use termination::EndCheck;
+pub use termination::EndReason;
 
 /// Positions kept for the rendered trail.
 const TRAIL_CAPACITY: usize = 4096;
-
-/// What one step reports besides the observation.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct StepInfo {
-    /// Distance from the fish to the time-indexed reference point p_ref(t) (m).
-    pub tracking_error: f64,
-    /// Signed distance to the path (> 0: left of the direction of travel) (m).
-    pub cross_track_error: f64,
-    /// s_fish − s_ref(t) along the path (m).
-    pub along_track_error: f64,
-    /// Arc length travelled along the path since reset (m), unwrapped on closed paths.
-    pub progress: f64,
-    /// Smallest fish-centre-to-obstacle-centre distance (m); +inf without obstacles.
-    pub min_obstacle_distance: f64,
-    /// The fish is inside the safety distance of some obstacle this step.
-    pub safety_violation: bool,
-    /// Steps with a safety violation since reset.
-    pub safety_violations: u32,
-    /// The reward and its terms.
-    pub reward: RewardTerms,
-    /// Why the episode ended, if it did at this step.
-    pub end_reason: Option<EndReason>,
-    /// The (clipped) acceleration applied (m/s²).
-    pub acceleration: [f64; 2],
-}
 
 /// One robotic-fish environment. [`FishEnv::snapshot`] / [`FishEnv::from_snapshot`] copy it
 /// as bytes (pickle); the copy continues bit-identically.
@@ -100,7 +81,7 @@ impl FishEnv {
             // Draw one track, so settings no track can satisfy fail here and not at reset.
             (None, PathSpec::Random(track)) => {
                 let path = Path::random_track(&mut ChaCha8Rng::seed_from_u64(0), track)
-                    .map_err(track_keyword)?;
+                    .map_err(track_error)?;
                 Scenario::on_path(&config, Arc::new(path), Vec::new())?;
             }
             (None, _) => {}
@@ -232,8 +213,7 @@ impl FishEnv {
             (Some(_), _) if self.scenario.is_some() => self.scenario.take().expect("checked"),
             (Some(path), _) => Scenario::on_path(&self.config, path.clone(), Vec::new())?,
             (None, PathSpec::Random(track)) => {
-                let path =
-                    Arc::new(Path::random_track(&mut self.rng, track).map_err(track_keyword)?);
+                let path = Arc::new(Path::random_track(&mut self.rng, track).map_err(track_error)?);
                 let extra = match &self.config.random_obstacles {
                     Some(r) => r.sample(&mut self.rng, &path),
                     None => Vec::new(),
@@ -355,7 +335,8 @@ impl FishEnv {
     }
 
     /// Observation, reward and termination of the current state into `obs` and `last_info`;
-    /// updates obstacle distances and the safety-violation count.
+    /// updates obstacle distances and the safety-violation count. The rules themselves live
+    /// in `observation`, `reward` and `termination`; this gathers what they share.
     fn evaluate(
         &mut self,
         projection: &Projection,
@@ -363,14 +344,13 @@ impl FishEnv {
         progress_delta: f64,
         obs: &mut Observation,
     ) {
-        use observation::*;
         let scenario = self.scenario.as_ref().expect("reset before evaluate");
         let path = &scenario.path;
         let config = &scenario.config;
         let state = &self.state;
         let position = [state[X], state[Y]];
-        let (sin, cos) = state[PSI].sin_cos();
-        self.heading_trig = (sin, cos);
+        let heading = state[PSI].sin_cos();
+        self.heading_trig = heading;
 
         let computed;
         let points = match self.reference_table.as_ref().and_then(|t| t.get(self.steps, self.time))
@@ -381,28 +361,24 @@ impl FishEnv {
                 &computed
             }
         };
-        let (s_ref, reference) = (points.arc_length, points.position);
+        let reference = points.position;
         let (rx, ry) = (position[0] - reference[0], position[1] - reference[1]);
         let tracking_error = (rx * rx + ry * ry).sqrt();
-        let along_track_error = self.s_travelled - s_ref;
+        let along_track_error = self.s_travelled - points.arc_length;
 
         // Raw entries, clipped to their bounds in one pass at the end.
         let mut raw = [0.0f64; OBS_DIM];
-        raw[0] = state[U];
-        raw[1] = state[V];
-        // sin, cos of the heading error ψ − ψ_path, from the two headings' sines and cosines.
-        let [tangent_cos, tangent_sin] = projection.tangent;
-        raw[2] = sin * tangent_cos - cos * tangent_sin;
-        raw[3] = cos * tangent_cos + sin * tangent_sin;
-        raw[4] = projection.signed_distance;
-        raw[5] = along_track_error;
-        for (k, p) in points.lookahead.iter().enumerate() {
-            let (bx, by) = to_body(p[0] - position[0], p[1] - position[1], sin, cos);
-            (raw[LOOKAHEAD_OFFSET + 2 * k], raw[LOOKAHEAD_OFFSET + 2 * k + 1]) = (bx, by);
-        }
+        observation::write_tracking(
+            &mut raw,
+            state,
+            heading,
+            projection,
+            along_track_error,
+            &points.lookahead,
+        );
 
         // Distances, collisions, safety, and the nearest obstacles (insertion into a fixed array).
-        let mut nearest = [(f64::INFINITY, usize::MAX); N_OBSTACLES];
+        let mut nearest = [(f64::INFINITY, usize::MAX); observation::N_OBSTACLES];
         let mut min_distance = f64::INFINITY;
         let mut collision = false;
         let mut obstacle_penalty = 0.0;
@@ -412,41 +388,28 @@ impl FishEnv {
             self.obstacle_distances[i] = d;
             min_distance = min_distance.min(d);
             collision |= d < o.radius + config.body_radius;
-            obstacle_penalty +=
-                config.reward.obstacle_gain * speed_sq / (d * d + config.reward.obstacle_zeta);
+            obstacle_penalty += RewardTerms::obstacle_penalty(&config.reward, speed_sq, d);
             insert_nearest(&mut nearest, d, i);
         }
-        for (k, &(_, i)) in nearest.iter().enumerate() {
-            let o = OBSTACLE_OFFSET + 4 * k;
-            if let Some(ob) = scenario.obstacles.get(i) {
-                let (bx, by) =
-                    to_body(ob.centre[0] - position[0], ob.centre[1] - position[1], sin, cos);
-                raw[o..o + 4].copy_from_slice(&[bx, by, ob.radius, 1.0]);
-            } else {
-                raw[o..o + 4].copy_from_slice(&[POSITION_BOUND, 0.0, 0.0, 0.0]);
-            }
-        }
-        let fraction = self.s_travelled / path.length();
-        raw[PROGRESS_INDEX] = fraction;
-        clip_into(&raw, obs);
+        observation::write_obstacles(&mut raw, &nearest, &scenario.obstacles, position, heading);
+        raw[observation::PROGRESS_INDEX] = self.s_travelled / path.length();
+        observation::clip_into(&raw, obs);
 
         let safety_violation = min_distance < config.safety_distance;
         if safety_violation {
             self.safety_violations += 1;
         }
-        let end_reason = if !state.iter().all(|x| x.is_finite()) {
-            Some(EndReason::Diverged)
-        } else if collision {
-            Some(EndReason::Collision)
-        } else if projection.distance > config.lose_track_distance {
-            Some(EndReason::LostTrack)
-        } else if self.s_travelled >= path.length() - config.goal_tolerance {
-            Some(EndReason::Goal)
-        } else if self.steps >= scenario.max_episode_steps {
-            Some(EndReason::TimeLimit)
-        } else {
-            None
-        };
+        let end_reason = EndCheck {
+            finite: state.iter().all(|x| x.is_finite()),
+            collision,
+            path_distance: projection.distance,
+            lose_track_distance: config.lose_track_distance,
+            travelled: self.s_travelled,
+            goal_at: path.length() - config.goal_tolerance,
+            steps: self.steps,
+            max_steps: scenario.max_episode_steps,
+        }
+        .reason();
         let a_max = config.max_acceleration;
         let effort = (control[0] / a_max).powi(2) + (control[1] / a_max).powi(2);
         let reward = RewardTerms::new(
@@ -458,6 +421,7 @@ impl FishEnv {
             end_reason,
         );
         self.last_info = Some(StepInfo {
+            time: self.time,
             tracking_error,
             cross_track_error: projection.signed_distance,
             along_track_error,

@@ -12,6 +12,10 @@
 //!
 //! Every entry is clipped to its bound, so the observation always lies in the space.
 
+use crate::model::{State, U, V};
+use crate::obstacles::Obstacle;
+use crate::path::Projection;
+
 /// Reference points in the observation.
 pub const N_LOOKAHEAD: usize = 5;
 /// Time between successive reference points in the observation (s).
@@ -91,4 +95,55 @@ pub(crate) fn clip_into(raw: &[f64; OBS_DIM], obs: &mut Observation) {
 #[inline]
 pub(crate) fn to_body(dx: f64, dy: f64, sin: f64, cos: f64) -> (f64, f64) {
     (cos * dx + sin * dy, -sin * dx + cos * dy)
+}
+
+/// The tracking entries 0..16: body speeds, sin/cos of the heading error (from the two
+/// headings' sines and cosines: the fish's `heading` = (sin ψ, cos ψ) and the path's tangent),
+/// the cross- and along-track errors and the reference points in the body frame.
+#[inline]
+pub(crate) fn write_tracking(
+    raw: &mut [f64; OBS_DIM],
+    state: &State,
+    heading: (f64, f64),
+    projection: &Projection,
+    along_track_error: f64,
+    lookahead: &[[f64; 2]; N_LOOKAHEAD],
+) {
+    let (sin, cos) = heading;
+    raw[0] = state[U];
+    raw[1] = state[V];
+    let [tangent_cos, tangent_sin] = projection.tangent;
+    raw[2] = sin * tangent_cos - cos * tangent_sin;
+    raw[3] = cos * tangent_cos + sin * tangent_sin;
+    raw[4] = projection.signed_distance;
+    raw[5] = along_track_error;
+    let position = [state[crate::model::X], state[crate::model::Y]];
+    for (k, p) in lookahead.iter().enumerate() {
+        let (bx, by) = to_body(p[0] - position[0], p[1] - position[1], sin, cos);
+        (raw[LOOKAHEAD_OFFSET + 2 * k], raw[LOOKAHEAD_OFFSET + 2 * k + 1]) = (bx, by);
+    }
+}
+
+/// The obstacle entries 16..28: the `nearest` (distance, index into `obstacles`; index
+/// `usize::MAX` for an empty slot) in the body frame, radius, present flag; padding
+/// (POSITION_BOUND, 0, 0, 0).
+#[inline]
+pub(crate) fn write_obstacles(
+    raw: &mut [f64; OBS_DIM],
+    nearest: &[(f64, usize); N_OBSTACLES],
+    obstacles: &[Obstacle],
+    position: [f64; 2],
+    heading: (f64, f64),
+) {
+    let (sin, cos) = heading;
+    for (k, &(_, i)) in nearest.iter().enumerate() {
+        let o = OBSTACLE_OFFSET + 4 * k;
+        if let Some(ob) = obstacles.get(i) {
+            let (bx, by) =
+                to_body(ob.centre[0] - position[0], ob.centre[1] - position[1], sin, cos);
+            raw[o..o + 4].copy_from_slice(&[bx, by, ob.radius, 1.0]);
+        } else {
+            raw[o..o + 4].copy_from_slice(&[POSITION_BOUND, 0.0, 0.0, 0.0]);
+        }
+    }
 }

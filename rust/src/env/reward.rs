@@ -1,40 +1,8 @@
-//! The reward and the reasons an episode ends.
+//! The reward: its terms and their weights.
 
+use super::termination::EndReason;
 use crate::scenario::RewardConfig;
 use serde::{Deserialize, Serialize};
-
-/// Why an episode ended.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub enum EndReason {
-    /// The fish's centre came within an obstacle's radius plus the body radius (terminated).
-    Collision,
-    /// The fish reached the end of the reference (terminated).
-    Goal,
-    /// The cross-track distance exceeded `lose_track_distance` (terminated).
-    LostTrack,
-    /// The state became non-finite (terminated; the regularised model should never get here).
-    Diverged,
-    /// `max_episode_steps` reached (truncated).
-    TimeLimit,
-}
-
-impl EndReason {
-    /// The name reported in `info["end_reason"]`.
-    pub fn name(self) -> &'static str {
-        match self {
-            EndReason::Collision => "collision",
-            EndReason::Goal => "goal",
-            EndReason::LostTrack => "lost_track",
-            EndReason::Diverged => "diverged",
-            EndReason::TimeLimit => "time_limit",
-        }
-    }
-
-    /// Whether this end is a termination (the MDP's end) rather than a truncation.
-    pub fn is_termination(self) -> bool {
-        !matches!(self, EndReason::TimeLimit)
-    }
-}
 
 /// The reward of one step and its terms; `total` is their sum.
 ///
@@ -62,18 +30,11 @@ pub struct RewardTerms {
 }
 
 impl RewardTerms {
-    /// The info keys of the five terms, in [`RewardTerms::terms`] order.
-    pub const KEYS: [&'static str; 5] = [
-        "reward_tracking",
-        "reward_effort",
-        "reward_obstacle",
-        "reward_progress",
-        "reward_terminal",
-    ];
-
-    /// The five terms (not the total), in [`RewardTerms::KEYS`] order.
-    pub fn terms(&self) -> [f64; 5] {
-        [self.tracking, self.effort, self.obstacle, self.progress, self.terminal]
+    /// The paper's obstacle penalty J_obs (Eq. 19) of one obstacle at centre distance `d`
+    /// (m), times its gain: S_obs (u² + v²) / (d² + ζ).
+    #[inline]
+    pub fn obstacle_penalty(weights: &RewardConfig, speed_sq: f64, d: f64) -> f64 {
+        weights.obstacle_gain * speed_sq / (d * d + weights.obstacle_zeta)
     }
 
     /// The terms for one step.

@@ -1,7 +1,7 @@
 //! The paper's planar fish model (Eq. 10) with a regularised yaw law.
 
 use super::{Control, ControlJacobian, Dynamics, State, StateJacobian, PSI, U, V, X, Y};
-use crate::error::{check_range, Result};
+use crate::error::{Range, Result};
 use serde::{Deserialize, Serialize};
 
 /// The paper's model, Eq. 10:
@@ -28,6 +28,9 @@ impl Default for FishModel {
 }
 
 impl FishModel {
+    /// Allowed ε (m/s): below 1e-6, ε² underflows against the speeds and the law is 0/0.
+    pub const YAW_REGULARISATION: Range = Range::closed(1e-6, 10.0);
+
     /// A model with regularisation ε (m/s), validated.
     pub fn new(yaw_regularisation: f64) -> Result<Self> {
         let model = FishModel { yaw_regularisation };
@@ -37,7 +40,7 @@ impl FishModel {
 
     /// Checks ε ∈ [1e-6, 10] m/s (below, ε² loses precision against b²).
     pub fn validate(&self) -> Result<()> {
-        check_range("yaw_regularisation", self.yaw_regularisation, 1e-6, 10.0, "m/s")
+        Self::YAW_REGULARISATION.check("yaw_regularisation", self.yaw_regularisation, "m/s")
     }
 
     /// The regularised 1/b as b / (b² + ε²), and its derivative with respect to b.

@@ -23,7 +23,7 @@
 
 use super::spline::CubicSpline;
 use super::{Path, DEFAULT_SPACING};
-use crate::error::{check_positive, check_range, Error, Result};
+use crate::error::{check_positive, check_range, Error, Range, Result};
 use rand::{Rng, RngExt};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
@@ -91,20 +91,20 @@ impl Default for RandomTrackConfig {
     }
 }
 
-fn check_count(field: &str, value: usize, lo: usize, hi: usize) -> Result<()> {
-    if value < lo || value > hi {
-        return Err(Error::config(
-            field,
-            format!("must be an integer in [{lo}, {hi}], got {value}"),
-        ));
-    }
-    Ok(())
-}
-
 impl RandomTrackConfig {
+    /// Allowed `n_waypoints` of an open track (a closed one needs at least 3).
+    pub const N_WAYPOINTS: Range = Range::closed(2.0, 1000.0);
+    /// Allowed `extent` (m).
+    pub const EXTENT: Range = Range::open_closed(0.0, 1e4);
+    /// Allowed `segment_length` (m).
+    pub const SEGMENT_LENGTH: Range = Range::open_closed(0.0, 1e4);
+    /// Allowed `max_turn` (rad).
+    pub const MAX_TURN: Range = Range::closed(0.0, PI);
+
     /// Checks every field, naming the first one at fault.
     pub fn validate(&self) -> Result<()> {
-        check_count("n_waypoints", self.n_waypoints, if self.closed { 3 } else { 2 }, 1000)?;
+        let waypoints = if self.closed { Range::closed(3.0, 1000.0) } else { Self::N_WAYPOINTS };
+        waypoints.check_integer("n_waypoints", self.n_waypoints)?;
         if !(self.centre[0].is_finite()
             && self.centre[1].is_finite()
             && self.centre[0].abs() <= 1e6
@@ -115,42 +115,50 @@ impl RandomTrackConfig {
                 format!("must be finite, within 1e6 m of the origin, got {:?}", self.centre),
             ));
         }
-        check_positive("extent", self.extent, 1e4, "m")?;
-        check_range("margin", self.margin, 0.0, self.extent, "m")?;
+        Self::EXTENT.check("extent", self.extent, "m")?;
         if self.margin >= self.extent {
-            return Err(Error::config(
-                "margin",
-                format!("must be less than extent = {}", self.extent),
+            // Waypoints keep `margin` from the square's sides: the square must be wider.
+            return Err(Error::config_with(
+                "extent",
+                format!(
+                    "must exceed the margin of {} m that waypoints keep from the square's sides, \
+                     got {}",
+                    self.margin, self.extent
+                ),
+                &["margin"],
             ));
         }
-        check_positive("segment_length", self.segment_length, 1e4, "m")?;
+        check_range("margin", self.margin, 0.0, self.extent, "m")?;
+        Self::SEGMENT_LENGTH.check("segment_length", self.segment_length, "m")?;
         check_range("segment_length_jitter", self.segment_length_jitter, 0.0, 0.9, "")?;
-        check_range("max_turn", self.max_turn, 0.0, PI, "rad")?;
+        Self::MAX_TURN.check("max_turn", self.max_turn, "rad")?;
         check_positive("radius", self.radius, 1e4, "m")?;
-        check_count("n_harmonics", self.n_harmonics, 0, 16)?;
+        Range::closed(0.0, 16.0).check_integer("n_harmonics", self.n_harmonics)?;
         check_range("radius_variation", self.radius_variation, 0.0, 0.9, "")?;
         check_positive("max_curvature", self.max_curvature, 1e3, "1/m")?;
-        check_count("max_attempts", self.max_attempts, 1, 100_000)?;
+        Range::closed(1.0, 100_000.0).check_integer("max_attempts", self.max_attempts)?;
         check_positive("spacing", self.spacing, 1.0, "m")?;
         let room = self.extent - self.margin;
         if self.closed {
             if self.radius * (1.0 + self.radius_variation) > room {
-                return Err(Error::config(
+                return Err(Error::config_with(
                     "radius",
                     format!(
                         "radius * (1 + radius_variation) = {} m must fit in extent - margin = {room} m",
                         self.radius * (1.0 + self.radius_variation)
                     ),
+                    &["extent"],
                 ));
             }
         } else if self.segment_length * (1.0 + self.segment_length_jitter) > 2.0 * room {
-            return Err(Error::config(
+            return Err(Error::config_with(
                 "segment_length",
                 format!(
                     "the longest leg {} m must fit in the square's inner width 2 (extent - margin) = {} m",
                     self.segment_length * (1.0 + self.segment_length_jitter),
                     2.0 * room
                 ),
+                &["extent"],
             ));
         }
         Ok(())
@@ -272,15 +280,22 @@ impl Path {
             }
             return Ok(path);
         }
-        let field = if curvature_failures >= extent_failures { "max_curvature" } else { "extent" };
-        Err(Error::config(
+        // Every drawing setting can make the constraints unreachable: name them all, the
+        // likelier culprit first.
+        let (field, related) = if curvature_failures >= extent_failures {
+            ("max_curvature", ["max_turn", "n_waypoints", "extent", "segment_length", "closed"])
+        } else {
+            ("extent", ["n_waypoints", "segment_length", "max_turn", "closed", "max_curvature"])
+        };
+        Err(Error::config_with(
             field,
             format!(
                 "no random track met the constraints in {} attempts ({curvature_failures} exceeded \
-                 max_curvature = {} 1/m, {extent_failures} left the square of half-width {} m); \
-                 relax max_curvature, max_turn or radius_variation, or enlarge extent",
+                 the curvature limit of {} 1/m, {extent_failures} left the square of half-width \
+                 {} m): turn less, use fewer or shorter legs, or enlarge the square",
                 c.max_attempts, c.max_curvature, c.extent
             ),
+            &related,
         ))
     }
 }

@@ -1,6 +1,6 @@
 //! Reference timing: a path's arc length as a function of time.
 
-use crate::error::{check_range, Result};
+use crate::error::{Range, Result};
 use serde::{Deserialize, Serialize};
 
 /// Largest accepted reference speed (m/s).
@@ -31,6 +31,12 @@ pub struct Timing {
 }
 
 impl Timing {
+    /// Allowed cruise speeds (m/s); the lower end keeps the reference's duration (and the
+    /// derived step limit) finite.
+    pub const SPEED: Range = Range::closed(1e-3, MAX_SPEED);
+    /// Allowed ramp accelerations (m/s²).
+    pub const ACCELERATION: Range = Range::closed(1e-3, MAX_ACCELERATION);
+
     /// Validated timing. Errors: "speed" not in (0, 20] m/s, "speed_ramp" (the acceleration)
     /// not in (0, 100] m/s^2.
     pub fn new(speed: f64, acceleration: f64) -> Result<Timing> {
@@ -42,8 +48,8 @@ impl Timing {
     /// Checks the fields (they are public, so a struct literal may hold anything).
     pub fn validate(&self) -> Result<()> {
         // Lower bounds keep the reference's duration (and the derived step limit) finite.
-        check_range("speed", self.speed, 1e-3, MAX_SPEED, "m/s")?;
-        check_range("speed_ramp", self.acceleration, 1e-3, MAX_ACCELERATION, "m/s^2")
+        Self::SPEED.check("speed", self.speed, "m/s")?;
+        Self::ACCELERATION.check("speed_ramp", self.acceleration, "m/s^2")
     }
 
     /// Duration of the ramp, `speed / acceleration` (s).

@@ -8,12 +8,13 @@ use pyo3::types::PyDict;
 
 use super::config::{integer, nonneg_usize, real};
 use super::env::PyFishEnv;
+use super::episode::episode_dict;
 use super::errors::{guard, to_py};
 use crate::agents::dwa::{Dwa, DwaConfig};
 use crate::agents::nmpc::{Nmpc, NmpcConfig};
 use crate::agents::pure_pursuit::{PurePursuit, PurePursuitConfig};
 use crate::agents::Agent;
-use crate::rollout::{run_episode, Episode};
+use crate::rollout::run_episode;
 use crate::snapshot;
 
 /// Keywords of `NMPC(**config)` with units.
@@ -75,34 +76,6 @@ fn nmpc_config(config: Option<&Bound<'_, PyDict>>) -> PyResult<NmpcConfig> {
         }
     }
     Ok(c)
-}
-
-/// An episode as a dict of numpy arrays.
-fn episode_dict<'py>(py: Python<'py>, e: &Episode, slots: usize) -> PyResult<Bound<'py, PyDict>> {
-    let d = PyDict::new(py);
-    let n = e.infos.len();
-    let flat = |rows: &[[f64; 5]]| rows.iter().flatten().copied().collect::<Vec<f64>>();
-    d.set_item("states", PyArray1::from_vec(py, flat(&e.states)).reshape([e.states.len(), 5])?)?;
-    d.set_item("times", PyArray1::from_slice(py, &e.times))?;
-    let actions: Vec<f64> = e.actions.iter().flatten().copied().collect();
-    d.set_item("actions", PyArray1::from_vec(py, actions).reshape([n, 2])?)?;
-    let column =
-        |f: &dyn Fn(&crate::env::StepInfo) -> f64| -> Vec<f64> { e.infos.iter().map(f).collect() };
-    d.set_item("rewards", PyArray1::from_vec(py, column(&|i| i.reward.total)))?;
-    d.set_item("tracking_error", PyArray1::from_vec(py, column(&|i| i.tracking_error)))?;
-    d.set_item("cross_track_error", PyArray1::from_vec(py, column(&|i| i.cross_track_error)))?;
-    d.set_item("along_track_error", PyArray1::from_vec(py, column(&|i| i.along_track_error)))?;
-    d.set_item("progress", PyArray1::from_vec(py, column(&|i| i.progress)))?;
-    let violations: Vec<bool> = e.infos.iter().map(|i| i.safety_violation).collect();
-    d.set_item("safety_violation", PyArray1::from_vec(py, violations))?;
-    let distances =
-        PyArray1::from_slice(py, &e.obstacle_distances).reshape([e.states.len(), slots])?;
-    d.set_item("obstacle_distances", distances)?;
-    d.set_item("act_times", PyArray1::from_slice(py, &e.act_times))?;
-    d.set_item("fallbacks", PyArray1::from_slice(py, &e.fallbacks))?;
-    d.set_item("end_reason", e.end_reason.map(|r| r.name()).unwrap_or(""))?;
-    d.set_item("steps", n)?;
-    Ok(d)
 }
 
 /// Runs `agent` for one episode on `env` in Rust, with the GIL released.

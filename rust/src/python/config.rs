@@ -1,54 +1,82 @@
-//! Keyword arguments from Python onto [`ScenarioConfig`]: every key is checked against the
-//! typed config, and an unknown, mistyped or out-of-range keyword raises an error naming it.
+//! Keyword arguments from Python onto [`ScenarioConfig`], through the core's keyword table
+//! ([`crate::keywords`]): this module only converts Python values by each keyword's kind (a
+//! wrong type is a `TypeError` naming it); unknown and out-of-range keywords are the core's
+//! errors (`ValueError`).
 
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyString};
+use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString};
 
 use super::errors::type_name;
-use crate::model::Integrator;
-use crate::obstacles::{Obstacle, RandomObstacleConfig};
-use crate::scenario::{check_episode_steps, PathSpec, ScenarioConfig};
+use crate::keywords::{self, Keyword, Kind, Value, KEYWORDS};
+use crate::scenario::ScenarioConfig;
 
-/// Every keyword a scenario accepts, with its unit or type (shown in the unknown-key error).
-const KEYS: &[(&str, &str)] = &[
-    ("waypoints", "list of (x, y) in m, at least 2 (3 if closed)"),
-    ("closed", "bool: the waypoint (or random) track is a loop"),
-    ("speed", "m/s, reference cruise speed, (0, 20]"),
-    ("speed_ramp", "m/s², reference acceleration from rest, (0, 100]"),
-    ("obstacles", "list of (x, y, radius) in m"),
-    ("dt", "s, sampling time, (0, 1]"),
-    ("start", "[u, v, psi, X, Y] in m/s, m/s, rad, m, m"),
-    ("safety_distance", "m, fish centre to obstacle centre, [0, 100]"),
-    ("max_acceleration", "m/s², the limit F_p/m on |a_x| and |a_y|, (0, 1000]"),
-    ("yaw_regularisation", "m/s, epsilon of the regularised yaw law, (0, 10]"),
-    ("integrator", "\"euler\" or \"rk4\""),
-    ("body_radius", "m, [0, 100]"),
-    ("max_episode_steps", "int, [1, 1e8]: the env's own step limit (FishEnv(), make_vec)"),
-    ("episode_steps", "int, [1, 1e8]: the same limit, under a name gymnasium.make passes on"),
-    ("lose_track_distance", "m, (0, 1e4]"),
-    ("goal_tolerance", "m, [0, 1e3]"),
-    ("reward_tracking", "weight, [0, 1e6]"),
-    ("reward_effort", "weight, [0, 1e6]"),
-    ("reward_obstacle", "weight, [0, 1e6]"),
-    ("obstacle_gain", "S_obs of Eq. 19, [0, 1e6]"),
-    ("obstacle_zeta", "m², zeta of Eq. 19, (0, 1e3]"),
-    ("reward_progress", "per m, [0, 1e6]"),
-    ("collision_penalty", "[0, 1e6]"),
-    ("lost_track_penalty", "[0, 1e6]"),
-    ("goal_bonus", "[0, 1e6]"),
-    ("track_waypoints", "int, waypoints of a random track"),
-    ("track_extent", "m, half-width of the square a random track stays in"),
-    ("track_segment_length", "m, mean leg length of a random track"),
-    ("track_max_turn", "rad, largest heading change between legs of a random track"),
-    ("obstacle_count", "(min, max) ints, random obstacles per track"),
-    ("obstacle_radius_range", "(min, max) in m, random obstacle radii"),
-];
-
-/// The accepted keywords and their descriptions.
+/// Every scenario keyword: name -> {kind, unit, default, doc, and for numbers low, high,
+/// low_inclusive, high_inclusive; choices for names}. Defaults are those of `preset` if
+/// given, else of Track (RandomTrack for the random-track keywords).
 #[pyfunction]
-pub(crate) fn config_keys() -> Vec<(&'static str, &'static str)> {
-    KEYS.to_vec()
+#[pyo3(signature = (preset = None))]
+pub(crate) fn config_keys<'py>(
+    py: Python<'py>,
+    preset: Option<&str>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let preset = preset
+        .map(ScenarioConfig::preset)
+        .transpose()
+        .map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let out = PyDict::new(py);
+    for k in KEYWORDS {
+        let d = PyDict::new(py);
+        d.set_item("kind", k.kind.name())?;
+        d.set_item("unit", k.unit)?;
+        d.set_item("default", value_to_py(py, k, k.default_in(preset.as_ref()))?)?;
+        d.set_item("doc", k.doc)?;
+        if let Some(r) = k.kind.range() {
+            d.set_item("low", r.low)?;
+            d.set_item("high", r.high)?;
+            d.set_item("low_inclusive", r.low_inclusive)?;
+            d.set_item("high_inclusive", r.high_inclusive)?;
+        }
+        if let Kind::Choice(names) = k.kind {
+            d.set_item("choices", names.to_vec())?;
+        }
+        out.set_item(k.name, d)?;
+    }
+    Ok(out)
+}
+
+/// A keyword's value as plain Python data (JSON-serialisable: lists, not tuples).
+pub(crate) fn value_to_py<'py>(
+    py: Python<'py>,
+    keyword: &Keyword,
+    value: Value,
+) -> PyResult<Bound<'py, PyAny>> {
+    Ok(match value {
+        Value::None => py.None().into_bound(py),
+        Value::Bool(b) => PyBool::new(py, b).to_owned().into_any(),
+        Value::Int(i) => i.into_pyobject(py)?.into_any(),
+        Value::Real(x) => x.into_pyobject(py)?.into_any(),
+        Value::Str(s) => s.into_pyobject(py)?.into_any(),
+        Value::Reals(v) if matches!(keyword.kind, Kind::Pair { integer: true, .. }) => {
+            let ints: Vec<i64> = v.iter().map(|x| *x as i64).collect();
+            PyList::new(py, ints)?.into_any()
+        }
+        Value::Reals(v) => PyList::new(py, v)?.into_any(),
+        Value::Rows(rows) => PyList::new(py, rows)?.into_any(),
+    })
+}
+
+/// The complete configuration of `config` as a dict keyword -> value.
+pub(crate) fn config_to_py<'py>(
+    py: Python<'py>,
+    config: &ScenarioConfig,
+) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    for (name, value) in keywords::describe(config) {
+        let keyword = keywords::find(name).expect("described keywords exist");
+        d.set_item(name, value_to_py(py, keyword, value)?)?;
+    }
+    Ok(d)
 }
 
 fn type_error(key: &str, expected: &str, value: &Bound<'_, PyAny>) -> PyErr {
@@ -126,139 +154,38 @@ fn boolean(key: &str, value: &Bound<'_, PyAny>) -> PyResult<bool> {
     Err(type_error(key, "a bool", value))
 }
 
+/// A Python value as the keyword's [`Value`]; a wrong Python type is a `TypeError` naming it.
+fn value_of(keyword: &Keyword, value: &Bound<'_, PyAny>) -> PyResult<Value> {
+    let key = keyword.name;
+    Ok(match keyword.kind {
+        Kind::OptionalInt(_) | Kind::OptionalVector { .. } if value.is_none() => Value::None,
+        Kind::Real(_) => Value::Real(real(key, value)?),
+        Kind::Int(_) | Kind::OptionalInt(_) => Value::Int(integer(key, value)?),
+        Kind::Bool => Value::Bool(boolean(key, value)?),
+        Kind::Choice(_) => {
+            Value::Str(value.extract().map_err(|_| type_error(key, "a str", value))?)
+        }
+        Kind::Rows { width } => Value::Rows(rows(key, value, width)?),
+        Kind::OptionalVector { len } => Value::Reals(vector(key, value, Some(len))?),
+        Kind::Pair { .. } => Value::Reals(vector(key, value, Some(2))?),
+    })
+}
+
 /// The preset `preset` with `overrides` applied (not yet validated: `FishEnv::new` does that).
 pub(crate) fn scenario_config(
     preset: &str,
     overrides: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<ScenarioConfig> {
-    let mut c = ScenarioConfig::preset(preset).map_err(|e| PyValueError::new_err(e.to_string()))?;
-    let Some(overrides) = overrides else {
-        return Ok(c);
-    };
-    let mut closed: Option<bool> = None;
-    let mut waypoints: Option<Vec<[f64; 2]>> = None;
-    let start_given = overrides.contains("start")?;
-    for (key, value) in overrides.iter() {
+    let mut config =
+        ScenarioConfig::preset(preset).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let mut values = Vec::new();
+    for (key, value) in overrides.into_iter().flat_map(|o| o.iter()) {
         let key: String =
             key.extract().map_err(|_| PyTypeError::new_err("keyword names must be strings"))?;
-        let k = key.as_str();
-        let v = &value;
-        match k {
-            "waypoints" => {
-                waypoints = Some(rows(k, v, 2)?.into_iter().map(|r| [r[0], r[1]]).collect())
-            }
-            "closed" => closed = Some(boolean(k, v)?),
-            "speed" => c.speed = real(k, v)?,
-            "speed_ramp" => c.speed_ramp = real(k, v)?,
-            "obstacles" => {
-                c.obstacles = rows(k, v, 3)?
-                    .into_iter()
-                    .map(|r| Obstacle { centre: [r[0], r[1]], radius: r[2] })
-                    .collect()
-            }
-            "dt" => c.dt = real(k, v)?,
-            "start" => {
-                let s = vector(k, v, Some(5))?;
-                c.start = Some([s[0], s[1], s[2], s[3], s[4]]);
-            }
-            "safety_distance" => c.safety_distance = real(k, v)?,
-            "max_acceleration" => c.max_acceleration = real(k, v)?,
-            "yaw_regularisation" => c.yaw_regularisation = real(k, v)?,
-            "integrator" => {
-                let name: String = v.extract().map_err(|_| type_error(k, "a str", v))?;
-                c.integrator =
-                    Integrator::parse(&name).map_err(|e| PyValueError::new_err(e.to_string()))?;
-            }
-            "body_radius" => c.body_radius = real(k, v)?,
-            "max_episode_steps" | "episode_steps" => {
-                c.max_episode_steps = if v.is_none() {
-                    None
-                } else {
-                    // Checked here so the error names the keyword the caller used.
-                    let steps = nonneg_usize(k, v)?;
-                    check_episode_steps(k, steps)
-                        .map_err(|e| PyValueError::new_err(e.to_string()))?;
-                    Some(steps)
-                }
-            }
-            "lose_track_distance" => c.lose_track_distance = real(k, v)?,
-            "goal_tolerance" => c.goal_tolerance = real(k, v)?,
-            "reward_tracking" => c.reward.tracking = real(k, v)?,
-            "reward_effort" => c.reward.effort = real(k, v)?,
-            "reward_obstacle" => c.reward.obstacle = real(k, v)?,
-            "obstacle_gain" => c.reward.obstacle_gain = real(k, v)?,
-            "obstacle_zeta" => c.reward.obstacle_zeta = real(k, v)?,
-            "reward_progress" => c.reward.progress = real(k, v)?,
-            "collision_penalty" => c.reward.collision_penalty = real(k, v)?,
-            "lost_track_penalty" => c.reward.lost_track_penalty = real(k, v)?,
-            "goal_bonus" => c.reward.goal_bonus = real(k, v)?,
-            "track_waypoints" | "track_extent" | "track_segment_length" | "track_max_turn" => {
-                let PathSpec::Random(track) = &mut c.path else {
-                    return Err(PyValueError::new_err(format!(
-                        "invalid `{k}`: only random tracks (RandomTrack) take it"
-                    )));
-                };
-                match k {
-                    "track_waypoints" => track.n_waypoints = nonneg_usize(k, v)?,
-                    "track_extent" => track.extent = real(k, v)?,
-                    "track_segment_length" => track.segment_length = real(k, v)?,
-                    _ => track.max_turn = real(k, v)?,
-                }
-            }
-            "obstacle_count" | "obstacle_radius_range" => {
-                let random = c.random_obstacles.get_or_insert_with(RandomObstacleConfig::default);
-                if k == "obstacle_count" {
-                    let pair = vector(k, v, Some(2))?;
-                    let (lo, hi) = (pair[0], pair[1]);
-                    if lo.fract() != 0.0 || hi.fract() != 0.0 || lo < 0.0 || hi < 0.0 {
-                        return Err(PyValueError::new_err(format!(
-                            "invalid `obstacle_count`: must be two non-negative ints, got ({lo}, {hi})"
-                        )));
-                    }
-                    random.min_count = lo as usize;
-                    random.max_count = hi as usize;
-                } else {
-                    let r = vector(k, v, Some(2))?;
-                    random.radius_range = [r[0], r[1]];
-                }
-            }
-            _ => {
-                let known: Vec<&str> = KEYS.iter().map(|(name, _)| *name).collect();
-                return Err(PyValueError::new_err(format!(
-                    "unknown keyword `{k}`; accepted: {}",
-                    known.join(", ")
-                )));
-            }
-        }
+        let keyword = keywords::find(&key)
+            .ok_or_else(|| PyValueError::new_err(keywords::unknown(&key).to_string()))?;
+        values.push((key, value_of(keyword, &value)?));
     }
-    let random_obstacles_given =
-        overrides.contains("obstacle_count")? || overrides.contains("obstacle_radius_range")?;
-    match (&mut c.path, waypoints, closed) {
-        (path, Some(points), closed) => {
-            if !random_obstacles_given {
-                // A user's path replaces a random track together with its random obstacles.
-                c.random_obstacles = None;
-            }
-            let was_closed = matches!(path, PathSpec::Waypoints { closed: true, .. });
-            *path = PathSpec::Waypoints { points, closed: closed.unwrap_or(was_closed) };
-            if !start_given {
-                // The preset's start belongs to its own path: start at rest on the new one.
-                c.start = None;
-            }
-        }
-        (PathSpec::Waypoints { closed: flag, .. }, None, Some(closed)) => *flag = closed,
-        (PathSpec::Random(track), None, Some(closed)) => track.closed = closed,
-        (_, None, Some(_)) => {
-            return Err(PyValueError::new_err(
-                "invalid `closed`: this preset's path is fixed; pass `waypoints` with it",
-            ))
-        }
-        (_, None, None) => {}
-    }
-    if c.random_obstacles.is_some() && !matches!(c.path, PathSpec::Random(_)) {
-        return Err(PyValueError::new_err(
-            "invalid `obstacle_count`/`obstacle_radius_range`: only random tracks (RandomTrack) take them",
-        ));
-    }
-    Ok(c)
+    keywords::apply(&mut config, values).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    Ok(config)
 }

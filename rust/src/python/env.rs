@@ -3,12 +3,13 @@
 use numpy::{PyArray1, PyArray2, PyArray3, PyArrayMethods};
 use pyo3::intern;
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyTuple};
+use pyo3::types::{PyDict, PyString, PyTuple};
 
 use super::action::read_action;
-use super::config::scenario_config;
+use super::config::{config_to_py, scenario_config};
 use super::errors::{guard, to_py};
-use crate::env::{observation, FishEnv, StepInfo, OBS_DIM};
+use crate::env::info::{BOOL_NAMES, F64_NAMES, INT_NAMES};
+use crate::env::{observation, EndReason, FishEnv, StepInfo, OBS_DIM};
 use crate::scenario::{PathSpec, Scenario};
 
 /// The environment core. Holds the Rust env as `inner`.
@@ -17,26 +18,26 @@ pub struct PyFishEnv {
     pub(crate) inner: FishEnv,
 }
 
+/// The step's info as a dict, key by key from the schema ([`crate::env::info`]).
 fn info_dict<'py>(py: Python<'py>, env: &FishEnv, info: &StepInfo) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
-    d.set_item(intern!(py, "tracking_error"), info.tracking_error)?;
-    d.set_item(intern!(py, "cross_track_error"), info.cross_track_error)?;
-    d.set_item(intern!(py, "along_track_error"), info.along_track_error)?;
-    d.set_item(intern!(py, "progress"), info.progress)?;
-    d.set_item(intern!(py, "time"), env.time())?;
+    for (name, value) in F64_NAMES.iter().zip(info.f64_row()) {
+        d.set_item(PyString::intern(py, name), value)?;
+    }
+    for (name, value) in BOOL_NAMES.iter().zip(info.bool_row()) {
+        d.set_item(PyString::intern(py, name), value)?;
+    }
+    for (name, value) in INT_NAMES.iter().zip(info.int_row()) {
+        d.set_item(PyString::intern(py, name), value)?;
+    }
     d.set_item(
         intern!(py, "obstacle_distances"),
         PyArray1::from_slice(py, env.obstacle_distances()),
     )?;
-    d.set_item(intern!(py, "safety_violation"), info.safety_violation)?;
-    d.set_item(intern!(py, "cost"), if info.safety_violation { 1.0 } else { 0.0 })?;
-    d.set_item(intern!(py, "safety_violations"), info.safety_violations)?;
-    d.set_item(intern!(py, "reward_tracking"), info.reward.tracking)?;
-    d.set_item(intern!(py, "reward_effort"), info.reward.effort)?;
-    d.set_item(intern!(py, "reward_obstacle"), info.reward.obstacle)?;
-    d.set_item(intern!(py, "reward_progress"), info.reward.progress)?;
-    d.set_item(intern!(py, "reward_terminal"), info.reward.terminal)?;
-    d.set_item(intern!(py, "end_reason"), info.end_reason.map(|r| r.name()).unwrap_or(""))?;
+    d.set_item(
+        intern!(py, "end_reason"),
+        EndReason::NAMES[EndReason::code(info.end_reason) as usize],
+    )?;
     Ok(d)
 }
 
@@ -118,11 +119,7 @@ impl PyFishEnv {
             let action = read_action(action)?;
             let mut obs = [0.0f32; OBS_DIM];
             let info = self.inner.step(action, &mut obs).map_err(|e| to_py(py, e))?;
-            let (terminated, truncated) = match info.end_reason {
-                Some(r) if r.is_termination() => (true, false),
-                Some(_) => (false, true),
-                None => (false, false),
-            };
+            let (terminated, truncated) = info.flags();
             let info_d = info_dict(py, &self.inner, &info)?;
             PyTuple::new(
                 py,
@@ -237,32 +234,10 @@ impl PyFishEnv {
         Ok(((p[0], p[1]), (v[0], v[1])))
     }
 
-    /// The scenario's settings as a plain dict (for JSON records).
-    fn config_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let c = self.inner.config();
-        let d = PyDict::new(py);
-        d.set_item("preset", &c.name)?;
-        d.set_item("speed", c.speed)?;
-        d.set_item("speed_ramp", c.speed_ramp)?;
-        d.set_item("dt", c.dt)?;
-        d.set_item("start", c.start.map(|s| s.to_vec()))?;
-        d.set_item(
-            "obstacles",
-            c.obstacles.iter().map(|o| (o.centre[0], o.centre[1], o.radius)).collect::<Vec<_>>(),
-        )?;
-        d.set_item("safety_distance", c.safety_distance)?;
-        d.set_item("max_acceleration", c.max_acceleration)?;
-        d.set_item("yaw_regularisation", c.yaw_regularisation)?;
-        d.set_item("integrator", c.integrator.name())?;
-        d.set_item("body_radius", c.body_radius)?;
-        d.set_item("max_episode_steps", c.max_episode_steps)?;
-        d.set_item("lose_track_distance", c.lose_track_distance)?;
-        d.set_item("goal_tolerance", c.goal_tolerance)?;
-        if let PathSpec::Waypoints { points, closed } = &c.path {
-            d.set_item("waypoints", points.iter().map(|p| (p[0], p[1])).collect::<Vec<_>>())?;
-            d.set_item("closed", *closed)?;
-        }
-        Ok(d)
+    /// The complete configuration: every keyword that applies to this env, with its value
+    /// (JSON-serialisable), such that `FishEnvCore(preset, config())` rebuilds the same env.
+    fn config<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        config_to_py(py, self.inner.config())
     }
 
     /// An RGB image of the scene, shape (height, width, 3), uint8.

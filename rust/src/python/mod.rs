@@ -5,6 +5,7 @@ mod action;
 mod agents;
 mod config;
 mod env;
+mod episode;
 mod errors;
 mod vec_env;
 
@@ -32,6 +33,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<vec_env::PyVecEnv>()?;
     m.add_function(wrap_pyfunction!(agents::agent_keys, m)?)?;
     m.add_function(wrap_pyfunction!(config::config_keys, m)?)?;
+    m.add_function(wrap_pyfunction!(episode::info_columns, m)?)?;
     m.add_function(wrap_pyfunction!(env::_restore_env, m)?)?;
     m.add_function(wrap_pyfunction!(agents::_restore_agent, m)?)?;
     Ok(())

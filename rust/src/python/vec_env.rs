@@ -11,8 +11,9 @@ use pyo3::types::PyDict;
 use super::config::scenario_config;
 use super::env::render_array;
 use super::errors::{guard, to_py};
-use crate::env::{observation, RewardTerms, OBS_DIM};
-use crate::vec_env::{Autoreset, Buffers, VecEnv, END_REASONS};
+use crate::env::info::{BOOL_NAMES, F64_NAMES, INT_NAMES, N_BOOL, N_F64, N_INT};
+use crate::env::{observation, EndReason, OBS_DIM};
+use crate::vec_env::{Autoreset, Buffers, VecEnv};
 
 /// The output arrays handed to Python: observations, rewards, terminations, truncations.
 type OutputArrays = (Py<PyArray2<f32>>, Py<PyArray1<f64>>, Py<PyArray1<bool>>, Py<PyArray1<bool>>);
@@ -31,52 +32,46 @@ pub struct PyVecEnv {
     info: InfoArrays,
 }
 
-/// The info columns as numpy arrays (see [`crate::vec_env::InfoBuffers`] for each one).
+/// The info columns as numpy arrays: one (n, width) block per dtype, written in place by
+/// Rust, and a view of each column made once, so `info()` hands out the same objects.
 struct InfoArrays {
-    tracking_error: Py<PyArray1<f64>>,
-    cross_track_error: Py<PyArray1<f64>>,
-    along_track_error: Py<PyArray1<f64>>,
-    progress: Py<PyArray1<f64>>,
-    time: Py<PyArray1<f64>>,
+    f64_columns: Py<PyArray2<f64>>,
+    bool_columns: Py<PyArray2<bool>>,
+    int_columns: Py<PyArray2<i64>>,
     /// (n, slots).
     obstacle_distances: Py<PyArray2<f64>>,
-    safety_violation: Py<PyArray1<bool>>,
-    cost: Py<PyArray1<f64>>,
-    safety_violations: Py<PyArray1<u32>>,
-    /// (n, 5), columns in `RewardTerms::KEYS` order.
-    reward_terms: Py<PyArray2<f64>>,
-    /// Column views of `reward_terms`, made once so `info()` hands out the same objects.
-    reward_columns: [Py<PyAny>; 5],
     end_reason: Py<PyArray1<u8>>,
     reset: Py<PyArray1<bool>>,
+    /// (name, column view) of every scalar column, in the schema's order.
+    views: Vec<(&'static str, Py<PyAny>)>,
 }
 
 impl InfoArrays {
     fn new(py: Python<'_>, n: usize, slots: usize) -> PyResult<Self> {
-        let f64s = || PyArray1::<f64>::zeros(py, n, false).unbind();
-        let bools = || PyArray1::from_vec(py, vec![false; n]).unbind();
-        let reward_terms = PyArray2::<f64>::zeros(py, [n, 5], false);
-        let column = |k: usize| -> PyResult<Py<PyAny>> {
-            Ok(reward_terms.get_item((py.Ellipsis(), k))?.unbind())
-        };
-        let reward_columns = [column(0)?, column(1)?, column(2)?, column(3)?, column(4)?];
+        let f64_columns = PyArray2::<f64>::zeros(py, [n, N_F64], false);
+        let bool_columns = PyArray2::<bool>::zeros(py, [n, N_BOOL], false);
+        let int_columns = PyArray2::<i64>::zeros(py, [n, N_INT], false);
+        let mut views = Vec::new();
+        for (block, names) in [
+            (f64_columns.as_any(), F64_NAMES),
+            (bool_columns.as_any(), BOOL_NAMES),
+            (int_columns.as_any(), INT_NAMES),
+        ] {
+            for (k, name) in names.iter().enumerate() {
+                views.push((*name, block.get_item((py.Ellipsis(), k))?.unbind()));
+            }
+        }
         Ok(InfoArrays {
-            tracking_error: f64s(),
-            cross_track_error: f64s(),
-            along_track_error: f64s(),
-            progress: f64s(),
-            time: f64s(),
+            f64_columns: f64_columns.unbind(),
+            bool_columns: bool_columns.unbind(),
+            int_columns: int_columns.unbind(),
             // +inf (no obstacle) until the first reset, as the Rust batch's own buffers.
             obstacle_distances: PyArray1::from_vec(py, vec![f64::INFINITY; n * slots])
                 .reshape([n, slots])?
                 .unbind(),
-            safety_violation: bools(),
-            cost: f64s(),
-            safety_violations: PyArray1::zeros(py, n, false).unbind(),
-            reward_terms: reward_terms.unbind(),
-            reward_columns,
             end_reason: PyArray1::zeros(py, n, false).unbind(),
-            reset: bools(),
+            reset: PyArray1::from_vec(py, vec![false; n]).unbind(),
+            views,
         })
     }
 }
@@ -100,16 +95,10 @@ impl PyVecEnv {
             terminated = self.terminated,
             truncated = self.truncated,
             final_obs = self.final_obs,
-            tracking_error = i.tracking_error,
-            cross_track_error = i.cross_track_error,
-            along_track_error = i.along_track_error,
-            progress = i.progress,
-            time = i.time,
+            f64_columns = i.f64_columns,
+            bool_columns = i.bool_columns,
+            int_columns = i.int_columns,
             obstacle_distances = i.obstacle_distances,
-            safety_violation = i.safety_violation,
-            cost = i.cost,
-            safety_violations = i.safety_violations,
-            reward_terms = i.reward_terms,
             end_reason = i.end_reason,
             reset = i.reset,
         );
@@ -123,16 +112,10 @@ impl PyVecEnv {
             rewards: slice!(rewards),
             terminated: slice!(terminated),
             truncated: slice!(truncated),
-            tracking_error: slice!(tracking_error),
-            cross_track_error: slice!(cross_track_error),
-            along_track_error: slice!(along_track_error),
-            progress: slice!(progress),
-            time: slice!(time),
+            f64_columns: slice!(f64_columns),
+            bool_columns: slice!(bool_columns),
+            int_columns: slice!(int_columns),
             obstacle_distances: slice!(obstacle_distances),
-            safety_violation: slice!(safety_violation),
-            cost: slice!(cost),
-            safety_violations: slice!(safety_violations),
-            reward_terms: slice!(reward_terms),
             end_reason: slice!(end_reason),
             reset: slice!(reset),
             final_obs: slice!(final_obs),
@@ -273,34 +256,26 @@ impl PyVecEnv {
     }
 
     /// The info columns, keyed as the single env's info: the core's own arrays, the same
-    /// objects every call, overwritten in place by every reset and step. `obstacle_distances`
-    /// is (num_envs, slots); the `reward_*` entries are columns of one (num_envs, 5) array;
-    /// `end_reason_code` indexes `end_reasons()`; `autoreset` marks the sub-envs this step
-    /// reset.
+    /// objects every call, overwritten in place by every reset and step. The scalar columns
+    /// are column views of one (num_envs, width) block per dtype; `obstacle_distances` is
+    /// (num_envs, slots); `end_reason_code` indexes `end_reasons()`; `autoreset` marks the
+    /// sub-envs this step reset.
     fn info<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let i = &self.info;
         let d = PyDict::new(py);
-        d.set_item("tracking_error", i.tracking_error.bind(py))?;
-        d.set_item("cross_track_error", i.cross_track_error.bind(py))?;
-        d.set_item("along_track_error", i.along_track_error.bind(py))?;
-        d.set_item("progress", i.progress.bind(py))?;
-        d.set_item("time", i.time.bind(py))?;
-        d.set_item("obstacle_distances", i.obstacle_distances.bind(py))?;
-        d.set_item("safety_violation", i.safety_violation.bind(py))?;
-        d.set_item("cost", i.cost.bind(py))?;
-        d.set_item("safety_violations", i.safety_violations.bind(py))?;
-        for (name, column) in RewardTerms::KEYS.iter().zip(&i.reward_columns) {
-            d.set_item(*name, column.bind(py))?;
+        for (name, view) in &i.views {
+            d.set_item(*name, view.bind(py))?;
         }
+        d.set_item("obstacle_distances", i.obstacle_distances.bind(py))?;
         d.set_item("end_reason_code", i.end_reason.bind(py))?;
         d.set_item("autoreset", i.reset.bind(py))?;
         Ok(d)
     }
 
-    /// Names of the end-reason codes 1, 2, ... (0 is "" : running).
+    /// Names of the end-reason codes 0, 1, 2, ... (0 is "": running).
     #[staticmethod]
     fn end_reasons() -> Vec<&'static str> {
-        std::iter::once("").chain(END_REASONS).collect()
+        EndReason::NAMES.to_vec()
     }
 
     /// An RGB frame of sub-env `index` (after reset), shape (height, width, 3).

@@ -1,0 +1,700 @@
+//! The scenario keywords: one entry per keyword in [`KEYWORDS`] (name, unit, kind with its
+//! allowed range, doc, and how it reads and writes a [`ScenarioConfig`]). Everything else is
+//! derived from this table: parsing from Python (the bindings convert a value by its
+//! [`Kind`]), [`validate`], `fishenv.config_keys()`, the env's complete configuration
+//! ([`describe`], which [`apply`] turns back into the same config) and the docs' keyword table.
+//!
+//! Keywords apply in table order, not in the caller's order, so the outcome never depends on
+//! how a dict was written: `waypoints` (which replaces the preset's path, its random obstacles
+//! and its start) comes before `closed`, `start` and the random-track keywords.
+
+use crate::error::{Error, Range, Result};
+use crate::model::{FishModel, Integrator};
+use crate::obstacles::{Obstacle, RandomObstacleConfig};
+use crate::path::{RandomTrackConfig, Timing};
+use crate::scenario::{PathSpec, RewardConfig, ScenarioConfig};
+
+/// What a keyword's value is.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Kind {
+    /// A real number in the range.
+    Real(Range),
+    /// An integer in the range.
+    Int(Range),
+    /// An integer in the range, or `None` (derived).
+    OptionalInt(Range),
+    /// A bool.
+    Bool,
+    /// One of the names (case-insensitive).
+    Choice(&'static [&'static str]),
+    /// A list of rows of `width` numbers each.
+    Rows { width: usize },
+    /// `len` numbers, or `None` (derived).
+    OptionalVector { len: usize },
+    /// Two numbers (min, max), each in the range; integers if `integer`.
+    Pair { range: Range, integer: bool },
+}
+
+impl Kind {
+    /// The kind's name in `config_keys()`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Kind::Real(_) => "real",
+            Kind::Int(_) => "int",
+            Kind::OptionalInt(_) => "int or None",
+            Kind::Bool => "bool",
+            Kind::Choice(_) => "str",
+            Kind::Rows { .. } => "list of rows",
+            Kind::OptionalVector { .. } => "list of reals or None",
+            Kind::Pair { integer: true, .. } => "pair of ints",
+            Kind::Pair { integer: false, .. } => "pair of reals",
+        }
+    }
+
+    /// The allowed range of a number (of each number of a pair).
+    pub fn range(&self) -> Option<Range> {
+        match self {
+            Kind::Real(r) | Kind::Int(r) | Kind::OptionalInt(r) => Some(*r),
+            Kind::Pair { range, .. } => Some(*range),
+            _ => None,
+        }
+    }
+}
+
+/// A keyword's value, independent of Python.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Value {
+    /// Absent or derived (`start=None`, `episode_steps=None`).
+    None,
+    /// A bool.
+    Bool(bool),
+    /// An integer.
+    Int(i64),
+    /// A real number.
+    Real(f64),
+    /// A name.
+    Str(String),
+    /// A vector of reals.
+    Reals(Vec<f64>),
+    /// Rows of reals.
+    Rows(Vec<Vec<f64>>),
+}
+
+fn shape_error(name: &str, expected: &str, value: &Value) -> Error {
+    Error::config(name, format!("must be {expected}, got {value:?}"))
+}
+
+impl Value {
+    fn real(self, name: &str) -> Result<f64> {
+        match self {
+            Value::Real(x) => Ok(x),
+            Value::Int(i) => Ok(i as f64),
+            other => Err(shape_error(name, "a real number", &other)),
+        }
+    }
+
+    fn bool(self, name: &str) -> Result<bool> {
+        match self {
+            Value::Bool(b) => Ok(b),
+            other => Err(shape_error(name, "a bool", &other)),
+        }
+    }
+
+    /// An integer inside `range`.
+    fn count(self, name: &str, range: Range) -> Result<usize> {
+        match self {
+            Value::Int(i) if range.contains(i as f64) => Ok(i as usize),
+            Value::Int(i) => {
+                Err(Error::config(name, format!("must be an integer in {range}, got {i}")))
+            }
+            other => Err(shape_error(name, "an int", &other)),
+        }
+    }
+
+    fn reals(self, name: &str, len: usize) -> Result<Vec<f64>> {
+        match self {
+            Value::Reals(v) if v.len() == len => Ok(v),
+            Value::Reals(v) => {
+                Err(Error::config(name, format!("must have {len} elements, got {}", v.len())))
+            }
+            other => Err(shape_error(name, &format!("{len} numbers"), &other)),
+        }
+    }
+
+    fn rows(self, name: &str, width: usize) -> Result<Vec<Vec<f64>>> {
+        match self {
+            Value::Rows(rows) => {
+                if let Some(i) = rows.iter().position(|r| r.len() != width) {
+                    return Err(Error::config(
+                        format!("{name}[{i}]"),
+                        format!("must have {width} elements, got {}", rows[i].len()),
+                    ));
+                }
+                Ok(rows)
+            }
+            other => Err(shape_error(name, &format!("rows of {width} numbers"), &other)),
+        }
+    }
+}
+
+/// One scenario keyword.
+#[derive(Debug, Clone, Copy)]
+pub struct Keyword {
+    /// The keyword.
+    pub name: &'static str,
+    /// Unit of the value (or of its numbers); "" when dimensionless.
+    pub unit: &'static str,
+    /// What it sets.
+    pub doc: &'static str,
+    /// Its kind and allowed range.
+    pub kind: Kind,
+    /// The [`RandomTrackConfig`] field it sets (that config's errors name fields, not keywords).
+    pub track_field: Option<&'static str>,
+    /// Its value in `config`; `None` where it does not apply (a random-track keyword on a fixed
+    /// path) or for an alias.
+    get: fn(&ScenarioConfig) -> Option<Value>,
+    /// Writes `value` into `config`; errors name the keyword.
+    set: fn(&mut ScenarioConfig, Value) -> Result<()>,
+}
+
+impl Keyword {
+    /// Its value in `config` (`None` where it does not apply).
+    pub fn get(&self, config: &ScenarioConfig) -> Option<Value> {
+        (self.get)(config)
+    }
+
+    /// Its default: the value in `preset` or, where it does not apply there, in the first
+    /// preset where it does (Track, then RandomTrack).
+    pub fn default_in(&self, preset: Option<&ScenarioConfig>) -> Value {
+        match preset {
+            Some(config) => self.get(config).unwrap_or(Value::None),
+            None => [ScenarioConfig::track(), ScenarioConfig::random_track()]
+                .iter()
+                .find_map(|c| self.get(c))
+                .unwrap_or(Value::None),
+        }
+    }
+}
+
+/// A real-valued field of the config.
+macro_rules! real {
+    ($name:literal, $unit:literal, $range:expr, $doc:literal, |$c:ident| $field:expr) => {
+        Keyword {
+            name: $name,
+            unit: $unit,
+            doc: $doc,
+            kind: Kind::Real($range),
+            track_field: None,
+            get: |$c| Some(Value::Real($field)),
+            set: |$c, value| {
+                $field = value.real($name)?;
+                Ok(())
+            },
+        }
+    };
+}
+
+/// A field of the random-track generator (random tracks only).
+macro_rules! track {
+    ($name:literal, $field:ident, $unit:literal, $kind:expr, $doc:literal, $read:ident, $wrap:expr) => {
+        Keyword {
+            name: $name,
+            unit: $unit,
+            doc: $doc,
+            kind: $kind,
+            track_field: Some(stringify!($field)),
+            get: |c| match &c.path {
+                PathSpec::Random(t) => Some($wrap(t.$field)),
+                _ => None,
+            },
+            set: |c, value| {
+                let track = random_track(c, $name)?;
+                track.$field = $read(value, $name)?;
+                Ok(())
+            },
+        }
+    };
+}
+
+fn read_real(value: Value, name: &str) -> Result<f64> {
+    value.real(name)
+}
+
+fn read_waypoint_count(value: Value, name: &str) -> Result<usize> {
+    value.count(name, RandomTrackConfig::N_WAYPOINTS)
+}
+
+/// The random-track settings of `config`, or an error naming `name` on a fixed path.
+fn random_track<'c>(
+    config: &'c mut ScenarioConfig,
+    name: &str,
+) -> Result<&'c mut RandomTrackConfig> {
+    match &mut config.path {
+        PathSpec::Random(track) => Ok(track),
+        _ => Err(Error::config(name, "only random tracks (RandomTrack) take it")),
+    }
+}
+
+fn rows_value<const N: usize>(rows: impl Iterator<Item = [f64; N]>) -> Value {
+    Value::Rows(rows.map(|r| r.to_vec()).collect())
+}
+
+/// The random obstacles of `config`, created with their defaults if absent.
+fn random_obstacles(config: &mut ScenarioConfig) -> &mut RandomObstacleConfig {
+    config.random_obstacles.get_or_insert_with(RandomObstacleConfig::default)
+}
+
+fn set_episode_steps(config: &mut ScenarioConfig, name: &str, value: Value) -> Result<()> {
+    config.max_episode_steps = match value {
+        Value::None => None,
+        // Checked here so the error names the keyword the caller used.
+        other => Some(other.count(name, ScenarioConfig::EPISODE_STEPS)?),
+    };
+    Ok(())
+}
+
+/// Every scenario keyword, in the order they apply.
+pub static KEYWORDS: &[Keyword] = &[
+    Keyword {
+        name: "waypoints",
+        unit: "m",
+        doc: "(x, y) points of a smooth cubic-spline track, at least 2 (3 if closed); replaces \
+              the preset's path, its random obstacles and (unless `start` is given) its start",
+        kind: Kind::Rows { width: 2 },
+        track_field: None,
+        get: |c| match &c.path {
+            PathSpec::Waypoints { points, .. } => Some(rows_value(points.iter().copied())),
+            _ => None,
+        },
+        set: |c, value| {
+            let points = value.rows("waypoints", 2)?.into_iter().map(|r| [r[0], r[1]]).collect();
+            let closed = matches!(c.path, PathSpec::Waypoints { closed: true, .. });
+            c.path = PathSpec::Waypoints { points, closed };
+            // A user's path replaces a random track with its random obstacles, and the
+            // preset's start, which belongs to its own path (start at rest on the new one).
+            c.random_obstacles = None;
+            c.start = None;
+            Ok(())
+        },
+    },
+    Keyword {
+        name: "closed",
+        unit: "",
+        doc: "the waypoint (or random) track is a loop",
+        kind: Kind::Bool,
+        track_field: Some("closed"),
+        get: |c| match &c.path {
+            PathSpec::Waypoints { closed, .. } => Some(Value::Bool(*closed)),
+            PathSpec::Random(t) => Some(Value::Bool(t.closed)),
+            _ => None,
+        },
+        set: |c, value| {
+            let closed = value.bool("closed")?;
+            match &mut c.path {
+                PathSpec::Waypoints { closed: flag, .. } => *flag = closed,
+                PathSpec::Random(track) => track.closed = closed,
+                _ => {
+                    return Err(Error::config(
+                        "closed",
+                        "this preset's path is fixed; pass `waypoints` with it",
+                    ))
+                }
+            }
+            Ok(())
+        },
+    },
+    track!(
+        "track_waypoints",
+        n_waypoints,
+        "",
+        Kind::Int(RandomTrackConfig::N_WAYPOINTS),
+        "waypoints of a random track (at least 3 if closed)",
+        read_waypoint_count,
+        |n: usize| Value::Int(n as i64)
+    ),
+    track!(
+        "track_extent",
+        extent,
+        "m",
+        Kind::Real(RandomTrackConfig::EXTENT),
+        "half-width of the square a random track stays in (centred on (5, 5)); must exceed the \
+         0.5 m margin and leave room for the legs: 2 (extent - 0.5) >= 1.3 track_segment_length",
+        read_real,
+        Value::Real
+    ),
+    track!(
+        "track_segment_length",
+        segment_length,
+        "m",
+        Kind::Real(RandomTrackConfig::SEGMENT_LENGTH),
+        "mean leg length of an open random track (legs vary by ±30 %)",
+        read_real,
+        Value::Real
+    ),
+    track!(
+        "track_max_turn",
+        max_turn,
+        "rad",
+        Kind::Real(RandomTrackConfig::MAX_TURN),
+        "largest heading change between legs of an open random track",
+        read_real,
+        Value::Real
+    ),
+    Keyword {
+        name: "obstacle_count",
+        unit: "",
+        doc: "(min, max) random obstacles per random track, min <= max",
+        kind: Kind::Pair { range: RandomObstacleConfig::COUNT, integer: true },
+        track_field: None,
+        get: |c| {
+            let r = c.random_obstacles.as_ref()?;
+            Some(Value::Reals(vec![r.min_count as f64, r.max_count as f64]))
+        },
+        set: |c, value| {
+            let pair = value.reals("obstacle_count", 2)?;
+            let (lo, hi) = (pair[0], pair[1]);
+            if lo.fract() != 0.0 || hi.fract() != 0.0 || lo < 0.0 || hi < 0.0 {
+                return Err(Error::config(
+                    "obstacle_count",
+                    format!("must be two non-negative ints, got ({lo}, {hi})"),
+                ));
+            }
+            let random = random_obstacles(c);
+            // Saturating casts: an absurd count is then out of range in `validate`.
+            random.min_count = lo as usize;
+            random.max_count = hi as usize;
+            Ok(())
+        },
+    },
+    Keyword {
+        name: "obstacle_radius_range",
+        unit: "m",
+        doc: "(min, max) radii of random obstacles, 0 < min <= max",
+        kind: Kind::Pair { range: RandomObstacleConfig::RADIUS, integer: false },
+        track_field: None,
+        get: |c| c.random_obstacles.as_ref().map(|r| Value::Reals(r.radius_range.to_vec())),
+        set: |c, value| {
+            let r = value.reals("obstacle_radius_range", 2)?;
+            random_obstacles(c).radius_range = [r[0], r[1]];
+            Ok(())
+        },
+    },
+    real!("speed", "m/s", Timing::SPEED, "cruise speed of the time-indexed reference", |c| c.speed),
+    real!(
+        "speed_ramp",
+        "m/s²",
+        Timing::ACCELERATION,
+        "acceleration of the reference's speed ramp from rest",
+        |c| c.speed_ramp
+    ),
+    Keyword {
+        name: "obstacles",
+        unit: "m",
+        doc: "fixed circular obstacles as (x, y, radius), radius in [0, 100]",
+        kind: Kind::Rows { width: 3 },
+        track_field: None,
+        get: |c| Some(rows_value(c.obstacles.iter().map(|o| [o.centre[0], o.centre[1], o.radius]))),
+        set: |c, value| {
+            c.obstacles = value
+                .rows("obstacles", 3)?
+                .into_iter()
+                .map(|r| Obstacle { centre: [r[0], r[1]], radius: r[2] })
+                .collect();
+            Ok(())
+        },
+    },
+    real!("dt", "s", ScenarioConfig::DT, "sampling time T", |c| c.dt),
+    Keyword {
+        name: "start",
+        unit: "m/s, m/s, rad, m, m",
+        doc: "start state [u, v, psi, X, Y] with |u|, |v| <= 100 m/s; None: at rest at the \
+              path's start, heading along it",
+        kind: Kind::OptionalVector { len: 5 },
+        track_field: None,
+        get: |c| Some(c.start.map_or(Value::None, |s| Value::Reals(s.to_vec()))),
+        set: |c, value| {
+            c.start = match value {
+                Value::None => None,
+                other => {
+                    let s = other.reals("start", 5)?;
+                    Some([s[0], s[1], s[2], s[3], s[4]])
+                }
+            };
+            Ok(())
+        },
+    },
+    real!(
+        "safety_distance",
+        "m",
+        ScenarioConfig::DISTANCE,
+        "fish centre to obstacle centre below which a step is a safety violation",
+        |c| c.safety_distance
+    ),
+    real!(
+        "max_acceleration",
+        "m/s²",
+        ScenarioConfig::MAX_ACCELERATION,
+        "the limit F_p/m on |a_x| and |a_y| (Eq. 22); actions are scaled by it",
+        |c| c.max_acceleration
+    ),
+    real!(
+        "yaw_regularisation",
+        "m/s",
+        FishModel::YAW_REGULARISATION,
+        "epsilon of the regularised yaw law a/b -> a b / (b² + epsilon²)",
+        |c| c.yaw_regularisation
+    ),
+    Keyword {
+        name: "integrator",
+        unit: "",
+        doc: "discretisation of the model: \"euler\" (the paper's Eq. 21) or \"rk4\"",
+        kind: Kind::Choice(&["euler", "rk4"]),
+        track_field: None,
+        get: |c| Some(Value::Str(c.integrator.name().to_string())),
+        set: |c, value| {
+            c.integrator = match value {
+                Value::Str(name) => Integrator::parse(&name)?,
+                other => return Err(shape_error("integrator", "a str", &other)),
+            };
+            Ok(())
+        },
+    },
+    real!(
+        "body_radius",
+        "m",
+        ScenarioConfig::DISTANCE,
+        "body radius of the fish: a collision is the centre within radius + body_radius",
+        |c| c.body_radius
+    ),
+    Keyword {
+        name: "episode_steps",
+        unit: "",
+        doc: "the env's own step limit; None derives it from the reference's duration \
+              (1.5 x duration + 10 s)",
+        kind: Kind::OptionalInt(ScenarioConfig::EPISODE_STEPS),
+        track_field: None,
+        get: |c| Some(c.max_episode_steps.map_or(Value::None, |n| Value::Int(n as i64))),
+        set: |c, value| set_episode_steps(c, "episode_steps", value),
+    },
+    Keyword {
+        name: "max_episode_steps",
+        unit: "",
+        doc: "alias of `episode_steps` for FishEnv() and make_vec (gymnasium.make takes this \
+              name for its own TimeLimit wrapper)",
+        kind: Kind::OptionalInt(ScenarioConfig::EPISODE_STEPS),
+        track_field: None,
+        get: |_| None,
+        set: |c, value| set_episode_steps(c, "max_episode_steps", value),
+    },
+    real!(
+        "lose_track_distance",
+        "m",
+        ScenarioConfig::LOSE_TRACK_DISTANCE,
+        "cross-track distance beyond which the track is lost (terminated)",
+        |c| c.lose_track_distance
+    ),
+    real!(
+        "goal_tolerance",
+        "m",
+        ScenarioConfig::GOAL_TOLERANCE,
+        "the end of the reference is reached within this arc length of it (terminated)",
+        |c| c.goal_tolerance
+    ),
+    real!(
+        "reward_tracking",
+        "1/m²",
+        RewardConfig::WEIGHT,
+        "weight on the squared distance to p_ref(t)",
+        |c| c.reward.tracking
+    ),
+    real!(
+        "reward_effort",
+        "",
+        RewardConfig::WEIGHT,
+        "weight on the squared normalised action",
+        |c| c.reward.effort
+    ),
+    real!(
+        "reward_obstacle",
+        "",
+        RewardConfig::WEIGHT,
+        "weight on the paper's obstacle penalty (Eq. 19)",
+        |c| c.reward.obstacle
+    ),
+    real!("obstacle_gain", "", RewardConfig::WEIGHT, "S_obs of Eq. 19", |c| c.reward.obstacle_gain),
+    real!(
+        "obstacle_zeta",
+        "m²",
+        RewardConfig::ZETA,
+        "zeta of Eq. 19: keeps the penalty finite at zero distance",
+        |c| c.reward.obstacle_zeta
+    ),
+    real!(
+        "reward_progress",
+        "1/m",
+        RewardConfig::WEIGHT,
+        "reward per metre of progress along the path",
+        |c| c.reward.progress
+    ),
+    real!("collision_penalty", "", RewardConfig::WEIGHT, "penalty on a collision", |c| c
+        .reward
+        .collision_penalty),
+    real!(
+        "lost_track_penalty",
+        "",
+        RewardConfig::WEIGHT,
+        "penalty on losing the track (or diverging)",
+        |c| c.reward.lost_track_penalty
+    ),
+    real!(
+        "goal_bonus",
+        "",
+        RewardConfig::WEIGHT,
+        "bonus on reaching the end of the reference",
+        |c| c.reward.goal_bonus
+    ),
+];
+
+/// The keyword called `name`.
+pub fn find(name: &str) -> Option<&'static Keyword> {
+    KEYWORDS.iter().find(|k| k.name == name)
+}
+
+/// The error for a keyword that does not exist, listing those that do.
+pub fn unknown(name: &str) -> Error {
+    let known: Vec<&str> = KEYWORDS.iter().map(|k| k.name).collect();
+    Error::config(name, format!("unknown keyword; accepted: {}", known.join(", ")))
+}
+
+/// Applies `overrides` to `config` in table order (not validated: [`validate`] does that).
+/// An unknown name is an error before anything changes.
+pub fn apply(config: &mut ScenarioConfig, mut overrides: Vec<(String, Value)>) -> Result<()> {
+    if let Some((name, _)) = overrides.iter().find(|(name, _)| find(name).is_none()) {
+        return Err(unknown(name));
+    }
+    for keyword in KEYWORDS {
+        // The last of repeated names wins, as in a dict.
+        if let Some(i) = overrides.iter().rposition(|(name, _)| name == keyword.name) {
+            let (_, value) = overrides.swap_remove(i);
+            overrides.retain(|(name, _)| name != keyword.name);
+            (keyword.set)(config, value)?;
+        }
+    }
+    Ok(())
+}
+
+/// The preset `preset` with `overrides` applied and validated.
+pub fn build(preset: &str, overrides: Vec<(String, Value)>) -> Result<ScenarioConfig> {
+    let mut config = ScenarioConfig::preset(preset)?;
+    apply(&mut config, overrides)?;
+    config.validate()?;
+    Ok(config)
+}
+
+/// Every keyword's value in `config` (those that apply, no alias): the complete
+/// configuration, which `apply` on the same preset turns back into `config`.
+pub fn describe(config: &ScenarioConfig) -> Vec<(&'static str, Value)> {
+    KEYWORDS.iter().filter_map(|k| Some((k.name, k.get(config)?))).collect()
+}
+
+/// The keyword a [`RandomTrackConfig`] field is set by; a field no keyword sets (the
+/// margin, the curvature limit) keeps its name.
+fn track_keyword(field: &str) -> String {
+    match field {
+        // The margin is no keyword: the extent is what the caller set too small.
+        "margin" => "track_extent".to_string(),
+        _ => KEYWORDS
+            .iter()
+            .find(|k| k.track_field == Some(field))
+            .map_or(field.to_string(), |k| k.name.to_string()),
+    }
+}
+
+/// A [`RandomTrackConfig`] error with its fields named by keyword: a field no keyword sets
+/// gives way to the first related one that a keyword does.
+pub fn track_error(error: Error) -> Error {
+    let error = error.rename_fields(track_keyword);
+    match error {
+        Error::InvalidConfig { field, message, mut related } if find(&field).is_none() => {
+            related.retain(|r| find(r).is_some());
+            match related.is_empty() {
+                true => Error::InvalidConfig { field, message, related },
+                false => {
+                    let field = related.remove(0);
+                    Error::InvalidConfig { field, message, related }
+                }
+            }
+        }
+        Error::InvalidConfig { field, message, mut related } => {
+            related.retain(|r| find(r).is_some());
+            Error::InvalidConfig { field, message, related }
+        }
+        other => other,
+    }
+}
+
+/// Validates every field that does not need the path: each numeric keyword against its
+/// range, then the lists and the nested settings; each error names a keyword.
+pub fn validate(config: &ScenarioConfig) -> Result<()> {
+    for keyword in KEYWORDS {
+        let (Some(range), Some(value)) = (keyword.kind.range(), keyword.get(config)) else {
+            continue;
+        };
+        match (keyword.kind, value) {
+            (Kind::Real(_), Value::Real(x)) => range.check(keyword.name, x, keyword.unit)?,
+            (Kind::Int(_) | Kind::OptionalInt(_), Value::Int(n)) => {
+                range.check_integer(keyword.name, n.max(0) as usize)?
+            }
+            _ => {}
+        }
+    }
+    if let Some(start) = config.start {
+        let bound = ScenarioConfig::START_SPEED;
+        if start.iter().any(|x| !x.is_finite()) || start[..2].iter().any(|x| x.abs() > bound) {
+            return Err(Error::config(
+                "start",
+                format!(
+                    "must be 5 finite numbers [u, v, psi, X, Y] with |u|, |v| <= {bound} m/s, got {start:?}"
+                ),
+            ));
+        }
+    }
+    for (i, o) in config.obstacles.iter().enumerate() {
+        o.validate(i)?;
+    }
+    match &config.path {
+        PathSpec::Random(track) => track.validate().map_err(track_error)?,
+        PathSpec::Waypoints { points, .. } => {
+            let bound = ScenarioConfig::WAYPOINT_BOUND;
+            if let Some(bad) =
+                points.iter().position(|p| !p.iter().all(|c| c.is_finite() && c.abs() <= bound))
+            {
+                return Err(Error::config(
+                    "waypoints",
+                    format!(
+                        "point {bad} must be finite with |x|, |y| <= {bound} m, got {:?}",
+                        points[bad]
+                    ),
+                ));
+            }
+        }
+        PathSpec::Circle { centre, radius } => {
+            if !centre.iter().all(|c| c.is_finite()) {
+                return Err(Error::config("circle_centre", "must be finite"));
+            }
+            Range::open_closed(0.0, 1e4).check("circle_radius", *radius, "m")?;
+        }
+        PathSpec::SCurve | PathSpec::Cloverleaf => {}
+    }
+    if let Some(random) = &config.random_obstacles {
+        if !matches!(config.path, PathSpec::Random(_)) {
+            return Err(Error::config_with(
+                "obstacle_count",
+                "only random tracks (RandomTrack) take random obstacles",
+                &["obstacle_radius_range"],
+            ));
+        }
+        random.validate()?;
+    }
+    Ok(())
+}

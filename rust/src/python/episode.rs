@@ -1,0 +1,66 @@
+//! Episode records and the info schema as Python data.
+
+use numpy::{PyArray1, PyArrayMethods};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::env::info::{Width, BOOL_NAMES, COLUMNS, F64_NAMES, INT_NAMES};
+use crate::env::EndReason;
+use crate::rollout::Episode;
+
+/// Every info column: a list of {name, dtype, width ("one" or "per_obstacle"), unit, doc}.
+#[pyfunction]
+pub(crate) fn info_columns<'py>(py: Python<'py>) -> PyResult<Vec<Bound<'py, PyDict>>> {
+    COLUMNS
+        .iter()
+        .map(|c| {
+            let d = PyDict::new(py);
+            d.set_item("name", c.name)?;
+            d.set_item("dtype", c.dtype.name())?;
+            d.set_item("width", if c.width == Width::One { "one" } else { "per_obstacle" })?;
+            d.set_item("unit", c.unit)?;
+            d.set_item("doc", c.doc)?;
+            Ok(d)
+        })
+        .collect()
+}
+
+/// An episode as a dict of numpy arrays: `states` (steps + 1, 5), `times` (steps + 1,),
+/// `actions` (steps, 2), `rewards`, `act_times`, `fallbacks` and every scalar info column
+/// (steps,), `obstacle_distances` (steps + 1, slots: the reset state's row first),
+/// `end_reason` (str) and `steps`.
+pub(crate) fn episode_dict<'py>(
+    py: Python<'py>,
+    e: &Episode,
+    slots: usize,
+) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    let n = e.infos.len();
+    let flat = |rows: &[[f64; 5]]| rows.iter().flatten().copied().collect::<Vec<f64>>();
+    d.set_item("states", PyArray1::from_vec(py, flat(&e.states)).reshape([e.states.len(), 5])?)?;
+    d.set_item("times", PyArray1::from_slice(py, &e.times))?;
+    let actions: Vec<f64> = e.actions.iter().flatten().copied().collect();
+    d.set_item("actions", PyArray1::from_vec(py, actions).reshape([n, 2])?)?;
+    let rewards: Vec<f64> = e.infos.iter().map(|i| i.reward.total).collect();
+    d.set_item("rewards", PyArray1::from_vec(py, rewards))?;
+    for (k, name) in F64_NAMES.iter().enumerate() {
+        let column: Vec<f64> = e.infos.iter().map(|i| i.f64_row()[k]).collect();
+        d.set_item(*name, PyArray1::from_vec(py, column))?;
+    }
+    for (k, name) in BOOL_NAMES.iter().enumerate() {
+        let column: Vec<bool> = e.infos.iter().map(|i| i.bool_row()[k]).collect();
+        d.set_item(*name, PyArray1::from_vec(py, column))?;
+    }
+    for (k, name) in INT_NAMES.iter().enumerate() {
+        let column: Vec<i64> = e.infos.iter().map(|i| i.int_row()[k]).collect();
+        d.set_item(*name, PyArray1::from_vec(py, column))?;
+    }
+    let distances =
+        PyArray1::from_slice(py, &e.obstacle_distances).reshape([e.states.len(), slots])?;
+    d.set_item("obstacle_distances", distances)?;
+    d.set_item("act_times", PyArray1::from_slice(py, &e.act_times))?;
+    d.set_item("fallbacks", PyArray1::from_slice(py, &e.fallbacks))?;
+    d.set_item("end_reason", EndReason::NAMES[EndReason::code(e.end_reason) as usize])?;
+    d.set_item("steps", n)?;
+    Ok(d)
+}

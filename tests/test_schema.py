@@ -1,0 +1,210 @@
+"""The schemas the Rust core owns: the keyword table (`fishenv.config_keys()`, validation and
+`env.unwrapped.config`) and the info columns (`fishenv.info_columns()`), checked against
+every view built from them."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import fishenv
+from fishenv.agents import PurePursuit
+
+ENV_IDS = list(fishenv.ENV_IDS)
+KEYS = fishenv.config_keys()
+NUMERIC = {name: spec for name, spec in KEYS.items() if "low" in spec}
+GYM_SUFFIX = " was raised from the environment creator"
+
+
+def _home(name: str) -> str:
+    """An id the keyword applies to (random-track keywords need a random track)."""
+    if fishenv.config_keys("fishenv/Track-v0")[name]["default"] is not None or name in (
+        "episode_steps",
+        "max_episode_steps",
+    ):
+        return "fishenv/Track-v0"
+    return "fishenv/RandomTrack-v0"
+
+
+def _value(spec: dict, x: float):
+    """`x` in the keyword's kind (a pair holds `x` twice)."""
+    if spec["kind"].startswith("pair"):
+        return (int(x), int(x)) if "int" in spec["kind"] else (x, x)
+    return int(x) if "int" in spec["kind"] else x
+
+
+def _inside(spec: dict) -> list[float]:
+    """The two numbers just inside the range's ends."""
+    step = 1 if "int" in spec["kind"] else None
+    lo = spec["low"] if spec["low_inclusive"] else (spec["low"] + 1 if step else np.nextafter(spec["low"], math.inf))
+    hi = spec["high"] if spec["high_inclusive"] else (spec["high"] - 1 if step else np.nextafter(spec["high"], -math.inf))
+    return [float(lo), float(hi)]
+
+
+def _outside(spec: dict) -> list[float]:
+    """The two numbers just outside the range's ends."""
+    if "int" in spec["kind"]:
+        return [spec["low"] - 1 if spec["low_inclusive"] else spec["low"], spec["high"] + 1 if spec["high_inclusive"] else spec["high"]]
+    lo = np.nextafter(spec["low"], -math.inf) if spec["low_inclusive"] else spec["low"]
+    hi = np.nextafter(spec["high"], math.inf) if spec["high_inclusive"] else spec["high"]
+    return [float(lo), float(hi)]
+
+
+def _message(exc: BaseException) -> str:
+    return str(exc).split(GYM_SUFFIX)[0]
+
+
+def _builds_or_cross_field(env_id: str, name: str, value) -> None:
+    """`value` is inside `name`'s range: the env builds and steps, unless a cross-field
+    constraint (an error naming `name` among "the settings") rules it out."""
+    try:
+        env = gym.make(env_id, **{name: value})
+    except ValueError as exc:
+        message = _message(exc)
+        assert f"`{name}`" in message and "(the settings:" in message, message
+        return
+    obs, _ = env.reset(seed=0)
+    obs, reward, *_ = env.step(np.array([0.5, -0.5], dtype=np.float32))
+    assert np.isfinite(obs).all() and math.isfinite(reward)
+
+
+@pytest.mark.parametrize("name", sorted(NUMERIC))
+def test_each_numeric_keyword_accepts_its_range_and_rejects_beyond_it(name):
+    spec, env_id = NUMERIC[name], _home(name)
+    for x in _inside(spec):
+        _builds_or_cross_field(env_id, name, _value(spec, x))
+    for x in _outside(spec):
+        with pytest.raises(ValueError) as excinfo:
+            gym.make(env_id, **{name: _value(spec, x)})
+        assert f"`{name}`" in _message(excinfo.value), _message(excinfo.value)
+
+
+@settings(max_examples=150, deadline=None, database=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.sampled_from(sorted(NUMERIC)), st.floats(0, 1), st.floats(1e-9, 1e3))
+def test_numeric_keywords_follow_config_keys(name, fraction, beyond):
+    """A value drawn inside the advertised range builds (or meets a cross-field constraint);
+    one drawn beyond either end is rejected naming the keyword."""
+    spec, env_id = NUMERIC[name], _home(name)
+    lo, hi = _inside(spec)
+    inside = lo + fraction * (hi - lo)
+    _builds_or_cross_field(env_id, name, _value(spec, math.floor(inside) if "int" in spec["kind"] else inside))
+    for outside in (spec["low"] - beyond * max(1.0, abs(spec["low"])), spec["high"] + beyond * max(1.0, abs(spec["high"]))):
+        if "int" in spec["kind"]:
+            outside = math.floor(outside) if outside < spec["low"] else math.ceil(outside)
+        with pytest.raises(ValueError) as excinfo:
+            gym.make(env_id, **{name: _value(spec, outside)})
+        assert f"`{name}`" in _message(excinfo.value)
+
+
+def _trace(env: gym.Env, seed: int, n_steps: int = 400) -> list:
+    actions = np.random.default_rng(seed).uniform(-1, 1, (n_steps, 2)).astype(np.float32)
+    obs, _ = env.reset(seed=seed)
+    trace = [obs.tobytes()]
+    for action in actions:
+        obs, reward, terminated, truncated, info = env.step(action)
+        trace.append((obs.tobytes(), reward, terminated, truncated, info["end_reason"]))
+        if terminated or truncated:
+            trace.append(env.reset()[0].tobytes())
+    return trace
+
+
+OVERRIDES = [
+    {},
+    {"speed": 0.35, "dt": 0.04, "reward_effort": 0.2, "goal_bonus": 2.0, "obstacle_zeta": 0.05},
+    {"obstacles": [(3.0, 3.0, 0.3)], "safety_distance": 0.5, "integrator": "rk4", "episode_steps": 150},
+]
+
+
+@pytest.mark.parametrize("overrides", OVERRIDES, ids=["defaults", "weights", "obstacles"])
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_config_rebuilds_the_same_env(env_id, overrides):
+    env = gym.make(env_id, **overrides)
+    config = env.unwrapped.config
+    # Complete and plain: every keyword that applies, JSON-serialisable as it is.
+    assert json.loads(json.dumps(config)) == config
+    assert {"speed", "dt", "reward_tracking", "goal_bonus", "obstacles", "start"} <= set(config)
+    for name, value in overrides.items():
+        assert json.dumps(config[name]) == json.dumps(value)
+    again = gym.make(env_id, **config)
+    assert again.unwrapped.config == config
+    assert _trace(again, 3) == _trace(env, 3)
+
+
+def test_random_track_config_carries_its_settings():
+    env = gym.make("fishenv/RandomTrack-v0", track_waypoints=4, obstacle_count=(1, 2), closed=True)
+    config = env.unwrapped.config
+    assert config["track_waypoints"] == 4 and config["obstacle_count"] == [1, 2]
+    assert config["closed"] is True and "waypoints" not in config
+    # Keywords apply in the table's order: a random-track keyword after `waypoints` is refused
+    # whatever the dict's order, not silently dropped.
+    for kwargs in ({"waypoints": [(0, 0), (3, 0)], "track_extent": 4.0}, {"track_extent": 4.0, "waypoints": [(0, 0), (3, 0)]}):
+        with pytest.raises(ValueError, match="`track_extent`"):
+            gym.make("fishenv/RandomTrack-v0", **kwargs)
+
+
+# --------------------------------------------------------------------------- info columns
+
+COLUMNS = fishenv.info_columns()
+NAMES = [c["name"] for c in COLUMNS]
+SCALARS = [c for c in COLUMNS if c["width"] == "one" and c["dtype"] != "str"]
+
+
+def _dtype(value) -> np.dtype:
+    return np.asarray(value).dtype
+
+
+def test_info_columns_are_described():
+    assert len(NAMES) == len(set(NAMES)) >= 15
+    assert {"tracking_error", "cost", "safety_violations", "obstacle_distances", "end_reason"} <= set(NAMES)
+    for c in COLUMNS:
+        assert c["doc"] and c["dtype"] in ("float64", "bool", "int64", "str")
+    assert {c["name"]: c["unit"] for c in COLUMNS}["time"] == "s"
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_single_vector_and_episode_views_carry_the_schema(env_id):
+    env = gym.make(env_id)
+    _, reset_info = env.reset(seed=0)
+    *_, info = env.step(env.action_space.sample())
+    for view in (reset_info, info):
+        assert sorted(view) == sorted(NAMES)
+        for c in SCALARS:
+            assert _dtype(view[c["name"]]) == np.dtype(c["dtype"]), c["name"]
+        assert isinstance(view["end_reason"], str)
+    slots = info["obstacle_distances"].shape
+
+    envs = gym.make_vec(env_id, num_envs=3)
+    _, vector_info = envs.reset(seed=0)
+    *_, vector_info = envs.step(envs.action_space.sample())
+    assert sorted(k for k in vector_info if not k.startswith("_")) == sorted([*NAMES, "autoreset"])
+    assert all(f"_{name}" in vector_info for name in NAMES)
+    for c in SCALARS:
+        column = vector_info[c["name"]]
+        assert column.shape == (3,) and column.dtype == np.dtype(c["dtype"]), c["name"]
+    assert vector_info["obstacle_distances"].shape == (3, *slots)
+    assert vector_info["end_reason"].dtype == object
+
+    record = PurePursuit().run_episode(env.unwrapped, seed=0, max_steps=20)
+    steps = record["steps"]
+    for c in SCALARS:
+        assert record[c["name"]].shape == (steps,), c["name"]
+        assert record[c["name"]].dtype == np.dtype(c["dtype"]), c["name"]
+    assert record["obstacle_distances"].shape == (steps + 1, *slots)
+    assert isinstance(record["end_reason"], str)
+
+
+def test_episode_record_columns_equal_the_step_infos():
+    env = gym.make("fishenv/CircleObstacles-v0")
+    record = PurePursuit().run_episode(env.unwrapped, seed=0, max_steps=60)
+    replay = gym.make("fishenv/CircleObstacles-v0")
+    replay.reset(seed=0)
+    for t, action in enumerate(record["actions"]):
+        *_, info = replay.step(action.astype(np.float32))
+        for c in SCALARS:
+            assert record[c["name"]][t] == info[c["name"]], (t, c["name"])

@@ -42,18 +42,34 @@ def _value(spec: dict, x: float):
 def _inside(spec: dict) -> list[float]:
     """The two numbers just inside the range's ends."""
     step = 1 if "int" in spec["kind"] else None
-    lo = spec["low"] if spec["low_inclusive"] else (spec["low"] + 1 if step else np.nextafter(spec["low"], math.inf))
-    hi = spec["high"] if spec["high_inclusive"] else (spec["high"] - 1 if step else np.nextafter(spec["high"], -math.inf))
+    lo = (
+        spec["low"]
+        if spec["low_inclusive"]
+        else (spec["low"] + 1 if step else np.nextafter(spec["low"], math.inf))
+    )
+    hi = (
+        spec["high"]
+        if spec["high_inclusive"]
+        else (spec["high"] - 1 if step else np.nextafter(spec["high"], -math.inf))
+    )
     return [float(lo), float(hi)]
 
 
 def _outside(spec: dict) -> list[float]:
     """The two numbers just outside the range's ends."""
     if "int" in spec["kind"]:
-        return [spec["low"] - 1 if spec["low_inclusive"] else spec["low"], spec["high"] + 1 if spec["high_inclusive"] else spec["high"]]
+        return [
+            spec["low"] - 1 if spec["low_inclusive"] else spec["low"],
+            spec["high"] + 1 if spec["high_inclusive"] else spec["high"],
+        ]
     lo = np.nextafter(spec["low"], -math.inf) if spec["low_inclusive"] else spec["low"]
     hi = np.nextafter(spec["high"], math.inf) if spec["high_inclusive"] else spec["high"]
     return [float(lo), float(hi)]
+
+
+def _make(env_id: str, **config) -> fishenv.FishEnv:
+    """The env itself (gymnasium.make would take `max_episode_steps` for its own wrapper)."""
+    return fishenv.FishEnv(fishenv.ENV_IDS[env_id], **config)
 
 
 def _message(exc: BaseException) -> str:
@@ -64,7 +80,7 @@ def _builds_or_cross_field(env_id: str, name: str, value) -> None:
     """`value` is inside `name`'s range: the env builds and steps, unless a cross-field
     constraint (an error naming `name` among "the settings") rules it out."""
     try:
-        env = gym.make(env_id, **{name: value})
+        env = _make(env_id, **{name: value})
     except ValueError as exc:
         message = _message(exc)
         assert f"`{name}`" in message and "(the settings:" in message, message
@@ -81,11 +97,13 @@ def test_each_numeric_keyword_accepts_its_range_and_rejects_beyond_it(name):
         _builds_or_cross_field(env_id, name, _value(spec, x))
     for x in _outside(spec):
         with pytest.raises(ValueError) as excinfo:
-            gym.make(env_id, **{name: _value(spec, x)})
+            _make(env_id, **{name: _value(spec, x)})
         assert f"`{name}`" in _message(excinfo.value), _message(excinfo.value)
 
 
-@settings(max_examples=150, deadline=None, database=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(
+    max_examples=150, deadline=None, database=None, suppress_health_check=[HealthCheck.too_slow]
+)
 @given(st.sampled_from(sorted(NUMERIC)), st.floats(0, 1), st.floats(1e-9, 1e3))
 def test_numeric_keywords_follow_config_keys(name, fraction, beyond):
     """A value drawn inside the advertised range builds (or meets a cross-field constraint);
@@ -93,12 +111,17 @@ def test_numeric_keywords_follow_config_keys(name, fraction, beyond):
     spec, env_id = NUMERIC[name], _home(name)
     lo, hi = _inside(spec)
     inside = lo + fraction * (hi - lo)
-    _builds_or_cross_field(env_id, name, _value(spec, math.floor(inside) if "int" in spec["kind"] else inside))
-    for outside in (spec["low"] - beyond * max(1.0, abs(spec["low"])), spec["high"] + beyond * max(1.0, abs(spec["high"]))):
+    _builds_or_cross_field(
+        env_id, name, _value(spec, math.floor(inside) if "int" in spec["kind"] else inside)
+    )
+    for outside in (
+        spec["low"] - beyond * max(1.0, abs(spec["low"])),
+        spec["high"] + beyond * max(1.0, abs(spec["high"])),
+    ):
         if "int" in spec["kind"]:
             outside = math.floor(outside) if outside < spec["low"] else math.ceil(outside)
         with pytest.raises(ValueError) as excinfo:
-            gym.make(env_id, **{name: _value(spec, outside)})
+            _make(env_id, **{name: _value(spec, outside)})
         assert f"`{name}`" in _message(excinfo.value)
 
 
@@ -117,7 +140,12 @@ def _trace(env: gym.Env, seed: int, n_steps: int = 400) -> list:
 OVERRIDES = [
     {},
     {"speed": 0.35, "dt": 0.04, "reward_effort": 0.2, "goal_bonus": 2.0, "obstacle_zeta": 0.05},
-    {"obstacles": [(3.0, 3.0, 0.3)], "safety_distance": 0.5, "integrator": "rk4", "episode_steps": 150},
+    {
+        "obstacles": [(3.0, 3.0, 0.3)],
+        "safety_distance": 0.5,
+        "integrator": "rk4",
+        "episode_steps": 150,
+    },
 ]
 
 
@@ -143,7 +171,10 @@ def test_random_track_config_carries_its_settings():
     assert config["closed"] is True and "waypoints" not in config
     # Keywords apply in the table's order: a random-track keyword after `waypoints` is refused
     # whatever the dict's order, not silently dropped.
-    for kwargs in ({"waypoints": [(0, 0), (3, 0)], "track_extent": 4.0}, {"track_extent": 4.0, "waypoints": [(0, 0), (3, 0)]}):
+    for kwargs in (
+        {"waypoints": [(0, 0), (3, 0)], "track_extent": 4.0},
+        {"track_extent": 4.0, "waypoints": [(0, 0), (3, 0)]},
+    ):
         with pytest.raises(ValueError, match="`track_extent`"):
             gym.make("fishenv/RandomTrack-v0", **kwargs)
 
@@ -161,7 +192,13 @@ def _dtype(value) -> np.dtype:
 
 def test_info_columns_are_described():
     assert len(NAMES) == len(set(NAMES)) >= 15
-    assert {"tracking_error", "cost", "safety_violations", "obstacle_distances", "end_reason"} <= set(NAMES)
+    assert {
+        "tracking_error",
+        "cost",
+        "safety_violations",
+        "obstacle_distances",
+        "end_reason",
+    } <= set(NAMES)
     for c in COLUMNS:
         assert c["doc"] and c["dtype"] in ("float64", "bool", "int64", "str")
     assert {c["name"]: c["unit"] for c in COLUMNS}["time"] == "s"

@@ -20,6 +20,7 @@
 //!
 //! ## Modules
 //!
+//! * [`angle`]: wrapping angles into (-π, π];
 //! * [`model`]: state, control, the [`model::Dynamics`] trait, the paper's model, integrators, Jacobians;
 //! * [`path`]: arc-length parameterised reference paths, projection, timing, random tracks;
 //! * [`obstacles`]: circles and their seeded random placement;
@@ -32,6 +33,7 @@
 //! * [`snapshot`]: envs and agents as versioned bytes (pickle, deepcopy);
 //! * `python` (feature `python`): the pyo3 bindings, the only place that knows Python.
 pub mod agents;
+pub mod angle;
 pub mod env;
 pub mod error;
 pub mod keywords;

@@ -53,17 +53,4 @@ pub trait Dynamics: Send + Sync {
     ) -> (State, StateJacobian, ControlJacobian);
 }
 
-/// Wraps an angle to (-π, π].
-#[inline]
-pub fn wrap_angle(angle: f64) -> f64 {
-    use std::f64::consts::PI;
-    if angle > -PI && angle <= PI {
-        return angle;
-    }
-    let wrapped = (angle + PI).rem_euclid(2.0 * PI) - PI;
-    if wrapped <= -PI {
-        wrapped + 2.0 * PI
-    } else {
-        wrapped
-    }
-}
+pub use crate::angle::wrap as wrap_angle;

@@ -32,8 +32,8 @@ mod timing;
 pub use random::RandomTrackConfig;
 pub use timing::Timing;
 
+use crate::angle::{wrap as wrap_angle, wrap_once};
 use crate::error::{check_positive, Error, Result};
-use std::f64::consts::PI;
 
 /// Default arc-length spacing of the samples (m), used by the presets, [`Path::spline`] and
 /// [`RandomTrackConfig::default`].
@@ -100,28 +100,6 @@ pub struct Path {
     inv_ds: f64,
     length: f64,
     closed: bool,
-}
-
-/// Wraps an angle that is at most one turn outside (-pi, pi] back into it.
-#[inline]
-fn wrap_once(a: f64) -> f64 {
-    if a > PI {
-        a - 2.0 * PI
-    } else if a <= -PI {
-        a + 2.0 * PI
-    } else {
-        a
-    }
-}
-
-/// Wraps any finite angle into (-pi, pi].
-fn wrap_angle(a: f64) -> f64 {
-    let w = (a + PI).rem_euclid(2.0 * PI) - PI;
-    if w <= -PI {
-        w + 2.0 * PI
-    } else {
-        w
-    }
 }
 
 // Five-point Gauss-Legendre rule on [-1, 1].
@@ -666,17 +644,6 @@ impl Path {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn wrap_angle_range() {
-        for &a in &[0.0, PI, -PI, 3.0 * PI, -3.0 * PI, 7.0, -7.0, 1e-300] {
-            let w = wrap_angle(a);
-            assert!(w > -PI && w <= PI, "{a} -> {w}");
-            let turns = (a - w) / (2.0 * PI);
-            assert!((turns - turns.round()).abs() < 1e-9, "{a} -> {w}");
-        }
-        assert_eq!(wrap_once(PI + 0.1), PI + 0.1 - 2.0 * PI);
-    }
 
     #[test]
     fn straight_line() {

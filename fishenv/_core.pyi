@@ -1,9 +1,24 @@
 """Type stubs of the private extension `fishenv._core` (the Rust core)."""
 
-from typing import Any
+from typing import Any, final
 
 import numpy as np
 import numpy.typing as npt
+from typing_extensions import Self
+
+__all__ = [
+    "__version__",
+    "OBS_DIM",
+    "FishenvError",
+    "InternalError",
+    "FishEnvCore",
+    "AgentCore",
+    "VecEnvCore",
+    "agent_keys",
+    "config_keys",
+    "_restore_env",
+    "_restore_agent",
+]
 
 __version__: str
 OBS_DIM: int
@@ -15,8 +30,10 @@ def config_keys() -> list[tuple[str, str]]: ...
 def _restore_env(state: bytes) -> FishEnvCore: ...
 def _restore_agent(state: bytes) -> AgentCore: ...
 
+# The pyo3 classes are final (no subclassing) and are built by __new__ (no __init__).
+@final
 class FishEnvCore:
-    def __init__(self, preset: str, config: dict[str, Any] | None = None) -> None: ...
+    def __new__(cls, preset: str, config: dict[str, Any] | None = None) -> Self: ...
     def record_trail(self, on: bool) -> None: ...
     def reset(self, seed: int | None = None) -> tuple[npt.NDArray[np.float32], dict[str, Any]]: ...
     def step(
@@ -53,8 +70,9 @@ class FishEnvCore:
 
 def agent_keys(kind: str) -> list[tuple[str, str]]: ...
 
+@final
 class AgentCore:
-    def __init__(self, kind: str, config: dict[str, Any] | None = None) -> None: ...
+    def __new__(cls, kind: str, config: dict[str, Any] | None = None) -> Self: ...
     @property
     def kind(self) -> str: ...
     def reset(self, env: FishEnvCore) -> None: ...
@@ -73,15 +91,16 @@ class AgentCore:
         reset: bool = True,
     ) -> dict[str, Any]: ...
 
+@final
 class VecEnvCore:
-    def __init__(
-        self,
+    def __new__(
+        cls,
         preset: str,
         num_envs: int,
         num_threads: int = 1,
         config: dict[str, Any] | None = None,
         same_step: bool = False,
-    ) -> None: ...
+    ) -> Self: ...
     def final_observations(self) -> np.ndarray: ...
     @property
     def num_envs(self) -> int: ...

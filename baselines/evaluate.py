@@ -5,9 +5,10 @@
                                  [--out results] [--no-plots]
 
 Every agent or policy runs on the same seeded scenarios through the same env, and every
-episode becomes the same record (`baselines.episodes`), so the metrics (`baselines.metrics`)
-and figures (`baselines.plots`) treat reference agents and learned policies alike. The Rust
-agents run their episodes in Rust (bit-identical to stepping them through `gymnasium.make`).
+episode becomes the same record (`baselines.harness.episodes`), so the metrics
+(`baselines.harness.metrics`) and figures (`baselines.harness.plots`) treat reference agents
+and learned policies alike. The Rust agents run their episodes in Rust (bit-identical to
+stepping them through `gymnasium.make`).
 Prints one table per scenario, writes `metrics.json` (config, seeds, package version) and
 PNG figures into `--out`. Exits non-zero if any name, file or episode failed; whatever
 finished is still written.
@@ -30,9 +31,9 @@ import gymnasium as gym
 import numpy as np
 
 import fishenv
-from baselines.cli import load_callable
-from baselines.episodes import record_policy_episode
-from baselines.metrics import aggregate, episode_metrics
+from baselines.harness.cli import load_callable
+from baselines.harness.episodes import record_policy_episode
+from baselines.harness.metrics import aggregate, episode_metrics
 from fishenv.agents import AGENTS
 
 #: Short names of the paper's scenarios.
@@ -135,8 +136,9 @@ SB3_POLICY_MODULES = {
 
 def _sb3_algo(path: Path) -> tuple[str, str]:
     """(algorithm, how it was decided) for an SB3 model file: `config.json` beside it (as
-    `baselines.train` writes) if there is one, checked against the policy class in the file;
-    otherwise the policy class alone. Raises `EvaluationError` naming what does not match."""
+    `baselines.learning.train` writes) if there is one, checked against the policy class in
+    the file; otherwise the policy class alone. Raises `EvaluationError` naming what does not
+    match."""
     label = f"--sb3 {path}"
     try:
         with zipfile.ZipFile(path) as archive:
@@ -185,7 +187,7 @@ def _sb3_algo(path: Path) -> tuple[str, str]:
 def sb3_runner(path: str) -> Runner:
     """A Stable-Baselines3 model file (PPO, A2C, SAC, TD3 or DDPG), acting deterministically.
 
-    The algorithm comes from `config.json` beside the file (as `baselines.train` writes it)
+    The algorithm comes from `config.json` beside the file (as `baselines.learning.train` writes it)
     or from the policy class saved in it. The model must observe fishenv's Box(29,) and act
     in its Box(-1, 1, (2,)); a mismatch, a file that is not an SB3 model, or an algorithm
     that does not match the file raises `EvaluationError` naming it. Sets torch to one
@@ -232,7 +234,7 @@ def sb3_runner(path: str) -> Runner:
     def act(obs: np.ndarray, _env: gym.Env) -> np.ndarray:
         return np.asarray(model.predict(obs, deterministic=True)[0], dtype=np.float32)
 
-    # "model.zip" (as baselines.train names it) says nothing: name it after its folder.
+    # "model.zip" (as baselines.learning.train names it) says nothing: name it after its folder.
     name = file.parent.name if file.stem == "model" and file.parent.name else file.stem
     return Runner(name, lambda env, seed: record_policy_episode(env, act, seed))
 
@@ -284,7 +286,9 @@ def print_table(label: str, env_id: str, rows: dict[str, dict]) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        prog="python -m baselines.evaluate", description=__doc__.splitlines()[0]
+    )
     parser.add_argument("--agents", nargs="*", default=list(AGENTS), help="nmpc, pp, dwa")
     parser.add_argument("--scenarios", nargs="*", default=list(SCENARIOS))
     parser.add_argument("--seeds", nargs="*", type=_seed, default=[0])
@@ -366,7 +370,7 @@ def main(argv: list[str] | None = None) -> int:
         if tables:
             print_table(scenario.label, scenario.env_id, tables)
         if first_records and not args.no_plots:
-            from baselines.plots import scenario_figures
+            from baselines.harness.plots import scenario_figures
 
             env.reset(seed=args.seeds[0])
             figures = scenario_figures(

@@ -13,7 +13,7 @@ one for every fishenv id, registers it with Ray, and returns a minimal PPO confi
     ...
     ValueError: unknown env_config key 'sped'; allowed: 'id', 'seed', 'num_envs', ...
 
-Training (needs Ray; ``python -m baselines.rllib_train`` is the command-line version)::
+Training (needs Ray; ``python -m baselines.learning.rllib_train`` is the command-line version)::
 
     import ray
     from fishenv.rllib import ppo_config

@@ -7,7 +7,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from baselines.episodes import record_policy_episode
+from baselines.harness.episodes import record_policy_episode
 from fishenv.agents import NMPC, nmpc_keys
 
 PAPER_IDS = ["fishenv/SCurve-v0", "fishenv/Cloverleaf-v0", "fishenv/CircleObstacles-v0"]

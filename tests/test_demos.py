@@ -1,6 +1,7 @@
-"""Expert demonstrations (baselines.demos) and behaviour cloning on them (baselines.bc): the
-recording and loading tests run where the minari extra is installed, the BC ones where torch
-is too; the missing-dependency messages are tested everywhere."""
+"""Expert demonstrations (baselines.learning.demos) and behaviour cloning on them
+(baselines.learning.bc): the recording and loading tests run where the minari extra is
+installed, the BC ones where torch is too; the missing-dependency messages are tested
+everywhere."""
 
 from __future__ import annotations
 
@@ -11,7 +12,8 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from baselines import bc, demos, evaluate
+from baselines import evaluate
+from baselines.learning import bc, demos
 
 # Short episodes: the env's own step limit (a keyword, so it is part of the recorded spec).
 ENV_KWARGS = {"episode_steps": 40}
@@ -56,8 +58,8 @@ def test_two_episodes_are_recorded_under_minari_datasets_path(recorded, tmp_path
         assert episode.truncations[-1] and not episode.terminations.any()
     metadata = recorded.storage.metadata
     assert metadata["algorithm_name"] == "fishenv.agents.NMPC"
-    assert metadata["author"] == {"fishenv baselines.demos"}
-    assert "baselines/demos.py" in metadata["code_permalink"]
+    assert metadata["author"] == {"fishenv baselines.learning.demos"}
+    assert "baselines/learning/demos.py" in metadata["code_permalink"]
     assert '"seeds": [3, 4]' in metadata["description"]
     assert metadata["ref_max_score"] > metadata["ref_min_score"]
 
@@ -178,7 +180,9 @@ def test_episode_seeds():
 
 def test_missing_minari_gives_one_line_saying_what_to_install(monkeypatch, capsys, tmp_path):
     monkeypatch.setitem(sys.modules, "minari", None)  # import minari -> ImportError
-    with pytest.raises(ImportError, match=r'^baselines.demos needs Minari: pip install "fishenv'):
+    with pytest.raises(
+        ImportError, match=r'^baselines.learning.demos needs Minari: pip install "fishenv'
+    ):
         demos.require_minari()
     assert demos.main(["--seeds", "0", "--out", str(tmp_path)]) == 1
     err = capsys.readouterr().err
@@ -189,7 +193,9 @@ def test_missing_minari_gives_one_line_saying_what_to_install(monkeypatch, capsy
 
 def test_missing_torch_gives_one_line_saying_what_to_install(monkeypatch, capsys, tmp_path):
     monkeypatch.setitem(sys.modules, "torch", None)
-    with pytest.raises(ImportError, match=r"^baselines.bc needs torch and Minari: pip install"):
+    with pytest.raises(
+        ImportError, match=r"^baselines.learning.bc needs torch and Minari: pip install"
+    ):
         bc.load_policy(tmp_path / "bc_policy.pt")
     assert bc.main(["--out", str(tmp_path)]) == 1
     err = capsys.readouterr().err
@@ -245,7 +251,7 @@ def test_the_harness_evaluates_the_bc_policy(recorded, tmp_path, monkeypatch):
     assert bc.main(["--dataset-id", DATASET, "--out", str(out), "--epochs", "1"]) == 0
     monkeypatch.setenv(bc.MODEL_ENV_VAR, str(out / "bc_policy.pt"))
     code = evaluate.main(
-        ["--agents", "--policy", "baselines.bc:policy", "--scenarios", "circle",
+        ["--agents", "--policy", "baselines.learning.bc:policy", "--scenarios", "circle",
          "--out", str(tmp_path / "eval"), "--no-plots"]
     )  # fmt: skip
     assert code == 0

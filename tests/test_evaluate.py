@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 from baselines import evaluate
-from baselines.episodes import record_policy_episode
-from baselines.metrics import episode_metrics
+from baselines.harness.episodes import record_policy_episode
+from baselines.harness.metrics import episode_metrics
 from fishenv.agents import DWA, NMPC, PurePursuit
 
 

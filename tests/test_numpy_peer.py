@@ -1,4 +1,4 @@
-"""The NumPy peer (`baselines.numpy_fish`) computes the same observations as the Rust env."""
+"""The NumPy peer (`baselines.peers.numpy_fish`) computes the same observations as the Rust env."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import fishenv  # noqa: F401
-from baselines.numpy_fish import NumpyFishBatch, NumpyFishEnv
+from baselines.peers.numpy_fish import NumpyFishBatch, NumpyFishEnv
 
 ENV_ID = "fishenv/CircleObstacles-v0"
 STEPS = 300

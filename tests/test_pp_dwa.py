@@ -1,6 +1,6 @@
 """Pure Pursuit and DWA: the paper's orderings against NMPC, the equality of a Rust episode
 with the same episode stepped through gymnasium.make, the Python API's errors and reports,
-the DWA on an obstacle straight ahead, and the NumPy DWA peer (`baselines.python_dwa`)."""
+the DWA on an obstacle straight ahead, and the NumPy DWA peer (`baselines.peers.python_dwa`)."""
 
 from __future__ import annotations
 
@@ -10,8 +10,8 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from baselines.episodes import record_policy_episode
-from baselines.python_dwa import PythonDWA
+from baselines.harness.episodes import record_policy_episode
+from baselines.peers.python_dwa import PythonDWA
 from fishenv.agents import DWA, NMPC, PurePursuit
 
 PAPER_IDS = ["fishenv/SCurve-v0", "fishenv/Cloverleaf-v0", "fishenv/CircleObstacles-v0"]

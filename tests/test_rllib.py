@@ -15,7 +15,7 @@ import pytest
 
 import fishenv
 import fishenv.rllib as rllib
-from baselines import rllib_train
+from baselines.learning import rllib_train
 
 # Every algorithm RLlib builds re-registers its env under one gymnasium id, and gymnasium
 # warns from the second on: expected in a test process that builds several. (Ray 2.61's
@@ -42,8 +42,8 @@ def _track(env) -> np.ndarray:
 def test_import_fishenv_imports_neither_ray_nor_the_extras():
     code = (
         "import sys, fishenv, gymnasium as gym; gym.make('fishenv/SCurve-v0'); "
-        "print(sorted(m for m in ('ray', 'fishenv.rllib', 'minari', 'torch', 'baselines.demos')"
-        " if m in sys.modules))"
+        "print(sorted(m for m in ('ray', 'fishenv.rllib', 'minari', 'torch', "
+        "'baselines.learning.demos') if m in sys.modules))"
     )
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert result.returncode == 0, result.stderr

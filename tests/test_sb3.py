@@ -1,6 +1,6 @@
 """Stable-Baselines3: its env checker on every id, the SB3 VecEnv adapter (bit-equal to
 DummyVecEnv over gymnasium.make and to the native vector env's episodes), a short training
-run through `baselines.train`, reloading, `evaluate --sb3`, bad model files, the
+run through `baselines.learning.train`, reloading, `evaluate --sb3`, bad model files, the
 missing-extra message, and `import fishenv` loading none of it. Runs where SB3 is installed."""
 
 from __future__ import annotations
@@ -12,6 +12,7 @@ import subprocess
 import sys
 import warnings
 import zipfile
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -27,7 +28,8 @@ from stable_baselines3.common.vec_env.base_vec_env import tile_images  # noqa: E
 from tqdm import TqdmExperimentalWarning  # noqa: E402 - SB3's progress bar needs tqdm
 
 import fishenv.sb3  # noqa: E402
-from baselines import evaluate, train  # noqa: E402
+from baselines import evaluate  # noqa: E402
+from baselines.learning import train  # noqa: E402
 from fishenv.sb3 import FishSB3VecEnv  # noqa: E402
 from fishenv.vector import FishVectorEnv  # noqa: E402
 
@@ -36,14 +38,20 @@ def test_import_fishenv_does_not_import_sb3_or_torch():
     # Meaningful where SB3 is installed: nothing of it may load with the core.
     code = (
         "import sys, gymnasium as gym, fishenv, fishenv.vector, fishenv.agents\n"
-        "import baselines.evaluate, baselines.train\n"
+        "import baselines.evaluate, baselines.learning.train\n"
         "gym.make('fishenv/RandomTrack-v0').reset(seed=0)\n"
         "heavy = sorted(m for m in ('stable_baselines3', 'torch', 'tensorboard') "
         "if m in sys.modules)\n"
         "print(heavy)\n"
     )
+    # From the repository root, where `baselines` lives (it is not installed).
     done = subprocess.run(
-        [sys.executable, "-c", code], capture_output=True, text=True, timeout=60, check=True
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=True,
+        cwd=Path(__file__).resolve().parents[1],
     )
     assert done.stdout.strip() == "[]"
 

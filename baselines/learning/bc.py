@@ -1,6 +1,6 @@
 """Behaviour cloning on a Minari dataset with a tiny torch MLP (needs pip install "fishenv[bc]").
 
-    python -m baselines.bc [--dataset-id fishenv/RandomTrack/nmpc-v0] [--datasets-path DIR]
+    python -m baselines.learning.bc [--dataset-id fishenv/RandomTrack/nmpc-v0] [--datasets-path DIR]
                            [--out results/bc] [--epochs 30] [--hidden 64 64] [--lr 1e-3]
                            [--batch-size 256] [--seed 0]
 
@@ -10,7 +10,7 @@ box is [-1, 1]). Writes `bc_policy.pt` (weights and normalisation) and `bc_polic
 settings, the dataset, the loss curve). The harness evaluates it like any policy:
 
     FISHENV_BC_MODEL=results/bc/bc_policy.pt python -m baselines.evaluate --agents nmpc \\
-        --policy baselines.bc:policy
+        --policy baselines.learning.bc:policy
 
 `policy(obs)` loads the weights on its first call, from `FISHENV_BC_MODEL` (default
 results/bc/bc_policy.pt), and runs the MLP in NumPy (no torch per step).
@@ -29,11 +29,11 @@ from typing import Any
 
 import numpy as np
 
-from baselines.cli import positive
-from baselines.demos import datasets_path
+from baselines.harness.cli import positive
+from baselines.learning.demos import datasets_path
 
 #: The line printed or raised when torch or Minari is missing.
-INSTALL_HINT = 'baselines.bc needs torch and Minari: pip install "fishenv[bc]"'
+INSTALL_HINT = 'baselines.learning.bc needs torch and Minari: pip install "fishenv[bc]"'
 
 #: Where `policy` looks for the weights unless FISHENV_BC_MODEL says otherwise.
 DEFAULT_MODEL = Path("results/bc/bc_policy.pt")
@@ -171,7 +171,7 @@ def load_policy(path: str | os.PathLike[str]) -> MLPPolicy:
     path = Path(path)
     if not path.exists():
         raise FileNotFoundError(
-            f"no BC weights at {path}; train them with python -m baselines.bc, or set "
+            f"no BC weights at {path}; train them with python -m baselines.learning.bc, or set "
             f"{MODEL_ENV_VAR} to the .pt file"
         )
     # weights_only: tensors and plain containers only, no code runs while loading.
@@ -183,7 +183,7 @@ _loaded: dict[str, MLPPolicy] = {}
 
 
 def policy(obs: np.ndarray) -> np.ndarray:
-    """The harness's entry point (`--policy baselines.bc:policy`): the MLP at
+    """The harness's entry point (`--policy baselines.learning.bc:policy`): the MLP at
     `FISHENV_BC_MODEL` (default results/bc/bc_policy.pt), loaded on the first call."""
     path = os.environ.get(MODEL_ENV_VAR, str(DEFAULT_MODEL))
     if path not in _loaded:
@@ -202,7 +202,9 @@ def save(checkpoint: dict[str, Any], info: dict[str, Any], out: Path) -> Path:
 
 
 def main(argv: list[str] | None = None, progress: Callable[[str], None] = print) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        prog="python -m baselines.learning.bc", description=__doc__.splitlines()[0]
+    )
     parser.add_argument("--dataset-id", default="fishenv/RandomTrack/nmpc-v0")
     parser.add_argument("--datasets-path", default=None, help="sets MINARI_DATASETS_PATH")
     parser.add_argument("--out", default="results/bc")
@@ -225,7 +227,7 @@ def main(argv: list[str] | None = None, progress: Callable[[str], None] = print)
             raise ValueError(
                 f"cannot load --dataset-id {args.dataset_id!r} from "
                 f"{datasets_path()}: {exc}; "
-                f"record it with python -m baselines.demos"
+                f"record it with python -m baselines.learning.demos"
             ) from None
         obs, act = load_transitions(dataset)
         started = time.perf_counter()

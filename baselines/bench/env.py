@@ -1,6 +1,6 @@
 """Steps per second of one fishenv env through `gymnasium.make`, with random actions.
 
-    python -m baselines.bench_env [--steps 200000] [--ids fishenv/SCurve-v0 ...]
+    python -m baselines.bench.env [--steps 200000] [--ids fishenv/SCurve-v0 ...]
 
 Actions are drawn up front (uniform in the action box, seeded) so the timing measures the
 env, not the sampler; an episode end triggers a reset, counted in the time.
@@ -34,7 +34,9 @@ def steps_per_second(env_id: str, steps: int, seed: int = 0) -> float:
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        prog="python -m baselines.bench.env", description=__doc__.splitlines()[0]
+    )
     parser.add_argument("--steps", type=int, default=200_000, help="steps per id")
     parser.add_argument("--ids", nargs="*", default=list(fishenv.ENV_IDS), help="env ids")
     parser.add_argument("--repeats", type=int, default=3, help="best of this many runs")

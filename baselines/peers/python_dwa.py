@@ -1,6 +1,6 @@
 """The sampling/scoring step of `fishenv.agents.DWA`, written in plain Python with NumPy.
 
-A peer for comparison only (`python -m baselines.bench_agents`): the same n × n acceleration
+A peer for comparison only (`python -m baselines.bench.agents`): the same n × n acceleration
 samples over the box |a_x|, |a_y| ≤ a_max (default 21 × 21), each held over the horizon T
 (1 s) and simulated with the env's model (Euler or RK4, as the scenario says, regularised
 yaw law ψ̇ = a_y·g(u) − a_x·g(v), g(b) = b / (b² + ε²)) every `rollout_dt` (0.1 s); the same

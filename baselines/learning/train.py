@@ -1,6 +1,6 @@
 """Train a Stable-Baselines3 policy on fishenv (PPO by default, SAC selectable).
 
-    python -m baselines.train [--algo ppo|sac] [--env-id fishenv/RandomTrack-v0]
+    python -m baselines.learning.train [--algo ppo|sac] [--env-id fishenv/RandomTrack-v0]
                               [--num-envs N] [--timesteps N] [--seed S]
                               [--eval-seeds S ...] [--eval-freq N] [--out DIR]
                               [--device cpu] [--threads N] [--env-kwargs JSON]
@@ -34,7 +34,7 @@ import gymnasium as gym
 import numpy as np
 
 import fishenv
-from baselines.cli import json_object
+from baselines.harness.cli import json_object
 
 #: Default hyper-parameters per algorithm (keywords of the SB3 class), chosen to learn within
 #: about 15 minutes on a 2-core CPU (see README, Stable-Baselines3 section).
@@ -139,7 +139,7 @@ def _hp(text: str) -> tuple[str, Any]:
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(
-        prog="python -m baselines.train", description=__doc__.splitlines()[0]
+        prog="python -m baselines.learning.train", description=__doc__.splitlines()[0]
     )
     parser.add_argument("--algo", choices=sorted(HYPERPARAMETERS), default="ppo")
     parser.add_argument("--env-id", default="fishenv/RandomTrack-v0")
@@ -377,7 +377,7 @@ def train(args: argparse.Namespace) -> tuple[Any, Path]:
         "machine": platform.machine(),
         "wall_s": round(time.perf_counter() - started, 1),
         "final_eval": callback.curve[-1],
-        "command": " ".join(["python -m baselines.train", *args.argv]),
+        "command": " ".join(["python -m baselines.learning.train", *args.argv]),
     }
     (out / "config.json").write_text(json.dumps(config, indent=2))
     return model, path

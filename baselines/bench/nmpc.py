@@ -1,10 +1,10 @@
 """NMPC control-step time and accuracy on the paper's scenarios, beside CasADi + IPOPT.
 
-    python -m baselines.bench_nmpc [--scenarios fishenv/SCurve-v0 ...] [--no-casadi]
+    python -m baselines.bench.nmpc [--scenarios fishenv/SCurve-v0 ...] [--no-casadi]
 
 For each scenario, one closed-loop episode (seed 0) of the Rust NMPC (run in Rust: every
 `act` is timed in Rust, solver included) and, if casadi is installed, of the same problem
-solved by IPOPT through CasADi (`baselines.casadi_nmpc`, timed around the solver call only).
+solved by IPOPT through CasADi (`baselines.peers.casadi_nmpc`, timed around the solver call only).
 Prints the control-step time distribution (median, p95, p99, µs), the ratio of medians,
 the largest cross-track and time-indexed tracking errors, and the smallest fish-to-obstacle
 centre distance.
@@ -19,7 +19,7 @@ import gymnasium as gym
 import numpy as np
 
 import fishenv
-from baselines.episodes import record_policy_episode
+from baselines.harness.episodes import record_policy_episode
 from fishenv.agents import NMPC
 
 PAPER_IDS = ["fishenv/SCurve-v0", "fishenv/Cloverleaf-v0", "fishenv/CircleObstacles-v0"]
@@ -50,7 +50,7 @@ def rust_nmpc(env_id: str, seed: int) -> dict:
 
 
 def casadi_nmpc(env_id: str, seed: int) -> dict:
-    from baselines.casadi_nmpc import CasadiNMPC
+    from baselines.peers.casadi_nmpc import CasadiNMPC
 
     env = gym.make(env_id)
     env.reset(seed=seed)
@@ -69,7 +69,9 @@ def casadi_nmpc(env_id: str, seed: int) -> dict:
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        prog="python -m baselines.bench.nmpc", description=__doc__.splitlines()[0]
+    )
     parser.add_argument("--scenarios", nargs="*", default=PAPER_IDS)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--no-casadi", action="store_true", help="skip the CasADi/IPOPT peer")

@@ -1,10 +1,10 @@
 """Control-step time of Pure Pursuit and DWA (Rust) beside a plain-Python DWA, per scenario.
 
-    python -m baselines.bench_agents [--scenarios fishenv/SCurve-v0 ...] [--steps N] [--seed S]
+    python -m baselines.bench.agents [--scenarios fishenv/SCurve-v0 ...] [--steps N] [--seed S]
 
 For each scenario, one closed-loop episode (seed 0) of each Rust agent, run in Rust by
 `run_episode` (every `act` timed in Rust), and up to `--steps` steps (default 300) of the
-NumPy DWA (`baselines.python_dwa.PythonDWA`: the same samples, model, admissibility and
+NumPy DWA (`baselines.peers.python_dwa.PythonDWA`: the same samples, model, admissibility and
 cost, without the Rust agent's escape), timed around its `act` while it steps the env.
 Prints the control-step time distribution (median, p95, p99, µs) against the targets
 (PP ≤ 2 µs, DWA ≤ 200 µs median) and the ratio of DWA medians, Python ÷ Rust, the Rust
@@ -22,7 +22,7 @@ import gymnasium as gym
 import numpy as np
 
 import fishenv
-from baselines.python_dwa import PythonDWA
+from baselines.peers.python_dwa import PythonDWA
 from fishenv.agents import DWA, PurePursuit
 
 PAPER_IDS = ["fishenv/SCurve-v0", "fishenv/Cloverleaf-v0", "fishenv/CircleObstacles-v0"]
@@ -68,7 +68,9 @@ def python_dwa(env_id: str, seed: int, max_steps: int) -> dict:
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        prog="python -m baselines.bench.agents", description=__doc__.splitlines()[0]
+    )
     parser.add_argument("--scenarios", nargs="*", default=PAPER_IDS)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument(

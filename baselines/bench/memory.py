@@ -1,6 +1,6 @@
 """Resident memory over a long run: one env through `gymnasium.make`, 10^7 steps by default.
 
-    python -m baselines.bench_memory [--id fishenv/RandomTrack-v0] [--steps 10000000]
+    python -m baselines.bench.memory [--id fishenv/RandomTrack-v0] [--steps 10000000]
 
 Prints the resident set size (VmRSS, KiB) before the run and after every tenth of it; flat
 numbers mean nothing accumulates per step or per episode. Actions are a pool of seeded random
@@ -27,7 +27,9 @@ def rss_kib() -> int:
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        prog="python -m baselines.bench.memory", description=__doc__.splitlines()[0]
+    )
     parser.add_argument("--id", default="fishenv/RandomTrack-v0", choices=list(fishenv.ENV_IDS))
     parser.add_argument("--steps", type=int, default=10_000_000)
     args = parser.parse_args(argv)

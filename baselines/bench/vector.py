@@ -1,9 +1,9 @@
 """Env-steps per second of fishenv's native vector env beside Gymnasium's and a NumPy peer.
 
-    python -m baselines.bench_vector [--env fishenv/CircleObstacles-v0] [--seconds 2]
+    python -m baselines.bench.vector [--env fishenv/CircleObstacles-v0] [--seconds 2]
 
 One table, one machine, the same observation content everywhere (the NumPy peer,
-`baselines.numpy_fish`, matches the Rust observation to 1e-3; see tests/test_numpy_peer.py):
+`baselines.peers.numpy_fish`, matches the Rust observation to 1e-3; see tests/test_numpy_peer.py):
 
 1. one fishenv env through `gymnasium.make` (reset by hand when an episode ends);
 2. `gymnasium.vector.SyncVectorEnv` over N fishenv envs (`make_vec(..., "sync")`);
@@ -34,7 +34,7 @@ import gymnasium as gym
 import numpy as np
 
 import fishenv
-from baselines.numpy_fish import NumpyFishBatch, NumpyFishEnv
+from baselines.peers.numpy_fish import NumpyFishBatch, NumpyFishEnv
 
 POOL = 64
 SYNC_N = 64
@@ -147,7 +147,7 @@ def _memory_child(kind: str, env_id: str, n: int, threads: int) -> None:
 
 def memory_per_env(kind: str, env_id: str, n: int, threads: int = 2) -> tuple[float, float, str]:
     code = (
-        "import sys; from baselines.bench_vector import _memory_child; "
+        "import sys; from baselines.bench.vector import _memory_child; "
         "_memory_child(sys.argv[1], sys.argv[2], int(sys.argv[3]), int(sys.argv[4]))"
     )
     out = subprocess.run(
@@ -155,7 +155,7 @@ def memory_per_env(kind: str, env_id: str, n: int, threads: int = 2) -> tuple[fl
         check=True,
         capture_output=True,
         text=True,
-        cwd=os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
+        cwd=os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))),
     ).stdout.split()
     return int(out[-2]) / n, int(out[-1]) / n, out[-3]
 
@@ -165,7 +165,9 @@ def verdict(ok: bool) -> str:
 
 
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        prog="python -m baselines.bench.vector", description=__doc__.splitlines()[0]
+    )
     parser.add_argument("--env", default="fishenv/CircleObstacles-v0", help="env id")
     parser.add_argument("--seconds", type=float, default=2.0, help="wall time per row (s)")
     parser.add_argument("--repeats", type=int, default=3, help="best of this many runs per row")

@@ -1,6 +1,6 @@
 """The same NMPC problem as `fishenv.agents.NMPC`, written with CasADi and solved by IPOPT.
 
-A peer for comparison only (`python -m baselines.bench_nmpc`): CasADi is an optional extra
+A peer for comparison only (`python -m baselines.bench.nmpc`): CasADi is an optional extra
 (`pip install casadi`), imported when this module is used. The problem is the Rust agent's:
 Euler model with the regularised yaw law, Np-step prediction, Nc inputs held after Nc,
 cost Q‖p − p_ref‖² + W‖ṗ − ṗ_ref‖² + R‖a‖² + S_obs (u² + v²)/(d² + ζ) per stage, bounds

@@ -1,6 +1,6 @@
 """Train PPO with Ray RLlib on a fishenv id (optional extra: pip install "fishenv[rllib]").
 
-    python -m baselines.rllib_train [--env-id fishenv/RandomTrack-v0] [--iterations 10]
+    python -m baselines.learning.rllib_train [--env-id fishenv/RandomTrack-v0] [--iterations 10]
                                     [--workers 0] [--envs-per-worker 1] [--batch 4000]
                                     [--minibatch 500] [--epochs 10] [--seed 0]
                                     [--env-config '{"speed": 0.4}'] [--out results/rllib]
@@ -22,7 +22,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from baselines.cli import json_object, non_negative, positive
+from baselines.harness.cli import json_object, non_negative, positive
 
 
 def _episode_return(result: dict[str, Any]) -> float | None:
@@ -32,7 +32,9 @@ def _episode_return(result: dict[str, Any]) -> float | None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        prog="python -m baselines.learning.rllib_train", description=__doc__.splitlines()[0]
+    )
     parser.add_argument("--env-id", default="fishenv/RandomTrack-v0")
     parser.add_argument("--env-config", type=json_object, default={}, help="JSON keywords")
     parser.add_argument("--iterations", type=positive, default=10)

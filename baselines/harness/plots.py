@@ -1,6 +1,6 @@
 """The evaluation's figures (the paper's Fig. 4–12), drawn with matplotlib (Agg, no display).
 
-Plotting stays here; the records come from `baselines.episodes` / `AgentCore.run_episode`.
+Plotting stays here; the records come from `baselines.harness.episodes` / `AgentCore.run_episode`.
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """Record expert demonstrations as a Minari dataset (optional extra: pip install "fishenv[minari]").
 
-    python -m baselines.demos [--agent nmpc] [--env-id fishenv/RandomTrack-v0]
+    python -m baselines.learning.demos [--agent nmpc] [--env-id fishenv/RandomTrack-v0]
                               [--episodes N] [--seeds 0] [--env-kwargs JSON]
                               [--agent-kwargs JSON] [--dataset-id fishenv/RandomTrack/nmpc-v0]
                               [--out DIR] [--overwrite] [--author NAME]
@@ -40,13 +40,13 @@ import gymnasium as gym
 import numpy as np
 
 import fishenv
-from baselines.cli import json_object, load_callable
-from baselines.episodes import record_policy_episode
+from baselines.harness.cli import json_object, load_callable
+from baselines.harness.episodes import record_policy_episode
 from fishenv.agents import AGENTS
 from fishenv.envs import checked_seed
 
 #: The line printed or raised when Minari (with its collection and HDF5 parts) is missing.
-INSTALL_HINT = 'baselines.demos needs Minari: pip install "fishenv[minari]"'
+INSTALL_HINT = 'baselines.learning.demos needs Minari: pip install "fishenv[minari]"'
 
 #: Keys of an agent's `last_solve` left out of the step infos (wall-clock, not reproducible).
 NON_DETERMINISTIC_KEYS = ("solve_time",)
@@ -174,14 +174,14 @@ def episode_seeds(seeds: Sequence[int], episodes: int | None) -> list[int]:
 
 def _code_permalink() -> str:
     """The code that recorded the dataset: the git commit of this checkout, where known."""
-    root = Path(__file__).resolve().parent.parent
+    root = Path(__file__).resolve().parents[2]  # the repository root
     try:
         commit = subprocess.run(
             ["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True, check=True
         ).stdout.strip()
     except (OSError, subprocess.CalledProcessError):
-        return f"baselines/demos.py (fishenv {fishenv.__version__})"
-    return f"baselines/demos.py at git commit {commit} (fishenv {fishenv.__version__})"
+        return f"baselines/learning/demos.py (fishenv {fishenv.__version__})"
+    return f"baselines/learning/demos.py at git commit {commit} (fishenv {fishenv.__version__})"
 
 
 def _requirements() -> list[str] | None:
@@ -216,7 +216,7 @@ def record(
     seeds: Sequence[int] = (0,),
     env_kwargs: dict[str, Any] | None = None,
     agent_kwargs: dict[str, Any] | None = None,
-    author: str = "fishenv baselines.demos",
+    author: str = "fishenv baselines.learning.demos",
     author_email: str = "not given",
     overwrite: bool = False,
     description: str | None = None,
@@ -312,7 +312,9 @@ def datasets_path() -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        prog="python -m baselines.learning.demos", description=__doc__.splitlines()[0]
+    )
     parser.add_argument("--agent", default="nmpc", help="nmpc, pp, dwa or module:callable")
     parser.add_argument("--env-id", default="fishenv/RandomTrack-v0")
     parser.add_argument("--episodes", type=int, default=None, help="with one seed: how many")
@@ -322,7 +324,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--dataset-id", default="fishenv/RandomTrack/nmpc-v0")
     parser.add_argument("--out", default=None, help="sets MINARI_DATASETS_PATH")
     parser.add_argument("--overwrite", action="store_true", help="replace an existing dataset")
-    parser.add_argument("--author", default="fishenv baselines.demos")
+    parser.add_argument("--author", default="fishenv baselines.learning.demos")
     parser.add_argument("--author-email", default="not given")
     args = parser.parse_args(argv)
 

@@ -1,4 +1,4 @@
-"""Metrics of one episode record (see `baselines.episodes`), as in the paper's section 4."""
+"""Metrics of one episode record (see `baselines.harness.episodes`), as in the paper's section 4."""
 
 from __future__ import annotations
 

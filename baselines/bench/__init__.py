@@ -1,0 +1,1 @@
+"""Benchmarks: `python -m baselines.bench.env`, `.nmpc`, `.agents`, `.vector`, `.memory`."""

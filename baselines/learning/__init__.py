@@ -1,0 +1,1 @@
+"""Learned policies (optional extras): SB3 and RLlib training, Minari demonstrations, BC."""

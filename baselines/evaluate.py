@@ -4,11 +4,12 @@
                                  [--seeds 0 1 ...] [--policy module:callable] [--sb3 PATH]
                                  [--out results] [--no-plots]
 
-Every agent or policy runs on the same seeded scenarios through the same env, and every
-episode becomes the same record (`baselines.harness.episodes`), so the metrics
+Every agent, `module:callable` and SB3 model becomes one kind of policy
+(`baselines.harness.policies`) and runs on the same seeded scenarios through the same env;
+every episode becomes the same record (`baselines.harness.episodes`), so the metrics
 (`baselines.harness.metrics`) and figures (`baselines.harness.plots`) treat reference agents
 and learned policies alike. The Rust agents run their episodes in Rust (bit-identical to
-stepping them through `gymnasium.make`).
+stepping them through `gymnasium.make`), each from a freshly built agent.
 Prints one table per scenario, writes `metrics.json` (config, seeds, package version) and
 PNG figures into `--out`. Exits non-zero if any name, file or episode failed; whatever
 finished is still written.
@@ -31,9 +32,9 @@ import gymnasium as gym
 import numpy as np
 
 import fishenv
-from baselines.harness.cli import load_callable
-from baselines.harness.episodes import record_policy_episode
+from baselines.harness.episodes import run_episode
 from baselines.harness.metrics import aggregate, episode_metrics
+from baselines.harness.policies import AgentPolicy, Policy, SB3Policy, load_policy
 from fishenv.agents import AGENTS
 
 #: Short names of the paper's scenarios.
@@ -100,28 +101,27 @@ def resolve_scenario(spec: str) -> Scenario:
     raise EvaluationError(f"unknown scenario {spec!r}; use one of {known} or a .json file")
 
 
-class Runner:
-    """Something that plays episodes: a Rust agent or a Python policy."""
+class Contestant:
+    """A row of the tables: its name and the policy that plays each of its episodes."""
 
-    def __init__(self, name: str, run: Callable[[gym.Env, int], dict[str, Any]]):
-        self.name, self.run = name, run
+    def __init__(self, name: str, policy: Callable[[], Policy]):
+        self.name, self.policy = name, policy
 
 
-def agent_runner(name: str) -> Runner:
+def agent_contestant(name: str) -> Contestant:
+    """A reference agent (`--agents`): a fresh agent for every episode, so that an episode
+    does not depend on the ones before it (an NMPC keeps its solver's first scaling)."""
     if name not in AGENTS:
         raise EvaluationError(f"unknown agent {name!r}; use one of {', '.join(AGENTS)}")
     cls = AGENTS[name]
-    return Runner(name, lambda env, seed: cls().run_episode(env, seed=seed))
+    return Contestant(name, lambda: AgentPolicy(cls(), name))
 
 
-def policy_runner(spec: str) -> Runner:
-    """`module:callable`, a callable obs -> action."""
-    module_name, _, attr = spec.partition(":")
-    if not module_name or not attr:
-        raise EvaluationError(f"--policy {spec!r}: expected module:callable")
+def policy_contestant(spec: str) -> Contestant:
+    """`module:callable` (`--policy`), a callable obs -> action, loaded once."""
     # Any failure importing the user's module is reported, naming it.
-    policy = load_callable(spec, "--policy", EvaluationError)
-    return Runner(attr, lambda env, seed: record_policy_episode(env, lambda o, _e: policy(o), seed))
+    policy = load_policy(spec, "--policy", EvaluationError)
+    return Contestant(policy.name, lambda: policy)
 
 
 #: SB3 algorithms `--sb3` loads, and the module of the policy class each one saves.
@@ -184,14 +184,15 @@ def _sb3_algo(path: Path) -> tuple[str, str]:
     )
 
 
-def sb3_runner(path: str) -> Runner:
-    """A Stable-Baselines3 model file (PPO, A2C, SAC, TD3 or DDPG), acting deterministically.
+def sb3_policy(path: str) -> SB3Policy:
+    """The policy of a Stable-Baselines3 model file (PPO, A2C, SAC, TD3 or DDPG), acting
+    deterministically.
 
-    The algorithm comes from `config.json` beside the file (as `baselines.learning.train` writes it)
-    or from the policy class saved in it. The model must observe fishenv's Box(29,) and act
-    in its Box(-1, 1, (2,)); a mismatch, a file that is not an SB3 model, or an algorithm
-    that does not match the file raises `EvaluationError` naming it. Sets torch to one
-    thread for the process."""
+    The algorithm comes from `config.json` beside the file (as `baselines.learning.train`
+    writes it) or from the policy class saved in it. The model must observe fishenv's
+    Box(29,) and act in its Box(-1, 1, (2,)); a mismatch, a file that is not an SB3 model, or
+    an algorithm that does not match the file raises `EvaluationError` naming it. Sets torch
+    to one thread for the process."""
     try:
         import stable_baselines3 as sb3
         import torch
@@ -231,12 +232,16 @@ def sb3_runner(path: str) -> Runner:
                 f"fishenv's is {ours} (shape {ours.shape})"
             )
 
-    def act(obs: np.ndarray, _env: gym.Env) -> np.ndarray:
-        return np.asarray(model.predict(obs, deterministic=True)[0], dtype=np.float32)
-
-    # "model.zip" (as baselines.learning.train names it) says nothing: name it after its folder.
+    # "model.zip" (as baselines.learning.train names it) says nothing: name it after its
+    # folder.
     name = file.parent.name if file.stem == "model" and file.parent.name else file.stem
-    return Runner(name, lambda env, seed: record_policy_episode(env, act, seed))
+    return SB3Policy(model, name)
+
+
+def sb3_contestant(path: str) -> Contestant:
+    """An SB3 model file (`--sb3`), loaded once."""
+    policy = sb3_policy(path)
+    return Contestant(policy.name, lambda: policy)
 
 
 def _progress(total: int) -> Any:
@@ -299,15 +304,15 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
 
     errors: list[str] = []
-    runners: list[Runner] = []
-    for make_runner, specs in (
-        (agent_runner, args.agents),
-        (policy_runner, args.policy),
-        (sb3_runner, args.sb3),
+    contestants: list[Contestant] = []
+    for make_contestant, specs in (
+        (agent_contestant, args.agents),
+        (policy_contestant, args.policy),
+        (sb3_contestant, args.sb3),
     ):
         for spec in specs:
             try:
-                runners.append(make_runner(spec))
+                contestants.append(make_contestant(spec))
             except EvaluationError as exc:
                 errors.append(str(exc))
     scenarios: list[Scenario] = []
@@ -316,7 +321,7 @@ def main(argv: list[str] | None = None) -> int:
             scenarios.append(resolve_scenario(spec))
         except (EvaluationError, ValueError, TypeError) as exc:
             errors.append(str(exc))
-    if not runners and not errors:
+    if not contestants and not errors:
         errors.append("nothing to evaluate: --agents, --policy and --sb3 are all empty")
     if not args.seeds:
         errors.append("nothing to evaluate: --seeds is empty")
@@ -334,7 +339,7 @@ def main(argv: list[str] | None = None) -> int:
         "scenarios": {},
         "errors": errors,
     }
-    progress = _progress(len(scenarios) * len(runners) * len(args.seeds))
+    progress = _progress(len(scenarios) * len(contestants) * len(args.seeds))
     started = time.perf_counter()
     for scenario in scenarios if args.seeds else []:
         env = scenario.make()
@@ -347,25 +352,28 @@ def main(argv: list[str] | None = None) -> int:
         }
         first_records: dict[str, dict] = {}
         tables: dict[str, dict] = {}
-        for runner in runners:
+        for contestant in contestants:
             rows = []
             for seed in args.seeds:
                 try:
                     env = scenario.make()
-                    record = runner.run(env, seed)
+                    record = run_episode(env, contestant.policy(), seed)
                     obstacles = env.unwrapped.core.obstacles()
                     m = episode_metrics(record, obstacles, core.max_acceleration, core.dt)
                     rows.append({"seed": seed, **m})
-                    first_records.setdefault(runner.name, record)
+                    first_records.setdefault(contestant.name, record)
                 except Exception as exc:  # noqa: BLE001 - report and go on with the others
-                    message = f"{runner.name} on {scenario.label} (seed {seed}): {exc}"
+                    message = f"{contestant.name} on {scenario.label} (seed {seed}): {exc}"
                     errors.append(message)
                     print(f"error: {message}", file=sys.stderr)
                 if progress is not None:
                     progress.update(1)
             if rows:
-                tables[runner.name] = aggregate(rows)
-                entry["agents"][runner.name] = {"aggregate": tables[runner.name], "episodes": rows}
+                tables[contestant.name] = aggregate(rows)
+                entry["agents"][contestant.name] = {
+                    "aggregate": tables[contestant.name],
+                    "episodes": rows,
+                }
         report["scenarios"][scenario.label] = entry
         if tables:
             print_table(scenario.label, scenario.env_id, tables)

@@ -1,4 +1,5 @@
-"""The docstring examples of the public modules run as doctests."""
+"""The docstring examples of the public modules (and of the harness's policy protocol) run as
+doctests; the Gymnasium sections of the env docstring; the docs pages the README links."""
 
 from __future__ import annotations
 
@@ -6,6 +7,7 @@ import doctest
 
 import pytest
 
+import baselines.harness.policies
 import fishenv
 import fishenv.agents
 import fishenv.envs
@@ -14,8 +16,14 @@ import fishenv.vector
 
 @pytest.mark.parametrize(
     ("module", "at_least"),
-    [(fishenv, 4), (fishenv.envs, 6), (fishenv.agents, 7), (fishenv.vector, 5)],
-    ids=["fishenv", "fishenv.envs", "fishenv.agents", "fishenv.vector"],
+    [
+        (fishenv, 4),
+        (fishenv.envs, 6),
+        (fishenv.agents, 7),
+        (fishenv.vector, 5),
+        (baselines.harness.policies, 5),
+    ],
+    ids=["fishenv", "fishenv.envs", "fishenv.agents", "fishenv.vector", "policies"],
 )
 def test_doctests(module, at_least):
     result = doctest.testmod(module, verbose=False, report=True, raise_on_error=False)

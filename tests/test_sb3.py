@@ -390,7 +390,7 @@ class _ThreeActions(gym.Env):
 
 def _sb3_error(path) -> str:
     with pytest.raises(evaluate.EvaluationError) as caught:
-        evaluate.sb3_runner(str(path))
+        evaluate.sb3_policy(str(path))
     return str(caught.value)
 
 
@@ -430,7 +430,7 @@ def test_incompatible_model_files_are_named(tmp_path, trained):
     sac = tmp_path / "sac.zip"
     sb3.SAC("MlpPolicy", gym.make("fishenv/SCurve-v0"), buffer_size=100).save(sac)
     assert evaluate._sb3_algo(sac)[0] == "sac"
-    assert evaluate.sb3_runner(str(sac)).name == "sac"
+    assert evaluate.sb3_policy(str(sac)).name == "sac"
     assert evaluate._sb3_algo(trained / "model.zip")[0] == "ppo"
 
 
@@ -452,7 +452,7 @@ def test_missing_sb3_says_what_to_install_in_one_line(monkeypatch, tmp_path, cap
     assert not (tmp_path / "model.zip").exists()
     assert "stable_baselines3" in train.missing_dependencies(progress=False)
     with pytest.raises(evaluate.EvaluationError, match=r'pip install "fishenv\[sb3\]"'):
-        evaluate.sb3_runner("model.zip")
+        evaluate.sb3_policy("model.zip")
 
 
 @pytest.mark.parametrize("bad", [np.inf, -np.inf, np.nan])

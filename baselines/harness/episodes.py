@@ -1,27 +1,37 @@
 """One record format for every episode, whether a Rust agent ran it in Rust or a Python
 policy stepped it through `gymnasium.make`: a dict of numpy arrays (the keys of
-`AgentCore.run_episode`), so the metrics and plots treat both alike."""
+`AgentCore.run_episode`), so the metrics and plots treat both alike. The policies are those
+of `baselines.harness.policies`."""
 
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 
-#: A policy maps the observation to an action (and may look at the env).
-Policy = Callable[[np.ndarray, gym.Env], Any]
+from baselines.harness.policies import AgentPolicy, Policy, reset_policy
+
+
+def run_episode(env: gym.Env, policy: Policy, seed: int | None) -> dict[str, Any]:
+    """One episode of `policy` on `env` from `seed`: in Rust for an `AgentPolicy`
+    (`AgentPolicy.run_episode`), through `env.step` for any other policy
+    (`record_policy_episode`); the same record either way."""
+    if isinstance(policy, AgentPolicy):
+        return policy.run_episode(env, seed)
+    return record_policy_episode(env, policy, seed)
 
 
 def record_policy_episode(env: gym.Env, policy: Policy, seed: int | None) -> dict[str, Any]:
-    """Resets `env` with `seed` and steps it with `policy` until the episode ends.
+    """Resets `env` with `seed`, then the policy (`reset_policy`), and steps `env` with
+    `policy` until the episode ends.
 
     Each action goes to `env.step` as the policy returned it, so a malformed action raises
     the env's `ValueError` naming the problem. `act_times` is the policy's wall-clock time.
     """
     obs, info = env.reset(seed=seed)
+    reset_policy(policy, env)
     core = env.unwrapped.core
     states, times, distances = [core.state], [core.time], [info["obstacle_distances"]]
     actions, rewards, act_times = [], [], []

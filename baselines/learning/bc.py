@@ -1,8 +1,8 @@
 """Behaviour cloning on a Minari dataset with a tiny torch MLP (needs pip install "fishenv[bc]").
 
     python -m baselines.learning.bc [--dataset-id fishenv/RandomTrack/nmpc-v0] [--datasets-path DIR]
-                           [--out results/bc] [--epochs 30] [--hidden 64 64] [--lr 1e-3]
-                           [--batch-size 256] [--seed 0]
+                                    [--out results/bc] [--epochs 30] [--hidden 64 64] [--lr 1e-3]
+                                    [--batch-size 256] [--seed 0]
 
 Trains observation (29) -> action (2) by mean-squared error: observations standardised with
 the dataset's mean and standard deviation, two tanh hidden layers, a tanh output (the action
@@ -12,8 +12,10 @@ settings, the dataset, the loss curve). The harness evaluates it like any policy
     FISHENV_BC_MODEL=results/bc/bc_policy.pt python -m baselines.evaluate --agents nmpc \\
         --policy baselines.learning.bc:policy
 
-`policy(obs)` loads the weights on its first call, from `FISHENV_BC_MODEL` (default
-results/bc/bc_policy.pt), and runs the MLP in NumPy (no torch per step).
+`policy(obs)` is a `module:callable` policy (obs -> action; the harness adapts it with
+`baselines.harness.policies.CallablePolicy`): it loads the weights on its first call, from
+`FISHENV_BC_MODEL` (default results/bc/bc_policy.pt), and runs the MLP in NumPy (no torch per
+step).
 """
 
 from __future__ import annotations

@@ -1,21 +1,24 @@
 """Record expert demonstrations as a Minari dataset (optional extra: pip install "fishenv[minari]").
 
     python -m baselines.learning.demos [--agent nmpc] [--env-id fishenv/RandomTrack-v0]
-                              [--episodes N] [--seeds 0] [--env-kwargs JSON]
-                              [--agent-kwargs JSON] [--dataset-id fishenv/RandomTrack/nmpc-v0]
-                              [--out DIR] [--overwrite] [--author NAME]
+                                       [--episodes N] [--seeds 0] [--env-kwargs JSON]
+                                       [--agent-kwargs JSON]
+                                       [--dataset-id fishenv/RandomTrack/nmpc-v0]
+                                       [--out DIR] [--overwrite] [--author NAME]
 
 `--agent` is a reference agent (nmpc, pp, dwa: it acts on the env, `fishenv.agents`) or a
-`module:callable` policy (obs -> action). `--seeds` with one value starts a range of
-`--episodes` seeds; several values are the episodes' seeds themselves. Episodes are recorded
-with `minari.DataCollector` over `gymnasium.make(--env-id, **env_kwargs)`, so the dataset's
-`recover_environment()` rebuilds the same env (id and keywords). Each step's info is the
-env's info plus the agent's `last_solve` for the action that led to it, as `solver_<key>`
-(NMPC: status, qp_status, sqp_iterations, qp_iterations, max_slack, fallback); the reset
-info holds a fresh agent's values (status "not_run"), so every info has the same keys, as
-Minari requires. The solve time is left out: it is wall-clock time, and the dataset is a
-pure function of the seeds and settings. Datasets go to `MINARI_DATASETS_PATH` (default
-~/.minari/datasets); `--out` sets it.
+`module:callable` policy (obs -> action); either becomes a policy of
+`baselines.harness.policies` (one agent, or one loaded callable, for every episode).
+`--seeds` with one value starts a range of `--episodes` seeds; several values are the
+episodes' seeds themselves. Episodes are recorded with `minari.DataCollector` over
+`gymnasium.make(--env-id, **env_kwargs)`, so the dataset's `recover_environment()` rebuilds
+the same env (id and keywords). Each step's info is the env's info plus the agent's
+`last_solve` for the action that led to it, as `solver_<key>` (NMPC: status, qp_status,
+sqp_iterations, qp_iterations, max_slack, fallback); the reset info holds a fresh agent's
+values (status "not_run"), so every info has the same keys, as Minari requires. The solve
+time is left out: it is wall-clock time, and the dataset is a pure function of the seeds and
+settings. Datasets go to `MINARI_DATASETS_PATH` (default ~/.minari/datasets); `--out` sets
+it.
 """
 
 from __future__ import annotations
@@ -32,7 +35,7 @@ import subprocess
 import sys
 import traceback
 import warnings
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -40,8 +43,9 @@ import gymnasium as gym
 import numpy as np
 
 import fishenv
-from baselines.harness.cli import json_object, load_callable
+from baselines.harness.cli import json_object
 from baselines.harness.episodes import record_policy_episode
+from baselines.harness.policies import AgentPolicy, Policy, load_policy, reset_policy
 from fishenv.agents import AGENTS
 from fishenv.envs import checked_seed
 
@@ -88,22 +92,22 @@ def as_text(value: Any) -> str:
 
 
 class Expert:
-    """What records the episodes: a reference agent acting on the env, or a policy obs ->
-    action. `act` returns the float32 action in the box (what the env applies)."""
+    """What records the episodes: the policy of a reference agent (`AgentPolicy`, one agent
+    for every episode) or of a `module:callable` (obs -> action). `act` returns the float32
+    action in the box (what the env applies)."""
 
     def __init__(self, spec: str, agent_kwargs: dict[str, Any] | None = None):
         self.name = spec
-        self.agent: Any = None
-        self.policy: Callable[[np.ndarray], Any] | None = None
+        self.policy: Policy
         self._blank: dict[str, Any] = {}
         if spec in AGENTS:
-            self.agent = AGENTS[spec](**(agent_kwargs or {}))
+            self.policy = AgentPolicy(AGENTS[spec](**(agent_kwargs or {})), spec)
             # A fresh agent's report: the same keys as after an act, status "not_run".
             self._blank = solver_info(AGENTS[spec]().last_solve)
         elif ":" in spec:
             if agent_kwargs:
                 raise ValueError(f"--agent-kwargs apply to {', '.join(AGENTS)} only, not {spec}")
-            self.policy = load_callable(spec, "--agent", catch=(ImportError, AttributeError))
+            self.policy = load_policy(spec, "--agent", catch=(ImportError, AttributeError))
         else:
             raise ValueError(
                 f"unknown --agent {spec!r}; use one of {', '.join(AGENTS)} or module:callable"
@@ -115,27 +119,23 @@ class Expert:
 
     def info(self) -> dict[str, Any]:
         """The solver entries describing the last action."""
-        return solver_info(self.agent.last_solve) if self.agent is not None else {}
+        if isinstance(self.policy, AgentPolicy):
+            return solver_info(self.policy.agent.last_solve)
+        return {}
 
     def reset(self, env: gym.Env) -> None:
-        if self.agent is not None:
-            self.agent.reset(env)
+        reset_policy(self.policy, env)
 
     def act(self, env: gym.Env, obs: np.ndarray) -> np.ndarray:
-        if self.agent is not None:
-            action = self.agent.act(env)
-        else:
-            assert self.policy is not None
-            action = self.policy(obs)
-        action = np.asarray(action, dtype=np.float32)
+        action = np.asarray(self.policy(obs, env), dtype=np.float32)
         if action.shape != (2,) or not np.all(np.isfinite(action)):
             raise ValueError(f"--agent {self.name}: returned {action!r}, not 2 finite numbers")
         # The env clips to the box itself; the dataset stores what it applied.
         return np.clip(action, -1.0, 1.0)
 
     def describe(self) -> str:
-        if self.agent is not None:
-            return f"fishenv.agents.{type(self.agent).__name__}"
+        if isinstance(self.policy, AgentPolicy):
+            return f"fishenv.agents.{type(self.policy.agent).__name__}"
         return f"policy {self.name}"
 
 

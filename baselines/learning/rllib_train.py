@@ -1,10 +1,10 @@
 """Train PPO with Ray RLlib on a fishenv id (optional extra: pip install "fishenv[rllib]").
 
     python -m baselines.learning.rllib_train [--env-id fishenv/RandomTrack-v0] [--iterations 10]
-                                    [--workers 0] [--envs-per-worker 1] [--batch 4000]
-                                    [--minibatch 500] [--epochs 10] [--seed 0]
-                                    [--env-config '{"speed": 0.4}'] [--out results/rllib]
-                                    [--address auto] [--num-cpus 2]
+                                             [--workers 0] [--envs-per-worker 1] [--batch 4000]
+                                             [--minibatch 500] [--epochs 10] [--seed 0]
+                                             [--env-config '{"speed": 0.4}'] [--out results/rllib]
+                                             [--address auto] [--num-cpus 2]
 
 Prints the mean episode return of each iteration, writes `progress.json` (one row per
 iteration) and the final checkpoint into `--out`. `--workers 0` samples in the driver only;

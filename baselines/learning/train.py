@@ -1,10 +1,10 @@
 """Train a Stable-Baselines3 policy on fishenv (PPO by default, SAC selectable).
 
     python -m baselines.learning.train [--algo ppo|sac] [--env-id fishenv/RandomTrack-v0]
-                              [--num-envs N] [--timesteps N] [--seed S]
-                              [--eval-seeds S ...] [--eval-freq N] [--out DIR]
-                              [--device cpu] [--threads N] [--env-kwargs JSON]
-                              [--hp KEY=VALUE ...] [--no-progress]
+                                       [--num-envs N] [--timesteps N] [--seed S]
+                                       [--eval-seeds S ...] [--eval-freq N] [--out DIR]
+                                       [--device cpu] [--threads N] [--env-kwargs JSON]
+                                       [--hp KEY=VALUE ...] [--no-progress]
 
 The sub-envs step through `fishenv.sb3.FishSB3VecEnv` (sub-env i reset first with seed
 `--seed` + i, then continuing its own generator: on RandomTrack-v0 every episode is a new

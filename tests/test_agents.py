@@ -1,5 +1,6 @@
-"""The reference agents' Python API: NMPC on the paper's presets, errors, determinism, and the
-equality of a Rust episode with the same episode stepped through gymnasium.make."""
+"""The reference agents' Python API: NMPC on the paper's presets, errors, determinism, the
+equality of a Rust episode with the same episode stepped through gymnasium.make, and Rust
+episodes seeded and reset through Gymnasium's wrappers."""
 
 from __future__ import annotations
 
@@ -8,7 +9,7 @@ import numpy as np
 import pytest
 
 from baselines.harness.episodes import record_policy_episode
-from fishenv.agents import NMPC, nmpc_keys
+from fishenv.agents import NMPC, PurePursuit, nmpc_keys
 
 PAPER_IDS = ["fishenv/SCurve-v0", "fishenv/Cloverleaf-v0", "fishenv/CircleObstacles-v0"]
 
@@ -46,7 +47,9 @@ def test_rust_episode_equals_the_gymnasium_loop_bit_for_bit(env_id):
         ("fishenv/CircleObstacles-v0", 0.6),
     ],
 )
-def test_paper_presets_reach_the_issue_accuracy(env_id, max_cross_track):
+def test_nmpc_reaches_the_goal_within_its_cross_track_bound_on_the_paper_presets(
+    env_id, max_cross_track
+):
     episode = NMPC().run_episode(gym.make(env_id), seed=0)
     assert episode["end_reason"] == "goal"
     assert np.abs(episode["cross_track_error"]).max() <= max_cross_track
@@ -139,3 +142,16 @@ def test_random_tracks_with_obstacles_keep_clear():
         violations += int(episode["safety_violation"].any())
         assert episode["end_reason"] in ("goal", "time_limit")
     assert collisions == 0 and violations == 0
+
+
+def test_rust_episodes_reset_through_the_wrappers():
+    a = NMPC().run_episode(gym.make("fishenv/RandomTrack-v0"), max_steps=3)
+    b = NMPC().run_episode(gym.make("fishenv/RandomTrack-v0"), max_steps=3)
+    assert not np.array_equal(a["states"], b["states"])  # unseeded: entropy, not seed 0
+    env = gym.make("fishenv/SCurve-v0")
+    PurePursuit().run_episode(env, seed=0, max_steps=4)
+    env.step(np.zeros(2, np.float32))  # the wrappers saw the reset: no ResetNeeded
+    with pytest.raises(ValueError, match="`max_steps`"):
+        PurePursuit().run_episode(env, seed=0, max_steps=0)
+    with pytest.raises(ValueError, match="`seed`"):
+        PurePursuit().run_episode(env, seed=-1)

@@ -14,6 +14,7 @@ from gymnasium.utils.env_checker import check_env
 
 import fishenv
 from fishenv import FishEnv
+from fishenv.agents import PurePursuit
 
 ENV_IDS = list(fishenv.ENV_IDS)
 FISH_COLOUR = np.array([220, 40, 40], dtype=np.uint8)
@@ -645,3 +646,35 @@ def test_make_vec_sync_is_seeded_per_sub_env(env_id):
     assert reward.shape == (3,) and np.isfinite(reward).all()
     assert info["tracking_error"].shape == (3,)
     vec.close()
+
+
+def test_the_envs_own_step_limit_through_make_and_make_vec():
+    env = gym.make("fishenv/SCurve-v0", episode_steps=5)
+    env.reset(seed=0)
+    assert env.unwrapped.core.max_episode_steps == 5
+    for _ in range(5):
+        *_, terminated, truncated, info = env.step(np.zeros(2, np.float32))
+    assert truncated and not terminated and info["end_reason"] == "time_limit"
+    longer = gym.make("fishenv/CircleObstacles-v0", episode_steps=2000, lose_track_distance=1e4)
+    longer.reset(seed=0)
+    assert longer.unwrapped.core.max_episode_steps == 2000  # above the derived 1346
+    episode = PurePursuit().run_episode(gym.make("fishenv/SCurve-v0", episode_steps=7), seed=0)
+    assert episode["steps"] == 7 and episode["end_reason"] == "time_limit"
+    # make() keeps max_episode_steps for Gymnasium's TimeLimit; make_vec passes it on.
+    wrapped = gym.make("fishenv/SCurve-v0", max_episode_steps=3)
+    wrapped.reset(seed=0)
+    assert wrapped.unwrapped.core.max_episode_steps == 2605
+    flags = [wrapped.step(np.zeros(2, np.float32))[3] for _ in range(3)]
+    assert flags == [False, False, True]
+    vec = gym.make_vec("fishenv/SCurve-v0", num_envs=1, max_episode_steps=3)
+    vec.reset(seed=0)
+    assert [vec.step(np.zeros((1, 2), np.float32))[3][0] for _ in range(3)] == [False, False, True]
+
+
+def test_start_inside_the_safety_distance_is_flagged_not_counted():
+    env = gym.make("fishenv/CircleObstacles-v0", start=[0, 0, 1.57, 5.0, 7.75])
+    _, info = env.reset(seed=0)
+    assert info["safety_violation"] and info["cost"] == 1.0
+    assert info["safety_violations"] == 0
+    *_, info = env.step(np.zeros(2, np.float32))
+    assert info["safety_violations"] == 1

@@ -224,3 +224,31 @@ def test_metrics_of_a_known_record():
     assert m["control_effort"] == pytest.approx((4.0 + 1.0) * 0.1)
     assert m["step_time_median_us"] == pytest.approx(2.0)
     assert m["safety_violations"] == 1 and m["success"]
+
+
+def test_harness_failure_modes(tmp_path, capsys, monkeypatch):
+    with pytest.raises(SystemExit) as exc:
+        evaluate.main(["--seeds", "-1", "--out", str(tmp_path)])
+    assert exc.value.code == 2 and "seeds must be in" in capsys.readouterr().err
+    assert evaluate.main(["--agents", "--out", str(tmp_path), "--no-plots"]) == 1
+    assert "nothing to evaluate" in capsys.readouterr().err
+    (tmp_path / "exploding.py").write_text("raise RuntimeError('boom')\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    out = tmp_path / "out"
+    code = evaluate.main(
+        [
+            "--agents",
+            "pp",
+            "--policy",
+            "exploding:f",
+            "--scenarios",
+            "scurve",
+            "--out",
+            str(out),
+            "--no-plots",
+        ]
+    )
+    assert code == 1
+    report = json.loads((out / "metrics.json").read_text())
+    assert "RuntimeError: boom" in " ".join(report["errors"])
+    assert "pp" in report["scenarios"]["scurve"]["agents"]

@@ -1,4 +1,4 @@
-"""Pickling (issue 6): `pickle`, `copy.deepcopy` and `cloudpickle` copies of envs and agents,
+"""Pickling: `pickle`, `copy.deepcopy` and `cloudpickle` copies of envs and agents,
 mid-episode, continue bit-identically — in this process and in a fresh one, as SB3's
 SubprocVecEnv and RLlib's workers need — and damaged or foreign snapshots are refused."""
 

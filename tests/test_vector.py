@@ -186,3 +186,23 @@ def test_non_finite_wide_float_actions_are_rejected_not_clipped(bad):
     with pytest.raises(ValueError, match="`actions`: must be finite"):
         envs.step(actions)
     envs.close()
+
+
+def test_fresh_vector_env_seeds_unseeded_sub_envs_apart():
+    envs = gym.make_vec("fishenv/RandomTrack-v0", num_envs=3)
+    obs, _ = envs.reset(seed=[None, None, 5])
+    assert not np.array_equal(obs[0], obs[1])
+    single = gym.make("fishenv/RandomTrack-v0")
+    np.testing.assert_array_equal(obs[2], single.reset(seed=5)[0])
+
+
+def test_vector_env_clips_wide_float64_actions_like_the_single_env():
+    envs = gym.make_vec("fishenv/SCurve-v0", num_envs=1)
+    envs.reset(seed=0)
+    obs, *_ = envs.step(np.array([[1e300, -1e300]]))
+    single = gym.make("fishenv/SCurve-v0")
+    single.reset(seed=0)
+    expected, *_ = single.step(np.array([1.0, -1.0], np.float32))
+    np.testing.assert_array_equal(obs[0], expected)
+    with pytest.raises(ValueError, match="`num_threads`"):
+        gym.make_vec("fishenv/SCurve-v0", num_envs=1, num_threads=2**70)

@@ -37,7 +37,7 @@ import fishenv
 from baselines.harness.cli import json_object
 
 #: Default hyper-parameters per algorithm (keywords of the SB3 class), chosen to learn within
-#: about 15 minutes on a 2-core CPU (see README, Stable-Baselines3 section).
+#: about 15 minutes on a 2-core CPU (see docs/learned-policies.md, Stable-Baselines3).
 HYPERPARAMETERS: dict[str, dict[str, Any]] = {
     "ppo": {
         "n_steps": 256,
@@ -45,7 +45,7 @@ HYPERPARAMETERS: dict[str, dict[str, Any]] = {
         "n_epochs": 10,
         "learning_rate": 3e-4,
         # 0.99 learns to leave the track at once (the -10 ends the squared-error costs);
-        # 0.98 learns to follow it (README, Stable-Baselines3 section).
+        # 0.98 learns to follow it (docs/learned-policies.md, Stable-Baselines3).
         "gamma": 0.98,
         "gae_lambda": 0.95,
         "clip_range": 0.2,

@@ -1,21 +1,24 @@
 """Record expert demonstrations as a Minari dataset (optional extra: pip install "fishenv[minari]").
 
-    python -m baselines.demos [--agent nmpc] [--env-id fishenv/RandomTrack-v0]
-                              [--episodes N] [--seeds 0] [--env-kwargs JSON]
-                              [--agent-kwargs JSON] [--dataset-id fishenv/RandomTrack/nmpc-v0]
-                              [--out DIR] [--overwrite] [--author NAME]
+    python -m baselines.learning.demos [--agent nmpc] [--env-id fishenv/RandomTrack-v0]
+                                       [--episodes N] [--seeds 0] [--env-kwargs JSON]
+                                       [--agent-kwargs JSON]
+                                       [--dataset-id fishenv/RandomTrack/nmpc-v0]
+                                       [--out DIR] [--overwrite] [--author NAME]
 
 `--agent` is a reference agent (nmpc, pp, dwa: it acts on the env, `fishenv.agents`) or a
-`module:callable` policy (obs -> action). `--seeds` with one value starts a range of
-`--episodes` seeds; several values are the episodes' seeds themselves. Episodes are recorded
-with `minari.DataCollector` over `gymnasium.make(--env-id, **env_kwargs)`, so the dataset's
-`recover_environment()` rebuilds the same env (id and keywords). Each step's info is the
-env's info plus the agent's `last_solve` for the action that led to it, as `solver_<key>`
-(NMPC: status, qp_status, sqp_iterations, qp_iterations, max_slack, fallback); the reset
-info holds a fresh agent's values (status "not_run"), so every info has the same keys, as
-Minari requires. The solve time is left out: it is wall-clock time, and the dataset is a
-pure function of the seeds and settings. Datasets go to `MINARI_DATASETS_PATH` (default
-~/.minari/datasets); `--out` sets it.
+`module:callable` policy (obs -> action); either becomes a policy of
+`baselines.harness.policies` (one agent, or one loaded callable, for every episode).
+`--seeds` with one value starts a range of `--episodes` seeds; several values are the
+episodes' seeds themselves. Episodes are recorded with `minari.DataCollector` over
+`gymnasium.make(--env-id, **env_kwargs)`, so the dataset's `recover_environment()` rebuilds
+the same env (id and keywords). Each step's info is the env's info plus the agent's
+`last_solve` for the action that led to it, as `solver_<key>` (NMPC: status, qp_status,
+sqp_iterations, qp_iterations, max_slack, fallback); the reset info holds a fresh agent's
+values (status "not_run"), so every info has the same keys, as Minari requires. The solve
+time is left out: it is wall-clock time, and the dataset is a pure function of the seeds and
+settings. Datasets go to `MINARI_DATASETS_PATH` (default ~/.minari/datasets); `--out` sets
+it.
 """
 
 from __future__ import annotations
@@ -32,7 +35,7 @@ import subprocess
 import sys
 import traceback
 import warnings
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -40,13 +43,14 @@ import gymnasium as gym
 import numpy as np
 
 import fishenv
-from baselines.cli import json_object, load_callable
-from baselines.episodes import record_policy_episode
+from baselines.harness.cli import json_object
+from baselines.harness.episodes import record_policy_episode
+from baselines.harness.policies import AgentPolicy, Policy, load_policy, reset_policy
 from fishenv.agents import AGENTS
 from fishenv.envs import checked_seed
 
 #: The line printed or raised when Minari (with its collection and HDF5 parts) is missing.
-INSTALL_HINT = 'baselines.demos needs Minari: pip install "fishenv[minari]"'
+INSTALL_HINT = 'baselines.learning.demos needs Minari: pip install "fishenv[minari]"'
 
 #: Keys of an agent's `last_solve` left out of the step infos (wall-clock, not reproducible).
 NON_DETERMINISTIC_KEYS = ("solve_time",)
@@ -88,22 +92,22 @@ def as_text(value: Any) -> str:
 
 
 class Expert:
-    """What records the episodes: a reference agent acting on the env, or a policy obs ->
-    action. `act` returns the float32 action in the box (what the env applies)."""
+    """What records the episodes: the policy of a reference agent (`AgentPolicy`, one agent
+    for every episode) or of a `module:callable` (obs -> action). `act` returns the float32
+    action in the box (what the env applies)."""
 
     def __init__(self, spec: str, agent_kwargs: dict[str, Any] | None = None):
         self.name = spec
-        self.agent: Any = None
-        self.policy: Callable[[np.ndarray], Any] | None = None
+        self.policy: Policy
         self._blank: dict[str, Any] = {}
         if spec in AGENTS:
-            self.agent = AGENTS[spec](**(agent_kwargs or {}))
+            self.policy = AgentPolicy(AGENTS[spec](**(agent_kwargs or {})), spec)
             # A fresh agent's report: the same keys as after an act, status "not_run".
             self._blank = solver_info(AGENTS[spec]().last_solve)
         elif ":" in spec:
             if agent_kwargs:
                 raise ValueError(f"--agent-kwargs apply to {', '.join(AGENTS)} only, not {spec}")
-            self.policy = load_callable(spec, "--agent", catch=(ImportError, AttributeError))
+            self.policy = load_policy(spec, "--agent", catch=(ImportError, AttributeError))
         else:
             raise ValueError(
                 f"unknown --agent {spec!r}; use one of {', '.join(AGENTS)} or module:callable"
@@ -115,27 +119,23 @@ class Expert:
 
     def info(self) -> dict[str, Any]:
         """The solver entries describing the last action."""
-        return solver_info(self.agent.last_solve) if self.agent is not None else {}
+        if isinstance(self.policy, AgentPolicy):
+            return solver_info(self.policy.agent.last_solve)
+        return {}
 
     def reset(self, env: gym.Env) -> None:
-        if self.agent is not None:
-            self.agent.reset(env)
+        reset_policy(self.policy, env)
 
     def act(self, env: gym.Env, obs: np.ndarray) -> np.ndarray:
-        if self.agent is not None:
-            action = self.agent.act(env)
-        else:
-            assert self.policy is not None
-            action = self.policy(obs)
-        action = np.asarray(action, dtype=np.float32)
+        action = np.asarray(self.policy(obs, env), dtype=np.float32)
         if action.shape != (2,) or not np.all(np.isfinite(action)):
             raise ValueError(f"--agent {self.name}: returned {action!r}, not 2 finite numbers")
         # The env clips to the box itself; the dataset stores what it applied.
         return np.clip(action, -1.0, 1.0)
 
     def describe(self) -> str:
-        if self.agent is not None:
-            return f"fishenv.agents.{type(self.agent).__name__}"
+        if isinstance(self.policy, AgentPolicy):
+            return f"fishenv.agents.{type(self.policy.agent).__name__}"
         return f"policy {self.name}"
 
 
@@ -174,14 +174,14 @@ def episode_seeds(seeds: Sequence[int], episodes: int | None) -> list[int]:
 
 def _code_permalink() -> str:
     """The code that recorded the dataset: the git commit of this checkout, where known."""
-    root = Path(__file__).resolve().parent.parent
+    root = Path(__file__).resolve().parents[2]  # the repository root
     try:
         commit = subprocess.run(
             ["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True, check=True
         ).stdout.strip()
     except (OSError, subprocess.CalledProcessError):
-        return f"baselines/demos.py (fishenv {fishenv.__version__})"
-    return f"baselines/demos.py at git commit {commit} (fishenv {fishenv.__version__})"
+        return f"baselines/learning/demos.py (fishenv {fishenv.__version__})"
+    return f"baselines/learning/demos.py at git commit {commit} (fishenv {fishenv.__version__})"
 
 
 def _requirements() -> list[str] | None:
@@ -216,7 +216,7 @@ def record(
     seeds: Sequence[int] = (0,),
     env_kwargs: dict[str, Any] | None = None,
     agent_kwargs: dict[str, Any] | None = None,
-    author: str = "fishenv baselines.demos",
+    author: str = "fishenv baselines.learning.demos",
     author_email: str = "not given",
     overwrite: bool = False,
     description: str | None = None,
@@ -312,7 +312,9 @@ def datasets_path() -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        prog="python -m baselines.learning.demos", description=__doc__.splitlines()[0]
+    )
     parser.add_argument("--agent", default="nmpc", help="nmpc, pp, dwa or module:callable")
     parser.add_argument("--env-id", default="fishenv/RandomTrack-v0")
     parser.add_argument("--episodes", type=int, default=None, help="with one seed: how many")
@@ -322,7 +324,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--dataset-id", default="fishenv/RandomTrack/nmpc-v0")
     parser.add_argument("--out", default=None, help="sets MINARI_DATASETS_PATH")
     parser.add_argument("--overwrite", action="store_true", help="replace an existing dataset")
-    parser.add_argument("--author", default="fishenv baselines.demos")
+    parser.add_argument("--author", default="fishenv baselines.learning.demos")
     parser.add_argument("--author-email", default="not given")
     args = parser.parse_args(argv)
 

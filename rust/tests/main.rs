@@ -1,5 +1,6 @@
 //! One integration-test binary made of modules (as nalgebra does), with a counting allocator
 //! so tests can assert that hot paths do not allocate.
+mod agent_hashes;
 mod env;
 mod fuzz;
 mod model;

@@ -1,0 +1,105 @@
+//! Bit-for-bit regression of every reference agent: the f64 bits of each action over the first
+//! steps of an episode on each preset, folded into one FNV-1a hash. The hashes were recorded on
+//! the code before agents acted on a `Situation`; a refactor that changes any operation's order
+//! changes them.
+
+use fishenv_core::agents::dwa::{Dwa, DwaConfig};
+use fishenv_core::agents::nmpc::{Nmpc, NmpcConfig};
+use fishenv_core::agents::pure_pursuit::{PurePursuit, PurePursuitConfig};
+use fishenv_core::agents::Agent;
+use fishenv_core::env::{FishEnv, OBS_DIM};
+
+use crate::presets;
+
+/// Steps per episode hashed (or fewer where the episode ends first: Pure Pursuit, blind to
+/// obstacles, collides on CircleObstacles after 191).
+const STEPS: usize = 300;
+
+/// FNV-1a over the 64-bit words of every action, and the steps taken.
+fn action_hash(
+    agent: &mut dyn Agent,
+    config: fishenv_core::scenario::ScenarioConfig,
+) -> (u64, usize) {
+    let mut env = FishEnv::new(config).unwrap();
+    env.reset(Some(7)).unwrap();
+    agent.reset(&env).unwrap();
+    let mut obs = [0.0f32; OBS_DIM];
+    let mut hash: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut steps = 0;
+    for _ in 0..STEPS {
+        let action = agent.act(&env).unwrap();
+        for word in action.map(f64::to_bits) {
+            for byte in word.to_le_bytes() {
+                hash ^= u64::from(byte);
+                hash = hash.wrapping_mul(0x0000_0100_0000_01b3);
+            }
+        }
+        steps += 1;
+        if env.step(action, &mut obs).unwrap().end_reason.is_some() {
+            break;
+        }
+    }
+    (hash, steps)
+}
+
+fn hashes(make: impl Fn() -> Box<dyn Agent>) -> Vec<(String, u64, usize)> {
+    presets()
+        .into_iter()
+        .map(|config| {
+            let name = config.name.clone();
+            let (hash, steps) = action_hash(make().as_mut(), config);
+            println!("(\"{name}\", 0x{hash:016x}, {steps}),");
+            (name, hash, steps)
+        })
+        .collect()
+}
+
+fn check(got: Vec<(String, u64, usize)>, want: &[(&str, u64, usize)]) {
+    let got: Vec<(&str, u64, usize)> = got.iter().map(|(n, h, s)| (n.as_str(), *h, *s)).collect();
+    assert_eq!(got, want);
+}
+
+#[test]
+fn pure_pursuit_actions_are_bit_identical() {
+    let got = hashes(|| Box::new(PurePursuit::new(PurePursuitConfig::default()).unwrap()));
+    check(
+        got,
+        &[
+            ("SCurve", 0x0a96720d3cc4dde3, 300),
+            ("Cloverleaf", 0xb59ae7813140764f, 300),
+            ("CircleObstacles", 0xe0668002c135e316, 191),
+            ("Track", 0xe0b2b158be4587b6, 300),
+            ("RandomTrack", 0xe9f66868a89f1e0f, 300),
+        ],
+    );
+}
+
+#[test]
+fn dwa_actions_are_bit_identical() {
+    let got = hashes(|| Box::new(Dwa::new(DwaConfig::default()).unwrap()));
+    check(
+        got,
+        &[
+            ("SCurve", 0x48a7e0edd40459ea, 300),
+            ("Cloverleaf", 0x1a4bb5848b8574fc, 300),
+            ("CircleObstacles", 0x89a480a4554fab29, 300),
+            ("Track", 0x3f36e1ea4de5f2f0, 300),
+            ("RandomTrack", 0x2a8892a8cb206509, 300),
+        ],
+    );
+}
+
+#[test]
+fn nmpc_actions_are_bit_identical() {
+    let got = hashes(|| Box::new(Nmpc::new(NmpcConfig::default()).unwrap()));
+    check(
+        got,
+        &[
+            ("SCurve", 0xcbeb5bdb1ff72e17, 300),
+            ("Cloverleaf", 0xb1655e676d231c6c, 300),
+            ("CircleObstacles", 0xb8d1838b42ab045e, 300),
+            ("Track", 0x8c47ee3430218e62, 300),
+            ("RandomTrack", 0xbb7eca26b5492705, 300),
+        ],
+    );
+}

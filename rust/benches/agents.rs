@@ -1,5 +1,6 @@
 //! Criterion benches of one control step of each reference agent on the paper's presets,
-//! from the states of a closed-loop run (the agent's own actions drive the env).
+//! from the states of a closed-loop run (the agent's own actions drive the env); each step
+//! builds the env's situation (a few borrowed fields) as the rollout does.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use fishenv_core::agents::dwa::{Dwa, DwaConfig};
@@ -13,15 +14,15 @@ use std::hint::black_box;
 fn bench_agent(c: &mut Criterion, label: &str, scenario: &str, mut agent: Box<dyn Agent>) {
     let mut env = FishEnv::new(ScenarioConfig::preset(scenario).unwrap()).unwrap();
     env.reset(Some(0)).unwrap();
-    agent.reset(&env).unwrap();
+    agent.reset(&env.situation().unwrap()).unwrap();
     let mut obs = [0.0f32; OBS_DIM];
     c.bench_function(&format!("{label}/{scenario}"), |b| {
         b.iter(|| {
-            let action = agent.act(black_box(&env)).unwrap();
+            let action = agent.act(black_box(&env.situation().unwrap())).unwrap();
             let info = env.step(action, &mut obs).unwrap();
             if info.end_reason.is_some() {
                 env.reset(None).unwrap();
-                agent.reset(&env).unwrap();
+                agent.reset(&env.situation().unwrap()).unwrap();
             }
         })
     });

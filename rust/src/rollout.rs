@@ -1,4 +1,5 @@
-//! Closed-loop episodes run entirely in Rust: an agent on an env, no Python per step.
+//! Closed-loop episodes run entirely in Rust: an agent on an env, no Python per step. Each
+//! step the agent acts on the env's [`crate::agents::Situation`].
 
 use crate::agents::Agent;
 use crate::env::{EndReason, FishEnv, StepInfo, OBS_DIM};
@@ -38,7 +39,7 @@ pub fn run_episode(
     if reset_env {
         env.reset(seed)?;
     }
-    agent.reset(env)?;
+    agent.reset(&env.situation()?)?;
     let limit = env.scenario().map(|s| s.max_episode_steps).unwrap_or(0);
     let limit = max_steps.map_or(limit, |m| m.min(limit));
     let mut episode = Episode::default();
@@ -59,9 +60,10 @@ pub fn run_episode(
     for _ in 0..limit {
         // Through the float32 action space, as a Python caller's step gets it, so both paths
         // give bit-identical episodes.
-        let action = agent.act(env)?.map(|a| a as f32 as f64);
-        episode.act_times.push(agent.last_solve_time());
-        episode.fallbacks.push(agent.last_fallback());
+        let action = agent.act(&env.situation()?)?.map(|a| a as f32 as f64);
+        let report = agent.last_report();
+        episode.act_times.push(report.solve_time);
+        episode.fallbacks.push(report.fallback);
         let info = env.step(action, &mut obs)?;
         episode.actions.push(action);
         episode.infos.push(info);

@@ -22,12 +22,12 @@ fn action_hash(
 ) -> (u64, usize) {
     let mut env = FishEnv::new(config).unwrap();
     env.reset(Some(7)).unwrap();
-    agent.reset(&env).unwrap();
+    agent.reset(&env.situation().unwrap()).unwrap();
     let mut obs = [0.0f32; OBS_DIM];
     let mut hash: u64 = 0xcbf2_9ce4_8422_2325;
     let mut steps = 0;
     for _ in 0..STEPS {
-        let action = agent.act(&env).unwrap();
+        let action = agent.act(&env.situation().unwrap()).unwrap();
         for word in action.map(f64::to_bits) {
             for byte in word.to_le_bytes() {
                 hash ^= u64::from(byte);

@@ -163,9 +163,9 @@ fn heading_error_sin_cos_against_libm(
         let mut env = FishEnv::new(config).unwrap();
         let mut obs = [0.0f32; OBS_DIM];
         env.reset(Some(0)).unwrap();
-        agent.reset(&env).unwrap();
+        agent.reset(&env.situation().unwrap()).unwrap();
         loop {
-            let info = env.step(agent.act(&env).unwrap(), &mut obs).unwrap();
+            let info = env.step(agent.act(&env.situation().unwrap()).unwrap(), &mut obs).unwrap();
             let (path, state) = (&env.scenario().unwrap().path, env.state());
             let projection = path.project_near([state[X], state[Y]], env.path_arc_length());
             let (sin, cos) = wrap_angle(state[PSI] - projection.point.heading).sin_cos();

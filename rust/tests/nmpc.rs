@@ -94,7 +94,7 @@ fn act_checked(env: &mut FishEnv, agent: &mut Nmpc, steps: usize) -> Vec<SolveSt
     let mut obs = [0.0f32; OBS_DIM];
     let mut statuses = Vec::new();
     for _ in 0..steps {
-        let action = agent.act(env).unwrap();
+        let action = agent.act(&env.situation().unwrap()).unwrap();
         assert!(action.iter().all(|a| a.is_finite() && (-1.0..=1.0).contains(a)), "{action:?}");
         let report = agent.last_solve();
         assert!(report.solve_time.is_finite());
@@ -161,7 +161,7 @@ fn a_thousand_injected_faults_give_only_finite_actions_in_the_box() {
         let mut env = FishEnv::new(scenario).unwrap();
         env.reset(Some(case as u64)).unwrap();
         let mut agent = Nmpc::new(nmpc).unwrap();
-        agent.reset(&env).unwrap();
+        agent.reset(&env.situation().unwrap()).unwrap();
         let statuses = act_checked(&mut env, &mut agent, 5);
         if kind == 0 {
             assert_eq!(statuses[0], SolveStatus::SafeAction, "no plan yet: braking");
@@ -176,10 +176,11 @@ fn a_thousand_injected_faults_give_only_finite_actions_in_the_box() {
 fn act_rejects_an_unreset_env_and_agent() {
     let mut agent = Nmpc::new(NmpcConfig::default()).unwrap();
     let env = FishEnv::new(ScenarioConfig::s_curve()).unwrap();
-    assert!(agent.reset(&env).is_err(), "env not reset");
+    let err = env.situation().unwrap_err().to_string();
+    assert!(err.contains("env.reset()"), "{err}");
     let mut env = env;
     env.reset(Some(0)).unwrap();
-    let err = agent.act(&env).unwrap_err().to_string();
+    let err = agent.act(&env.situation().unwrap()).unwrap_err().to_string();
     assert!(err.contains("reset"), "{err}");
     let bad =
         NmpcConfig { prediction_horizon: Some(2), control_horizon: Some(3), ..Default::default() };
@@ -192,11 +193,12 @@ fn identical_situations_give_identical_actions() {
     env.reset(Some(0)).unwrap();
     let mut a = Nmpc::new(NmpcConfig::default()).unwrap();
     let mut b = Nmpc::new(NmpcConfig::default()).unwrap();
-    a.reset(&env).unwrap();
-    b.reset(&env).unwrap();
+    a.reset(&env.situation().unwrap()).unwrap();
+    b.reset(&env.situation().unwrap()).unwrap();
     let mut obs = [0.0f32; OBS_DIM];
     for _ in 0..200 {
-        let (x, y) = (a.act(&env).unwrap(), b.act(&env).unwrap());
+        let (x, y) =
+            (a.act(&env.situation().unwrap()).unwrap(), b.act(&env.situation().unwrap()).unwrap());
         assert_eq!(x, y);
         env.step(x, &mut obs).unwrap();
     }

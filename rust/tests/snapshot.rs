@@ -80,12 +80,12 @@ fn restored_agents_act_bit_identically() {
     env.reset(Some(0)).unwrap();
     let mut nmpc = Nmpc::new(NmpcConfig::default()).unwrap();
     let mut dwa = Dwa::new(DwaConfig::default()).unwrap();
-    nmpc.reset(&env).unwrap();
-    dwa.reset(&env).unwrap();
+    nmpc.reset(&env.situation().unwrap()).unwrap();
+    dwa.reset(&env.situation().unwrap()).unwrap();
     let mut obs = [0.0f32; OBS_DIM];
     for _ in 0..60 {
-        let a = nmpc.act(&env).unwrap();
-        dwa.act(&env).unwrap();
+        let a = nmpc.act(&env.situation().unwrap()).unwrap();
+        dwa.act(&env.situation().unwrap()).unwrap();
         env.step(a, &mut obs).unwrap();
     }
     // The copies rebuild clarabel's solver (NMPC) from the data its equilibration came from.
@@ -95,10 +95,16 @@ fn restored_agents_act_bit_identically() {
         snapshot::from_bytes("Dwa", &snapshot::to_bytes("Dwa", &dwa)).expect("DWA snapshot");
     let mut env_copy = FishEnv::from_snapshot(&env.snapshot()).unwrap();
     for k in 0..150 {
-        let (a, b) = (nmpc.act(&env).unwrap(), nmpc_copy.act(&env_copy).unwrap());
+        let (a, b) = (
+            nmpc.act(&env.situation().unwrap()).unwrap(),
+            nmpc_copy.act(&env_copy.situation().unwrap()).unwrap(),
+        );
         assert_eq!(a.map(f64::to_bits), b.map(f64::to_bits), "NMPC action at step {k}");
         assert_eq!(nmpc.last_solve().status, nmpc_copy.last_solve().status);
-        let (c, d) = (dwa.act(&env).unwrap(), dwa_copy.act(&env_copy).unwrap());
+        let (c, d) = (
+            dwa.act(&env.situation().unwrap()).unwrap(),
+            dwa_copy.act(&env_copy.situation().unwrap()).unwrap(),
+        );
         assert_eq!(c.map(f64::to_bits), d.map(f64::to_bits), "DWA action at step {k}");
         env.step(a, &mut obs).unwrap();
         env_copy.step(b, &mut obs).unwrap();

@@ -1,10 +1,10 @@
 //! Dynamic Window Approach: sample the controls reachable within one step, simulate each with
-//! the env's own model over a short horizon, score, apply the best.
+//! the situation's model (the env's own in simulation) over a short horizon, score, apply the best.
 //!
 //! The fish's controls are accelerations with no rate limit, so the window reachable within
 //! one step is the whole box |a_x|, |a_y| ≤ a_max; it is sampled on an n × n grid, and each
 //! sample is held over the horizon T (the textbook DWA holds its (v, ω) sample) and simulated
-//! with the scenario's model every `rollout_dt`. A sample whose trajectory comes within the
+//! with that model every `rollout_dt`. A sample whose trajectory comes within the
 //! required clearance (safety distance, or obstacle radius + body radius, plus a margin) of an
 //! obstacle centre is inadmissible. The others are scored (lower is better):
 //!
@@ -26,8 +26,9 @@
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
-use super::{checked_state, normalised, Agent};
-use crate::env::FishEnv;
+use super::report::{Report, Status};
+use super::situation::Situation;
+use super::{normalised, Agent};
 use crate::error::{check_positive, check_range, Error, Result};
 use crate::model::{step, Control, PSI, U, V, X, Y};
 
@@ -114,6 +115,31 @@ impl DwaConfig {
     }
 }
 
+/// How the last action of [`Dwa`] was chosen.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum DwaStatus {
+    /// `act` has not run since `reset`.
+    NotRun,
+    /// The best admissible sample, towards the reference.
+    Ok,
+    /// The best admissible sample, towards the escape goal beside the blocking obstacle.
+    Escape,
+    /// No sample was admissible: the one with the largest clearance (a fallback).
+    FallbackNoAdmissible,
+}
+
+impl DwaStatus {
+    /// The name reported to Python.
+    pub fn name(self) -> &'static str {
+        match self {
+            DwaStatus::NotRun => "not_run",
+            DwaStatus::Ok => "ok",
+            DwaStatus::Escape => "escape",
+            DwaStatus::FallbackNoAdmissible => "fallback_no_admissible",
+        }
+    }
+}
+
 /// What the last `act` did.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct DwaReport {
@@ -129,6 +155,21 @@ pub struct DwaReport {
     pub cost: f64,
     /// Wall-clock time of `act` (s).
     pub solve_time: f64,
+}
+
+impl DwaReport {
+    /// The status: not run (no sample yet), else a fallback before an escape before ok.
+    pub fn status(&self) -> DwaStatus {
+        if self.samples == 0 {
+            DwaStatus::NotRun
+        } else if self.fallback {
+            DwaStatus::FallbackNoAdmissible
+        } else if self.escaping {
+            DwaStatus::Escape
+        } else {
+            DwaStatus::Ok
+        }
+    }
 }
 
 /// The DWA agent. Its progress history is allocated at `reset`.
@@ -169,15 +210,15 @@ impl Dwa {
         &self.config
     }
 
-    /// What the last `act` did.
-    pub fn last_report(&self) -> &DwaReport {
+    /// What the last `act` did, in DWA's own terms.
+    pub fn last_solve(&self) -> &DwaReport {
         &self.last
     }
 
     /// Updates the stuck test; returns whether an escape is in use at time `t`.
-    fn update_escape(&mut self, env: &FishEnv, required: impl Fn(usize) -> f64) -> bool {
-        let t = env.time();
-        let progress = env.progress();
+    fn update_escape(&mut self, situation: &Situation, required: impl Fn(usize) -> f64) -> bool {
+        let t = situation.time;
+        let progress = situation.reference.progress;
         let n = self.history.len();
         let oldest = self.history[self.cursor];
         let full = self.history_len == n;
@@ -190,10 +231,9 @@ impl Dwa {
         if !full || progress - oldest >= self.config.stuck_progress {
             return false;
         }
-        let scenario = env.scenario().expect("checked");
-        let position = [env.state()[X], env.state()[Y]];
+        let position = [situation.state[X], situation.state[Y]];
         // The nearest obstacle within reach: the same one `act` steers the goal around.
-        let blocking = scenario
+        let blocking = situation
             .obstacles
             .iter()
             .enumerate()
@@ -205,7 +245,7 @@ impl Dwa {
             return false;
         };
         // Pass on the side of the path away from the obstacle centre.
-        let p = scenario.path.at(env.path_arc_length());
+        let p = situation.reference.point_at(situation.reference.path_arc_length);
         let (s, c) = p.heading.sin_cos();
         let left =
             -s * (obstacle.centre[0] - p.position[0]) + c * (obstacle.centre[1] - p.position[1]);
@@ -216,51 +256,51 @@ impl Dwa {
 }
 
 impl Agent for Dwa {
-    fn reset(&mut self, env: &FishEnv) -> Result<()> {
-        checked_state(env)?;
-        let dt = env.scenario().expect("checked").config.dt;
+    fn reset(&mut self, situation: &Situation) -> Result<()> {
+        situation.checked_state()?;
+        let dt = situation.limits.dt;
         let n = ((self.config.stuck_time / dt).ceil() as usize).clamp(1, 1_000_000);
         self.history = vec![0.0; n];
         self.history_len = 0;
         self.cursor = 0;
         self.escape_until = f64::NEG_INFINITY;
-        let n_obstacles = env.scenario().expect("checked").obstacles.len();
+        let n_obstacles = situation.obstacles.len();
         self.required_sq = Vec::with_capacity(n_obstacles);
         self.closest_sq = vec![f64::INFINITY; n_obstacles];
         self.last = DwaReport::default();
         Ok(())
     }
 
-    fn act(&mut self, env: &FishEnv) -> Result<[f64; 2]> {
+    fn act(&mut self, situation: &Situation) -> Result<[f64; 2]> {
         let start = Instant::now();
-        let state = checked_state(env)?;
+        let state = situation.checked_state()?;
         if self.history.is_empty() {
             return Err(Error::state("call agent.reset(env) before act(env)"));
         }
-        let scenario = env.scenario().expect("checked");
         let c = self.config;
-        let a_max = scenario.config.max_acceleration;
-        let required =
-            |i: usize| scenario.required_clearance(&scenario.obstacles[i], c.clearance_margin);
-        let escaping = self.update_escape(env, required);
+        let a_max = situation.limits.max_acceleration;
+        let (obstacles, reference) = (situation.obstacles, &situation.reference);
+        let required = |i: usize| situation.required_clearance(&obstacles[i], c.clearance_margin);
+        let escaping = self.update_escape(situation, required);
         self.required_sq.clear();
-        self.required_sq.extend((0..scenario.obstacles.len()).map(|i| required(i).powi(2)));
-        self.closest_sq.resize(scenario.obstacles.len(), f64::INFINITY);
-        let t_end = env.time() + c.horizon;
-        let (mut goal, v_ref) = env.reference_state(t_end).expect("checked");
-        let ref_heading = scenario.path.at(env.reference_arc_length(t_end)).heading;
+        self.required_sq.extend((0..obstacles.len()).map(|i| required(i).powi(2)));
+        self.closest_sq.resize(obstacles.len(), f64::INFINITY);
+        let t_end = situation.time + c.horizon;
+        let (mut goal, v_ref) = reference.state_at(t_end);
+        let ref_heading = reference.point_at(reference.arc_length_at(t_end)).heading;
         let ref_dir = [ref_heading.cos(), ref_heading.sin()];
         let ref_speed = v_ref[0].hypot(v_ref[1]);
         if escaping {
             // Shift the goal sideways past the nearest obstacle.
             let position = [state[X], state[Y]];
-            let nearest = (0..scenario.obstacles.len()).min_by(|&a, &b| {
-                let da = scenario.obstacles[a].centre_distance(position);
-                let db = scenario.obstacles[b].centre_distance(position);
+            let nearest = (0..obstacles.len()).min_by(|&a, &b| {
+                let da = obstacles[a].centre_distance(position);
+                let db = obstacles[b].centre_distance(position);
                 da.total_cmp(&db)
             });
             if let Some(i) = nearest {
-                let p = scenario.path.at(env.path_arc_length() + c.horizon * ref_speed.max(0.1));
+                let p =
+                    reference.point_at(reference.path_arc_length + c.horizon * ref_speed.max(0.1));
                 let (s, co) = p.heading.sin_cos();
                 // The required clearance already includes the radius.
                 let offset = self.escape_side * (required(i) + c.escape_offset);
@@ -272,7 +312,7 @@ impl Agent for Dwa {
         let mut best = (f64::INFINITY, Control::zeros());
         let mut safest = (f64::NEG_INFINITY, Control::zeros());
         let mut admissible = 0;
-        let n_obstacles = scenario.obstacles.len();
+        let n_obstacles = obstacles.len();
         for i in 0..n {
             for j in 0..n {
                 let span = (n - 1) as f64;
@@ -286,9 +326,9 @@ impl Agent for Dwa {
                 closest.fill(f64::INFINITY);
                 let mut blocked = false;
                 for _ in 0..steps {
-                    x = step(&scenario.model, scenario.config.integrator, &x, &a, c.rollout_dt);
+                    x = step(&situation.model, situation.integrator, &x, &a, c.rollout_dt);
                     for ((o, req_sq), best) in
-                        scenario.obstacles.iter().zip(&self.required_sq).zip(closest.iter_mut())
+                        obstacles.iter().zip(&self.required_sq).zip(closest.iter_mut())
                     {
                         let d_sq = (x[X] - o.centre[0]).powi(2) + (x[Y] - o.centre[1]).powi(2);
                         *best = best.min(d_sq);
@@ -341,11 +381,12 @@ impl Agent for Dwa {
         Ok(normalised(&control, a_max))
     }
 
-    fn last_solve_time(&self) -> f64 {
-        self.last.solve_time
-    }
-
-    fn last_fallback(&self) -> bool {
-        self.last.fallback
+    fn last_report(&self) -> Report {
+        Report {
+            status: Status::Dwa(self.last.status()),
+            iterations: self.last.samples,
+            solve_time: self.last.solve_time,
+            fallback: self.last.fallback,
+        }
     }
 }

@@ -1,43 +1,32 @@
-//! Reference agents. Each sees the whole situation through the env (state, time, reference,
-//! obstacles, model, limits) and returns an action in the env's normalised action space, so
-//! the harness treats it exactly like a learned policy.
+//! Reference agents. Each acts on a [`Situation`] — what a real fish may know at one step:
+//! its measured state, the time, the reference, the sensed obstacles, its limits and model —
+//! and returns an action in the env's normalised action space, so the harness treats it
+//! exactly like a learned policy. [`crate::env::FishEnv::situation`] builds the situation of
+//! a simulated step; a controller outside the simulator builds its own.
 
 pub mod dwa;
 pub mod nmpc;
 pub mod pure_pursuit;
+pub mod report;
+pub mod situation;
 
-use crate::env::FishEnv;
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::model::{Control, State};
 
-/// A controller acting through the env's normalised action space.
+pub use report::{Report, Status};
+pub use situation::Situation;
+
+/// A controller acting on a [`Situation`] through the normalised action space.
 pub trait Agent: Send {
-    /// Prepares for an episode on `env` (sizes work memory, adopts defaults from the scenario).
-    fn reset(&mut self, env: &FishEnv) -> Result<()>;
+    /// Prepares for an episode starting in `situation` (sizes work memory from its obstacles
+    /// and sampling time).
+    fn reset(&mut self, situation: &Situation) -> Result<()>;
 
-    /// The normalised action [a_x, a_y] / a_max for the env's current situation, each in [-1, 1].
-    fn act(&mut self, env: &FishEnv) -> Result<[f64; 2]>;
+    /// The normalised action [a_x, a_y] / a_max for `situation`, each in [-1, 1].
+    fn act(&mut self, situation: &Situation) -> Result<[f64; 2]>;
 
-    /// Seconds the last `act` took (wall clock).
-    fn last_solve_time(&self) -> f64;
-
-    /// Whether the last `act` fell back from the agent's normal way of choosing an action.
-    fn last_fallback(&self) -> bool;
-}
-
-/// Checks the env is ready and its state finite, naming the problem.
-pub(crate) fn checked_state(env: &FishEnv) -> Result<State> {
-    if env.scenario().is_none() {
-        return Err(Error::state("call env.reset() before the agent's reset()/act()"));
-    }
-    let state = *env.state();
-    if !state.iter().all(|x| x.is_finite()) {
-        return Err(Error::argument(
-            "state",
-            format!("must be finite, got {:?}", state.as_slice()),
-        ));
-    }
-    Ok(state)
+    /// What the last `act` did: status, iterations, wall-clock time, fallback.
+    fn last_report(&self) -> Report;
 }
 
 /// The normalised action of an acceleration: divided by `a_max`, clipped to [-1, 1], NaN → 0.

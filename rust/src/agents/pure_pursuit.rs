@@ -14,8 +14,9 @@
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
-use super::{checked_state, normalised, Agent};
-use crate::env::FishEnv;
+use super::report::{Report, Status};
+use super::situation::Situation;
+use super::{normalised, Agent};
 use crate::error::{check_positive, check_range, Error, Result};
 use crate::model::{Control, Dynamics, State, PSI, U, V, X, Y};
 
@@ -50,6 +51,25 @@ impl PurePursuitConfig {
         check_positive("lookahead_distance", self.lookahead_distance, 1e3, "m")?;
         check_range("speed_gain", self.speed_gain, 0.0, 1e3, "1/s")?;
         check_range("lag_gain", self.lag_gain, 0.0, 1e3, "1/s")
+    }
+}
+
+/// How the last action of [`PurePursuit`] was chosen.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum PurePursuitStatus {
+    /// `act` has not run since `reset`.
+    NotRun,
+    /// The pursuit arc gave the action (Pure Pursuit has no fallback).
+    Ok,
+}
+
+impl PurePursuitStatus {
+    /// The name reported to Python.
+    pub fn name(self) -> &'static str {
+        match self {
+            PurePursuitStatus::NotRun => "not_run",
+            PurePursuitStatus::Ok => "ok",
+        }
     }
 }
 
@@ -134,11 +154,20 @@ impl PurePursuit {
     pub fn has_acted(&self) -> bool {
         self.acted
     }
+
+    /// The status of the last `act`.
+    pub fn status(&self) -> PurePursuitStatus {
+        if self.acted {
+            PurePursuitStatus::Ok
+        } else {
+            PurePursuitStatus::NotRun
+        }
+    }
 }
 
 impl Agent for PurePursuit {
-    fn reset(&mut self, env: &FishEnv) -> Result<()> {
-        checked_state(env)?;
+    fn reset(&mut self, situation: &Situation) -> Result<()> {
+        situation.checked_state()?;
         self.ready = true;
         self.acted = false;
         self.last_time = 0.0;
@@ -146,34 +175,34 @@ impl Agent for PurePursuit {
         Ok(())
     }
 
-    fn act(&mut self, env: &FishEnv) -> Result<[f64; 2]> {
+    fn act(&mut self, situation: &Situation) -> Result<[f64; 2]> {
         let start = Instant::now();
-        let state = checked_state(env)?;
+        let state = situation.checked_state()?;
         if !self.ready {
             return Err(Error::state("call agent.reset(env) before act(env)"));
         }
-        let scenario = env.scenario().expect("checked");
-        let a_max = scenario.config.max_acceleration;
+        let reference = &situation.reference;
+        let a_max = situation.limits.max_acceleration;
         let c = &self.config;
         let (s, co) = state[PSI].sin_cos();
         let (vx, vy) = (state[U] * co - state[V] * s, state[U] * s + state[V] * co);
         let speed = vx.hypot(vy);
         let direction = if speed > REST_SPEED { vy.atan2(vx) } else { state[PSI] };
         let lookahead = c.lookahead_gain * speed + c.lookahead_distance;
-        let target = scenario.path.at(env.path_arc_length() + lookahead).position;
+        let target = reference.point_at(reference.path_arc_length + lookahead).position;
         let (dx, dy) = (target[0] - state[X], target[1] - state[Y]);
         let distance = dx.hypot(dy).max(1e-9);
         let alpha = dy.atan2(dx) - direction;
         let curvature = 2.0 * alpha.sin() / distance;
-        let t = env.time();
-        let (_, v_ref) = env.reference_state(t).expect("checked");
-        let lag = env.reference_arc_length(t) - env.progress();
+        let t = situation.time;
+        let (_, v_ref) = reference.state_at(t);
+        let lag = reference.arc_length_at(t) - reference.progress;
         let v_cmd = v_ref[0].hypot(v_ref[1]) + c.lag_gain * lag;
         let tangential = c.speed_gain * (v_cmd.max(0.0) - speed);
         let normal = speed * speed * curvature;
         let (ds, dc) = direction.sin_cos();
         let desired = [tangential * dc - normal * ds, tangential * ds + normal * dc];
-        let g = world_acceleration_map(&scenario.model, &state);
+        let g = world_acceleration_map(&situation.model, &state);
         let control = accelerations_for(g, desired, a_max);
         self.last_curvature = curvature;
         self.last_lookahead = target;
@@ -182,11 +211,12 @@ impl Agent for PurePursuit {
         Ok(normalised(&control, a_max))
     }
 
-    fn last_solve_time(&self) -> f64 {
-        self.last_time
-    }
-
-    fn last_fallback(&self) -> bool {
-        false
+    fn last_report(&self) -> Report {
+        Report {
+            status: Status::PurePursuit(self.status()),
+            iterations: usize::from(self.acted),
+            solve_time: self.last_time,
+            fallback: false,
+        }
     }
 }

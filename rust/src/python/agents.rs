@@ -12,7 +12,7 @@ use super::errors::{guard, to_py};
 use crate::agents::dwa::{Dwa, DwaConfig};
 use crate::agents::nmpc::{Nmpc, NmpcConfig};
 use crate::agents::pure_pursuit::{PurePursuit, PurePursuitConfig};
-use crate::agents::Agent;
+use crate::agents::{Agent, Report};
 use crate::rollout::{run_episode, Episode};
 use crate::snapshot;
 
@@ -233,6 +233,14 @@ impl AnyAgent {
             AnyAgent::Dwa(a) => a,
         }
     }
+
+    fn report(&self) -> Report {
+        match self {
+            AnyAgent::Nmpc(a) => a.last_report(),
+            AnyAgent::PurePursuit(a) => a.last_report(),
+            AnyAgent::Dwa(a) => a.last_report(),
+        }
+    }
 }
 
 /// An agent restored from `AgentCore.__reduce__`'s bytes (pickle, deepcopy).
@@ -296,9 +304,12 @@ impl PyAgent {
         self.kind
     }
 
-    /// Prepares for an episode on `env` (after `env.reset()`).
+    /// Prepares for an episode on `env` (after `env.reset()`), from the env's situation.
     fn reset(&mut self, py: Python<'_>, env: PyRef<'_, PyFishEnv>) -> PyResult<()> {
-        guard(|| self.inner.agent().reset(&env.inner).map_err(|e| to_py(py, e)))
+        guard(|| {
+            let situation = env.inner.situation().map_err(|e| to_py(py, e))?;
+            self.inner.agent().reset(&situation).map_err(|e| to_py(py, e))
+        })
     }
 
     /// The normalised action for the env's current situation (float32, shape (2,)).
@@ -310,19 +321,22 @@ impl PyAgent {
         guard(|| {
             let agent = self.inner.agent();
             let env_inner = &env.inner;
-            let action = py.detach(|| agent.act(env_inner)).map_err(|e| to_py(py, e))?;
+            let action =
+                py.detach(|| agent.act(&env_inner.situation()?)).map_err(|e| to_py(py, e))?;
             Ok(PyArray1::from_slice(py, &[action[0] as f32, action[1] as f32]))
         })
     }
 
-    /// What the last `act` did (status, solve time in s, fallback, and per-agent details).
+    /// What the last `act` did: the common report (status, iterations, solve time in s,
+    /// fallback) and per-agent details.
     #[getter]
     fn last_solve<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);
+        let report = self.inner.report();
         match &self.inner {
             AnyAgent::Nmpc(a) => {
                 let r = a.last_solve();
-                d.set_item("status", r.status.name())?;
+                d.set_item("status", report.status.name())?;
                 d.set_item("qp_status", format!("{:?}", r.qp_status))?;
                 d.set_item("sqp_iterations", r.sqp_iterations)?;
                 d.set_item("qp_iterations", r.qp_iterations)?;
@@ -332,24 +346,15 @@ impl PyAgent {
             }
             AnyAgent::PurePursuit(a) => {
                 let (curvature, lookahead) = a.last_arc();
-                d.set_item("status", if a.has_acted() { "ok" } else { "not_run" })?;
-                d.set_item("solve_time", a.last_solve_time())?;
-                d.set_item("fallback", false)?;
+                d.set_item("status", report.status.name())?;
+                d.set_item("solve_time", report.solve_time)?;
+                d.set_item("fallback", report.fallback)?;
                 d.set_item("curvature", curvature)?;
                 d.set_item("lookahead_point", (lookahead[0], lookahead[1]))?;
             }
             AnyAgent::Dwa(a) => {
-                let r = a.last_report();
-                let status = if r.samples == 0 {
-                    "not_run"
-                } else if r.fallback {
-                    "fallback_no_admissible"
-                } else if r.escaping {
-                    "escape"
-                } else {
-                    "ok"
-                };
-                d.set_item("status", status)?;
+                let r = a.last_solve();
+                d.set_item("status", report.status.name())?;
                 d.set_item("solve_time", r.solve_time)?;
                 d.set_item("fallback", r.fallback)?;
                 d.set_item("samples", r.samples)?;
@@ -358,6 +363,7 @@ impl PyAgent {
                 d.set_item("cost", r.cost)?;
             }
         }
+        d.set_item("iterations", report.iterations)?;
         Ok(d)
     }
 

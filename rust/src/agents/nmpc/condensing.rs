@@ -1,0 +1,232 @@
+//! Condensing: the QP of one SQP iteration in the input corrections alone.
+//!
+//! Along the plan ā (normalised corrections z, a = ā + a_max z), the model is linearised
+//! step by step, ζ_{k+1} ≈ F(ζ̄_k, ā_k) + A_k δζ_k + a_max B_k E_k z with A_k = ∂F/∂ζ,
+//! B_k = ∂F/∂a and E_k selecting input block min(k, Nc − 1). The states are eliminated through
+//! their sensitivities
+//!
+//! ```text
+//! S_0 = 0,   S_{k+1} = A_k S_k + a_max B_k E_k,   δζ_k = S_k z.
+//! ```
+//!
+//! Each cost term is a weighted squared residual r(ζ_k), linearised as r + (∂r/∂ζ) S_k z, and
+//! contributes 2w JᵀJ to the (Gauss–Newton) Hessian and 2w r J to the gradient, with
+//! J = (∂r/∂ζ) S_k: the position error (Q), the world-velocity error (W), the obstacle penalty
+//! √S_obs (u, v)/√(d² + ζ) (Eq. 19) and the control cost R‖a‖² (block Nc − 1 counted for the
+//! Np − Nc + 1 steps it is held). A damping 2·λ on the inputs' diagonal and the slack penalty
+//! w₂ σ² + w₁ σ complete the cost. The constraints are the box
+//! −1 − ā/a_max ≤ z ≤ 1 − ā/a_max, the linearised clearance
+//! −n̂ᵀ J_p z − σ_o ≤ ‖p̄_k − c_o‖ − d_req (n̂ the unit vector from the obstacle to p̄_k) and
+//! σ ≥ 0.
+
+use super::qp::Qp;
+use super::workspace::{Dims, Workspace};
+use super::NmpcConfig;
+use crate::agents::situation::Situation;
+use crate::model::{step_with_jacobians, State, NX, PSI, U, V, X, Y};
+
+/// Simulates the plan from `state` and fills the Jacobians and sensitivities.
+pub(super) fn linearise(work: &mut Workspace, d: &Dims, situation: &Situation, state: &State) {
+    let a_max = situation.limits.max_acceleration;
+    let integrator = situation.integrator;
+    work.xs[0] = *state;
+    for k in 0..d.np {
+        let a = work.plan[k.min(d.nc - 1)];
+        let (next, ja, jb) =
+            step_with_jacobians(&situation.model, integrator, &work.xs[k], &a, d.dt);
+        work.xs[k + 1] = next;
+        work.jac_a[k] = ja;
+        work.jac_b[k] = jb;
+    }
+    // S_0 = 0; S_{k+1} = A_k S_k + a_max B_k E_k, E_k selecting input block min(k, Nc−1).
+    let nu = d.nu;
+    work.sens[..nu * NX].fill(0.0);
+    for k in 0..d.np {
+        let block = 2 * k.min(d.nc - 1);
+        let (prev, next) = work.sens.split_at_mut((k + 1) * NX * nu);
+        let prev = &prev[k * NX * nu..];
+        let next = &mut next[..NX * nu];
+        let (ja, jb) = (&work.jac_a[k], &work.jac_b[k]);
+        for i in 0..NX {
+            let row = &mut next[i * nu..(i + 1) * nu];
+            row.fill(0.0);
+            for l in 0..NX {
+                let a_il = ja[(i, l)];
+                if a_il != 0.0 {
+                    let src = &prev[l * nu..(l + 1) * nu];
+                    for (r, s) in row.iter_mut().zip(src) {
+                        *r += a_il * s;
+                    }
+                }
+            }
+            row[block] += a_max * jb[(i, 0)];
+            row[block + 1] += a_max * jb[(i, 1)];
+        }
+    }
+}
+
+/// Adds 2·w·JᵀJ to the Hessian and 2·w·r·J to the gradient for one residual row J.
+fn add_residual(hessian: &mut [f64], gradient: &mut [f64], nz: usize, row: &[f64], r: f64, w: f64) {
+    for (i, &ji) in row.iter().enumerate() {
+        if ji == 0.0 {
+            continue;
+        }
+        gradient[i] += 2.0 * w * r * ji;
+        let h = &mut hessian[i * nz..i * nz + row.len()];
+        for (hij, &jj) in h.iter_mut().zip(row) {
+            *hij += 2.0 * w * ji * jj;
+        }
+    }
+}
+
+/// Builds the QP's Hessian, gradient, constraint matrix and bounds along the plan.
+pub(super) fn assemble(
+    qp: &mut Qp,
+    work: &Workspace,
+    d: &Dims,
+    c: &NmpcConfig,
+    situation: &Situation,
+) {
+    let a_max = situation.limits.max_acceleration;
+    let (nu, nz) = (d.nu, d.nz);
+    qp.hessian.fill(0.0);
+    qp.gradient.fill(0.0);
+    let mut row = std::mem::take(&mut qp.row_buf);
+    for k in 1..=d.np {
+        let x = work.xs[k];
+        let (p_ref, v_ref) = work.refs[k - 1];
+        // Position residuals (X, Y).
+        for (axis, target) in [(X, p_ref[0]), (Y, p_ref[1])] {
+            let j = Workspace::sens_row(&work.sens, nu, k, axis);
+            add_residual(
+                &mut qp.hessian,
+                &mut qp.gradient,
+                nz,
+                j,
+                x[axis] - target,
+                c.position_weight,
+            );
+        }
+        // World-velocity residuals.
+        if c.velocity_weight > 0.0 {
+            let (s, co) = x[PSI].sin_cos();
+            let (u, v) = (x[U], x[V]);
+            let grads = [
+                ([co, -s, -u * s - v * co], u * co - v * s - v_ref[0]),
+                ([s, co, u * co - v * s], u * s + v * co - v_ref[1]),
+            ];
+            let su = Workspace::sens_row(&work.sens, nu, k, U);
+            let sv = Workspace::sens_row(&work.sens, nu, k, V);
+            let sp = Workspace::sens_row(&work.sens, nu, k, PSI);
+            for (g, r) in grads {
+                for (j, out) in row[..nu].iter_mut().enumerate() {
+                    *out = g[0] * su[j] + g[1] * sv[j] + g[2] * sp[j];
+                }
+                add_residual(
+                    &mut qp.hessian,
+                    &mut qp.gradient,
+                    nz,
+                    &row[..nu],
+                    r,
+                    c.velocity_weight,
+                );
+            }
+        }
+        // Speed-weighted obstacle penalty (Eq. 19) as residuals √S (u, v) / √(d² + ζ).
+        if c.obstacle_weight > 0.0 {
+            let sq = c.obstacle_weight.sqrt();
+            for o in situation.obstacles {
+                let (dx, dy) = (x[X] - o.centre[0], x[Y] - o.centre[1]);
+                let den = dx * dx + dy * dy + c.obstacle_zeta;
+                let g = sq / den.sqrt();
+                let dg = -sq / (den * den.sqrt());
+                let sx = Workspace::sens_row(&work.sens, nu, k, X);
+                let sy = Workspace::sens_row(&work.sens, nu, k, Y);
+                for (comp, speed) in [(U, x[U]), (V, x[V])] {
+                    let sc = Workspace::sens_row(&work.sens, nu, k, comp);
+                    for (j, out) in row[..nu].iter_mut().enumerate() {
+                        *out = g * sc[j] + speed * dg * (dx * sx[j] + dy * sy[j]);
+                    }
+                    add_residual(&mut qp.hessian, &mut qp.gradient, nz, &row[..nu], g * speed, 1.0);
+                }
+            }
+        }
+    }
+    // Control cost R‖a_k‖² over k = 0..Np−1; block Nc−1 is held for Np − Nc + 1 steps.
+    for j in 0..d.nc {
+        let times = if j + 1 < d.nc { 1.0 } else { (d.np - d.nc + 1) as f64 };
+        let w = c.control_weight * times;
+        for comp in 0..2 {
+            let i = 2 * j + comp;
+            qp.hessian[i * nz + i] += 2.0 * w * a_max * a_max;
+            qp.gradient[i] += 2.0 * w * a_max * work.plan[j][comp];
+        }
+    }
+    for i in 0..nu {
+        qp.hessian[i * nz + i] += 2.0 * c.step_damping.max(1e-9);
+    }
+    for m in 0..d.m {
+        let i = nu + m;
+        qp.hessian[i * nz + i] += 2.0 * c.slack_weight_quadratic;
+        qp.gradient[i] += c.slack_weight;
+    }
+    // P: upper triangle, column-major, in the pattern's order.
+    let mut n = 0;
+    for j in 0..nu {
+        for i in 0..=j {
+            qp.p_values[n] = 0.5 * (qp.hessian[i * nz + j] + qp.hessian[j * nz + i]);
+            n += 1;
+        }
+    }
+    for m in 0..d.m {
+        let i = nu + m;
+        qp.p_values[n] = qp.hessian[i * nz + i];
+        n += 1;
+    }
+    // Box rows: z ≤ 1 − ā/a_max, −z ≤ 1 + ā/a_max.
+    for j in 0..d.nc {
+        for comp in 0..2 {
+            let i = 2 * j + comp;
+            let a = work.plan[j][comp] / a_max;
+            qp.b[i] = (1.0 - a).max(0.0);
+            qp.b[nu + i] = (1.0 + a).max(0.0);
+        }
+    }
+    // Clearance rows: −n̂ᵀ J_p z − σ_m ≤ d̄ − d_req; slack rows: −σ ≤ 0.
+    let clearance_row = |m: usize, k: usize| 2 * nu + m * d.np + (k - 1);
+    // A values, column-major: for each input column the two box entries then the
+    // clearance rows; for each slack column its Np clearance entries then its slack row.
+    let mut n = 0;
+    for j in 0..nu {
+        qp.a_values[n] = 1.0;
+        qp.a_values[n + 1] = -1.0;
+        n += 2;
+        for (m, &o) in work.nearest.iter().enumerate() {
+            let ob = &situation.obstacles[o];
+            for k in 1..=d.np {
+                let x = work.xs[k];
+                let (dx, dy) = (x[X] - ob.centre[0], x[Y] - ob.centre[1]);
+                let dist = dx.hypot(dy);
+                let (nx, ny) = if dist > 1e-9 { (dx / dist, dy / dist) } else { (1.0, 0.0) };
+                let sx = Workspace::sens_row(&work.sens, nu, k, X)[j];
+                let sy = Workspace::sens_row(&work.sens, nu, k, Y)[j];
+                qp.a_values[n] = -(nx * sx + ny * sy);
+                n += 1;
+                if j == 0 {
+                    let required = situation.required_clearance(ob, c.clearance_margin);
+                    qp.b[clearance_row(m, k)] = dist - required;
+                }
+            }
+        }
+    }
+    for m in 0..d.m {
+        for _ in 0..d.np {
+            qp.a_values[n] = -1.0;
+            n += 1;
+        }
+        qp.a_values[n] = -1.0;
+        n += 1;
+        qp.b[2 * nu + d.m * d.np + m] = 0.0;
+    }
+    qp.row_buf = row;
+}

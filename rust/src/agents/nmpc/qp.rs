@@ -1,0 +1,196 @@
+//! The condensed QP of one SQP iteration and its clarabel solver.
+//!
+//! ```text
+//! min ½ zᵀ P z + qᵀ z   s.t.   A z + s = b,  s ≥ 0
+//! ```
+//!
+//! over z = (Δā_0 … Δā_{Nc−1}, σ_1 … σ_m) (normalised input corrections, then slacks). P is
+//! stored as its upper triangle in compressed sparse columns (dense in the inputs, diagonal
+//! in the slacks); A's rows are the box (2·n_u), the clearance (m·Np) and σ ≥ 0 (m). The
+//! patterns are fixed at `reset`; each iteration writes only the values. The solver is built
+//! on the first QP and afterwards only its data are updated. Clarabel keeps the first data's
+//! equilibration for every later update, so those data are kept ([`FirstQp`]) and a restored
+//! agent rebuilds its solver from them, solving bit-identically to the agent it copies.
+
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{
+    DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
+};
+use serde::{Deserialize, Serialize};
+
+use super::workspace::Dims;
+use super::NmpcConfig;
+
+/// The QP data the clarabel solver was built from. Clarabel keeps the equilibration of its
+/// first data for every later update, so a restored agent rebuilds its solver from these to
+/// solve bit-identically to the agent it was copied from.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+struct FirstQp {
+    p_values: Vec<f64>,
+    gradient: Vec<f64>,
+    a_values: Vec<f64>,
+    b: Vec<f64>,
+}
+
+/// The QP's data (written by the condensing) and the solver built on the first of them.
+#[derive(Serialize, Deserialize)]
+pub(super) struct Qp {
+    /// Dense Hessian, nz × nz, row-major.
+    pub(super) hessian: Vec<f64>,
+    /// q (nz).
+    pub(super) gradient: Vec<f64>,
+    /// P's pattern (column pointers, row indices): upper triangle.
+    p_pattern: (Vec<usize>, Vec<usize>),
+    /// P's values in the pattern's order.
+    pub(super) p_values: Vec<f64>,
+    /// A's pattern (column pointers, row indices).
+    a_pattern: (Vec<usize>, Vec<usize>),
+    /// A's values in the pattern's order.
+    pub(super) a_values: Vec<f64>,
+    /// b (rows).
+    pub(super) b: Vec<f64>,
+    /// Scratch: one residual's row of the condensing (nu).
+    pub(super) row_buf: Vec<f64>,
+    #[serde(skip)]
+    solver: Option<DefaultSolver<f64>>,
+    first_qp: Option<FirstQp>,
+}
+
+impl Qp {
+    /// No data yet (sized by the first `reset`).
+    pub(super) fn new() -> Self {
+        Qp {
+            hessian: Vec::new(),
+            gradient: Vec::new(),
+            p_pattern: (Vec::new(), Vec::new()),
+            p_values: Vec::new(),
+            a_pattern: (Vec::new(), Vec::new()),
+            a_values: Vec::new(),
+            b: Vec::new(),
+            row_buf: Vec::new(),
+            solver: None,
+            first_qp: None,
+        }
+    }
+
+    /// Sizes the data and patterns for `d`, dropping the solver (rebuilt on the next QP).
+    pub(super) fn size(&mut self, d: &Dims) {
+        self.solver = None;
+        self.first_qp = None;
+        self.build_patterns(d);
+        self.hessian = vec![0.0; d.nz * d.nz];
+        self.gradient = vec![0.0; d.nz];
+        self.b = vec![0.0; d.rows];
+        self.row_buf = vec![0.0; d.nu];
+    }
+
+    fn build_patterns(&mut self, d: &Dims) {
+        let (mut colptr, mut rowval) = (vec![0usize], Vec::new());
+        for j in 0..d.nu {
+            rowval.extend(0..=j);
+            colptr.push(rowval.len());
+        }
+        for m in 0..d.m {
+            rowval.push(d.nu + m);
+            colptr.push(rowval.len());
+        }
+        self.p_values = vec![0.0; rowval.len()];
+        self.p_pattern = (colptr, rowval);
+        let (mut colptr, mut rowval) = (vec![0usize], Vec::new());
+        for j in 0..d.nu {
+            rowval.push(j);
+            rowval.push(d.nu + j);
+            rowval.extend(2 * d.nu..2 * d.nu + d.m * d.np);
+            colptr.push(rowval.len());
+        }
+        for m in 0..d.m {
+            let first = 2 * d.nu + m * d.np;
+            rowval.extend(first..first + d.np);
+            rowval.push(2 * d.nu + d.m * d.np + m);
+            colptr.push(rowval.len());
+        }
+        self.a_values = vec![0.0; rowval.len()];
+        self.a_pattern = (colptr, rowval);
+    }
+
+    fn settings(config: &NmpcConfig) -> DefaultSettings<f64> {
+        let tol = config.qp_tolerance;
+        DefaultSettingsBuilder::default()
+            .verbose(false)
+            .max_iter(config.qp_max_iterations)
+            .tol_gap_abs(tol)
+            .tol_gap_rel(tol)
+            .tol_feas(tol)
+            .presolve_enable(false)
+            .input_sparse_dropzeros(false)
+            .build()
+            .expect("valid clarabel settings")
+    }
+
+    /// Solves the current QP; returns clarabel's status and iterations. The solution stays in
+    /// the solver ([`Qp::solution`]).
+    pub(super) fn solve(&mut self, d: &Dims, config: &NmpcConfig) -> (SolverStatus, u32) {
+        let finite = self
+            .p_values
+            .iter()
+            .chain(&self.gradient)
+            .chain(&self.a_values)
+            .chain(&self.b)
+            .all(|x| x.is_finite());
+        if !finite {
+            return (SolverStatus::NumericalError, 0);
+        }
+        if self.solver.is_none() {
+            // A restored agent rebuilds from the first data and then takes the current ones.
+            let restored = self.first_qp.is_some();
+            let settings = Self::settings(config);
+            let first = self.first_qp.get_or_insert_with(|| FirstQp {
+                p_values: self.p_values.clone(),
+                gradient: self.gradient.clone(),
+                a_values: self.a_values.clone(),
+                b: self.b.clone(),
+            });
+            let csc = |rows: usize, (colptr, rowval): &(Vec<usize>, Vec<usize>), values: &[f64]| {
+                CscMatrix::new(rows, d.nz, colptr.clone(), rowval.clone(), values.to_vec())
+            };
+            let p = csc(d.nz, &self.p_pattern, &first.p_values);
+            let a = csc(d.rows, &self.a_pattern, &first.a_values);
+            let cones = [SupportedConeT::NonnegativeConeT(d.rows)];
+            match DefaultSolver::new(&p, &first.gradient, &a, &first.b, &cones, settings) {
+                Ok(s) => self.solver = Some(s),
+                Err(_) => {
+                    self.first_qp = None;
+                    return (SolverStatus::NumericalError, 0);
+                }
+            }
+            if !restored {
+                let solver = self.solver.as_mut().expect("built above");
+                solver.solve();
+                return (solver.solution.status, solver.solution.iterations);
+            }
+        }
+        let solver = self.solver.as_mut().expect("built above");
+        let updated = solver.update_P(&self.p_values).is_ok()
+            && solver.update_q(&self.gradient).is_ok()
+            && solver.update_A(&self.a_values).is_ok()
+            && solver.update_b(&self.b).is_ok();
+        if !updated {
+            return (SolverStatus::NumericalError, 0);
+        }
+        solver.solve();
+        (solver.solution.status, solver.solution.iterations)
+    }
+
+    /// The input corrections z[..nu] of the last solve (whatever its status), if a solver exists.
+    pub(super) fn solution(&self, nu: usize) -> Option<&[f64]> {
+        self.solver.as_ref().map(|s| &s.solution.x[..nu])
+    }
+
+    /// The largest slack of the last solve (m); 0 without constrained obstacles.
+    pub(super) fn max_slack(&self, d: &Dims) -> f64 {
+        match &self.solver {
+            Some(s) if d.m > 0 => s.solution.x[d.nu..].iter().fold(0.0f64, |a, &b| a.max(b)),
+            _ => 0.0,
+        }
+    }
+}

@@ -1,0 +1,102 @@
+//! The NMPC's work memory (its cache, as OpEn calls it): the problem sizes, the plan and its
+//! line-search scratch, the linearisation along the plan and the horizon's references. Sized
+//! at `reset`, reused by every `act`, so a control step does not allocate.
+//!
+//! With Np the prediction horizon, Nc the control horizon, n_u = 2·Nc the inputs and m the
+//! constrained obstacles, the memory holds ζ_0 … ζ_Np of the plan, the Jacobians A_k = ∂F/∂ζ
+//! and B_k = ∂F/∂a of each of its Np steps, the sensitivities S_k = ∂ζ_k/∂z ((Np + 1) × 5 ×
+//! n_u) and (p_ref, ṗ_ref) at each stage 1..=Np.
+
+use serde::{Deserialize, Serialize};
+
+use crate::model::{Control, ControlJacobian, State, StateJacobian, NX};
+
+/// Problem sizes fixed at `reset`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub(super) struct Dims {
+    pub(super) np: usize,
+    pub(super) nc: usize,
+    /// Input variables, 2·Nc.
+    pub(super) nu: usize,
+    /// Constrained obstacles (= slacks).
+    pub(super) m: usize,
+    /// QP variables, nu + m.
+    pub(super) nz: usize,
+    /// Constraint rows: 2·nu (box) + m·Np (clearance) + m (slack ≥ 0).
+    pub(super) rows: usize,
+    pub(super) dt: f64,
+}
+
+/// The plan and its linearisation (everything but the QP's data).
+#[derive(Serialize, Deserialize)]
+pub(super) struct Workspace {
+    /// Current plan a_0 … a_{Nc−1} (m/s²).
+    pub(super) plan: Vec<Control>,
+    /// The plan at the start of `act` (the shifted previous solution), to fall back on.
+    pub(super) backup: Vec<Control>,
+    /// Line-search scratch: a trial plan, its states, and the QP's step (normalised).
+    pub(super) trial_plan: Vec<Control>,
+    pub(super) trial_xs: Vec<State>,
+    pub(super) step_dir: Vec<f64>,
+    pub(super) has_plan: bool,
+    /// Predicted states of the accepted plan, ζ_0 … ζ_Np.
+    pub(super) predicted: Vec<State>,
+    // Linearisation along the plan.
+    pub(super) xs: Vec<State>,
+    pub(super) jac_a: Vec<StateJacobian>,
+    pub(super) jac_b: Vec<ControlJacobian>,
+    /// Sensitivities ∂ζ_k/∂z, (Np+1) × 5 × nu, row-major per stage.
+    pub(super) sens: Vec<f64>,
+    /// Reference position and velocity per stage 1..=Np.
+    pub(super) refs: Vec<([f64; 2], [f64; 2])>,
+    /// Constrained obstacle indices, nearest first.
+    pub(super) nearest: Vec<usize>,
+}
+
+impl Workspace {
+    /// No memory yet (sized by the first `reset`).
+    pub(super) fn new() -> Self {
+        Workspace {
+            plan: Vec::new(),
+            backup: Vec::new(),
+            trial_plan: Vec::new(),
+            trial_xs: Vec::new(),
+            step_dir: Vec::new(),
+            has_plan: false,
+            predicted: Vec::new(),
+            xs: Vec::new(),
+            jac_a: Vec::new(),
+            jac_b: Vec::new(),
+            sens: Vec::new(),
+            refs: Vec::new(),
+            nearest: Vec::new(),
+        }
+    }
+
+    /// Sizes the linearisation for `d` (only when the sizes change).
+    pub(super) fn size(&mut self, d: &Dims) {
+        let (np, nu) = (d.np, d.nu);
+        self.xs = vec![State::zeros(); np + 1];
+        self.predicted = vec![State::zeros(); np + 1];
+        self.jac_a = vec![StateJacobian::zeros(); np];
+        self.jac_b = vec![ControlJacobian::zeros(); np];
+        self.sens = vec![0.0; (np + 1) * NX * nu];
+        self.refs = vec![([0.0; 2], [0.0; 2]); np];
+    }
+
+    /// Starts an episode: a zero plan, no previous plan to fall back on.
+    pub(super) fn restart(&mut self, d: &Dims) {
+        self.nearest = vec![0; d.m];
+        self.plan = vec![Control::zeros(); d.nc];
+        self.backup = vec![Control::zeros(); d.nc];
+        self.trial_plan = vec![Control::zeros(); d.nc];
+        self.trial_xs = vec![State::zeros(); d.np + 1];
+        self.step_dir = vec![0.0; d.nu];
+        self.has_plan = false;
+    }
+
+    /// ∂ζ_k[i]/∂z, a row of nu entries.
+    pub(super) fn sens_row(sens: &[f64], nu: usize, k: usize, i: usize) -> &[f64] {
+        &sens[(k * NX + i) * nu..(k * NX + i + 1) * nu]
+    }
+}

@@ -1,0 +1,246 @@
+//! What an agent may know at one control step: the [`Situation`].
+//!
+//! A real fish knows its measured state ζ = [u, v, ψ, X, Y] and the clock t, the reference it
+//! was given (the path and its timing s_ref(t)), where it stands on that path (the arc length
+//! of its projection and the unwrapped progress along it), the obstacles its sensors report,
+//! its own limits and a model of itself. It does not know the simulator's reward, its step
+//! count or its random generator, so an agent gets exactly the former and nothing else:
+//!
+//! ```text
+//! Situation = ( ζ, t,
+//!               reference: (path, s_ref(·), s_proj, s_travelled),
+//!               obstacles: { (c_o, r_o, ċ_o) },
+//!               limits: (a_max, d_safe, r_body, T),
+//!               model: (F, integrator) )
+//! ```
+//!
+//! A situation borrows everything (a step builds one without allocating). [`FishEnv::situation`]
+//! builds it from the env; a controller outside the simulator fills the public fields itself
+//! (see [`Situation`]'s example).
+
+use crate::env::FishEnv;
+use crate::error::{Error, Result};
+use crate::model::{FishModel, Integrator, State};
+use crate::obstacles::Obstacle;
+use crate::path::{Path, PathPoint, Timing};
+
+/// The reference the fish is given and where the fish stands on it.
+///
+/// The time-indexed reference is s_ref(t) = `timing.arc_length_at(t)`, clamped to the length
+/// of an open path; p_ref(t) is the path point there and ṗ_ref(t) its tangent times the
+/// reference speed (zero once an open path's reference has stopped at its end).
+#[derive(Debug, Clone, Copy)]
+pub struct Reference<'a> {
+    /// The path, parameterised by arc length (m).
+    pub path: &'a Path,
+    /// The reference speed profile s(t) along it.
+    pub timing: &'a Timing,
+    /// Arc length of the fish's projection on the path (m, in [0, length]).
+    pub path_arc_length: f64,
+    /// Arc length travelled along the path since the episode began (m), unwrapped on closed
+    /// paths.
+    pub progress: f64,
+}
+
+impl Reference<'_> {
+    /// Length of the path (m).
+    pub fn length(&self) -> f64 {
+        self.path.length()
+    }
+
+    /// Whether the path is a closed loop.
+    pub fn is_closed(&self) -> bool {
+        self.path.is_closed()
+    }
+
+    /// The path point at arc length `s` (m; wrapped on closed paths, clamped on open ones).
+    pub fn point_at(&self, s: f64) -> PathPoint {
+        self.path.at(s)
+    }
+
+    /// s_ref(t): arc length of the time-indexed reference at time `t` (s), clamped to an open
+    /// path's length (m).
+    #[inline]
+    pub fn arc_length_at(&self, t: f64) -> f64 {
+        let s = self.timing.arc_length_at(t);
+        if self.path.is_closed() {
+            s
+        } else {
+            s.min(self.path.length())
+        }
+    }
+
+    /// (p_ref(t), ṗ_ref(t)): position (m) and velocity (m/s) of the reference at time `t`.
+    pub fn state_at(&self, t: f64) -> ([f64; 2], [f64; 2]) {
+        let s = self.arc_length_at(t);
+        let p = self.path.at(s);
+        let ended = !self.path.is_closed() && s >= self.path.length();
+        let speed = if ended { 0.0 } else { self.timing.speed_at(t) };
+        let (sin, cos) = p.heading.sin_cos();
+        (p.position, [speed * cos, speed * sin])
+    }
+}
+
+/// The fish's limits and sampling time.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Limits {
+    /// a_max: bound on each body acceleration |a_x|, |a_y| (m/s²); the action 1 means a_max.
+    pub max_acceleration: f64,
+    /// d_safe: the centre-to-centre distance to keep from every obstacle (m).
+    pub safety_distance: f64,
+    /// Radius of the fish's body (m): it collides with an obstacle within radius + body radius.
+    pub body_radius: f64,
+    /// T: the time between two actions (s).
+    pub dt: f64,
+}
+
+impl Limits {
+    /// The fish-centre-to-obstacle-centre distance (m) a controller keeps from `obstacle`:
+    /// max(d_safe, r_o + r_body) + `margin` (as [`crate::scenario::Scenario::required_clearance`]).
+    pub fn required_clearance(&self, obstacle: &Obstacle, margin: f64) -> f64 {
+        self.safety_distance.max(obstacle.radius + self.body_radius) + margin
+    }
+}
+
+/// One sensed obstacle: a circle and the velocity of its centre.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SensedObstacle {
+    /// Centre c_o (m).
+    pub centre: [f64; 2],
+    /// Radius r_o (m).
+    pub radius: f64,
+    /// ċ_o (m/s); [0, 0] for an obstacle at rest.
+    pub velocity: [f64; 2],
+}
+
+/// Everything an agent may know at one step (see the module docs). Every field is public, so
+/// a situation can be built without an env:
+///
+/// ```
+/// use fishenv_core::agents::situation::{Limits, Reference, Situation};
+/// use fishenv_core::agents::pure_pursuit::{PurePursuit, PurePursuitConfig};
+/// use fishenv_core::agents::Agent;
+/// use fishenv_core::model::{FishModel, Integrator, State};
+/// use fishenv_core::path::{Path, Timing};
+///
+/// // The S-curve of the paper, its start ζ₀ = [0 0 π/2 0 5], no env.
+/// let path = Path::s_curve();
+/// let timing = Timing::new(0.5, 0.5).unwrap();
+/// let situation = Situation {
+///     state: State::new(0.0, 0.0, std::f64::consts::FRAC_PI_2, 0.0, 5.0),
+///     time: 0.0,
+///     reference: Reference { path: &path, timing: &timing, path_arc_length: 0.0, progress: 0.0 },
+///     obstacles: &[],
+///     obstacle_velocities: &[],
+///     limits: Limits { max_acceleration: 5.0, safety_distance: 0.3, body_radius: 0.0, dt: 0.02 },
+///     model: FishModel::default(),
+///     integrator: Integrator::Euler,
+/// };
+/// let mut agent = PurePursuit::new(PurePursuitConfig::default()).unwrap();
+/// agent.reset(&situation).unwrap();
+/// let action = agent.act(&situation).unwrap();
+/// assert!(action.iter().all(|a| (-1.0..=1.0).contains(a)));
+/// ```
+#[derive(Debug, Clone, Copy)]
+pub struct Situation<'a> {
+    /// The measured state ζ = [u, v, ψ, X, Y] (m/s, m/s, rad, m, m).
+    pub state: State,
+    /// Time since the episode began (s).
+    pub time: f64,
+    /// The reference and where the fish stands on it.
+    pub reference: Reference<'a>,
+    /// The sensed obstacles (circles).
+    pub obstacles: &'a [Obstacle],
+    /// Velocities of the obstacle centres (m/s), one per obstacle, or empty when every
+    /// obstacle is at rest (all of today's scenarios). The place the moving-obstacles work
+    /// fills; read through [`Situation::obstacle_velocity`] or [`Situation::sensed_obstacles`].
+    pub obstacle_velocities: &'a [[f64; 2]],
+    /// The fish's limits and sampling time.
+    pub limits: Limits,
+    /// The prediction model's parameters.
+    pub model: FishModel,
+    /// The integrator of the prediction model over a step.
+    pub integrator: Integrator,
+}
+
+impl Situation<'_> {
+    /// The measured state, checked finite (else an error naming `state`).
+    pub fn checked_state(&self) -> Result<State> {
+        let state = self.state;
+        if !state.iter().all(|x| x.is_finite()) {
+            return Err(Error::argument(
+                "state",
+                format!("must be finite, got {:?}", state.as_slice()),
+            ));
+        }
+        if !self.obstacle_velocities.is_empty()
+            && self.obstacle_velocities.len() != self.obstacles.len()
+        {
+            return Err(Error::argument(
+                "obstacle_velocities",
+                format!(
+                    "must be empty or one per obstacle ({}), got {}",
+                    self.obstacles.len(),
+                    self.obstacle_velocities.len()
+                ),
+            ));
+        }
+        Ok(state)
+    }
+
+    /// Velocity of obstacle `i`'s centre (m/s); [0, 0] when velocities are not sensed.
+    pub fn obstacle_velocity(&self, i: usize) -> [f64; 2] {
+        self.obstacle_velocities.get(i).copied().unwrap_or([0.0; 2])
+    }
+
+    /// The sensed obstacles with their velocities.
+    pub fn sensed_obstacles(&self) -> impl Iterator<Item = SensedObstacle> + '_ {
+        self.obstacles.iter().enumerate().map(|(i, o)| SensedObstacle {
+            centre: o.centre,
+            radius: o.radius,
+            velocity: self.obstacle_velocity(i),
+        })
+    }
+
+    /// The clearance (m) to keep from `obstacle` ([`Limits::required_clearance`]).
+    pub fn required_clearance(&self, obstacle: &Obstacle, margin: f64) -> f64 {
+        self.limits.required_clearance(obstacle, margin)
+    }
+
+    /// The fish's position (X, Y) (m).
+    pub fn position(&self) -> [f64; 2] {
+        [self.state[crate::model::X], self.state[crate::model::Y]]
+    }
+}
+
+impl FishEnv {
+    /// What an agent may know now: the env's true state as the measurement, its time,
+    /// reference, obstacles, limits and model. Borrows the env; allocates nothing.
+    /// An error before the first reset.
+    pub fn situation(&self) -> Result<Situation<'_>> {
+        let Some(scenario) = self.scenario() else {
+            return Err(Error::state("call env.reset() before the agent's reset()/act()"));
+        };
+        let config = &scenario.config;
+        Ok(Situation {
+            state: *self.state(),
+            time: self.time(),
+            reference: Reference {
+                path: &scenario.path,
+                timing: &scenario.timing,
+                path_arc_length: self.path_arc_length(),
+                progress: self.progress(),
+            },
+            obstacles: &scenario.obstacles,
+            obstacle_velocities: &[],
+            limits: Limits {
+                max_acceleration: config.max_acceleration,
+                safety_distance: config.safety_distance,
+                body_radius: config.body_radius,
+                dt: config.dt,
+            },
+            model: scenario.model,
+            integrator: config.integrator,
+        })
+    }
+}

@@ -1,11 +1,15 @@
 //! One integration-test binary made of modules (as nalgebra does), with a counting allocator
 //! so tests can assert that hot paths do not allocate.
 mod agent_hashes;
+mod dwa;
 mod env;
 mod fuzz;
 mod model;
 mod nmpc;
 mod path;
+mod pure_pursuit;
+mod rollout;
+mod situation;
 mod snapshot;
 mod vec_env;
 

@@ -77,7 +77,9 @@ class _RustAgent:
 
     @property
     def last_solve(self) -> dict[str, Any]:
-        """What the last `act` did: `status`, `solve_time` (s), `fallback`, and details."""
+        """What the last `act` did: `status`, `iterations`, `solve_time` (s), `fallback`, and
+        details. `iterations` is the agent's work: NMPC's SQP iterations, DWA's samples, Pure
+        Pursuit's 1 (0 before the first `act`)."""
         return self._core.last_solve
 
     def __repr__(self) -> str:

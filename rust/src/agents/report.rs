@@ -31,16 +31,6 @@ impl Status {
             Status::Dwa(s) => s.name(),
         }
     }
-
-    /// Whether the agent has acted since its reset.
-    pub fn has_run(self) -> bool {
-        !matches!(
-            self,
-            Status::Nmpc(SolveStatus::NotRun)
-                | Status::PurePursuit(PurePursuitStatus::NotRun)
-                | Status::Dwa(DwaStatus::NotRun)
-        )
-    }
 }
 
 /// What the last `act` did, common to every agent.

@@ -347,7 +347,9 @@ def main(argv: list[str] | None = None) -> int:
         core = env.unwrapped.core
         entry: dict[str, Any] = {
             "id": scenario.env_id,
-            "config": core.config_dict(),
+            "preset": core.preset,
+            # The complete configuration: `gymnasium.make(id, **config)` rebuilds this env.
+            "config": core.config(),
             "agents": {},
         }
         first_records: dict[str, dict] = {}

@@ -14,6 +14,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import fishenv
+from baselines.harness.episodes import record_policy_episode
 from fishenv.agents import PurePursuit
 
 ENV_IDS = list(fishenv.ENV_IDS)
@@ -234,6 +235,15 @@ def test_single_vector_and_episode_views_carry_the_schema(env_id):
         assert record[c["name"]].dtype == np.dtype(c["dtype"]), c["name"]
     assert record["obstacle_distances"].shape == (steps + 1, *slots)
     assert isinstance(record["end_reason"], str)
+
+    # The harness's record of a Python policy: the same keys, shapes and dtypes.
+    short = gym.make(env_id, episode_steps=20)
+    harness = record_policy_episode(short, lambda obs, env: np.zeros(2, np.float32), seed=0)
+    assert sorted(harness) == sorted(record)
+    for key, value in harness.items():
+        if isinstance(value, np.ndarray):
+            assert value.dtype == record[key].dtype, key
+            assert value.shape[1:] == record[key].shape[1:], key
 
 
 def test_episode_record_columns_equal_the_step_infos():

@@ -20,6 +20,8 @@ PAGE = pathlib.Path(__file__).resolve().parents[1] / "docs" / "environment.md"
 def _number(x: float) -> str:
     if math.isinf(x):
         return "∞"
+    if float(x).is_integer() and abs(x) < 1e9:
+        return str(int(x))
     return f"{x:g}"
 
 
@@ -57,9 +59,8 @@ def info_table() -> str:
     lines = ["| key | dtype | per step | unit | what it is |", "|---|---|---|---|---|"]
     for c in fishenv.info_columns():
         width = "one per obstacle slot" if c["width"] == "per_obstacle" else "one"
-        lines.append(
-            f"| `{c['name']}` | {c['dtype']} | {width} | {c['unit'] or '–'} | {c['doc']} |"
-        )
+        doc = c["doc"].replace("|", "\\|")
+        lines.append(f"| `{c['name']}` | {c['dtype']} | {width} | {c['unit'] or '–'} | {doc} |")
     return "\n".join(lines)
 
 

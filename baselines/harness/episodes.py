@@ -11,7 +11,15 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+import fishenv
 from baselines.harness.policies import AgentPolicy, Policy, reset_policy
+
+#: The per-step info columns a record carries (the core's schema), with their dtypes.
+STEP_COLUMNS = {
+    c["name"]: np.dtype(c["dtype"])
+    for c in fishenv.info_columns()
+    if c["width"] == "one" and c["dtype"] != "str"
+}
 
 
 def run_episode(env: gym.Env, policy: Policy, seed: int | None) -> dict[str, Any]:
@@ -35,10 +43,7 @@ def record_policy_episode(env: gym.Env, policy: Policy, seed: int | None) -> dic
     core = env.unwrapped.core
     states, times, distances = [core.state], [core.time], [info["obstacle_distances"]]
     actions, rewards, act_times = [], [], []
-    columns: dict[str, list] = {
-        k: [] for k in ("tracking_error", "cross_track_error", "along_track_error", "progress")
-    }
-    violations = []
+    columns: dict[str, list] = {name: [] for name in STEP_COLUMNS}
     end = ""
     while True:
         start = time.perf_counter()
@@ -50,7 +55,6 @@ def record_policy_episode(env: gym.Env, policy: Policy, seed: int | None) -> dic
         rewards.append(reward)
         for key, values in columns.items():
             values.append(info[key])
-        violations.append(info["safety_violation"])
         states.append(core.state)
         times.append(core.time)
         distances.append(info["obstacle_distances"])
@@ -62,12 +66,13 @@ def record_policy_episode(env: gym.Env, policy: Policy, seed: int | None) -> dic
         "times": np.array(times),
         "actions": np.array(actions),
         "rewards": np.array(rewards),
-        "safety_violation": np.array(violations, dtype=bool),
         "obstacle_distances": np.array(distances).reshape(len(states), -1),
         "act_times": np.array(act_times),
         "fallbacks": np.zeros(len(actions), dtype=bool),
         "end_reason": end,
         "steps": len(actions),
     }
-    record.update({key: np.array(values) for key, values in columns.items()})
+    record.update(
+        {key: np.array(values, dtype=STEP_COLUMNS[key]) for key, values in columns.items()}
+    )
     return record

@@ -47,7 +47,7 @@ class CasadiNMPC:
     ):
         ca = _casadi()
         core = env.unwrapped.core
-        config = core.config_dict()
+        config = core.config()
         obstacles = core.obstacles()
         np_ = prediction_horizon or (10 if len(obstacles) else 5)
         nc = min(control_horizon, np_)

@@ -43,18 +43,18 @@ LOOKAHEAD_OFFSET = 6
 OBSTACLE_OFFSET = LOOKAHEAD_OFFSET + 2 * N_LOOKAHEAD
 PROGRESS_INDEX = OBSTACLE_OFFSET + 4 * N_OBSTACLES
 
-# The Rust RewardConfig defaults (the core's config_dict does not report the weights).
-REWARD_DEFAULTS = {
-    "reward_tracking": 1.0,
-    "reward_effort": 0.01,
-    "reward_obstacle": 0.1,
-    "obstacle_gain": 1.0,
-    "obstacle_zeta": 0.01,
-    "reward_progress": 1.0,
-    "collision_penalty": 10.0,
-    "lost_track_penalty": 10.0,
-    "goal_bonus": 5.0,
-}
+#: The reward weights, read from the env's complete configuration.
+REWARD_KEYS = (
+    "reward_tracking",
+    "reward_effort",
+    "reward_obstacle",
+    "obstacle_gain",
+    "obstacle_zeta",
+    "reward_progress",
+    "collision_penalty",
+    "lost_track_penalty",
+    "goal_bonus",
+)
 
 PI = math.pi
 TAU = 2.0 * math.pi
@@ -90,7 +90,7 @@ class Scenario:
             raise ValueError(
                 f"{env_id} draws a new path per reset; the NumPy envs need a fixed one"
             )
-        cfg = core.config_dict()
+        cfg = core.config()
         if cfg["integrator"] != "euler":
             raise ValueError("only the Euler integrator is implemented")
         self.positions = np.ascontiguousarray(core.path_positions(), dtype=np.float64)
@@ -112,8 +112,7 @@ class Scenario:
         self.goal_tolerance = float(cfg["goal_tolerance"])
         self.max_episode_steps = int(core.max_episode_steps)
         self.start = np.asarray(core.state, dtype=np.float64).copy()
-        weights = {**REWARD_DEFAULTS, **{k: v for k, v in config.items() if k in REWARD_DEFAULTS}}
-        self.w = {k: float(v) for k, v in weights.items()}
+        self.w = {k: float(cfg[k]) for k in REWARD_KEYS}
         env.close()
 
         p = self.positions

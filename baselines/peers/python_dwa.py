@@ -114,7 +114,7 @@ class PythonDWA:
     def reset(self, env: Any) -> None:
         """Read `env`'s scenario (model, limits, obstacles) for its current episode."""
         core = env.unwrapped.core
-        config = core.config_dict()
+        config = core.config()
         self._core = core
         self._eps2 = config["yaw_regularisation"] * config["yaw_regularisation"]
         self._rk4 = config["integrator"] == "rk4"
@@ -151,7 +151,7 @@ class PythonDWA:
         length, closed = core.path_info()
         if closed:
             return (1.0, 0.0)  # never used: a closed path's reference never stops
-        config = core.config_dict()
+        config = core.config()
         speed, ramp = config["speed"], config["speed_ramp"]
         moving, stopped = 0.0, 2.0 * (speed / ramp + length / speed) + 1.0
         for _ in range(200):

@@ -1,5 +1,5 @@
 //! Steps a batch of CircleObstacles envs with random actions and prints the time per env-step:
-//! the Rust side of `python -m baselines.bench_vector`, for profilers.
+//! the Rust side of `python -m baselines.bench.vector`, for profilers.
 //!
 //! ```text
 //! cargo run --release --example batch_step -- [steps=1000] [threads=1] [num_envs=8192]

@@ -164,7 +164,7 @@ def test_bad_input_names_the_argument_and_changes_nothing():
         gym.make_vec("fishenv/SCurve-v0", num_envs=0)
     with pytest.raises(TypeError, match="`num_threads`"):
         gym.make_vec("fishenv/SCurve-v0", num_envs=2, num_threads=1.5)
-    with pytest.raises(ValueError, match="unknown keyword `bogus`"):
+    with pytest.raises(ValueError, match="`bogus`: unknown keyword; accepted: waypoints"):
         gym.make_vec("fishenv/SCurve-v0", num_envs=2, bogus=1)
 
 

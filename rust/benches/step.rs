@@ -60,7 +60,7 @@ fn vec_env_step(c: &mut Criterion) {
     use rand::{RngExt, SeedableRng};
     let n = 8192;
     // Smooth actions (the same few values for every env, every step: predictable branches)
-    // and, as `baselines/bench_vector.py` draws them, a pool of 64 per-env random action
+    // and, as `baselines/bench/vector.py` draws them, a pool of 64 per-env random action
     // arrays in U(-0.3, 0.3) cycled step by step.
     let smooth: Vec<Vec<f32>> =
         vec![(0..2 * n).map(|i| 0.05 * ((i % 7) as f32 / 7.0 - 0.3)).collect()];

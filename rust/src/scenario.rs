@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 
 use crate::error::{Error, Range, Result};
-use crate::model::{FishModel, Integrator, State};
+use crate::model::{FishModel, Integrator, Plant, State};
 use crate::obstacles::{Obstacle, RandomObstacleConfig};
 use crate::path::{Path, RandomTrackConfig, Timing};
 
@@ -255,8 +255,10 @@ impl ScenarioConfig {
 pub struct Scenario {
     /// The config it was built from (shared by every episode and every clone of the env).
     pub config: Arc<ScenarioConfig>,
-    /// The model.
+    /// The controllers' prediction model (the paper's Eq. 10).
     pub model: FishModel,
+    /// What the env steps: the model plus what the water adds (nothing yet).
+    pub plant: Plant,
     /// The reference path (shared, read-only).
     pub path: Arc<Path>,
     /// Reference timing s(t).
@@ -301,6 +303,7 @@ impl Scenario {
         Ok(Scenario {
             config: Arc::clone(config),
             model: config.model(),
+            plant: Plant::new(config.model()),
             path,
             timing,
             obstacles,

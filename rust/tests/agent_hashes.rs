@@ -54,52 +54,49 @@ fn hashes(make: impl Fn() -> Box<dyn Agent>) -> Vec<(String, u64, usize)> {
         .collect()
 }
 
-fn check(got: Vec<(String, u64, usize)>, want: &[(&str, u64, usize)]) {
-    let got: Vec<(&str, u64, usize)> = got.iter().map(|(n, h, s)| (n.as_str(), *h, *s)).collect();
-    assert_eq!(got, want);
-}
+type Make = fn() -> Box<dyn Agent>;
 
 #[test]
-fn pure_pursuit_actions_are_bit_identical() {
-    let got = hashes(|| Box::new(PurePursuit::new(PurePursuitConfig::default()).unwrap()));
-    check(
-        got,
-        &[
-            ("SCurve", 0x0a96720d3cc4dde3, 300),
-            ("Cloverleaf", 0xb59ae7813140764f, 300),
-            ("CircleObstacles", 0xe0668002c135e316, 191),
-            ("Track", 0xe0b2b158be4587b6, 300),
-            ("RandomTrack", 0xe9f66868a89f1e0f, 300),
-        ],
-    );
-}
-
-#[test]
-fn dwa_actions_are_bit_identical() {
-    let got = hashes(|| Box::new(Dwa::new(DwaConfig::default()).unwrap()));
-    check(
-        got,
-        &[
-            ("SCurve", 0x48a7e0edd40459ea, 300),
-            ("Cloverleaf", 0x1a4bb5848b8574fc, 300),
-            ("CircleObstacles", 0x89a480a4554fab29, 300),
-            ("Track", 0x3f36e1ea4de5f2f0, 300),
-            ("RandomTrack", 0x2a8892a8cb206509, 300),
-        ],
-    );
-}
-
-#[test]
-fn nmpc_actions_are_bit_identical() {
-    let got = hashes(|| Box::new(Nmpc::new(NmpcConfig::default()).unwrap()));
-    check(
-        got,
-        &[
-            ("SCurve", 0xcbeb5bdb1ff72e17, 300),
-            ("Cloverleaf", 0xb1655e676d231c6c, 300),
-            ("CircleObstacles", 0xb8d1838b42ab045e, 300),
-            ("Track", 0x8c47ee3430218e62, 300),
-            ("RandomTrack", 0xbb7eca26b5492705, 300),
-        ],
-    );
+fn every_agents_actions_are_bit_identical() {
+    let agents: [(&str, Make, [(&str, u64, usize); 5]); 3] = [
+        (
+            "PurePursuit",
+            || Box::new(PurePursuit::new(PurePursuitConfig::default()).unwrap()),
+            [
+                ("SCurve", 0x0a96720d3cc4dde3, 300),
+                ("Cloverleaf", 0xb59ae7813140764f, 300),
+                ("CircleObstacles", 0xe0668002c135e316, 191),
+                ("Track", 0xe0b2b158be4587b6, 300),
+                ("RandomTrack", 0xe9f66868a89f1e0f, 300),
+            ],
+        ),
+        (
+            "DWA",
+            || Box::new(Dwa::new(DwaConfig::default()).unwrap()),
+            [
+                ("SCurve", 0x48a7e0edd40459ea, 300),
+                ("Cloverleaf", 0x1a4bb5848b8574fc, 300),
+                ("CircleObstacles", 0x89a480a4554fab29, 300),
+                ("Track", 0x3f36e1ea4de5f2f0, 300),
+                ("RandomTrack", 0x2a8892a8cb206509, 300),
+            ],
+        ),
+        (
+            "NMPC",
+            || Box::new(Nmpc::new(NmpcConfig::default()).unwrap()),
+            [
+                ("SCurve", 0xcbeb5bdb1ff72e17, 300),
+                ("Cloverleaf", 0xb1655e676d231c6c, 300),
+                ("CircleObstacles", 0xb8d1838b42ab045e, 300),
+                ("Track", 0x8c47ee3430218e62, 300),
+                ("RandomTrack", 0xbb7eca26b5492705, 300),
+            ],
+        ),
+    ];
+    for (name, make, want) in agents {
+        let got = hashes(make);
+        let got: Vec<(&str, u64, usize)> =
+            got.iter().map(|(n, h, s)| (n.as_str(), *h, *s)).collect();
+        assert_eq!(got, want, "{name}");
+    }
 }

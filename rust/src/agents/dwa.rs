@@ -29,7 +29,7 @@ use std::time::Instant;
 use super::report::{Report, Status};
 use super::situation::Situation;
 use super::{normalised, Agent};
-use crate::error::{check_positive, check_range, Error, Result};
+use crate::error::{check_positive, check_range, Error, Range, Result};
 use crate::model::{step, Control, PSI, U, V, X, Y};
 
 /// Settings of [`Dwa`], each with its unit and default.
@@ -87,12 +87,7 @@ impl Default for DwaConfig {
 impl DwaConfig {
     /// Checks every field, naming it.
     pub fn validate(&self) -> Result<()> {
-        if !(2..=101).contains(&self.samples_per_axis) {
-            return Err(Error::config(
-                "samples_per_axis",
-                format!("must be an integer in [2, 101], got {}", self.samples_per_axis),
-            ));
-        }
+        Range::closed(2.0, 101.0).check_integer("samples_per_axis", self.samples_per_axis)?;
         check_positive("horizon", self.horizon, 10.0, "s")?;
         check_positive("rollout_dt", self.rollout_dt, 1.0, "s")?;
         if self.horizon / self.rollout_dt > 1000.0 {

@@ -291,13 +291,14 @@ impl FishEnv {
         };
         let dt = scenario.config.dt;
         let mut next = match scenario.config.integrator {
-            // Euler (Eq. 21) with the heading's sine and cosine kept from the last evaluate.
+            // Euler (Eq. 21) with the heading's sine and cosine kept from the last evaluate;
+            // in calm water the plant's derivative is its model's.
             Integrator::Euler => {
                 let (sin, cos) = self.heading_trig;
-                self.state
-                    + scenario.model.derivative_with_heading(&self.state, &control, sin, cos) * dt
+                let model = &scenario.plant.model;
+                self.state + model.derivative_with_heading(&self.state, &control, sin, cos) * dt
             }
-            integrator => model::step(&scenario.model, integrator, &self.state, &control, dt),
+            integrator => model::step(&scenario.plant, integrator, &self.state, &control, dt),
         };
         next[PSI] = wrap_angle(next[PSI]);
         self.state = next;

@@ -8,9 +8,11 @@
 
 mod fish;
 mod integrator;
+mod plant;
 
 pub use fish::FishModel;
 pub use integrator::{step, step_with_jacobians, Integrator};
+pub use plant::Plant;
 
 use nalgebra::{SMatrix, SVector};
 
@@ -39,8 +41,9 @@ pub type StateJacobian = SMatrix<f64, NX, NX>;
 /// ∂f/∂a or ∂ζ⁺/∂a.
 pub type ControlJacobian = SMatrix<f64, NX, NU>;
 
-/// A continuous-time model ζ̇ = f(ζ, a). Environments and every controller go through this
-/// trait, so further models (added mass and damping, currents) plug in without touching them.
+/// A continuous-time model ζ̇ = f(ζ, a). The env steps a [`Plant`] and every controller
+/// predicts with a [`FishModel`], both through this trait and the integrators over it, so a
+/// plant with more physics (currents, damping) plugs in without touching the controllers.
 pub trait Dynamics: Send + Sync {
     /// ζ̇ = f(ζ, a).
     fn derivative(&self, state: &State, control: &Control) -> State;

@@ -32,7 +32,7 @@ mod timing;
 pub use random::RandomTrackConfig;
 pub use timing::Timing;
 
-use crate::angle::{wrap as wrap_angle, wrap_once};
+use crate::angle::{wrap_always, wrap_once};
 use crate::error::{check_positive, Error, Result};
 
 /// Default arc-length spacing of the samples (m), used by the presets, [`Path::spline`] and
@@ -379,7 +379,7 @@ impl Path {
             let ex = b.x - a.x;
             let ey = b.y - a.y;
             let c2 = ex * ex + ey * ey;
-            samples[i].dheading = wrap_angle(b.heading - a.heading);
+            samples[i].dheading = wrap_always(b.heading - a.heading);
             samples[i].inv_chord2 = if c2 > 0.0 { 1.0 / c2 } else { 0.0 };
         }
         Ok(Path { samples, ds, inv_ds: 1.0 / ds, length, closed })

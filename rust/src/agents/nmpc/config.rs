@@ -1,6 +1,6 @@
 //! NMPC settings: one documented field each, with units, defaults and `validate()`.
 
-use crate::error::{check_positive, check_range, Error, Result};
+use crate::error::{check_positive, check_range, Error, Range, Result};
 use serde::{Deserialize, Serialize};
 
 /// Settings of [`super::Nmpc`]. `None` fields are adopted from the scenario at `reset`:
@@ -73,14 +73,9 @@ impl Default for NmpcConfig {
     }
 }
 
+/// Checks an integer setting against [lo, hi], naming it.
 fn count(field: &str, value: usize, lo: usize, hi: usize) -> Result<()> {
-    if value < lo || value > hi {
-        return Err(Error::config(
-            field,
-            format!("must be an integer in [{lo}, {hi}], got {value}"),
-        ));
-    }
-    Ok(())
+    Range::closed(lo as f64, hi as f64).check_integer(field, value)
 }
 
 impl NmpcConfig {

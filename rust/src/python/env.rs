@@ -3,6 +3,7 @@
 use numpy::{PyArray1, PyArray2, PyArray3, PyArrayMethods};
 use pyo3::intern;
 use pyo3::prelude::*;
+use pyo3::sync::PyOnceLock;
 use pyo3::types::{PyDict, PyString, PyTuple};
 
 use super::action::read_action;
@@ -18,17 +19,25 @@ pub struct PyFishEnv {
     pub(crate) inner: FishEnv,
 }
 
+/// The info keys as Python strings, made once: (float64, bool, int64) names in schema order.
+static INFO_KEYS: PyOnceLock<[Vec<Py<PyString>>; 3]> = PyOnceLock::new();
+
 /// The step's info as a dict, key by key from the schema ([`crate::env::info`]).
 fn info_dict<'py>(py: Python<'py>, env: &FishEnv, info: &StepInfo) -> PyResult<Bound<'py, PyDict>> {
+    let [f64_keys, bool_keys, int_keys] = INFO_KEYS.get_or_init(py, || {
+        let keys =
+            |names: &[&str]| names.iter().map(|n| PyString::intern(py, n).unbind()).collect();
+        [keys(F64_NAMES), keys(BOOL_NAMES), keys(INT_NAMES)]
+    });
     let d = PyDict::new(py);
-    for (name, value) in F64_NAMES.iter().zip(info.f64_row()) {
-        d.set_item(PyString::intern(py, name), value)?;
+    for (key, value) in f64_keys.iter().zip(info.f64_row()) {
+        d.set_item(key.bind(py), value)?;
     }
-    for (name, value) in BOOL_NAMES.iter().zip(info.bool_row()) {
-        d.set_item(PyString::intern(py, name), value)?;
+    for (key, value) in bool_keys.iter().zip(info.bool_row()) {
+        d.set_item(key.bind(py), value)?;
     }
-    for (name, value) in INT_NAMES.iter().zip(info.int_row()) {
-        d.set_item(PyString::intern(py, name), value)?;
+    for (key, value) in int_keys.iter().zip(info.int_row()) {
+        d.set_item(key.bind(py), value)?;
     }
     d.set_item(
         intern!(py, "obstacle_distances"),

@@ -131,6 +131,9 @@ class FishEnv(gym.Env[np.ndarray, np.ndarray]):
     `start` ([u, v, ψ, X, Y]), `safety_distance` (m), `max_acceleration` (m/s²),
     `integrator` ("euler" or "rk4"), `episode_steps` (the env's own step limit;
     `gymnasium.make`'s own `max_episode_steps` adds Gymnasium's `TimeLimit` on top).
+    `config_keys()` gives each keyword's kind, unit, default and allowed range;
+    `env.unwrapped.config` is the complete configuration of an env, and
+    `gymnasium.make(env.spec.id, **env.unwrapped.config)` rebuilds it.
 
     >>> import gymnasium as gym
     >>> import fishenv

@@ -8,12 +8,7 @@ pub fn wrap(angle: f64) -> f64 {
     if angle > -PI && angle <= PI {
         return angle;
     }
-    let wrapped = (angle + PI).rem_euclid(2.0 * PI) - PI;
-    if wrapped <= -PI {
-        wrapped + 2.0 * PI
-    } else {
-        wrapped
-    }
+    wrap_always(angle)
 }
 
 /// [`wrap`] without its early return: the formula applied to every angle, so an angle already

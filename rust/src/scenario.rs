@@ -48,6 +48,13 @@ pub struct RewardConfig {
     pub goal_bonus: f64,
 }
 
+impl RewardConfig {
+    /// Allowed weights, penalties and the bonus.
+    pub const WEIGHT: Range = Range::closed(0.0, 1e6);
+    /// Allowed ζ (m²): positive, so the penalty stays finite at zero distance.
+    pub const ZETA: Range = Range::open_closed(0.0, 1e3);
+}
+
 impl Default for RewardConfig {
     fn default() -> Self {
         RewardConfig {
@@ -62,13 +69,6 @@ impl Default for RewardConfig {
             goal_bonus: 5.0,
         }
     }
-}
-
-impl RewardConfig {
-    /// Allowed weights, penalties and the bonus.
-    pub const WEIGHT: Range = Range::closed(0.0, 1e6);
-    /// Allowed ζ (m²): positive, so the penalty stays finite at zero distance.
-    pub const ZETA: Range = Range::open_closed(0.0, 1e3);
 }
 
 /// Every setting of a scenario, with its default. Presets fill it with the paper's values;

@@ -54,49 +54,41 @@ fn hashes(make: impl Fn() -> Box<dyn Agent>) -> Vec<(String, u64, usize)> {
         .collect()
 }
 
-type Make = fn() -> Box<dyn Agent>;
+/// (agent, preset, FNV-1a hash of the action bits, steps), recorded on the code before the
+/// Situation refactor.
+const HASHES: &[(&str, &str, u64, usize)] = &[
+    ("PurePursuit", "SCurve", 0x0a96720d3cc4dde3, 300),
+    ("PurePursuit", "Cloverleaf", 0xb59ae7813140764f, 300),
+    ("PurePursuit", "CircleObstacles", 0xe0668002c135e316, 191),
+    ("PurePursuit", "Track", 0xe0b2b158be4587b6, 300),
+    ("PurePursuit", "RandomTrack", 0xe9f66868a89f1e0f, 300),
+    ("DWA", "SCurve", 0x48a7e0edd40459ea, 300),
+    ("DWA", "Cloverleaf", 0x1a4bb5848b8574fc, 300),
+    ("DWA", "CircleObstacles", 0x89a480a4554fab29, 300),
+    ("DWA", "Track", 0x3f36e1ea4de5f2f0, 300),
+    ("DWA", "RandomTrack", 0x2a8892a8cb206509, 300),
+    ("NMPC", "SCurve", 0xcbeb5bdb1ff72e17, 300),
+    ("NMPC", "Cloverleaf", 0xb1655e676d231c6c, 300),
+    ("NMPC", "CircleObstacles", 0xb8d1838b42ab045e, 300),
+    ("NMPC", "Track", 0x8c47ee3430218e62, 300),
+    ("NMPC", "RandomTrack", 0xbb7eca26b5492705, 300),
+];
+
+fn agent(name: &str) -> Box<dyn Agent> {
+    match name {
+        "PurePursuit" => Box::new(PurePursuit::new(PurePursuitConfig::default()).unwrap()),
+        "DWA" => Box::new(Dwa::new(DwaConfig::default()).unwrap()),
+        _ => Box::new(Nmpc::new(NmpcConfig::default()).unwrap()),
+    }
+}
 
 #[test]
 fn every_agents_actions_are_bit_identical() {
-    let agents: [(&str, Make, [(&str, u64, usize); 5]); 3] = [
-        (
-            "PurePursuit",
-            || Box::new(PurePursuit::new(PurePursuitConfig::default()).unwrap()),
-            [
-                ("SCurve", 0x0a96720d3cc4dde3, 300),
-                ("Cloverleaf", 0xb59ae7813140764f, 300),
-                ("CircleObstacles", 0xe0668002c135e316, 191),
-                ("Track", 0xe0b2b158be4587b6, 300),
-                ("RandomTrack", 0xe9f66868a89f1e0f, 300),
-            ],
-        ),
-        (
-            "DWA",
-            || Box::new(Dwa::new(DwaConfig::default()).unwrap()),
-            [
-                ("SCurve", 0x48a7e0edd40459ea, 300),
-                ("Cloverleaf", 0x1a4bb5848b8574fc, 300),
-                ("CircleObstacles", 0x89a480a4554fab29, 300),
-                ("Track", 0x3f36e1ea4de5f2f0, 300),
-                ("RandomTrack", 0x2a8892a8cb206509, 300),
-            ],
-        ),
-        (
-            "NMPC",
-            || Box::new(Nmpc::new(NmpcConfig::default()).unwrap()),
-            [
-                ("SCurve", 0xcbeb5bdb1ff72e17, 300),
-                ("Cloverleaf", 0xb1655e676d231c6c, 300),
-                ("CircleObstacles", 0xb8d1838b42ab045e, 300),
-                ("Track", 0x8c47ee3430218e62, 300),
-                ("RandomTrack", 0xbb7eca26b5492705, 300),
-            ],
-        ),
-    ];
-    for (name, make, want) in agents {
-        let got = hashes(make);
-        let got: Vec<(&str, u64, usize)> =
-            got.iter().map(|(n, h, s)| (n.as_str(), *h, *s)).collect();
+    for name in ["PurePursuit", "DWA", "NMPC"] {
+        let got = hashes(|| agent(name));
+        let got: Vec<(&str, &str, u64, usize)> =
+            got.iter().map(|(preset, h, s)| (name, preset.as_str(), *h, *s)).collect();
+        let want: Vec<_> = HASHES.iter().filter(|row| row.0 == name).copied().collect();
         assert_eq!(got, want, "{name}");
     }
 }

@@ -83,13 +83,18 @@ impl PyVecEnv {
         F: FnOnce(&mut VecEnv, Buffers<'_>) -> crate::Result<()> + Send,
     {
         let i = &self.info;
-        // Each borrow fails (and nothing is stepped) if Python holds a conflicting one.
-        macro_rules! borrow {
-            ($($name:ident = $array:expr),* $(,)?) => {
-                $(let mut $name = $array.bind(py).try_readwrite().map_err(|e| busy(&e))?;)*
+        // Each borrow fails (and nothing is stepped) if Python holds a conflicting one; the
+        // guards live until the step returns.
+        macro_rules! borrowed {
+            ($buffers:ident; $($field:ident = $array:expr),* $(,)?) => {
+                $(let mut $field = $array.bind(py).try_readwrite().map_err(|e| busy(&e))?;)*
+                let $buffers = Buffers {
+                    $($field: $field.as_slice_mut().map_err(|e| busy(&e))?,)*
+                };
             };
         }
-        borrow!(
+        borrowed!(
+            buffers;
             obs = self.obs,
             rewards = self.rewards,
             terminated = self.terminated,
@@ -102,24 +107,6 @@ impl PyVecEnv {
             end_reason = i.end_reason,
             reset = i.reset,
         );
-        macro_rules! slice {
-            ($name:ident) => {
-                $name.as_slice_mut().map_err(|e| busy(&e))?
-            };
-        }
-        let buffers = Buffers {
-            obs: slice!(obs),
-            rewards: slice!(rewards),
-            terminated: slice!(terminated),
-            truncated: slice!(truncated),
-            f64_columns: slice!(f64_columns),
-            bool_columns: slice!(bool_columns),
-            int_columns: slice!(int_columns),
-            obstacle_distances: slice!(obstacle_distances),
-            end_reason: slice!(end_reason),
-            reset: slice!(reset),
-            final_obs: slice!(final_obs),
-        };
         let inner = &mut self.inner;
         py.detach(|| f(inner, buffers)).map_err(|e| to_py(py, e))
     }

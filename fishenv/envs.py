@@ -85,16 +85,16 @@ class FishEnv(gym.Env[np.ndarray, np.ndarray]):
 
     `Box(low, high, (29,), float32)`, every entry clipped to its bound:
 
-    | index  | observation                                                    | unit | bound  |
-    |--------|----------------------------------------------------------------|------|--------|
-    | 0, 1   | surge u, sway v                                                | m/s  | ±5     |
-    | 2, 3   | sin, cos of heading error ψ − ψ_path                           | –    | ±1     |
-    | 4      | signed cross-track error (> 0: left of the path)               | m    | ±5     |
-    | 5      | along-track error s_fish − s_ref(t) (> 0: ahead)               | m    | ±5     |
-    | 6–15   | p_ref(t + 0.4 k s), k = 1…5, in the body frame (x fwd, y left) | m    | ±10    |
-    | 16–27  | 3 nearest obstacles: x, y (body frame), radius, present flag;  | m, – | ±10, 5 |
-    |        | padding (10, 0, 0, 0)                                          |      |        |
-    | 28     | progress s_fish / path length                                  | –    | [0, 1] |
+    | index | observation                                               | unit | bound          |
+    |-------|-----------------------------------------------------------|------|----------------|
+    | 0, 1  | surge u, sway v                                           | m/s  | ±5             |
+    | 2, 3  | sin, cos of heading error ψ − ψ_path                      | –    | ±1             |
+    | 4     | signed cross-track error (> 0: left of the path)          | m    | ±5             |
+    | 5     | along-track error s_fish − s_ref(t) (> 0: ahead)          | m    | ±5             |
+    | 6–15  | p_ref(t + 0.4 k s), k = 1…5, body frame (x fwd, y left)   | m    | ±10            |
+    | 16–27 | 3 nearest obstacles: x, y (body frame), radius, present   | m, – | ±10, [0, 5],   |
+    |       | flag; padding (10, 0, 0, 0)                               |      | [0, 1] (flag)  |
+    | 28    | progress s_fish / path length                             | –    | [0, 1]         |
 
     ## Rewards
 

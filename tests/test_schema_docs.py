@@ -1,5 +1,7 @@
-"""The keyword and info tables of `docs/environment.md` are generated from the Rust core's
-schemas (`fishenv.config_keys()`, `fishenv.info_columns()`), so they cannot drift.
+"""The keyword, observation and info tables of `docs/environment.md` are generated from the
+Rust core's schemas (`fishenv.config_keys()`, `_core.observation_entries()` with the space's
+bounds, `fishenv.info_columns()`), so they cannot drift; the env docstring's observation table
+is checked against the same layout and bounds.
 
 Regenerate them after changing a keyword or a column:
 `python tests/test_schema_docs.py --regenerate`.
@@ -12,7 +14,10 @@ import pathlib
 import re
 import sys
 
+import gymnasium as gym
+
 import fishenv
+from fishenv import _core
 
 PAGE = pathlib.Path(__file__).resolve().parents[1] / "docs" / "environment.md"
 
@@ -64,7 +69,35 @@ def info_table() -> str:
     return "\n".join(lines)
 
 
-TABLES = {"keywords": keyword_table, "info": info_table}
+def _bound(low: float, high: float) -> str:
+    if low == -high:
+        return f"±{_number(high)}"
+    return f"[{_number(low)}, {_number(high)}]"
+
+
+def _indices(entry: dict) -> str:
+    first, last = entry["first"], entry["first"] + entry["len"] - 1
+    if first == last:
+        return str(first)
+    return f"{first}, {last}" if last == first + 1 else f"{first}–{last}"
+
+
+def _entry_bounds(entry: dict, low, high) -> list[str]:
+    """The distinct bounds of a block's entries, in order of first appearance."""
+    span = range(entry["first"], entry["first"] + entry["len"])
+    return list(dict.fromkeys(_bound(float(low[i]), float(high[i])) for i in span))
+
+
+def observation_table() -> str:
+    space = gym.make("fishenv/Track-v0").observation_space
+    lines = ["| index | content | unit | bound |", "|---|---|---|---|"]
+    for e in _core.observation_entries():
+        bounds = ", ".join(_entry_bounds(e, space.low, space.high))
+        lines.append(f"| {_indices(e)} | {e['content']} | {e['unit']} | {bounds} |")
+    return "\n".join(lines)
+
+
+TABLES = {"keywords": keyword_table, "observation": observation_table, "info": info_table}
 
 
 def _block(name: str) -> re.Pattern:
@@ -85,6 +118,29 @@ def test_environment_page_tables_match_the_schema():
         "docs/environment.md's tables differ from the schema; run "
         "`python tests/test_schema_docs.py --regenerate`"
     )
+
+
+def test_env_docstring_observation_table_has_the_layout():
+    """The Gymnasium-style spec in `FishEnv`'s docstring lists every block at its indices
+    with its bounds."""
+    space = gym.make("fishenv/Track-v0").observation_space
+    doc = fishenv.FishEnv.__doc__
+    cells = [
+        [cell.strip() for cell in line.strip().split("|")[1:-1]]
+        for line in doc.splitlines()
+        if line.strip().startswith("| ")
+    ]
+    assert f"`Box(low, high, ({space.shape[0]},), float32)`" in doc
+    bounds: dict[str, str] = {}
+    index = ""
+    for row in cells:
+        # A row with an empty index cell continues the one above it.
+        index = row[0] or index
+        bounds[index] = f"{bounds.get(index, '')} {row[3]}"
+    for e in _core.observation_entries():
+        assert _indices(e) in bounds, f"no docstring row for indices {_indices(e)}"
+        for b in _entry_bounds(e, space.low, space.high):
+            assert b in bounds[_indices(e)], (_indices(e), b, bounds[_indices(e)])
 
 
 if __name__ == "__main__" and sys.argv[1:] == ["--regenerate"]:

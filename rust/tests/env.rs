@@ -215,3 +215,13 @@ fn heading_error_nmpc_sin_cos_match_libm_to_the_last_float32_bit() {
     assert!(steps > 1000, "{steps} steps");
     assert!(last_bit * 1000 <= steps, "{last_bit} of {steps} steps differ in the last bit");
 }
+
+#[test]
+fn observation_entries_cover_every_index_once() {
+    let mut next = 0;
+    for entry in observation::ENTRIES {
+        assert_eq!(entry.first, next, "{entry:?}");
+        next += entry.len;
+    }
+    assert_eq!(next, OBS_DIM);
+}

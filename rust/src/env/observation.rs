@@ -43,6 +43,63 @@ pub const OBS_DIM: usize = PROGRESS_INDEX + 1;
 /// One observation.
 pub type Observation = [f32; OBS_DIM];
 
+/// A block of consecutive observation entries: its first index, length, content and unit
+/// (the bounds of each entry are [`BOUNDS`]). The docs' observation table is generated from
+/// [`ENTRIES`] (`fishenv._core.observation_entries()`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Entry {
+    /// Index of the first entry.
+    pub first: usize,
+    /// Number of entries.
+    pub len: usize,
+    /// What the entries are.
+    pub content: &'static str,
+    /// Their unit(s).
+    pub unit: &'static str,
+}
+
+/// Every block of the observation, in index order, covering all [`OBS_DIM`] entries.
+pub const ENTRIES: &[Entry] = &[
+    Entry { first: 0, len: 2, content: "surge u, sway v", unit: "m/s" },
+    Entry {
+        first: 2,
+        len: 2,
+        content: "sin, cos of the heading error ψ − ψ_path (path tangent at the projection)",
+        unit: "–",
+    },
+    Entry {
+        first: 4,
+        len: 1,
+        content: "signed cross-track error (> 0: left of the path)",
+        unit: "m",
+    },
+    Entry {
+        first: 5,
+        len: 1,
+        content: "along-track error s_fish − s_ref(t) (> 0: ahead of the reference)",
+        unit: "m",
+    },
+    Entry {
+        first: LOOKAHEAD_OFFSET,
+        len: 2 * N_LOOKAHEAD,
+        content: "p_ref(t + 0.4 k s), k = 1…5, in the body frame (x forward, y left)",
+        unit: "m",
+    },
+    Entry {
+        first: OBSTACLE_OFFSET,
+        len: 4 * N_OBSTACLES,
+        content: "the 3 nearest obstacles, nearest first: centre x, y in the body frame, radius, \
+                  present flag; padded with (10, 0, 0, 0)",
+        unit: "m, m, m, –",
+    },
+    Entry {
+        first: PROGRESS_INDEX,
+        len: 1,
+        content: "progress: arc length travelled / path length",
+        unit: "–",
+    },
+];
+
 /// (low, high) of every entry (f64): the space's bounds and the clip applied to each entry.
 pub(crate) const BOUNDS: ([f64; OBS_DIM], [f64; OBS_DIM]) = {
     let mut low = [0.0; OBS_DIM];

@@ -1,4 +1,4 @@
-//! Episode records and the info schema as Python data.
+//! Episode records, the info schema and the observation layout as Python data.
 
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::prelude::*;
@@ -20,6 +20,22 @@ pub(crate) fn info_columns<'py>(py: Python<'py>) -> PyResult<Vec<Bound<'py, PyDi
             d.set_item("width", if c.width == Width::One { "one" } else { "per_obstacle" })?;
             d.set_item("unit", c.unit)?;
             d.set_item("doc", c.doc)?;
+            Ok(d)
+        })
+        .collect()
+}
+
+/// The observation's blocks: a list of {first, len, content, unit}, in index order.
+#[pyfunction]
+pub(crate) fn observation_entries<'py>(py: Python<'py>) -> PyResult<Vec<Bound<'py, PyDict>>> {
+    crate::env::observation::ENTRIES
+        .iter()
+        .map(|e| {
+            let d = PyDict::new(py);
+            d.set_item("first", e.first)?;
+            d.set_item("len", e.len)?;
+            d.set_item("content", e.content)?;
+            d.set_item("unit", e.unit)?;
             Ok(d)
         })
         .collect()

@@ -16,6 +16,8 @@ from typing import Any
 
 import numpy as np
 
+from fishenv.agents import NMPC
+
 
 def _casadi() -> Any:
     try:
@@ -49,8 +51,10 @@ class CasadiNMPC:
         core = env.unwrapped.core
         config = core.config()
         obstacles = core.obstacles()
-        np_ = prediction_horizon or (10 if len(obstacles) else 5)
-        nc = min(control_horizon, np_)
+        # The Rust NMPC's horizons for this scenario (the paper's), unless given.
+        probe = NMPC(prediction_horizon=prediction_horizon, control_horizon=control_horizon)
+        probe.reset(env)
+        np_, nc, _ = probe.horizons
         self.np, self.nc, self.dt = np_, nc, core.dt
         self.a_max = core.max_acceleration
         self.last_solve_time = 0.0

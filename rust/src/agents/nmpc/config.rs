@@ -79,6 +79,18 @@ fn count(field: &str, value: usize, lo: usize, hi: usize) -> Result<()> {
 }
 
 impl NmpcConfig {
+    /// The paper's control horizon Nc (both scenario kinds).
+    pub const PAPER_CONTROL_HORIZON: usize = 3;
+
+    /// The paper's prediction horizon Np: 10 with obstacles (section 4.2), else 5.
+    pub fn paper_prediction_horizon(with_obstacles: bool) -> usize {
+        if with_obstacles {
+            10
+        } else {
+            5
+        }
+    }
+
     /// Checks every field, naming the first one at fault.
     pub fn validate(&self) -> Result<()> {
         if let Some(np) = self.prediction_horizon {

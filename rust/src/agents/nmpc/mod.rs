@@ -207,8 +207,11 @@ impl Agent for Nmpc {
     fn reset(&mut self, situation: &Situation) -> Result<()> {
         situation.checked_state()?;
         let has_obstacles = !situation.obstacles.is_empty();
-        let np = self.config.prediction_horizon.unwrap_or(if has_obstacles { 10 } else { 5 });
-        let nc = self.config.control_horizon.unwrap_or(3).min(np);
+        let np = self
+            .config
+            .prediction_horizon
+            .unwrap_or(NmpcConfig::paper_prediction_horizon(has_obstacles));
+        let nc = self.config.control_horizon.unwrap_or(NmpcConfig::PAPER_CONTROL_HORIZON).min(np);
         if let Some(nc_given) = self.config.control_horizon {
             if nc_given > np {
                 return Err(Error::config(

@@ -31,19 +31,21 @@ def _env_core(env: Any) -> Any:
     return unwrapped.core
 
 
-def nmpc_keys() -> dict[str, str]:
-    """Every NMPC keyword with its unit and range."""
-    return dict(_core.agent_keys("nmpc"))
+def nmpc_keys() -> dict[str, dict[str, Any]]:
+    """Every NMPC keyword: `kind`, `unit`, `default`, `doc` and, for numbers, the allowed
+    range (`low`, `high`, `low_inclusive`, `high_inclusive`), from the Rust table that also
+    parses and validates them."""
+    return _core.agent_keys("nmpc")
 
 
-def pure_pursuit_keys() -> dict[str, str]:
-    """Every Pure Pursuit keyword with its unit."""
-    return dict(_core.agent_keys("pure_pursuit"))
+def pure_pursuit_keys() -> dict[str, dict[str, Any]]:
+    """Every Pure Pursuit keyword, described as `nmpc_keys()` describes NMPC's."""
+    return _core.agent_keys("pure_pursuit")
 
 
-def dwa_keys() -> dict[str, str]:
-    """Every DWA keyword with its unit."""
-    return dict(_core.agent_keys("dwa"))
+def dwa_keys() -> dict[str, dict[str, Any]]:
+    """Every DWA keyword, described as `nmpc_keys()` describes NMPC's."""
+    return _core.agent_keys("dwa")
 
 
 class _RustAgent:

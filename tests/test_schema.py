@@ -14,6 +14,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import fishenv
+import fishenv.agents
 from baselines.harness.episodes import record_policy_episode
 from fishenv.agents import PurePursuit
 
@@ -255,3 +256,47 @@ def test_episode_record_columns_equal_the_step_infos():
         *_, info = replay.step(action.astype(np.float32))
         for c in SCALARS:
             assert record[c["name"]][t] == info[c["name"]], (t, c["name"])
+
+
+# --------------------------------------------------------------------------- agent keywords
+
+AGENT_KEYS = {
+    "NMPC": (fishenv.agents.NMPC, fishenv.agents.nmpc_keys()),
+    "PurePursuit": (PurePursuit, fishenv.agents.pure_pursuit_keys()),
+    "DWA": (fishenv.agents.DWA, fishenv.agents.dwa_keys()),
+}
+AGENT_NUMERIC = [
+    (agent, name) for agent, (_, keys) in AGENT_KEYS.items() for name in keys if "low" in keys[name]
+]
+
+
+@pytest.mark.parametrize(("agent", "name"), AGENT_NUMERIC)
+def test_each_agent_keyword_accepts_its_range_and_rejects_beyond_it(agent, name):
+    cls, keys = AGENT_KEYS[agent]
+    spec = keys[name]
+    assert spec["doc"] and "default" in spec
+    for x in _inside(spec):
+        try:
+            cls(**{name: _value(spec, x)})
+        except ValueError as exc:
+            # Only a cross-field constraint may refuse a value inside the range.
+            message = str(exc)
+            assert f"`{name}`" in message and (
+                "(the settings:" in message or "cannot all be 0" in message
+            ), message
+    for x in _outside(spec):
+        with pytest.raises(ValueError) as excinfo:
+            cls(**{name: _value(spec, x)})
+        assert f"`{name}`" in str(excinfo.value), str(excinfo.value)
+
+
+def test_agent_keywords_describe_the_defaults():
+    nmpc = AGENT_KEYS["NMPC"][1]
+    assert nmpc["sqp_iterations"]["default"] == 3 and nmpc["prediction_horizon"]["default"] is None
+    assert nmpc["qp_max_iterations"]["high"] == 1000
+    assert AGENT_KEYS["PurePursuit"][1]["lookahead_distance"]["default"] == 1.0
+    assert AGENT_KEYS["DWA"][1]["samples_per_axis"]["default"] == 21
+    with pytest.raises(
+        ValueError, match="unknown DWA keyword `horizn`; accepted: samples_per_axis"
+    ):
+        fishenv.agents.DWA(horizn=1.0)

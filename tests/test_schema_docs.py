@@ -1,4 +1,5 @@
-"""The keyword, observation and info tables of `docs/environment.md` are generated from the
+"""The keyword, observation and info tables of `docs/environment.md` (and the agents' keyword
+tables of `docs/agents.md`) are generated from the
 Rust core's schemas (`fishenv.config_keys()`, `_core.observation_entries()` with the space's
 bounds, `fishenv.info_columns()`), so they cannot drift; the env docstring's observation table
 is checked against the same layout and bounds.
@@ -19,7 +20,9 @@ import gymnasium as gym
 import fishenv
 from fishenv import _core
 
-PAGE = pathlib.Path(__file__).resolve().parents[1] / "docs" / "environment.md"
+DOCS = pathlib.Path(__file__).resolve().parents[1] / "docs"
+PAGE = DOCS / "environment.md"
+AGENTS_PAGE = DOCS / "agents.md"
 
 
 def _number(x: float) -> str:
@@ -45,12 +48,13 @@ def _default(value) -> str:
     return f"`{value}`".replace("|", "\\|")
 
 
-def keyword_table() -> str:
+def keyword_table(keys: dict | None = None) -> str:
+    keys = fishenv.config_keys() if keys is None else keys
     lines = [
         "| keyword | kind | unit | allowed | default | what it sets |",
         "|---|---|---|---|---|---|",
     ]
-    for name, spec in fishenv.config_keys().items():
+    for name, spec in keys.items():
         unit = spec["unit"] or "–"
         doc = spec["doc"].replace("|", "\\|")
         lines.append(
@@ -98,26 +102,35 @@ def observation_table() -> str:
 
 
 TABLES = {"keywords": keyword_table, "observation": observation_table, "info": info_table}
+AGENT_TABLES = {
+    "nmpc-keywords": lambda: keyword_table(_core.agent_keys("nmpc")),
+    "pure-pursuit-keywords": lambda: keyword_table(_core.agent_keys("pure_pursuit")),
+    "dwa-keywords": lambda: keyword_table(_core.agent_keys("dwa")),
+}
 
 
 def _block(name: str) -> re.Pattern:
     return re.compile(rf"(<!-- {name}:begin -->\n)(.*?)(\n<!-- {name}:end -->)", re.S)
 
 
-def rendered(text: str) -> str:
+def rendered(text: str, tables: dict = TABLES) -> str:
     """`text` with every marked table replaced by its generated version."""
-    for name, table in TABLES.items():
+    for name, table in tables.items():
         text, count = _block(name).subn(lambda m, t=table: m[1] + t() + m[3], text)
-        assert count == 1, f"docs/environment.md needs exactly one {name} block"
+        assert count == 1, f"the page needs exactly one {name} block"
     return text
 
 
-def test_environment_page_tables_match_the_schema():
-    text = PAGE.read_text(encoding="utf-8")
-    assert text == rendered(text), (
-        "docs/environment.md's tables differ from the schema; run "
-        "`python tests/test_schema_docs.py --regenerate`"
-    )
+PAGES = {PAGE: TABLES, AGENTS_PAGE: AGENT_TABLES}
+
+
+def test_docs_tables_match_the_schema():
+    for page, tables in PAGES.items():
+        text = page.read_text(encoding="utf-8")
+        assert text == rendered(text, tables), (
+            f"{page.name}'s tables differ from the schema; run "
+            "`python tests/test_schema_docs.py --regenerate`"
+        )
 
 
 def test_env_docstring_observation_table_has_the_layout():
@@ -144,5 +157,6 @@ def test_env_docstring_observation_table_has_the_layout():
 
 
 if __name__ == "__main__" and sys.argv[1:] == ["--regenerate"]:
-    PAGE.write_text(rendered(PAGE.read_text(encoding="utf-8")), encoding="utf-8")
-    print(f"regenerated the tables of {PAGE}")
+    for page, tables in PAGES.items():
+        page.write_text(rendered(page.read_text(encoding="utf-8"), tables), encoding="utf-8")
+        print(f"regenerated the tables of {page}")

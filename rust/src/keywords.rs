@@ -19,6 +19,8 @@ use crate::scenario::{PathSpec, RewardConfig, ScenarioConfig};
 pub enum Kind {
     /// A real number in the range.
     Real(Range),
+    /// A real number in the range, or `None` (derived).
+    OptionalReal(Range),
     /// An integer in the range.
     Int(Range),
     /// An integer in the range, or `None` (derived).
@@ -40,6 +42,7 @@ impl Kind {
     pub fn name(&self) -> &'static str {
         match self {
             Kind::Real(_) => "real",
+            Kind::OptionalReal(_) => "real or None",
             Kind::Int(_) => "int",
             Kind::OptionalInt(_) => "int or None",
             Kind::Bool => "bool",
@@ -54,7 +57,7 @@ impl Kind {
     /// The allowed range of a number (of each number of a pair).
     pub fn range(&self) -> Option<Range> {
         match self {
-            Kind::Real(r) | Kind::Int(r) | Kind::OptionalInt(r) => Some(*r),
+            Kind::Real(r) | Kind::OptionalReal(r) | Kind::Int(r) | Kind::OptionalInt(r) => Some(*r),
             Kind::Pair { range, .. } => Some(*range),
             _ => None,
         }
@@ -85,7 +88,8 @@ fn shape_error(name: &str, expected: &str, value: &Value) -> Error {
 }
 
 impl Value {
-    fn real(self, name: &str) -> Result<f64> {
+    /// A real number (an integer converts).
+    pub(crate) fn real(self, name: &str) -> Result<f64> {
         match self {
             Value::Real(x) => Ok(x),
             Value::Int(i) => Ok(i as f64),
@@ -101,13 +105,29 @@ impl Value {
     }
 
     /// An integer inside `range`.
-    fn count(self, name: &str, range: Range) -> Result<usize> {
+    pub(crate) fn count(self, name: &str, range: Range) -> Result<usize> {
         match self {
             Value::Int(i) if range.contains(i as f64) => Ok(i as usize),
             Value::Int(i) => {
                 Err(Error::config(name, format!("must be an integer in {range}, got {i}")))
             }
             other => Err(shape_error(name, "an int", &other)),
+        }
+    }
+
+    /// A real number, or `None`.
+    pub(crate) fn optional_real(self, name: &str) -> Result<Option<f64>> {
+        match self {
+            Value::None => Ok(None),
+            other => other.real(name).map(Some),
+        }
+    }
+
+    /// An integer inside `range`, or `None`.
+    pub(crate) fn optional_count(self, name: &str, range: Range) -> Result<Option<usize>> {
+        match self {
+            Value::None => Ok(None),
+            other => other.count(name, range).map(Some),
         }
     }
 
@@ -137,9 +157,9 @@ impl Value {
     }
 }
 
-/// One scenario keyword.
-#[derive(Debug, Clone, Copy)]
-pub struct Keyword {
+/// One keyword of a config `C`: a scenario's ([`KEYWORDS`]) or an agent's (each agent
+/// config's `KEYWORDS`).
+pub struct Keyword<C: 'static = ScenarioConfig> {
     /// The keyword.
     pub name: &'static str,
     /// Unit of the value (or of its numbers); "" when dimensionless.
@@ -152,17 +172,41 @@ pub struct Keyword {
     pub track_field: Option<&'static str>,
     /// Its value in `config`; `None` where it does not apply (a random-track keyword on a fixed
     /// path) or for an alias.
-    get: fn(&ScenarioConfig) -> Option<Value>,
+    pub(crate) get: fn(&C) -> Option<Value>,
     /// Writes `value` into `config`; errors name the keyword.
-    set: fn(&mut ScenarioConfig, Value) -> Result<()>,
+    pub(crate) set: fn(&mut C, Value) -> Result<()>,
 }
 
-impl Keyword {
+impl<C> Clone for Keyword<C> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+
+impl<C> Copy for Keyword<C> {}
+
+impl<C> std::fmt::Debug for Keyword<C> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Keyword").field("name", &self.name).field("kind", &self.kind).finish()
+    }
+}
+
+impl<C> Keyword<C> {
     /// Its value in `config` (`None` where it does not apply).
-    pub fn get(&self, config: &ScenarioConfig) -> Option<Value> {
+    pub fn get(&self, config: &C) -> Option<Value> {
         (self.get)(config)
     }
 
+    /// Its value in `C::default()`.
+    pub fn default_value(&self) -> Value
+    where
+        C: Default,
+    {
+        self.get(&C::default()).unwrap_or(Value::None)
+    }
+}
+
+impl Keyword<ScenarioConfig> {
     /// Its default: the value in `preset` or, where it does not apply there, in the first
     /// preset where it does (Track, then RandomTrack).
     pub fn default_in(&self, preset: Option<&ScenarioConfig>) -> Value {
@@ -176,16 +220,16 @@ impl Keyword {
     }
 }
 
-/// A real-valued field of the config.
+/// A real-valued field of a config (scenario or agent).
 macro_rules! real {
     ($name:literal, $unit:literal, $range:expr, $doc:literal, |$c:ident| $field:expr) => {
-        Keyword {
+        $crate::keywords::Keyword {
             name: $name,
             unit: $unit,
             doc: $doc,
-            kind: Kind::Real($range),
+            kind: $crate::keywords::Kind::Real($range),
             track_field: None,
-            get: |$c| Some(Value::Real($field)),
+            get: |$c| Some($crate::keywords::Value::Real($field)),
             set: |$c, value| {
                 $field = value.real($name)?;
                 Ok(())
@@ -193,6 +237,28 @@ macro_rules! real {
         }
     };
 }
+
+pub(crate) use real;
+
+/// An integer field of a config, in `$range`.
+macro_rules! count {
+    ($name:literal, $unit:literal, $range:expr, $doc:literal, |$c:ident| $field:expr) => {
+        $crate::keywords::Keyword {
+            name: $name,
+            unit: $unit,
+            doc: $doc,
+            kind: $crate::keywords::Kind::Int($range),
+            track_field: None,
+            get: |$c| Some($crate::keywords::Value::Int($field as i64)),
+            set: |$c, value| {
+                $field = value.count($name, $range)? as _;
+                Ok(())
+            },
+        }
+    };
+}
+
+pub(crate) use count;
 
 /// A field of the random-track generator (random tracks only).
 macro_rules! track {
@@ -568,11 +634,21 @@ pub fn unknown(name: &str) -> Error {
 
 /// Applies `overrides` to `config` in table order (not validated: [`validate`] does that).
 /// An unknown name is an error before anything changes.
-pub fn apply(config: &mut ScenarioConfig, mut overrides: Vec<(String, Value)>) -> Result<()> {
+pub fn apply(config: &mut ScenarioConfig, overrides: Vec<(String, Value)>) -> Result<()> {
     if let Some((name, _)) = overrides.iter().find(|(name, _)| find(name).is_none()) {
         return Err(unknown(name));
     }
-    for keyword in KEYWORDS {
+    apply_in(KEYWORDS, config, overrides)
+}
+
+/// Applies the `overrides` whose names are in `table` to `config`, in table order (the
+/// caller rejects unknown names first).
+pub fn apply_in<C>(
+    table: &[Keyword<C>],
+    config: &mut C,
+    mut overrides: Vec<(String, Value)>,
+) -> Result<()> {
+    for keyword in table {
         // The last of repeated names wins, as in a dict.
         if let Some(i) = overrides.iter().rposition(|(name, _)| name == keyword.name) {
             let (_, value) = overrides.swap_remove(i);
@@ -633,21 +709,29 @@ pub fn track_error(error: Error) -> Error {
     }
 }
 
-/// Validates every field that does not need the path: each numeric keyword against its
-/// range, then the lists and the nested settings; each error names a keyword.
-pub fn validate(config: &ScenarioConfig) -> Result<()> {
-    for keyword in KEYWORDS {
+/// Checks every numeric keyword of `table` in `config` against its range, naming it.
+pub fn check_ranges<C>(table: &[Keyword<C>], config: &C) -> Result<()> {
+    for keyword in table {
         let (Some(range), Some(value)) = (keyword.kind.range(), keyword.get(config)) else {
             continue;
         };
         match (keyword.kind, value) {
-            (Kind::Real(_), Value::Real(x)) => range.check(keyword.name, x, keyword.unit)?,
+            (Kind::Real(_) | Kind::OptionalReal(_), Value::Real(x)) => {
+                range.check(keyword.name, x, keyword.unit)?
+            }
             (Kind::Int(_) | Kind::OptionalInt(_), Value::Int(n)) => {
                 range.check_integer(keyword.name, n.max(0) as usize)?
             }
             _ => {}
         }
     }
+    Ok(())
+}
+
+/// Validates every field that does not need the path: each numeric keyword against its
+/// range, then the lists and the nested settings; each error names a keyword.
+pub fn validate(config: &ScenarioConfig) -> Result<()> {
+    check_ranges(KEYWORDS, config)?;
     if let Some(start) = config.start {
         let bound = ScenarioConfig::START_SPEED;
         if start.iter().any(|x| !x.is_finite()) || start[..2].iter().any(|x| x.abs() > bound) {

@@ -29,7 +29,8 @@ use std::time::Instant;
 use super::report::{Report, Status};
 use super::situation::Situation;
 use super::{normalised, Agent};
-use crate::error::{check_positive, check_range, Error, Range, Result};
+use crate::error::{Error, Range, Result};
+use crate::keywords::{self, count, real, Keyword};
 use crate::model::{step, Control, PSI, U, V, X, Y};
 
 /// Settings of [`Dwa`], each with its unit and default.
@@ -84,29 +85,77 @@ impl Default for DwaConfig {
     }
 }
 
+/// Allowed score weights.
+const WEIGHT: Range = Range::closed(0.0, 1e6);
+
+/// Every `DWA(**config)` keyword, with its unit, range and doc.
+pub static KEYWORDS: &[Keyword<DwaConfig>] = &[
+    count!(
+        "samples_per_axis",
+        "",
+        Range::closed(2.0, 101.0),
+        "n: n x n sampled accelerations",
+        |c| c.samples_per_axis
+    ),
+    real!("horizon", "s", Range::open_closed(0.0, 10.0), "prediction horizon T", |c| c.horizon),
+    real!(
+        "rollout_dt",
+        "s",
+        Range::open_closed(0.0, 1.0),
+        "step of the rollouts; horizon / rollout_dt <= 1000",
+        |c| c.rollout_dt
+    ),
+    real!("goal_weight", "1/m", WEIGHT, "per metre from the reference at t + T", |c| c.goal_weight),
+    real!("heading_weight", "", WEIGHT, "on (1 - cos θ)/2 of the direction error θ", |c| c
+        .heading_weight),
+    real!("clearance_weight", "", WEIGHT, "on the unused fraction of the clearance cap", |c| c
+        .clearance_weight),
+    real!(
+        "clearance_cap",
+        "m",
+        Range::open_closed(0.0, 100.0),
+        "clearance beyond which an obstacle no longer matters",
+        |c| c.clearance_cap
+    ),
+    real!("speed_weight", "s/m", WEIGHT, "per m/s of speed error at T", |c| c.speed_weight),
+    real!(
+        "clearance_margin",
+        "m",
+        Range::closed(0.0, 10.0),
+        "added to the required clearance",
+        |c| c.clearance_margin
+    ),
+    real!(
+        "stuck_progress",
+        "m",
+        Range::closed(0.0, 100.0),
+        "progress below which the fish counts as stuck",
+        |c| c.stuck_progress
+    ),
+    real!("stuck_time", "s", Range::open_closed(0.0, 1e3), "window of the stuck test", |c| c
+        .stuck_time),
+    real!("escape_time", "s", Range::closed(0.0, 1e3), "duration of an escape", |c| c.escape_time),
+    real!(
+        "escape_offset",
+        "m",
+        Range::closed(0.0, 100.0),
+        "lateral offset of the escape goal beyond the obstacle's clearance",
+        |c| c.escape_offset
+    ),
+];
+
 impl DwaConfig {
     /// Checks every field, naming it.
     pub fn validate(&self) -> Result<()> {
-        Range::closed(2.0, 101.0).check_integer("samples_per_axis", self.samples_per_axis)?;
-        check_positive("horizon", self.horizon, 10.0, "s")?;
-        check_positive("rollout_dt", self.rollout_dt, 1.0, "s")?;
+        keywords::check_ranges(KEYWORDS, self)?;
         if self.horizon / self.rollout_dt > 1000.0 {
-            return Err(Error::config("rollout_dt", "horizon / rollout_dt must be at most 1000"));
+            return Err(Error::config_with(
+                "rollout_dt",
+                "horizon / rollout_dt must be at most 1000",
+                &["horizon"],
+            ));
         }
-        for (field, value) in [
-            ("goal_weight", self.goal_weight),
-            ("heading_weight", self.heading_weight),
-            ("clearance_weight", self.clearance_weight),
-            ("speed_weight", self.speed_weight),
-        ] {
-            check_range(field, value, 0.0, 1e6, "")?;
-        }
-        check_positive("clearance_cap", self.clearance_cap, 100.0, "m")?;
-        check_range("clearance_margin", self.clearance_margin, 0.0, 10.0, "m")?;
-        check_range("stuck_progress", self.stuck_progress, 0.0, 100.0, "m")?;
-        check_positive("stuck_time", self.stuck_time, 1e3, "s")?;
-        check_range("escape_time", self.escape_time, 0.0, 1e3, "s")?;
-        check_range("escape_offset", self.escape_offset, 0.0, 100.0, "m")
+        Ok(())
     }
 }
 

@@ -17,7 +17,8 @@ use std::time::Instant;
 use super::report::{Report, Status};
 use super::situation::Situation;
 use super::{normalised, Agent};
-use crate::error::{check_positive, check_range, Error, Result};
+use crate::error::{Error, Range, Result};
+use crate::keywords::{self, real, Keyword};
 use crate::model::{Control, Dynamics, State, PSI, U, V, X, Y};
 
 /// Settings of [`PurePursuit`], with the paper's values as defaults.
@@ -44,13 +45,37 @@ impl Default for PurePursuitConfig {
     }
 }
 
+/// Every `PurePursuit(**config)` keyword, with its unit, range and doc.
+pub static KEYWORDS: &[Keyword<PurePursuitConfig>] = &[
+    real!(
+        "lookahead_gain",
+        "s",
+        Range::closed(0.0, 100.0),
+        "k in L = k V + L0 (the paper's 0.1)",
+        |c| c.lookahead_gain
+    ),
+    real!("lookahead_distance", "m", Range::open_closed(0.0, 1e3), "L0 (the paper's 1)", |c| c
+        .lookahead_distance),
+    real!(
+        "speed_gain",
+        "1/s",
+        Range::closed(0.0, 1e3),
+        "tangential acceleration per speed error",
+        |c| c.speed_gain
+    ),
+    real!(
+        "lag_gain",
+        "1/s",
+        Range::closed(0.0, 1e3),
+        "speed added per metre of lag behind the time-indexed reference",
+        |c| c.lag_gain
+    ),
+];
+
 impl PurePursuitConfig {
     /// Checks every field, naming it.
     pub fn validate(&self) -> Result<()> {
-        check_range("lookahead_gain", self.lookahead_gain, 0.0, 100.0, "s")?;
-        check_positive("lookahead_distance", self.lookahead_distance, 1e3, "m")?;
-        check_range("speed_gain", self.speed_gain, 0.0, 1e3, "1/s")?;
-        check_range("lag_gain", self.lag_gain, 0.0, 1e3, "1/s")
+        keywords::check_ranges(KEYWORDS, self)
     }
 }
 

@@ -6,77 +6,17 @@ use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use super::config::{integer, nonneg_usize, real};
+use super::config::{describe_keywords, value_of};
 use super::env::PyFishEnv;
 use super::episode::episode_dict;
 use super::errors::{guard, to_py};
-use crate::agents::dwa::{Dwa, DwaConfig};
-use crate::agents::nmpc::{Nmpc, NmpcConfig};
-use crate::agents::pure_pursuit::{PurePursuit, PurePursuitConfig};
+use crate::agents::dwa::{self, Dwa};
+use crate::agents::nmpc::{self, Nmpc};
+use crate::agents::pure_pursuit::{self, PurePursuit};
 use crate::agents::{Agent, Report};
+use crate::keywords::{self, Keyword};
 use crate::rollout::run_episode;
 use crate::snapshot;
-
-/// Keywords of `NMPC(**config)` with units.
-const NMPC_KEYS: &[(&str, &str)] = &[
-    ("prediction_horizon", "int Np, [1, 200]; default 5 (10 with obstacles)"),
-    ("control_horizon", "int Nc, [1, Np]; default 3"),
-    ("dt", "s, prediction sampling time; default the env's dt"),
-    ("position_weight", "Q, 1/m²"),
-    ("velocity_weight", "s²/m² (0: the paper's cost)"),
-    ("control_weight", "R, s⁴/m²"),
-    ("obstacle_weight", "S_obs of Eq. 19, s²"),
-    ("obstacle_zeta", "zeta of Eq. 19, m²"),
-    ("clearance_margin", "m, added to the safety distance"),
-    ("constrained_obstacles", "int, nearest obstacles with a clearance constraint"),
-    ("slack_weight", "1/m, linear slack penalty"),
-    ("slack_weight_quadratic", "1/m², quadratic slack penalty"),
-    ("step_damping", "Levenberg–Marquardt damping"),
-    ("sqp_iterations", "int, [1, 50], most SQP iterations per step; 1 = real-time iteration"),
-    ("sqp_tolerance", "largest normalised step that ends the SQP iterations, [0, 1]"),
-    ("qp_max_iterations", "int, [1, 1000], clarabel's iteration limit"),
-    ("qp_tolerance", "clarabel's gap/feasibility tolerance"),
-];
-
-fn nmpc_config(config: Option<&Bound<'_, PyDict>>) -> PyResult<NmpcConfig> {
-    let mut c = NmpcConfig::default();
-    for (key, value) in keyword_items(config)? {
-        let (k, v) = (key.as_str(), &value);
-        let optional = v.is_none();
-        match k {
-            "prediction_horizon" => {
-                c.prediction_horizon = if optional { None } else { Some(nonneg_usize(k, v)?) }
-            }
-            "control_horizon" => {
-                c.control_horizon = if optional { None } else { Some(nonneg_usize(k, v)?) }
-            }
-            "dt" => c.dt = if optional { None } else { Some(real(k, v)?) },
-            "position_weight" => c.position_weight = real(k, v)?,
-            "velocity_weight" => c.velocity_weight = real(k, v)?,
-            "control_weight" => c.control_weight = real(k, v)?,
-            "obstacle_weight" => c.obstacle_weight = real(k, v)?,
-            "obstacle_zeta" => c.obstacle_zeta = real(k, v)?,
-            "clearance_margin" => c.clearance_margin = real(k, v)?,
-            "constrained_obstacles" => c.constrained_obstacles = nonneg_usize(k, v)?,
-            "slack_weight" => c.slack_weight = real(k, v)?,
-            "slack_weight_quadratic" => c.slack_weight_quadratic = real(k, v)?,
-            "step_damping" => c.step_damping = real(k, v)?,
-            "sqp_iterations" => c.sqp_iterations = nonneg_usize(k, v)?,
-            "sqp_tolerance" => c.sqp_tolerance = real(k, v)?,
-            "qp_max_iterations" => {
-                let n = integer(k, v)?;
-                c.qp_max_iterations = u32::try_from(n).map_err(|_| {
-                    PyValueError::new_err(format!(
-                        "invalid `{k}`: must be an integer in [1, 1000], got {n}"
-                    ))
-                })?
-            }
-            "qp_tolerance" => c.qp_tolerance = real(k, v)?,
-            _ => return Err(unknown("NMPC", k, NMPC_KEYS)),
-        }
-    }
-    Ok(c)
-}
 
 /// Runs `agent` for one episode on `env` in Rust, with the GIL released.
 pub(crate) fn run_in_rust<'py>(
@@ -94,96 +34,39 @@ pub(crate) fn run_in_rust<'py>(
     episode_dict(py, &episode, env.inner.config().obstacle_slots())
 }
 
-/// Keywords of `PurePursuit(**config)` with units.
-const PP_KEYS: &[(&str, &str)] = &[
-    ("lookahead_gain", "k in L = k·V + L0, s (paper: 0.1)"),
-    ("lookahead_distance", "L0, m (paper: 1)"),
-    ("speed_gain", "tangential acceleration per speed error, 1/s"),
-    ("lag_gain", "speed added per metre of lag behind the reference, 1/s"),
-];
-
-/// Keywords of `DWA(**config)` with units.
-const DWA_KEYS: &[(&str, &str)] = &[
-    ("samples_per_axis", "int n (n × n samples), [2, 101]"),
-    ("horizon", "s, prediction horizon"),
-    ("rollout_dt", "s, rollout step"),
-    ("goal_weight", "per m from the reference at t + T"),
-    ("heading_weight", "on (1 − cos θ)/2 of the direction error θ"),
-    ("clearance_weight", "on the unused fraction of the clearance cap"),
-    ("clearance_cap", "m, clearance beyond which obstacles no longer matter"),
-    ("speed_weight", "per m/s of speed error"),
-    ("clearance_margin", "m, added to the required clearance"),
-    ("stuck_progress", "m, progress below which the fish is stuck"),
-    ("stuck_time", "s, window of the stuck test"),
-    ("escape_time", "s, duration of an escape"),
-    ("escape_offset", "m, lateral offset of the escape goal"),
-];
-
-fn unknown(kind: &str, key: &str, keys: &[(&str, &str)]) -> PyErr {
-    let known: Vec<&str> = keys.iter().map(|(n, _)| *n).collect();
-    PyValueError::new_err(format!("unknown {kind} keyword `{key}`; accepted: {}", known.join(", ")))
-}
-
-fn keyword_items<'py>(
-    config: Option<&Bound<'py, PyDict>>,
-) -> PyResult<Vec<(String, Bound<'py, PyAny>)>> {
-    let mut out = Vec::new();
-    if let Some(config) = config {
-        for (key, value) in config.iter() {
-            let key: String =
-                key.extract().map_err(|_| PyTypeError::new_err("keyword names must be strings"))?;
-            out.push((key, value));
-        }
+/// `config`'s keywords applied to `C::default()` through `table` (unknown names and wrong
+/// Python types are errors naming them; ranges are checked by the agent's `new`).
+fn agent_config<C: Default>(
+    kind: &str,
+    table: &'static [Keyword<C>],
+    config: Option<&Bound<'_, PyDict>>,
+) -> PyResult<C> {
+    let mut values = Vec::new();
+    for (key, value) in config.into_iter().flat_map(|c| c.iter()) {
+        let key: String =
+            key.extract().map_err(|_| PyTypeError::new_err("keyword names must be strings"))?;
+        let Some(keyword) = table.iter().find(|k| k.name == key) else {
+            let known: Vec<&str> = table.iter().map(|k| k.name).collect();
+            return Err(PyValueError::new_err(format!(
+                "unknown {kind} keyword `{key}`; accepted: {}",
+                known.join(", ")
+            )));
+        };
+        values.push((key, value_of(keyword, &value)?));
     }
-    Ok(out)
-}
-
-fn pp_config(config: Option<&Bound<'_, PyDict>>) -> PyResult<PurePursuitConfig> {
-    let mut c = PurePursuitConfig::default();
-    for (k, v) in keyword_items(config)? {
-        let k = k.as_str();
-        match k {
-            "lookahead_gain" => c.lookahead_gain = real(k, &v)?,
-            "lookahead_distance" => c.lookahead_distance = real(k, &v)?,
-            "speed_gain" => c.speed_gain = real(k, &v)?,
-            "lag_gain" => c.lag_gain = real(k, &v)?,
-            _ => return Err(unknown("PurePursuit", k, PP_KEYS)),
-        }
-    }
+    let mut c = C::default();
+    keywords::apply_in(table, &mut c, values).map_err(|e| PyValueError::new_err(e.to_string()))?;
     Ok(c)
 }
 
-fn dwa_config(config: Option<&Bound<'_, PyDict>>) -> PyResult<DwaConfig> {
-    let mut c = DwaConfig::default();
-    for (k, v) in keyword_items(config)? {
-        let k = k.as_str();
-        match k {
-            "samples_per_axis" => c.samples_per_axis = nonneg_usize(k, &v)?,
-            "horizon" => c.horizon = real(k, &v)?,
-            "rollout_dt" => c.rollout_dt = real(k, &v)?,
-            "goal_weight" => c.goal_weight = real(k, &v)?,
-            "heading_weight" => c.heading_weight = real(k, &v)?,
-            "clearance_weight" => c.clearance_weight = real(k, &v)?,
-            "clearance_cap" => c.clearance_cap = real(k, &v)?,
-            "speed_weight" => c.speed_weight = real(k, &v)?,
-            "clearance_margin" => c.clearance_margin = real(k, &v)?,
-            "stuck_progress" => c.stuck_progress = real(k, &v)?,
-            "stuck_time" => c.stuck_time = real(k, &v)?,
-            "escape_time" => c.escape_time = real(k, &v)?,
-            "escape_offset" => c.escape_offset = real(k, &v)?,
-            _ => return Err(unknown("DWA", k, DWA_KEYS)),
-        }
-    }
-    Ok(c)
-}
-
-/// The accepted keywords of an agent kind ("nmpc", "pure_pursuit", "dwa").
+/// The keywords of an agent kind ("nmpc", "pure_pursuit", "dwa"), described as
+/// `fishenv.config_keys()` describes the scenario's.
 #[pyfunction]
-pub(crate) fn agent_keys(kind: &str) -> PyResult<Vec<(&'static str, &'static str)>> {
+pub(crate) fn agent_keys<'py>(py: Python<'py>, kind: &str) -> PyResult<Bound<'py, PyDict>> {
     match kind {
-        "nmpc" => Ok(NMPC_KEYS.to_vec()),
-        "pure_pursuit" => Ok(PP_KEYS.to_vec()),
-        "dwa" => Ok(DWA_KEYS.to_vec()),
+        "nmpc" => describe_keywords(py, nmpc::KEYWORDS, |k| k.default_value()),
+        "pure_pursuit" => describe_keywords(py, pure_pursuit::KEYWORDS, |k| k.default_value()),
+        "dwa" => describe_keywords(py, dwa::KEYWORDS, |k| k.default_value()),
         _ => Err(PyValueError::new_err(format!(
             "unknown agent kind {kind:?}; expected \"nmpc\", \"pure_pursuit\" or \"dwa\""
         ))),
@@ -246,19 +129,22 @@ impl PyAgent {
         guard(|| {
             let (inner, kind) = match kind {
                 "nmpc" => {
-                    let agent = Nmpc::new(nmpc_config(config)?).map_err(|e| to_py(py, e))?;
+                    let config = agent_config("NMPC", nmpc::KEYWORDS, config)?;
+                    let agent = Nmpc::new(config).map_err(|e| to_py(py, e))?;
                     (AnyAgent::Nmpc(Box::new(agent)), "nmpc")
                 }
                 "pure_pursuit" => {
-                    let agent = PurePursuit::new(pp_config(config)?).map_err(|e| to_py(py, e))?;
+                    let config = agent_config("PurePursuit", pure_pursuit::KEYWORDS, config)?;
+                    let agent = PurePursuit::new(config).map_err(|e| to_py(py, e))?;
                     (AnyAgent::PurePursuit(agent), "pure_pursuit")
                 }
                 "dwa" => {
-                    let agent = Dwa::new(dwa_config(config)?).map_err(|e| to_py(py, e))?;
+                    let config = agent_config("DWA", dwa::KEYWORDS, config)?;
+                    let agent = Dwa::new(config).map_err(|e| to_py(py, e))?;
                     (AnyAgent::Dwa(agent), "dwa")
                 }
                 _ => {
-                    agent_keys(kind)?;
+                    agent_keys(py, kind)?;
                     unreachable!("agent_keys rejects unknown kinds")
                 }
             };

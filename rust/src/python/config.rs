@@ -24,12 +24,22 @@ pub(crate) fn config_keys<'py>(
         .map(ScenarioConfig::preset)
         .transpose()
         .map_err(|e| PyValueError::new_err(e.to_string()))?;
+    describe_keywords(py, KEYWORDS, |k| k.default_in(preset.as_ref()))
+}
+
+/// Every keyword of `table`: name -> {kind, unit, default, doc, and for numbers low, high,
+/// low_inclusive, high_inclusive; choices for names}.
+pub(crate) fn describe_keywords<'py, C>(
+    py: Python<'py>,
+    table: &[Keyword<C>],
+    default: impl Fn(&Keyword<C>) -> Value,
+) -> PyResult<Bound<'py, PyDict>> {
     let out = PyDict::new(py);
-    for k in KEYWORDS {
+    for k in table {
         let d = PyDict::new(py);
         d.set_item("kind", k.kind.name())?;
         d.set_item("unit", k.unit)?;
-        d.set_item("default", value_to_py(py, k, k.default_in(preset.as_ref()))?)?;
+        d.set_item("default", value_to_py(py, k, default(k))?)?;
         d.set_item("doc", k.doc)?;
         if let Some(r) = k.kind.range() {
             d.set_item("low", r.low)?;
@@ -46,9 +56,9 @@ pub(crate) fn config_keys<'py>(
 }
 
 /// A keyword's value as plain Python data (JSON-serialisable: lists, not tuples).
-pub(crate) fn value_to_py<'py>(
+pub(crate) fn value_to_py<'py, C>(
     py: Python<'py>,
-    keyword: &Keyword,
+    keyword: &Keyword<C>,
     value: Value,
 ) -> PyResult<Bound<'py, PyAny>> {
     Ok(match value {
@@ -83,7 +93,7 @@ fn type_error(key: &str, expected: &str, value: &Bound<'_, PyAny>) -> PyErr {
     PyTypeError::new_err(format!("`{key}` must be {expected}, got {}", type_name(value)))
 }
 
-pub(crate) fn real(key: &str, value: &Bound<'_, PyAny>) -> PyResult<f64> {
+fn real(key: &str, value: &Bound<'_, PyAny>) -> PyResult<f64> {
     let numeric = value.is_instance_of::<PyFloat>() || value.is_instance_of::<PyInt>();
     let numpy_scalar =
         value.hasattr("dtype").unwrap_or(false) && value.hasattr("__float__").unwrap_or(false);
@@ -93,19 +103,13 @@ pub(crate) fn real(key: &str, value: &Bound<'_, PyAny>) -> PyResult<f64> {
     value.extract::<f64>().map_err(|_| type_error(key, "a real number", value))
 }
 
-pub(crate) fn integer(key: &str, value: &Bound<'_, PyAny>) -> PyResult<i64> {
+fn integer(key: &str, value: &Bound<'_, PyAny>) -> PyResult<i64> {
     if value.is_instance_of::<PyBool>() || !value.is_instance_of::<PyInt>() {
         return Err(type_error(key, "an int", value));
     }
     value
         .extract::<i64>()
         .map_err(|_| PyValueError::new_err(format!("invalid `{key}`: integer out of range")))
-}
-
-pub(crate) fn nonneg_usize(key: &str, value: &Bound<'_, PyAny>) -> PyResult<usize> {
-    let v = integer(key, value)?;
-    usize::try_from(v)
-        .map_err(|_| PyValueError::new_err(format!("invalid `{key}`: must be >= 0, got {v}")))
 }
 
 /// A sequence of sequences of `width` reals (waypoints, obstacles, pairs).
@@ -155,11 +159,15 @@ fn boolean(key: &str, value: &Bound<'_, PyAny>) -> PyResult<bool> {
 }
 
 /// A Python value as the keyword's [`Value`]; a wrong Python type is a `TypeError` naming it.
-fn value_of(keyword: &Keyword, value: &Bound<'_, PyAny>) -> PyResult<Value> {
+pub(crate) fn value_of<C>(keyword: &Keyword<C>, value: &Bound<'_, PyAny>) -> PyResult<Value> {
     let key = keyword.name;
     Ok(match keyword.kind {
-        Kind::OptionalInt(_) | Kind::OptionalVector { .. } if value.is_none() => Value::None,
-        Kind::Real(_) => Value::Real(real(key, value)?),
+        Kind::OptionalReal(_) | Kind::OptionalInt(_) | Kind::OptionalVector { .. }
+            if value.is_none() =>
+        {
+            Value::None
+        }
+        Kind::Real(_) | Kind::OptionalReal(_) => Value::Real(real(key, value)?),
         Kind::Int(_) | Kind::OptionalInt(_) => Value::Int(integer(key, value)?),
         Kind::Bool => Value::Bool(boolean(key, value)?),
         Kind::Choice(_) => {

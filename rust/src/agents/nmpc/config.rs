@@ -1,6 +1,7 @@
 //! NMPC settings: one documented field each, with units, defaults and `validate()`.
 
-use crate::error::{check_positive, check_range, Error, Range, Result};
+use crate::error::{Error, Range, Result};
+use crate::keywords::{self, count, real, Keyword, Kind, Value};
 use serde::{Deserialize, Serialize};
 
 /// Settings of [`super::Nmpc`]. `None` fields are adopted from the scenario at `reset`:
@@ -73,10 +74,138 @@ impl Default for NmpcConfig {
     }
 }
 
-/// Checks an integer setting against [lo, hi], naming it.
-fn count(field: &str, value: usize, lo: usize, hi: usize) -> Result<()> {
-    Range::closed(lo as f64, hi as f64).check_integer(field, value)
-}
+/// Every `NMPC(**config)` keyword: the one statement of its unit, range and doc, from which
+/// parsing, validation and `fishenv.agents.nmpc_keys()` come.
+pub static KEYWORDS: &[Keyword<NmpcConfig>] = &[
+    Keyword {
+        name: "prediction_horizon",
+        unit: "steps",
+        doc: "Np; None: the paper's, 5 without obstacles and 10 with them",
+        kind: Kind::OptionalInt(Range::closed(1.0, 200.0)),
+        track_field: None,
+        get: |c| Some(c.prediction_horizon.map_or(Value::None, |n| Value::Int(n as i64))),
+        set: |c, v| {
+            c.prediction_horizon =
+                v.optional_count("prediction_horizon", Range::closed(1.0, 200.0))?;
+            Ok(())
+        },
+    },
+    Keyword {
+        name: "control_horizon",
+        unit: "steps",
+        doc: "Nc, at most Np; inputs are held after Nc; None: the paper's 3",
+        kind: Kind::OptionalInt(Range::closed(1.0, 200.0)),
+        track_field: None,
+        get: |c| Some(c.control_horizon.map_or(Value::None, |n| Value::Int(n as i64))),
+        set: |c, v| {
+            c.control_horizon = v.optional_count("control_horizon", Range::closed(1.0, 200.0))?;
+            Ok(())
+        },
+    },
+    Keyword {
+        name: "dt",
+        unit: "s",
+        doc: "prediction sampling time; None: the env's dt",
+        kind: Kind::OptionalReal(Range::open_closed(0.0, 1.0)),
+        track_field: None,
+        get: |c| Some(c.dt.map_or(Value::None, Value::Real)),
+        set: |c, v| {
+            c.dt = v.optional_real("dt")?;
+            Ok(())
+        },
+    },
+    real!("position_weight", "1/m²", WEIGHT, "Q of Eq. 20, on the squared position error", |c| c
+        .position_weight),
+    real!(
+        "velocity_weight",
+        "s²/m²",
+        WEIGHT,
+        "on the squared world-velocity error to the reference velocity (0: the paper's cost)",
+        |c| c.velocity_weight
+    ),
+    real!("control_weight", "s⁴/m²", WEIGHT, "R of Eq. 20, on the squared acceleration", |c| c
+        .control_weight),
+    real!(
+        "obstacle_weight",
+        "s²",
+        WEIGHT,
+        "S_obs of Eq. 19, the speed-weighted obstacle penalty",
+        |c| c.obstacle_weight
+    ),
+    real!(
+        "obstacle_zeta",
+        "m²",
+        Range::open_closed(0.0, 1e3),
+        "zeta of Eq. 19: keeps the penalty finite at zero distance",
+        |c| c.obstacle_zeta
+    ),
+    real!(
+        "clearance_margin",
+        "m",
+        Range::closed(0.0, 10.0),
+        "added to the safety distance in the clearance constraint",
+        |c| c.clearance_margin
+    ),
+    count!(
+        "constrained_obstacles",
+        "",
+        Range::closed(0.0, 32.0),
+        "nearest obstacles that get a clearance constraint",
+        |c| c.constrained_obstacles
+    ),
+    real!(
+        "slack_weight",
+        "1/m",
+        Range::closed(0.0, 1e12),
+        "linear weight on the clearance slack (exact penalty)",
+        |c| c.slack_weight
+    ),
+    real!(
+        "slack_weight_quadratic",
+        "1/m²",
+        Range::open_closed(0.0, 1e12),
+        "quadratic weight on the clearance slack",
+        |c| c.slack_weight_quadratic
+    ),
+    real!(
+        "step_damping",
+        "",
+        Range::closed(0.0, 1e6),
+        "Levenberg–Marquardt damping on the normalised step",
+        |c| c.step_damping
+    ),
+    count!(
+        "sqp_iterations",
+        "",
+        Range::closed(1.0, 50.0),
+        "most SQP iterations per step; 1 is the real-time iteration",
+        |c| c.sqp_iterations
+    ),
+    real!(
+        "sqp_tolerance",
+        "",
+        Range::closed(0.0, 1.0),
+        "largest normalised input change of a step that ends the SQP iterations",
+        |c| c.sqp_tolerance
+    ),
+    count!(
+        "qp_max_iterations",
+        "",
+        Range::closed(1.0, 1000.0),
+        "clarabel's interior-point iteration limit per QP",
+        |c| c.qp_max_iterations
+    ),
+    real!(
+        "qp_tolerance",
+        "",
+        Range::open_closed(0.0, 1e-1),
+        "clarabel's gap and feasibility tolerance",
+        |c| c.qp_tolerance
+    ),
+];
+
+/// Allowed cost weights.
+const WEIGHT: Range = Range::closed(0.0, 1e9);
 
 impl NmpcConfig {
     /// The paper's control horizon Nc (both scenario kinds).
@@ -93,29 +222,15 @@ impl NmpcConfig {
 
     /// Checks every field, naming the first one at fault.
     pub fn validate(&self) -> Result<()> {
-        if let Some(np) = self.prediction_horizon {
-            count("prediction_horizon", np, 1, 200)?;
+        keywords::check_ranges(KEYWORDS, self)?;
+        if let (Some(nc), np) = (self.control_horizon, self.prediction_horizon.unwrap_or(200)) {
+            if nc > np {
+                return Err(Error::config(
+                    "control_horizon",
+                    format!("must be an integer in [1, {np}], got {nc}"),
+                ));
+            }
         }
-        if let Some(nc) = self.control_horizon {
-            count("control_horizon", nc, 1, self.prediction_horizon.unwrap_or(200))?;
-        }
-        if let Some(dt) = self.dt {
-            check_positive("dt", dt, 1.0, "s")?;
-        }
-        check_range("position_weight", self.position_weight, 0.0, 1e9, "1/m²")?;
-        check_range("velocity_weight", self.velocity_weight, 0.0, 1e9, "s²/m²")?;
-        check_range("control_weight", self.control_weight, 0.0, 1e9, "s⁴/m²")?;
-        check_range("obstacle_weight", self.obstacle_weight, 0.0, 1e9, "s²")?;
-        check_positive("obstacle_zeta", self.obstacle_zeta, 1e3, "m²")?;
-        check_range("clearance_margin", self.clearance_margin, 0.0, 10.0, "m")?;
-        count("constrained_obstacles", self.constrained_obstacles, 0, 32)?;
-        check_range("slack_weight", self.slack_weight, 0.0, 1e12, "1/m")?;
-        check_positive("slack_weight_quadratic", self.slack_weight_quadratic, 1e12, "1/m²")?;
-        check_range("step_damping", self.step_damping, 0.0, 1e6, "")?;
-        count("sqp_iterations", self.sqp_iterations, 1, 50)?;
-        check_range("sqp_tolerance", self.sqp_tolerance, 0.0, 1.0, "")?;
-        count("qp_max_iterations", self.qp_max_iterations as usize, 1, 1000)?;
-        check_positive("qp_tolerance", self.qp_tolerance, 1e-1, "")?;
         if self.position_weight + self.velocity_weight + self.control_weight <= 0.0 {
             return Err(Error::config(
                 "position_weight",

@@ -44,7 +44,7 @@ mod qp;
 mod report;
 mod workspace;
 
-pub use config::NmpcConfig;
+pub use config::{NmpcConfig, KEYWORDS};
 pub use report::{SolveReport, SolveStatus};
 
 use serde::{Deserialize, Serialize};

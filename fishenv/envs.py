@@ -164,7 +164,7 @@ class FishEnv(gym.Env[np.ndarray, np.ndarray]):
         self.render_mode = render_mode
         self.metadata = {**self.metadata, "render_fps": max(1, round(1.0 / self._core.dt))}
         self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
-        low, high = self._core.observation_bounds()
+        low, high = _core.observation_bounds()
         self.observation_space = spaces.Box(low, high, dtype=np.float32)
         self._seeded = False
         self._viewer: Any = None

@@ -112,7 +112,7 @@ class FishVectorEnv(VectorEnv):
         self._render_envs = max(1, min(int(render_envs), self.num_envs))
         self.metadata = {**self.metadata, "render_fps": max(1, round(1.0 / self._core.dt))}
         self.single_action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
-        low, high = self._core.observation_bounds()
+        low, high = _core.observation_bounds()
         self.single_observation_space = spaces.Box(low, high, dtype=np.float32)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)

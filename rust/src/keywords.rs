@@ -220,45 +220,62 @@ impl Keyword<ScenarioConfig> {
     }
 }
 
-/// A real-valued field of a config (scenario or agent).
-macro_rules! real {
-    ($name:literal, $unit:literal, $range:expr, $doc:literal, |$c:ident| $field:expr) => {
+/// A number field of a config, as a keyword [`Value`].
+pub(crate) trait Field: Sized {
+    /// The field's value.
+    fn to_value(self) -> Value;
+    /// The field from `value`; integers are checked against `range` here (reals by
+    /// `check_ranges`, so a config built in Rust is checked the same way).
+    fn from_value(value: Value, name: &str, range: Range) -> Result<Self>;
+}
+
+impl Field for f64 {
+    fn to_value(self) -> Value {
+        Value::Real(self)
+    }
+    fn from_value(value: Value, name: &str, _: Range) -> Result<Self> {
+        value.real(name)
+    }
+}
+
+impl Field for usize {
+    fn to_value(self) -> Value {
+        Value::Int(self as i64)
+    }
+    fn from_value(value: Value, name: &str, range: Range) -> Result<Self> {
+        value.count(name, range)
+    }
+}
+
+impl Field for u32 {
+    fn to_value(self) -> Value {
+        Value::Int(self as i64)
+    }
+    fn from_value(value: Value, name: &str, range: Range) -> Result<Self> {
+        // The range keeps the count within u32.
+        Ok(value.count(name, range)? as u32)
+    }
+}
+
+/// A number field of a config (scenario or agent): `$kind` is `Real` or `Int`.
+macro_rules! field {
+    ($kind:ident, $name:literal, $unit:literal, $range:expr, $doc:literal, |$c:ident| $field:expr) => {
         $crate::keywords::Keyword {
             name: $name,
             unit: $unit,
             doc: $doc,
-            kind: $crate::keywords::Kind::Real($range),
+            kind: $crate::keywords::Kind::$kind($range),
             track_field: None,
-            get: |$c| Some($crate::keywords::Value::Real($field)),
+            get: |$c| Some($crate::keywords::Field::to_value($field)),
             set: |$c, value| {
-                $field = value.real($name)?;
+                $field = $crate::keywords::Field::from_value(value, $name, $range)?;
                 Ok(())
             },
         }
     };
 }
 
-pub(crate) use real;
-
-/// An integer field of a config, in `$range`.
-macro_rules! count {
-    ($name:literal, $unit:literal, $range:expr, $doc:literal, |$c:ident| $field:expr) => {
-        $crate::keywords::Keyword {
-            name: $name,
-            unit: $unit,
-            doc: $doc,
-            kind: $crate::keywords::Kind::Int($range),
-            track_field: None,
-            get: |$c| Some($crate::keywords::Value::Int($field as i64)),
-            set: |$c, value| {
-                $field = value.count($name, $range)? as _;
-                Ok(())
-            },
-        }
-    };
-}
-
-pub(crate) use count;
+pub(crate) use field;
 
 /// A field of the random-track generator (random tracks only).
 macro_rules! track {
@@ -445,8 +462,16 @@ pub static KEYWORDS: &[Keyword] = &[
             Ok(())
         },
     },
-    real!("speed", "m/s", Timing::SPEED, "cruise speed of the time-indexed reference", |c| c.speed),
-    real!(
+    field!(
+        Real,
+        "speed",
+        "m/s",
+        Timing::SPEED,
+        "cruise speed of the time-indexed reference",
+        |c| c.speed
+    ),
+    field!(
+        Real,
         "speed_ramp",
         "m/s²",
         Timing::ACCELERATION,
@@ -469,7 +494,7 @@ pub static KEYWORDS: &[Keyword] = &[
             Ok(())
         },
     },
-    real!("dt", "s", ScenarioConfig::DT, "sampling time T", |c| c.dt),
+    field!(Real, "dt", "s", ScenarioConfig::DT, "sampling time T", |c| c.dt),
     Keyword {
         name: "start",
         unit: "m/s, m/s, rad, m, m",
@@ -489,21 +514,24 @@ pub static KEYWORDS: &[Keyword] = &[
             Ok(())
         },
     },
-    real!(
+    field!(
+        Real,
         "safety_distance",
         "m",
         ScenarioConfig::DISTANCE,
         "fish centre to obstacle centre below which a step is a safety violation",
         |c| c.safety_distance
     ),
-    real!(
+    field!(
+        Real,
         "max_acceleration",
         "m/s²",
         ScenarioConfig::MAX_ACCELERATION,
         "the limit F_p/m on |a_x| and |a_y| (Eq. 22); actions are scaled by it",
         |c| c.max_acceleration
     ),
-    real!(
+    field!(
+        Real,
         "yaw_regularisation",
         "m/s",
         FishModel::YAW_REGULARISATION,
@@ -525,7 +553,8 @@ pub static KEYWORDS: &[Keyword] = &[
             Ok(())
         },
     },
-    real!(
+    field!(
+        Real,
         "body_radius",
         "m",
         ScenarioConfig::DISTANCE,
@@ -552,67 +581,78 @@ pub static KEYWORDS: &[Keyword] = &[
         get: |_| None,
         set: |c, value| set_episode_steps(c, "max_episode_steps", value),
     },
-    real!(
+    field!(
+        Real,
         "lose_track_distance",
         "m",
         ScenarioConfig::LOSE_TRACK_DISTANCE,
         "cross-track distance beyond which the track is lost (terminated)",
         |c| c.lose_track_distance
     ),
-    real!(
+    field!(
+        Real,
         "goal_tolerance",
         "m",
         ScenarioConfig::GOAL_TOLERANCE,
         "the end of the reference is reached within this arc length of it (terminated)",
         |c| c.goal_tolerance
     ),
-    real!(
+    field!(
+        Real,
         "reward_tracking",
         "1/m²",
         RewardConfig::WEIGHT,
         "weight on the squared distance to p_ref(t)",
         |c| c.reward.tracking
     ),
-    real!(
+    field!(
+        Real,
         "reward_effort",
         "",
         RewardConfig::WEIGHT,
         "weight on the squared normalised action",
         |c| c.reward.effort
     ),
-    real!(
+    field!(
+        Real,
         "reward_obstacle",
         "",
         RewardConfig::WEIGHT,
         "weight on the paper's obstacle penalty (Eq. 19)",
         |c| c.reward.obstacle
     ),
-    real!("obstacle_gain", "", RewardConfig::WEIGHT, "S_obs of Eq. 19", |c| c.reward.obstacle_gain),
-    real!(
+    field!(Real, "obstacle_gain", "", RewardConfig::WEIGHT, "S_obs of Eq. 19", |c| c
+        .reward
+        .obstacle_gain),
+    field!(
+        Real,
         "obstacle_zeta",
         "m²",
         RewardConfig::ZETA,
         "zeta of Eq. 19: keeps the penalty finite at zero distance",
         |c| c.reward.obstacle_zeta
     ),
-    real!(
+    field!(
+        Real,
         "reward_progress",
         "1/m",
         RewardConfig::WEIGHT,
         "reward per metre of progress along the path",
         |c| c.reward.progress
     ),
-    real!("collision_penalty", "", RewardConfig::WEIGHT, "penalty on a collision", |c| c
+    field!(Real, "collision_penalty", "", RewardConfig::WEIGHT, "penalty on a collision", |c| c
         .reward
         .collision_penalty),
-    real!(
+    field!(
+        Real,
         "lost_track_penalty",
         "",
         RewardConfig::WEIGHT,
         "penalty on losing the track (or diverging)",
         |c| c.reward.lost_track_penalty
     ),
-    real!(
+    field!(
+        Real,
         "goal_bonus",
         "",
         RewardConfig::WEIGHT,

@@ -30,7 +30,7 @@ use super::report::{Report, Status};
 use super::situation::Situation;
 use super::{normalised, Agent};
 use crate::error::{Error, Range, Result};
-use crate::keywords::{self, count, real, Keyword};
+use crate::keywords::{self, field, Keyword};
 use crate::model::{step, Control, PSI, U, V, X, Y};
 
 /// Settings of [`Dwa`], each with its unit and default.
@@ -90,52 +90,79 @@ const WEIGHT: Range = Range::closed(0.0, 1e6);
 
 /// Every `DWA(**config)` keyword, with its unit, range and doc.
 pub static KEYWORDS: &[Keyword<DwaConfig>] = &[
-    count!(
+    field!(
+        Int,
         "samples_per_axis",
         "",
         Range::closed(2.0, 101.0),
         "n: n x n sampled accelerations",
         |c| c.samples_per_axis
     ),
-    real!("horizon", "s", Range::open_closed(0.0, 10.0), "prediction horizon T", |c| c.horizon),
-    real!(
+    field!(Real, "horizon", "s", Range::open_closed(0.0, 10.0), "prediction horizon T", |c| c
+        .horizon),
+    field!(
+        Real,
         "rollout_dt",
         "s",
         Range::open_closed(0.0, 1.0),
         "step of the rollouts; horizon / rollout_dt <= 1000",
         |c| c.rollout_dt
     ),
-    real!("goal_weight", "1/m", WEIGHT, "per metre from the reference at t + T", |c| c.goal_weight),
-    real!("heading_weight", "", WEIGHT, "on (1 - cos θ)/2 of the direction error θ", |c| c
-        .heading_weight),
-    real!("clearance_weight", "", WEIGHT, "on the unused fraction of the clearance cap", |c| c
-        .clearance_weight),
-    real!(
+    field!(Real, "goal_weight", "1/m", WEIGHT, "per metre from the reference at t + T", |c| c
+        .goal_weight),
+    field!(
+        Real,
+        "heading_weight",
+        "",
+        WEIGHT,
+        "on (1 - cos θ)/2 of the direction error θ",
+        |c| c.heading_weight
+    ),
+    field!(
+        Real,
+        "clearance_weight",
+        "",
+        WEIGHT,
+        "on the unused fraction of the clearance cap",
+        |c| c.clearance_weight
+    ),
+    field!(
+        Real,
         "clearance_cap",
         "m",
         Range::open_closed(0.0, 100.0),
         "clearance beyond which an obstacle no longer matters",
         |c| c.clearance_cap
     ),
-    real!("speed_weight", "s/m", WEIGHT, "per m/s of speed error at T", |c| c.speed_weight),
-    real!(
+    field!(Real, "speed_weight", "s/m", WEIGHT, "per m/s of speed error at T", |c| c.speed_weight),
+    field!(
+        Real,
         "clearance_margin",
         "m",
         Range::closed(0.0, 10.0),
         "added to the required clearance",
         |c| c.clearance_margin
     ),
-    real!(
+    field!(
+        Real,
         "stuck_progress",
         "m",
         Range::closed(0.0, 100.0),
         "progress below which the fish counts as stuck",
         |c| c.stuck_progress
     ),
-    real!("stuck_time", "s", Range::open_closed(0.0, 1e3), "window of the stuck test", |c| c
-        .stuck_time),
-    real!("escape_time", "s", Range::closed(0.0, 1e3), "duration of an escape", |c| c.escape_time),
-    real!(
+    field!(
+        Real,
+        "stuck_time",
+        "s",
+        Range::open_closed(0.0, 1e3),
+        "window of the stuck test",
+        |c| c.stuck_time
+    ),
+    field!(Real, "escape_time", "s", Range::closed(0.0, 1e3), "duration of an escape", |c| c
+        .escape_time),
+    field!(
+        Real,
         "escape_offset",
         "m",
         Range::closed(0.0, 100.0),

@@ -18,7 +18,7 @@ use super::report::{Report, Status};
 use super::situation::Situation;
 use super::{normalised, Agent};
 use crate::error::{Error, Range, Result};
-use crate::keywords::{self, real, Keyword};
+use crate::keywords::{self, field, Keyword};
 use crate::model::{Control, Dynamics, State, PSI, U, V, X, Y};
 
 /// Settings of [`PurePursuit`], with the paper's values as defaults.
@@ -47,23 +47,32 @@ impl Default for PurePursuitConfig {
 
 /// Every `PurePursuit(**config)` keyword, with its unit, range and doc.
 pub static KEYWORDS: &[Keyword<PurePursuitConfig>] = &[
-    real!(
+    field!(
+        Real,
         "lookahead_gain",
         "s",
         Range::closed(0.0, 100.0),
         "k in L = k V + L0 (the paper's 0.1)",
         |c| c.lookahead_gain
     ),
-    real!("lookahead_distance", "m", Range::open_closed(0.0, 1e3), "L0 (the paper's 1)", |c| c
-        .lookahead_distance),
-    real!(
+    field!(
+        Real,
+        "lookahead_distance",
+        "m",
+        Range::open_closed(0.0, 1e3),
+        "L0 (the paper's 1)",
+        |c| c.lookahead_distance
+    ),
+    field!(
+        Real,
         "speed_gain",
         "1/s",
         Range::closed(0.0, 1e3),
         "tangential acceleration per speed error",
         |c| c.speed_gain
     ),
-    real!(
+    field!(
+        Real,
         "lag_gain",
         "1/s",
         Range::closed(0.0, 1e3),

@@ -10,7 +10,7 @@ use super::action::read_action;
 use super::config::{config_to_py, scenario_config};
 use super::errors::{guard, to_py};
 use crate::env::info::{BOOL_NAMES, F64_NAMES, INT_NAMES};
-use crate::env::{observation, EndReason, FishEnv, StepInfo, OBS_DIM};
+use crate::env::{EndReason, FishEnv, StepInfo, OBS_DIM};
 use crate::scenario::{PathSpec, Scenario};
 
 /// The environment core. Holds the Rust env as `inner`.
@@ -141,15 +141,6 @@ impl PyFishEnv {
                 ],
             )
         })
-    }
-
-    /// (low, high) of the observation space, float32.
-    fn observation_bounds<'py>(
-        &self,
-        py: Python<'py>,
-    ) -> (Bound<'py, PyArray1<f32>>, Bound<'py, PyArray1<f32>>) {
-        let (low, high) = observation::bounds();
-        (PyArray1::from_slice(py, &low), PyArray1::from_slice(py, &high))
     }
 
     /// The true state [u, v, psi, X, Y] (float64 copy).

@@ -25,6 +25,15 @@ pub(crate) fn info_columns<'py>(py: Python<'py>) -> PyResult<Vec<Bound<'py, PyDi
         .collect()
 }
 
+/// (low, high) of the observation space, float32.
+#[pyfunction]
+pub(crate) fn observation_bounds(
+    py: Python<'_>,
+) -> (Bound<'_, PyArray1<f32>>, Bound<'_, PyArray1<f32>>) {
+    let (low, high) = crate::env::observation::bounds();
+    (PyArray1::from_slice(py, &low), PyArray1::from_slice(py, &high))
+}
+
 /// The observation's blocks: a list of {first, len, content, unit}, in index order.
 #[pyfunction]
 pub(crate) fn observation_entries<'py>(py: Python<'py>) -> PyResult<Vec<Bound<'py, PyDict>>> {

@@ -35,6 +35,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(config::config_keys, m)?)?;
     m.add_function(wrap_pyfunction!(episode::info_columns, m)?)?;
     m.add_function(wrap_pyfunction!(episode::observation_entries, m)?)?;
+    m.add_function(wrap_pyfunction!(episode::observation_bounds, m)?)?;
     m.add_function(wrap_pyfunction!(env::_restore_env, m)?)?;
     m.add_function(wrap_pyfunction!(agents::_restore_agent, m)?)?;
     Ok(())

@@ -12,7 +12,7 @@ use super::config::scenario_config;
 use super::env::render_array;
 use super::errors::{guard, to_py};
 use crate::env::info::{BOOL_NAMES, F64_NAMES, INT_NAMES, N_BOOL, N_F64, N_INT};
-use crate::env::{observation, EndReason, OBS_DIM};
+use crate::env::{EndReason, OBS_DIM};
 use crate::vec_env::{Autoreset, Buffers, VecEnv};
 
 /// The output arrays handed to Python: observations, rewards, terminations, truncations.
@@ -182,15 +182,6 @@ impl PyVecEnv {
     #[getter]
     fn dt(&self) -> f64 {
         self.inner.envs()[0].config().dt
-    }
-
-    /// (low, high) of one sub-env's observation space.
-    fn observation_bounds<'py>(
-        &self,
-        py: Python<'py>,
-    ) -> (Bound<'py, PyArray1<f32>>, Bound<'py, PyArray1<f32>>) {
-        let (low, high) = observation::bounds();
-        (PyArray1::from_slice(py, &low), PyArray1::from_slice(py, &high))
     }
 
     /// Keep the sub-envs' trails for rendering.

@@ -1,7 +1,7 @@
 //! NMPC settings: one documented field each, with units, defaults and `validate()`.
 
 use crate::error::{Error, Range, Result};
-use crate::keywords::{self, count, real, Keyword, Kind, Value};
+use crate::keywords::{self, field, Keyword, Kind, Value};
 use serde::{Deserialize, Serialize};
 
 /// Settings of [`super::Nmpc`]. `None` fields are adopted from the scenario at `reset`:
@@ -114,88 +114,112 @@ pub static KEYWORDS: &[Keyword<NmpcConfig>] = &[
             Ok(())
         },
     },
-    real!("position_weight", "1/m²", WEIGHT, "Q of Eq. 20, on the squared position error", |c| c
-        .position_weight),
-    real!(
+    field!(
+        Real,
+        "position_weight",
+        "1/m²",
+        WEIGHT,
+        "Q of Eq. 20, on the squared position error",
+        |c| c.position_weight
+    ),
+    field!(
+        Real,
         "velocity_weight",
         "s²/m²",
         WEIGHT,
         "on the squared world-velocity error to the reference velocity (0: the paper's cost)",
         |c| c.velocity_weight
     ),
-    real!("control_weight", "s⁴/m²", WEIGHT, "R of Eq. 20, on the squared acceleration", |c| c
-        .control_weight),
-    real!(
+    field!(
+        Real,
+        "control_weight",
+        "s⁴/m²",
+        WEIGHT,
+        "R of Eq. 20, on the squared acceleration",
+        |c| c.control_weight
+    ),
+    field!(
+        Real,
         "obstacle_weight",
         "s²",
         WEIGHT,
         "S_obs of Eq. 19, the speed-weighted obstacle penalty",
         |c| c.obstacle_weight
     ),
-    real!(
+    field!(
+        Real,
         "obstacle_zeta",
         "m²",
         Range::open_closed(0.0, 1e3),
         "zeta of Eq. 19: keeps the penalty finite at zero distance",
         |c| c.obstacle_zeta
     ),
-    real!(
+    field!(
+        Real,
         "clearance_margin",
         "m",
         Range::closed(0.0, 10.0),
         "added to the safety distance in the clearance constraint",
         |c| c.clearance_margin
     ),
-    count!(
+    field!(
+        Int,
         "constrained_obstacles",
         "",
         Range::closed(0.0, 32.0),
         "nearest obstacles that get a clearance constraint",
         |c| c.constrained_obstacles
     ),
-    real!(
+    field!(
+        Real,
         "slack_weight",
         "1/m",
         Range::closed(0.0, 1e12),
         "linear weight on the clearance slack (exact penalty)",
         |c| c.slack_weight
     ),
-    real!(
+    field!(
+        Real,
         "slack_weight_quadratic",
         "1/m²",
         Range::open_closed(0.0, 1e12),
         "quadratic weight on the clearance slack",
         |c| c.slack_weight_quadratic
     ),
-    real!(
+    field!(
+        Real,
         "step_damping",
         "",
         Range::closed(0.0, 1e6),
         "Levenberg–Marquardt damping on the normalised step",
         |c| c.step_damping
     ),
-    count!(
+    field!(
+        Int,
         "sqp_iterations",
         "",
         Range::closed(1.0, 50.0),
         "most SQP iterations per step; 1 is the real-time iteration",
         |c| c.sqp_iterations
     ),
-    real!(
+    field!(
+        Real,
         "sqp_tolerance",
         "",
         Range::closed(0.0, 1.0),
         "largest normalised input change of a step that ends the SQP iterations",
         |c| c.sqp_tolerance
     ),
-    count!(
+    field!(
+        Int,
         "qp_max_iterations",
         "",
         Range::closed(1.0, 1000.0),
         "clarabel's interior-point iteration limit per QP",
         |c| c.qp_max_iterations
     ),
-    real!(
+    field!(
+        Real,
         "qp_tolerance",
         "",
         Range::open_closed(0.0, 1e-1),

@@ -96,7 +96,7 @@ class NMPC(_RustAgent):
     acceleration bounds (Eq. 22) and a softened clearance constraint (fish centre to obstacle
     centre ≥ safety distance + margin). With no keywords, `reset` adopts the paper's settings
     for the scenario: Np = 5, Nc = 3 without obstacles, Np = 10, Nc = 3 with them, and the env's
-    dt. `nmpc_keys()` lists every keyword with its unit.
+    dt. `nmpc_keys()` describes every keyword (kind, unit, default, range).
 
     After each `act`, `last_solve` says what happened: `status` ("solved", "partial",
     "fallback_shifted_plan", "fallback_safe_action"), `qp_status` (clarabel's), SQP and QP
@@ -137,7 +137,7 @@ class PurePursuit(_RustAgent):
     projection; pursuit-arc curvature κ = 2 sin α / L_d; desired world acceleration V²κ
     normal to the motion plus k_v (V_cmd − V) along it, V_cmd the reference speed plus k_s
     times the lag behind the time-indexed reference; the two body accelerations that give it
-    are solved from the model. `pure_pursuit_keys()` lists the keywords.
+    are solved from the model. `pure_pursuit_keys()` describes the keywords.
 
     >>> import gymnasium as gym
     >>> import fishenv
@@ -158,7 +158,7 @@ class DWA(_RustAgent):
     required clearance of an obstacle are discarded, the rest scored on distance to the
     time-indexed reference at t + T, heading, clearance and speed. When the fish stalls in
     front of an obstacle, the goal moves sideways for a while (the escape). `dwa_keys()`
-    lists the keywords and the Rust docs give the cost.
+    describes the keywords and the Rust docs give the cost.
 
     >>> import gymnasium as gym
     >>> import fishenv

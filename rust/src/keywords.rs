@@ -674,12 +674,23 @@ pub fn unknown(name: &str) -> Error {
 
 /// Applies `overrides` to `config` in table order (not validated: [`validate`] does that).
 /// An unknown name is an error before anything changes.
-pub fn apply(config: &mut ScenarioConfig, overrides: Vec<(String, Value)>) -> Result<()> {
+pub fn apply(config: &mut ScenarioConfig, mut overrides: Vec<(String, Value)>) -> Result<()> {
     if let Some((name, _)) = overrides.iter().find(|(name, _)| find(name).is_none()) {
         return Err(unknown(name));
     }
+    // Two names of one setting: the one given last wins, as in a dict.
+    for (alias, name) in ALIASES {
+        let last = |n: &str| overrides.iter().rposition(|(k, _)| k == n);
+        if let (Some(a), Some(b)) = (last(alias), last(name)) {
+            let dropped = if a < b { *alias } else { *name };
+            overrides.retain(|(k, _)| k != dropped);
+        }
+    }
     apply_in(KEYWORDS, config, overrides)
 }
+
+/// (alias, keyword) pairs that set the same field.
+const ALIASES: &[(&str, &str)] = &[("max_episode_steps", "episode_steps")];
 
 /// Applies the `overrides` whose names are in `table` to `config`, in table order (the
 /// caller rejects unknown names first).

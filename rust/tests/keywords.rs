@@ -86,3 +86,14 @@ fn random_track_errors_name_keywords_structurally() {
         "{e}"
     );
 }
+
+#[test]
+fn of_two_names_for_the_step_limit_the_last_given_wins() {
+    let steps = |overrides: Vec<(&str, i64)>| {
+        let overrides =
+            overrides.into_iter().map(|(k, v)| (k.to_string(), Value::Int(v))).collect();
+        keywords::build("SCurve", overrides).unwrap().max_episode_steps
+    };
+    assert_eq!(steps(vec![("max_episode_steps", 20), ("episode_steps", 10)]), Some(10));
+    assert_eq!(steps(vec![("episode_steps", 10), ("max_episode_steps", 20)]), Some(20));
+}

@@ -72,7 +72,8 @@ pub enum Dtype {
 }
 
 impl Dtype {
-    /// numpy's name of the dtype ("object" for names in a vector env).
+    /// numpy's name of the dtype ("str" for names: a str per step, an object array of them in
+    /// a vector env).
     pub fn name(self) -> &'static str {
         match self {
             Dtype::F64 => "float64",

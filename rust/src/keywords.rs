@@ -115,22 +115,6 @@ impl Value {
         }
     }
 
-    /// A real number, or `None`.
-    pub(crate) fn optional_real(self, name: &str) -> Result<Option<f64>> {
-        match self {
-            Value::None => Ok(None),
-            other => other.real(name).map(Some),
-        }
-    }
-
-    /// An integer inside `range`, or `None`.
-    pub(crate) fn optional_count(self, name: &str, range: Range) -> Result<Option<usize>> {
-        match self {
-            Value::None => Ok(None),
-            other => other.count(name, range).map(Some),
-        }
-    }
-
     fn reals(self, name: &str, len: usize) -> Result<Vec<f64>> {
         match self {
             Value::Reals(v) if v.len() == len => Ok(v),
@@ -257,7 +241,20 @@ impl Field for u32 {
     }
 }
 
-/// A number field of a config (scenario or agent): `$kind` is `Real` or `Int`.
+impl<T: Field> Field for Option<T> {
+    fn to_value(self) -> Value {
+        self.map_or(Value::None, T::to_value)
+    }
+    fn from_value(value: Value, name: &str, range: Range) -> Result<Self> {
+        match value {
+            Value::None => Ok(None),
+            other => T::from_value(other, name, range).map(Some),
+        }
+    }
+}
+
+/// A number field of a config (scenario or agent): `$kind` is `Real`, `Int`, or their
+/// `Optional` forms for an `Option` field (`None`: derived).
 macro_rules! field {
     ($kind:ident, $name:literal, $unit:literal, $range:expr, $doc:literal, |$c:ident| $field:expr) => {
         $crate::keywords::Keyword {
@@ -325,15 +322,6 @@ fn rows_value<const N: usize>(rows: impl Iterator<Item = [f64; N]>) -> Value {
 /// The random obstacles of `config`, created with their defaults if absent.
 fn random_obstacles(config: &mut ScenarioConfig) -> &mut RandomObstacleConfig {
     config.random_obstacles.get_or_insert_with(RandomObstacleConfig::default)
-}
-
-fn set_episode_steps(config: &mut ScenarioConfig, name: &str, value: Value) -> Result<()> {
-    config.max_episode_steps = match value {
-        Value::None => None,
-        // Checked here so the error names the keyword the caller used.
-        other => Some(other.count(name, ScenarioConfig::EPISODE_STEPS)?),
-    };
-    Ok(())
 }
 
 /// Every scenario keyword, in the order they apply.
@@ -561,16 +549,15 @@ pub static KEYWORDS: &[Keyword] = &[
         "body radius of the fish: a collision is the centre within radius + body_radius",
         |c| c.body_radius
     ),
-    Keyword {
-        name: "episode_steps",
-        unit: "",
-        doc: "the env's own step limit; None derives it from the reference's duration \
-              (1.5 x duration + 10 s)",
-        kind: Kind::OptionalInt(ScenarioConfig::EPISODE_STEPS),
-        track_field: None,
-        get: |c| Some(c.max_episode_steps.map_or(Value::None, |n| Value::Int(n as i64))),
-        set: |c, value| set_episode_steps(c, "episode_steps", value),
-    },
+    field!(
+        OptionalInt,
+        "episode_steps",
+        "",
+        ScenarioConfig::EPISODE_STEPS,
+        "the env's own step limit; None derives it from the reference's duration \
+         (1.5 x duration + 10 s)",
+        |c| c.max_episode_steps
+    ),
     Keyword {
         name: "max_episode_steps",
         unit: "",
@@ -579,7 +566,12 @@ pub static KEYWORDS: &[Keyword] = &[
         kind: Kind::OptionalInt(ScenarioConfig::EPISODE_STEPS),
         track_field: None,
         get: |_| None,
-        set: |c, value| set_episode_steps(c, "max_episode_steps", value),
+        // Checked here so the error names the alias the caller used.
+        set: |c, value| {
+            c.max_episode_steps =
+                Field::from_value(value, "max_episode_steps", ScenarioConfig::EPISODE_STEPS)?;
+            Ok(())
+        },
     },
     field!(
         Real,

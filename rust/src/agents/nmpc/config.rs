@@ -1,7 +1,7 @@
 //! NMPC settings: one documented field each, with units, defaults and `validate()`.
 
 use crate::error::{Error, Range, Result};
-use crate::keywords::{self, field, Keyword, Kind, Value};
+use crate::keywords::{self, field, Keyword};
 use serde::{Deserialize, Serialize};
 
 /// Settings of [`super::Nmpc`]. `None` fields are adopted from the scenario at `reset`:
@@ -77,43 +77,30 @@ impl Default for NmpcConfig {
 /// Every `NMPC(**config)` keyword: the one statement of its unit, range and doc, from which
 /// parsing, validation and `fishenv.agents.nmpc_keys()` come.
 pub static KEYWORDS: &[Keyword<NmpcConfig>] = &[
-    Keyword {
-        name: "prediction_horizon",
-        unit: "steps",
-        doc: "Np; None: the paper's, 5 without obstacles and 10 with them",
-        kind: Kind::OptionalInt(Range::closed(1.0, 200.0)),
-        track_field: None,
-        get: |c| Some(c.prediction_horizon.map_or(Value::None, |n| Value::Int(n as i64))),
-        set: |c, v| {
-            c.prediction_horizon =
-                v.optional_count("prediction_horizon", Range::closed(1.0, 200.0))?;
-            Ok(())
-        },
-    },
-    Keyword {
-        name: "control_horizon",
-        unit: "steps",
-        doc: "Nc, at most Np; inputs are held after Nc; None: the paper's 3",
-        kind: Kind::OptionalInt(Range::closed(1.0, 200.0)),
-        track_field: None,
-        get: |c| Some(c.control_horizon.map_or(Value::None, |n| Value::Int(n as i64))),
-        set: |c, v| {
-            c.control_horizon = v.optional_count("control_horizon", Range::closed(1.0, 200.0))?;
-            Ok(())
-        },
-    },
-    Keyword {
-        name: "dt",
-        unit: "s",
-        doc: "prediction sampling time; None: the env's dt",
-        kind: Kind::OptionalReal(Range::open_closed(0.0, 1.0)),
-        track_field: None,
-        get: |c| Some(c.dt.map_or(Value::None, Value::Real)),
-        set: |c, v| {
-            c.dt = v.optional_real("dt")?;
-            Ok(())
-        },
-    },
+    field!(
+        OptionalInt,
+        "prediction_horizon",
+        "steps",
+        HORIZON,
+        "Np; None: the paper's, 5 without obstacles and 10 with them",
+        |c| c.prediction_horizon
+    ),
+    field!(
+        OptionalInt,
+        "control_horizon",
+        "steps",
+        HORIZON,
+        "Nc, at most Np; inputs are held after Nc; None: the paper's 3",
+        |c| c.control_horizon
+    ),
+    field!(
+        OptionalReal,
+        "dt",
+        "s",
+        Range::open_closed(0.0, 1.0),
+        "prediction sampling time; None: the env's dt",
+        |c| c.dt
+    ),
     field!(
         Real,
         "position_weight",
@@ -230,6 +217,8 @@ pub static KEYWORDS: &[Keyword<NmpcConfig>] = &[
 
 /// Allowed cost weights.
 const WEIGHT: Range = Range::closed(0.0, 1e9);
+/// Allowed horizons (steps).
+const HORIZON: Range = Range::closed(1.0, 200.0);
 
 impl NmpcConfig {
     /// The paper's control horizon Nc (both scenario kinds).

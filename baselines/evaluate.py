@@ -11,8 +11,10 @@ every episode becomes the same record (`baselines.harness.episodes`), so the met
 and learned policies alike. The Rust agents run their episodes in Rust (bit-identical to
 stepping them through `gymnasium.make`), each from a freshly built agent.
 Prints one table per scenario, writes `metrics.json` (config, seeds, package version) and
-PNG figures into `--out`. Exits non-zero if any name, file or episode failed; whatever
-finished is still written.
+PNG figures into `--out`. Exits 1 if any name, file, episode or figure failed (each error is
+one line on stderr and in `metrics.json`, naming the file, keyword, id, agent or policy);
+whatever finished is still written. Bad arguments, and an `--out` that cannot be written,
+exit 2 before anything runs.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ import json
 import math
 import platform
 import sys
+import tempfile
 import time
 import zipfile
 from collections.abc import Callable
@@ -55,11 +58,43 @@ PAPER = {
 }
 
 
+#: gymnasium.make's own arguments: in a scenario file they would set Gymnasium's wrappers,
+#: not the scenario (a TimeLimit binds the Python policies' episodes, never the Rust ones).
+MAKE_ARGUMENTS = {
+    "max_episode_steps": "the scenario's step limit is `episode_steps`",
+    "disable_env_checker": "the harness sets no wrappers",
+    "render_mode": "the harness does not render",
+}
+
+
 def _seed(text: str) -> int:
-    value = int(text)
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
     if not 0 <= value < 2**64:
-        raise argparse.ArgumentTypeError(f"seeds must be in [0, 2**64), got {value}")
+        raise argparse.ArgumentTypeError(f"seeds must be integers in [0, 2**64), got {text!r}")
     return value
+
+
+def _unwritable(out: Path) -> str | None:
+    """Why `metrics.json` cannot be written into the folder `out` (made if missing), or None."""
+    metrics = out / "metrics.json"
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        # Appending nothing leaves an existing file as it is; a new one is tried as a temp file.
+        with open(metrics, "a") if metrics.exists() else tempfile.TemporaryFile(dir=out):
+            pass
+    except FileExistsError:  # mkdir's answer for a path that is not a folder
+        return "not a folder"
+    except OSError as exc:
+        return exc.strerror or str(exc)
+    return None
+
+
+def _cause(exc: BaseException) -> str:
+    """An exception as a line of the report: its type too, since user code may raise anything."""
+    return f"{type(exc).__name__}: {exc}"
 
 
 class EvaluationError(Exception):
@@ -67,9 +102,14 @@ class EvaluationError(Exception):
 
 
 class Scenario:
-    """A scenario to evaluate on: a registered id plus keyword overrides."""
+    """A scenario to evaluate on: a registered fishenv id plus keyword overrides."""
 
-    def __init__(self, label: str, env_id: str, kwargs: dict[str, Any]):
+    def __init__(self, label: str, env_id: Any, kwargs: dict[str, Any]):
+        # Other ids build envs without fishenv's core, which the metrics read.
+        if not isinstance(env_id, str) or env_id not in fishenv.ENV_IDS:
+            raise EvaluationError(
+                f"{env_id} is not a fishenv id; registered: {', '.join(fishenv.ENV_IDS)}"
+            )
         self.label, self.env_id, self.kwargs = label, env_id, kwargs
         self.make()  # fail now, naming the problem, rather than per episode
 
@@ -87,16 +127,31 @@ def resolve_scenario(spec: str) -> Scenario:
     path = Path(spec)
     if path.suffix == ".json" or path.exists():
         try:
-            kwargs = json.loads(path.read_text())
-        except (OSError, json.JSONDecodeError) as exc:
-            raise EvaluationError(f"scenario file {spec}: {exc}") from None
+            kwargs = json.loads(path.read_text(encoding="utf-8"))
+        # ValueError: bad UTF-8, bad JSON, an integer too long to convert.
+        except (OSError, ValueError, RecursionError) as exc:
+            raise EvaluationError(f"scenario file {spec}: {_cause(exc)}") from None
         if not isinstance(kwargs, dict):
-            raise EvaluationError(f"scenario file {spec}: must hold a JSON object of keywords")
+            raise EvaluationError(
+                f"scenario file {spec}: must hold a JSON object of keywords, "
+                f"not {type(kwargs).__name__}"
+            )
         env_id = kwargs.pop("id", "fishenv/Track-v0")
+        for key, why in MAKE_ARGUMENTS.items():
+            if key in kwargs:
+                raise EvaluationError(
+                    f"scenario file {spec}: `{key}` is an argument of gymnasium.make, not a "
+                    f"scenario keyword ({why})"
+                )
         try:
             return Scenario(path.stem, env_id, kwargs)
-        except (ValueError, TypeError, gym.error.Error) as exc:
+        except EvaluationError as exc:
             raise EvaluationError(f"scenario file {spec}: {exc}") from None
+        except Exception as exc:  # noqa: BLE001 - gym.make may raise anything on bad keywords
+            # gym.make re-raises the env's TypeError with every keyword appended (a file's
+            # worth): the env's own names the keyword.
+            own = exc.__cause__ if type(exc.__cause__) is type(exc) else exc
+            raise EvaluationError(f"scenario file {spec}: {_cause(own)}") from None
     known = ", ".join([*SCENARIOS, *fishenv.ENV_IDS])
     raise EvaluationError(f"unknown scenario {spec!r}; use one of {known} or a .json file")
 
@@ -119,8 +174,8 @@ def agent_contestant(name: str) -> Contestant:
 
 def policy_contestant(spec: str) -> Contestant:
     """`module:callable` (`--policy`), a callable obs -> action, loaded once."""
-    # Any failure importing the user's module is reported, naming it.
-    policy = load_policy(spec, "--policy", EvaluationError)
+    # Any failure importing the user's module is reported, naming it (an exit too).
+    policy = load_policy(spec, "--policy", EvaluationError, (Exception, SystemExit))
     return Contestant(policy.name, lambda: policy)
 
 
@@ -143,24 +198,27 @@ def _sb3_algo(path: Path) -> tuple[str, str]:
     try:
         with zipfile.ZipFile(path) as archive:
             names = set(archive.namelist())
-            if not {"data", "policy.pth"} <= names:
-                raise EvaluationError(
-                    f"{label}: not a Stable-Baselines3 model file (a zip with 'data' and "
-                    f"'policy.pth'; this one holds {sorted(names)[:5]})"
-                )
-            data = json.loads(archive.read("data"))
-    except (zipfile.BadZipFile, OSError, json.JSONDecodeError, UnicodeDecodeError) as exc:
+            data = json.loads(archive.read("data")) if "data" in names else None
+    # A foreign zip fails in many ways: encrypted (RuntimeError), unknown compression, bad
+    # UTF-8 or JSON (ValueError), JSON nested too deeply.
+    except Exception as exc:  # noqa: BLE001
         raise EvaluationError(f"{label}: not a Stable-Baselines3 model file ({exc})") from None
-    module = data.get("policy_class", {}).get("__module__", "?")
+    if "policy.pth" not in names or not isinstance(data, dict):
+        raise EvaluationError(
+            f"{label}: not a Stable-Baselines3 model file (a zip with 'data', a JSON object, "
+            f"and 'policy.pth'; this one holds {sorted(names)[:5]})"
+        )
+    policy_class = data.get("policy_class")
+    module = policy_class.get("__module__", "?") if isinstance(policy_class, dict) else "?"
     config_path = path.parent / "config.json"
     if config_path.exists():
         try:
             algo = json.loads(config_path.read_text())["algo"]
-        except (OSError, json.JSONDecodeError, KeyError, TypeError) as exc:
+        except (OSError, ValueError, RecursionError, LookupError, TypeError) as exc:
             raise EvaluationError(
                 f"{label}: {config_path} beside it has no readable 'algo' ({exc!r})"
             ) from None
-        if algo not in SB3_POLICY_MODULES:
+        if not isinstance(algo, str) or algo not in SB3_POLICY_MODULES:
             raise EvaluationError(
                 f"{label}: {config_path} says algo {algo!r}; --sb3 loads "
                 f"{', '.join(SB3_POLICY_MODULES)}"
@@ -302,8 +360,18 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", default="results", help="folder for metrics.json and figures")
     parser.add_argument("--no-plots", action="store_true")
     args = parser.parse_args(argv)
+    out = Path(args.out)
+    problem = _unwritable(out)
+    if problem:  # before any evaluation, which would be lost; one line, argparse's code
+        problem = f"--out {args.out}: cannot write metrics.json there ({problem})"
+        parser.exit(2, f"{parser.prog}: error: {problem}\n")
 
     errors: list[str] = []
+
+    def fail(message: str) -> None:
+        errors.append(message)
+        print(f"error: {message}", file=sys.stderr)
+
     contestants: list[Contestant] = []
     for make_contestant, specs in (
         (agent_contestant, args.agents),
@@ -314,22 +382,18 @@ def main(argv: list[str] | None = None) -> int:
             try:
                 contestants.append(make_contestant(spec))
             except EvaluationError as exc:
-                errors.append(str(exc))
+                fail(str(exc))
     scenarios: list[Scenario] = []
     for spec in args.scenarios:
         try:
             scenarios.append(resolve_scenario(spec))
-        except (EvaluationError, ValueError, TypeError) as exc:
-            errors.append(str(exc))
+        except EvaluationError as exc:
+            fail(str(exc))
     if not contestants and not errors:
-        errors.append("nothing to evaluate: --agents, --policy and --sb3 are all empty")
+        fail("nothing to evaluate: --agents, --policy and --sb3 are all empty")
     if not args.seeds:
-        errors.append("nothing to evaluate: --seeds is empty")
-    for message in errors:
-        print(f"error: {message}", file=sys.stderr)
+        fail("nothing to evaluate: --seeds is empty")
 
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     report: dict[str, Any] = {
         "fishenv_version": fishenv.__version__,
         "python": platform.python_version(),
@@ -342,9 +406,8 @@ def main(argv: list[str] | None = None) -> int:
     progress = _progress(len(scenarios) * len(contestants) * len(args.seeds))
     started = time.perf_counter()
     for scenario in scenarios if args.seeds else []:
-        env = scenario.make()
-        env.reset(seed=args.seeds[0])
-        core = env.unwrapped.core
+        # Not reset: a seed whose reset fails (a random track) is that seed's episodes' error.
+        core = scenario.make().unwrapped.core
         entry: dict[str, Any] = {
             "id": scenario.env_id,
             "preset": core.preset,
@@ -363,11 +426,11 @@ def main(argv: list[str] | None = None) -> int:
                     obstacles = env.unwrapped.core.obstacles()
                     m = episode_metrics(record, obstacles, core.max_acceleration, core.dt)
                     rows.append({"seed": seed, **m})
-                    first_records.setdefault(contestant.name, record)
-                except Exception as exc:  # noqa: BLE001 - report and go on with the others
-                    message = f"{contestant.name} on {scenario.label} (seed {seed}): {exc}"
-                    errors.append(message)
-                    print(f"error: {message}", file=sys.stderr)
+                    if seed == args.seeds[0]:  # the figures show the first seed's track
+                        first_records.setdefault(contestant.name, record)
+                # SystemExit too: a user's policy must not end the evaluation, nor exit 0.
+                except (Exception, SystemExit) as exc:  # noqa: BLE001 - report, go on
+                    fail(f"{contestant.name} on {scenario.label} (seed {seed}): {_cause(exc)}")
                 if progress is not None:
                     progress.update(1)
             if rows:
@@ -380,18 +443,22 @@ def main(argv: list[str] | None = None) -> int:
         if tables:
             print_table(scenario.label, scenario.env_id, tables)
         if first_records and not args.no_plots:
-            from baselines.harness.plots import scenario_figures
+            try:
+                from baselines.harness.plots import scenario_figures
 
-            env.reset(seed=args.seeds[0])
-            figures = scenario_figures(
-                out,
-                scenario.label,
-                env.unwrapped.core.path_positions(),
-                env.unwrapped.core.obstacles(),
-                core.safety_distance,
-                first_records,
-            )
-            entry["figures"] = [str(f) for f in figures]
+                env = scenario.make()
+                env.reset(seed=args.seeds[0])
+                figures = scenario_figures(
+                    out,
+                    scenario.label,
+                    env.unwrapped.core.path_positions(),
+                    env.unwrapped.core.obstacles(),
+                    core.safety_distance,
+                    first_records,
+                )
+                entry["figures"] = [str(f) for f in figures]
+            except Exception as exc:  # noqa: BLE001 - no matplotlib, a file in the way
+                fail(f"figures of {scenario.label}: {_cause(exc)}")
     if progress is not None:
         progress.close()
     report["elapsed_s"] = time.perf_counter() - started

@@ -44,7 +44,7 @@ def load_callable(
     spec: str,
     label: str,
     error: type[Exception] = ValueError,
-    catch: tuple[type[Exception], ...] = (Exception,),
+    catch: tuple[type[BaseException], ...] = (Exception,),
 ) -> Callable[..., Any]:
     """The callable a `module:attr` spec names (e.g. a policy obs -> action).
 

@@ -98,7 +98,7 @@ def load_policy(
     spec: str,
     label: str,
     error: type[Exception] = ValueError,
-    catch: tuple[type[Exception], ...] = (Exception,),
+    catch: tuple[type[BaseException], ...] = (Exception,),
 ) -> CallablePolicy:
     """The `CallablePolicy` of a `module:callable` spec, named after the callable.
 

@@ -361,10 +361,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--no-plots", action="store_true")
     args = parser.parse_args(argv)
     out = Path(args.out)
-    problem = _unwritable(out)
-    if problem:  # before any evaluation, which would be lost; one line, argparse's code
-        problem = f"--out {args.out}: cannot write metrics.json there ({problem})"
-        parser.exit(2, f"{parser.prog}: error: {problem}\n")
+    if problem := _unwritable(out):  # now, not after an evaluation it would lose
+        message = f"--out {args.out}: cannot write metrics.json there ({problem})"
+        parser.exit(2, f"{parser.prog}: error: {message}\n")  # one line, argparse's code
 
     errors: list[str] = []
 

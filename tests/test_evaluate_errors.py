@@ -12,6 +12,7 @@ import json
 import os
 import subprocess
 import sys
+import zipfile
 from pathlib import Path
 
 import pytest
@@ -162,6 +163,7 @@ def test_bad_seeds_exit_2_naming_the_argument(tmp_path, seeds):
 
 POLICIES = """\
 import sys
+import zipfile
 import numpy as np
 
 def boom(obs):
@@ -276,3 +278,27 @@ def test_any_scenario_file_is_evaluated_or_named(tmp_path, content):
         (line,) = error_lines(err)
         named = (f"error: scenario file {file}: ", "error: pp on scenario (seed 0): ")
         assert line.startswith(named), line
+
+
+def test_malformed_sb3_files_are_named(tmp_path):
+    pytest.importorskip("stable_baselines3")
+    for folder, data, config in [
+        ("list", "[1, 2]", None),
+        ("broken", "{bad", None),
+        ("odd_algo", json.dumps({"policy_class": 3}), {"algo": ["ppo"]}),
+    ]:
+        (tmp_path / folder).mkdir()
+        with zipfile.ZipFile(tmp_path / folder / "model.zip", "w") as archive:
+            archive.writestr("data", data)
+            archive.writestr("policy.pth", "")
+        if config is not None:
+            (tmp_path / folder / "config.json").write_text(json.dumps(config))
+    files = [str(tmp_path / folder / "model.zip") for folder in ("list", "broken", "odd_algo")]
+    code, err, report = run_cli(
+        tmp_path / "out", "--scenarios", "circle", *(a for f in files for a in ("--sb3", f))
+    )
+    assert code == 1 and len(report["errors"]) == 3
+    for file in files:
+        assert f"error: --sb3 {file}: " in err
+    assert "says algo ['ppo']" in err
+    assert_circle_evaluated(report)

@@ -176,14 +176,20 @@ class FishEnv(gym.Env[np.ndarray, np.ndarray]):
     ) -> tuple[np.ndarray, dict[str, Any]]:
         if seed is not None:
             seed = checked_seed(seed)
-        super().reset(seed=seed)
         if options:
             raise ValueError(f"invalid `options`: no reset options are supported, got {options!r}")
-        if seed is None and not self._seeded:
-            # First reset without a seed: draw one from Gymnasium's entropy-seeded generator.
-            seed = int(self.np_random.integers(2**63))
+        # A reset that raises leaves Gymnasium's generator as it was, as it leaves the core.
+        saved = self._np_random, self._np_random_seed
+        try:
+            super().reset(seed=seed)
+            if seed is None and not self._seeded:
+                # First reset without a seed: draw one from Gymnasium's entropy-seeded generator.
+                seed = int(self.np_random.integers(2**63))
+            result = self._core.reset(seed)
+        except BaseException:
+            self._np_random, self._np_random_seed = saved
+            raise
         self._seeded = True
-        result = self._core.reset(seed)
         if self.render_mode == "human":
             self.render()
         return result

@@ -101,7 +101,9 @@ class FishSB3VecEnv(VecEnv):
             )
         kwargs = dict(spec.kwargs)
         preset = kwargs.pop("preset", "Track")
-        if spec.max_episode_steps is not None:
+        # The id's own limit, unless the caller sets the step limit (by either name).
+        steps_given = "episode_steps" in config or "max_episode_steps" in config
+        if spec.max_episode_steps is not None and not steps_given:
             kwargs["max_episode_steps"] = spec.max_episode_steps
         for name, value in (("num_envs", num_envs), ("num_threads", num_threads)):
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)):

@@ -30,9 +30,17 @@ def batch_actions(actions: Any, num_envs: int) -> np.ndarray:
     ±inf stay as they are, so the core rejects them (clipping would turn inf into ±1).
 
     Raises:
-        ValueError: a non-float dtype or a shape other than (num_envs, 2), naming `actions`.
+        ValueError: a non-float dtype, a ragged nesting or a shape other than (num_envs, 2),
+            naming `actions`.
+        TypeError: complex actions (their imaginary part would be dropped).
     """
-    array = np.asarray(actions)
+    try:
+        array = np.asarray(actions)
+    except (ValueError, TypeError) as exc:
+        shape = f"({num_envs}, 2)"
+        raise ValueError(f"invalid `actions`: not an array of shape {shape}: {exc}") from None
+    if array.dtype.kind == "c":
+        raise TypeError(f"invalid `actions`: must be real, got dtype {array.dtype}")
     if array.dtype.kind != "f":
         raise ValueError(f"invalid `actions`: must have a floating-point dtype, got {array.dtype}")
     if array.shape != (num_envs, 2):
@@ -59,7 +67,7 @@ class FishVectorEnv(VectorEnv):
         num_threads: threads stepping the batch (1: the calling thread).
         copy: return copies of the output arrays (default); False returns the core's own
             arrays (observations, rewards, flags and every info array), overwritten in place
-            by the next step (zero-copy).
+            by the next step (zero-copy); `end_reason` and the `_key` masks are read-only.
         render_envs: how many sub-envs `render()` draws (default 4).
         **config: the scenario keywords of `fishenv.config_keys()`, as for the single env.
 
@@ -122,9 +130,12 @@ class FishVectorEnv(VectorEnv):
         # The core's info arrays, overwritten in place by every reset and step.
         self._columns: dict[str, np.ndarray] = self._core.info()
         self._end_codes: np.ndarray = self._columns.pop("end_reason_code")
-        # `end_reason` as strings, updated only where a code changed since the last call.
-        self._end_reason = _END_REASONS[np.zeros(self.num_envs, dtype=np.uint8)]
-        self._shown_codes = np.zeros(self.num_envs, dtype=np.uint8)
+        # `end_reason` as strings, updated only where a code changed since the last call
+        # (a full rewrite of an object array costs ~40 ns per sub-env); read-only, so that
+        # what copy=False hands out cannot drift from the codes.
+        self._end_reason = _END_REASONS[self._end_codes]
+        self._end_reason.flags.writeable = False
+        self._shown_codes = self._end_codes.copy()
         # Every sub-env reports every key at every step: one shared all-True mask per key.
         keys = [*self._columns, "end_reason"]
         self._masks = {f"_{key}": self._mask for key in keys}
@@ -161,10 +172,16 @@ class FishVectorEnv(VectorEnv):
     ) -> tuple[np.ndarray, dict[str, Any]]:
         if options:
             raise ValueError(f"invalid `options`: no reset options are supported, got {options!r}")
-        seeds = self._seeds(seed)
-        if seed is not None and not isinstance(seed, (list, tuple)):
-            super().reset(seed=operator.index(seed))
-        self._core.reset(seeds)
+        # A reset that raises leaves Gymnasium's generator as it was.
+        saved = self._np_random, self._np_random_seed
+        try:
+            seeds = self._seeds(seed)
+            if seed is not None and not isinstance(seed, (list, tuple)):
+                super().reset(seed=operator.index(seed))
+            self._core.reset(seeds)
+        except BaseException:
+            self._np_random, self._np_random_seed = saved
+            raise
         self._seeded = True
         self._has_reset = True
         obs = self._obs.copy() if self._copy else self._obs
@@ -191,7 +208,9 @@ class FishVectorEnv(VectorEnv):
         changed = np.flatnonzero(self._end_codes != self._shown_codes)
         if changed.size:
             codes = self._end_codes[changed]
+            self._end_reason.flags.writeable = True
             self._end_reason[changed] = _END_REASONS[codes]
+            self._end_reason.flags.writeable = False
             self._shown_codes[changed] = codes
         if self._copy:
             info = {key: column.copy() for key, column in self._columns.items()}

@@ -74,7 +74,6 @@ BAD_ACTIONS = {
     "bool-array": np.array([True, False]),
     "object-array": np.array([0.5, 0.5], dtype=object),
     "str-array": np.array(["a", "b"]),
-    "complex-array": np.array([0.5, 0.5], dtype=np.complex128),
     "str": "ab",
     "None": None,
     "dict": {0: 0.5, 1: 0.5},
@@ -130,6 +129,23 @@ def test_bad_action_raises_and_changes_nothing(env_id, bad):
     assert np.array_equal(u.state, twin.unwrapped.state)
     _assert_steps_equal(env.step(GOOD[2]), twin.step(GOOD[2]))
     assert u.time == twin.unwrapped.time
+
+
+COMPLEX_ACTIONS = {
+    "complex-array": np.array([0.5, 0.5], dtype=np.complex128),
+    "complex64-array": np.array([0.5, 0.5], dtype=np.complex64),
+    "list-of-np-complex": [np.complex128(0.5), 0.5],
+    "list-of-complex": [0.5, 0.5 + 0j],
+}
+
+
+@pytest.mark.parametrize("bad", list(COMPLEX_ACTIONS.values()), ids=list(COMPLEX_ACTIONS))
+def test_complex_actions_are_a_type_error_and_change_nothing(bad):
+    # numpy's __float__ of a complex drops the imaginary part: refused, not truncated.
+    env, twin = _pair("fishenv/CircleObstacles-v0")
+    with pytest.raises(TypeError, match="`action`.*real"):
+        env.step(bad)
+    _assert_steps_equal(env.step(GOOD[2]), twin.step(GOOD[2]))
 
 
 def test_bad_action_before_reset_is_still_a_value_error():

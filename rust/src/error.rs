@@ -16,6 +16,8 @@ pub enum Error {
     InvalidArgument { argument: String, message: String },
     /// The call is not allowed in the object's current state (e.g. `step` before `reset`).
     InvalidState { message: String },
+    /// An allocation failed; nothing was changed (Python: `MemoryError`).
+    OutOfMemory { what: String, bytes: usize },
 }
 
 impl Error {
@@ -54,6 +56,29 @@ impl Error {
     pub fn state(message: impl Into<String>) -> Self {
         Error::InvalidState { message: message.into() }
     }
+
+    /// An allocation of `bytes` for `what` that failed.
+    pub fn out_of_memory(what: impl Into<String>, bytes: usize) -> Self {
+        Error::OutOfMemory { what: what.into(), bytes }
+    }
+}
+
+/// Reserves room for `additional` more elements of `vec` (for `what`), or an
+/// [`Error::OutOfMemory`] instead of the abort an infallible allocation ends in.
+pub fn try_reserve<T>(vec: &mut Vec<T>, additional: usize, what: &str) -> Result<()> {
+    vec.try_reserve(additional).map_err(|_| {
+        let bytes = additional.saturating_add(vec.len()).saturating_mul(std::mem::size_of::<T>());
+        Error::out_of_memory(what, bytes)
+    })
+}
+
+/// `n` copies of `value` in a fallibly allocated vector (see [`try_reserve`]).
+pub fn try_filled<T: Clone>(value: T, n: usize, what: &str) -> Result<Vec<T>> {
+    let mut vec = Vec::new();
+    vec.try_reserve_exact(n)
+        .map_err(|_| Error::out_of_memory(what, n.saturating_mul(std::mem::size_of::<T>())))?;
+    vec.resize(n, value);
+    Ok(vec)
 }
 
 impl fmt::Display for Error {
@@ -74,6 +99,9 @@ impl fmt::Display for Error {
                 write!(f, "invalid `{argument}`: {message}")
             }
             Error::InvalidState { message } => write!(f, "{message}"),
+            Error::OutOfMemory { what, bytes } => {
+                write!(f, "out of memory: cannot allocate {bytes} bytes for {what}")
+            }
         }
     }
 }

@@ -670,15 +670,36 @@ pub fn apply(config: &mut ScenarioConfig, mut overrides: Vec<(String, Value)>) -
     if let Some((name, _)) = overrides.iter().find(|(name, _)| find(name).is_none()) {
         return Err(unknown(name));
     }
-    // Two names of one setting: the one given last wins, as in a dict.
+    // Two names of one setting may both be given only with one value: which one was meant
+    // cannot be told from a dict's order.
     for (alias, name) in ALIASES {
         let last = |n: &str| overrides.iter().rposition(|(k, _)| k == n);
         if let (Some(a), Some(b)) = (last(alias), last(name)) {
-            let dropped = if a < b { *alias } else { *name };
-            overrides.retain(|(k, _)| k != dropped);
+            if overrides[a].1 != overrides[b].1 {
+                return Err(Error::config_with(
+                    name,
+                    format!(
+                        "`{alias}` is another name of `{name}`, and the two were given different \
+                         values ({} and {}): give one",
+                        shown(&overrides[a].1),
+                        shown(&overrides[b].1)
+                    ),
+                    &[alias],
+                ));
+            }
+            overrides.remove(a);
         }
     }
     apply_in(KEYWORDS, config, overrides)
+}
+
+/// A step-limit value as the caller wrote it.
+fn shown(value: &Value) -> String {
+    match value {
+        Value::Int(n) => n.to_string(),
+        Value::None => "None".to_string(),
+        other => format!("{other:?}"),
+    }
 }
 
 /// (alias, keyword) pairs that set the same field.

@@ -3,7 +3,11 @@
 
 use crate::agents::Agent;
 use crate::env::{EndReason, FishEnv, StepInfo, OBS_DIM};
-use crate::error::Result;
+use crate::error::{try_reserve, Result};
+
+/// Steps reserved up front: an episode's limit can be astronomically far beyond where it ends
+/// (a slow reference at a small dt), so the buffers grow, fallibly, past this.
+const INITIAL_STEPS: usize = 4096;
 
 /// Everything recorded over one episode; index 0 is the state after reset.
 #[derive(Debug, Clone, Default)]
@@ -26,9 +30,24 @@ pub struct Episode {
     pub end_reason: Option<EndReason>,
 }
 
+impl Episode {
+    /// Room for `steps` more steps (`slots` obstacle distances each), or an out-of-memory
+    /// error instead of an abort.
+    fn reserve(&mut self, steps: usize, slots: usize) -> Result<()> {
+        const WHAT: &str = "the episode record";
+        try_reserve(&mut self.states, steps, WHAT)?;
+        try_reserve(&mut self.times, steps, WHAT)?;
+        try_reserve(&mut self.actions, steps, WHAT)?;
+        try_reserve(&mut self.infos, steps, WHAT)?;
+        try_reserve(&mut self.obstacle_distances, steps.saturating_mul(slots), WHAT)?;
+        try_reserve(&mut self.act_times, steps, WHAT)?;
+        try_reserve(&mut self.fallbacks, steps, WHAT)
+    }
+}
+
 /// Resets `env` with `seed` (unless `reset_env` is false: the caller just reset it) and
-/// `agent` on it, then steps until the episode ends (or `max_steps`). Buffers are reserved up
-/// front for the episode's step limit.
+/// `agent` on it, then steps until the episode ends (or `max_steps`). The record grows with
+/// the episode; a failed allocation is an [`crate::Error::OutOfMemory`], never an abort.
 pub fn run_episode(
     env: &mut FishEnv,
     agent: &mut dyn Agent,
@@ -42,13 +61,9 @@ pub fn run_episode(
     agent.reset(&env.situation()?)?;
     let limit = env.scenario().map(|s| s.max_episode_steps).unwrap_or(0);
     let limit = max_steps.map_or(limit, |m| m.min(limit));
+    let slots = env.obstacle_distances().len();
     let mut episode = Episode::default();
-    episode.states.reserve(limit + 1);
-    episode.times.reserve(limit + 1);
-    episode.actions.reserve(limit);
-    episode.infos.reserve(limit);
-    episode.act_times.reserve(limit);
-    episode.fallbacks.reserve(limit);
+    episode.reserve(limit.min(INITIAL_STEPS) + 1, slots)?;
     let record = |env: &FishEnv, e: &mut Episode| {
         let s = env.state();
         e.states.push([s[0], s[1], s[2], s[3], s[4]]);
@@ -58,6 +73,8 @@ pub fn run_episode(
     record(env, &mut episode);
     let mut obs = [0.0f32; OBS_DIM];
     for _ in 0..limit {
+        // A no-op while the first reservation lasts; then the usual doubling, but fallible.
+        episode.reserve(1, slots)?;
         // Through the float32 action space, as a Python caller's step gets it, so both paths
         // give bit-identical episodes.
         let action = agent.act(&env.situation()?)?.map(|a| a as f32 as f64);

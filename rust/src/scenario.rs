@@ -51,8 +51,9 @@ pub struct RewardConfig {
 impl RewardConfig {
     /// Allowed weights, penalties and the bonus.
     pub const WEIGHT: Range = Range::closed(0.0, 1e6);
-    /// Allowed ζ (m²): positive, so the penalty stays finite at zero distance.
-    pub const ZETA: Range = Range::open_closed(0.0, 1e3);
+    /// Allowed ζ (m²): at least (1 mm)², so the penalty stays finite at zero distance for any
+    /// speed a fish can reach (w_obs S_obs (u² + v²)/ζ ≤ 1e6 · 1e6 · 1e20 / 1e-6 per obstacle).
+    pub const ZETA: Range = Range::closed(1e-6, 1e3);
 }
 
 impl Default for RewardConfig {
@@ -122,8 +123,8 @@ impl ScenarioConfig {
     pub const LOSE_TRACK_DISTANCE: Range = Range::open_closed(0.0, 1e4);
     /// Allowed goal tolerances (m).
     pub const GOAL_TOLERANCE: Range = Range::closed(0.0, 1e3);
-    /// Allowed step limits.
-    pub const EPISODE_STEPS: Range = Range::closed(1.0, 1e8);
+    /// Allowed step limits: a run_episode record of the longest takes about 5 GB.
+    pub const EPISODE_STEPS: Range = Range::closed(1.0, 1e7);
     /// Largest |u|, |v| of a start state (m/s).
     pub const START_SPEED: f64 = 100.0;
     /// Largest |x|, |y| of a waypoint (m).
@@ -279,6 +280,37 @@ impl Scenario {
         self.config.safety_distance.max(obstacle.radius + self.config.body_radius) + margin
     }
 
+    /// The step limit `episode_steps=None` derives for a path of `length` m: room for the
+    /// reference's duration, plus half of it and 10 s to catch up (unbounded: a slow
+    /// reference at a small `dt` makes it astronomical).
+    pub fn derived_episode_steps(config: &ScenarioConfig, timing: &Timing, length: f64) -> f64 {
+        ((1.5 * timing.time_to_cover(length) + 10.0) / config.dt).ceil()
+    }
+
+    /// The error for a derived step limit beyond the largest allowed one, naming what sets it.
+    pub fn check_derived_episode_steps(config: &ScenarioConfig, length: f64) -> Result<()> {
+        if config.max_episode_steps.is_some() {
+            return Ok(());
+        }
+        let timing = Timing::new(config.speed, config.speed_ramp)?;
+        let steps = Self::derived_episode_steps(config, &timing, length);
+        let high = ScenarioConfig::EPISODE_STEPS.high;
+        if steps <= high {
+            return Ok(());
+        }
+        Err(Error::config_with(
+            "episode_steps",
+            format!(
+                "the step limit derived from the reference (1.5 x its duration + 10 s, at \
+                 speed {} m/s on a {length:.4} m path, in steps of dt = {} s) is {steps:e} \
+                 steps, above the largest allowed {high:e}: raise `speed` or `dt`, shorten the \
+                 path, or set `episode_steps`",
+                config.speed, config.dt
+            ),
+            &["speed", "dt"],
+        ))
+    }
+
     /// Builds a scenario on `path` from a validated config (extra obstacles are appended).
     pub fn on_path(
         config: &Arc<ScenarioConfig>,
@@ -295,11 +327,11 @@ impl Scenario {
         };
         let mut obstacles = config.obstacles.clone();
         obstacles.extend(extra);
-        // Room for the reference's duration, plus half of it and 10 s to catch up.
-        let duration = timing.time_to_cover(path.length());
-        let max_episode_steps = config
-            .max_episode_steps
-            .unwrap_or_else(|| ((1.5 * duration + 10.0) / config.dt).ceil() as usize);
+        let max_episode_steps = config.max_episode_steps.unwrap_or_else(|| {
+            // At most the largest limit one may set (`new` refuses a fixed path beyond it).
+            Self::derived_episode_steps(config, &timing, path.length())
+                .min(ScenarioConfig::EPISODE_STEPS.high) as usize
+        });
         Ok(Scenario {
             config: Arc::clone(config),
             model: config.model(),

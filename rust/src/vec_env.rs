@@ -10,7 +10,7 @@
 
 use crate::env::info::{N_BOOL, N_F64, N_INT};
 use crate::env::{EndReason, FishEnv, OBS_DIM};
-use crate::error::{Error, Result};
+use crate::error::{try_filled, Error, Result};
 use crate::scenario::ScenarioConfig;
 
 /// Per-env info of one batch step: one row-major block per dtype, the columns of
@@ -252,9 +252,11 @@ impl VecEnv {
         } else {
             None
         };
+        // Fallible: a batch too large for memory is an error, not an abort. The clones share
+        // the prototype's config and path and allocate nothing until their first reset.
         Ok(VecEnv {
-            envs: vec![prototype; n],
-            pending_reset: vec![false; n],
+            envs: try_filled(prototype, n, "the batch's envs")?,
+            pending_reset: try_filled(false, n, "the batch's envs")?,
             ready: false,
             slots,
             pool,
@@ -338,9 +340,17 @@ impl VecEnv {
         out.check(n, self.slots, self.autoreset)?;
         self.ready = false;
         for (i, (env, seed)) in self.envs.iter_mut().zip(seeds).enumerate() {
+            let before = env.heap_bytes();
             *out.obs_row(i) = env.reset(*seed)?;
             out.write(i, self.slots, env, true);
             out.reset[i] = false;
+            if i == 0 {
+                // Sub-envs allocate their first episode's memory (a random track each) one by
+                // one, where a failure would abort: find out from the first one whether the
+                // rest fits, with room to spare, before any of them asks.
+                let grown = env.heap_bytes().saturating_sub(before);
+                ensure_available(grown.saturating_mul(2 * (n - 1)), "resetting the batch's envs")?;
+            }
         }
         self.pending_reset.fill(false);
         self.ready = true;
@@ -379,6 +389,15 @@ impl VecEnv {
             _ => step_range(&mut self.envs, &mut self.pending_reset, actions, out, shape),
         }
     }
+}
+
+/// An error unless `bytes` can be allocated now (the memory is given back at once).
+fn ensure_available(bytes: usize, what: &str) -> Result<()> {
+    if bytes == 0 {
+        return Ok(());
+    }
+    let mut probe = Vec::<u8>::new();
+    probe.try_reserve_exact(bytes).map_err(|_| Error::out_of_memory(what, bytes))
 }
 
 /// What every chunk of a batch step needs to know besides its envs and buffers.

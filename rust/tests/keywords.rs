@@ -88,12 +88,22 @@ fn random_track_errors_name_keywords_structurally() {
 }
 
 #[test]
-fn of_two_names_for_the_step_limit_the_last_given_wins() {
+fn the_step_limits_two_names_must_agree() {
     let steps = |overrides: Vec<(&str, i64)>| {
         let overrides =
             overrides.into_iter().map(|(k, v)| (k.to_string(), Value::Int(v))).collect();
-        keywords::build("SCurve", overrides).unwrap().max_episode_steps
+        keywords::build("SCurve", overrides).map(|c| c.max_episode_steps)
     };
-    assert_eq!(steps(vec![("max_episode_steps", 20), ("episode_steps", 10)]), Some(10));
-    assert_eq!(steps(vec![("episode_steps", 10), ("max_episode_steps", 20)]), Some(20));
+    assert_eq!(steps(vec![("max_episode_steps", 20), ("episode_steps", 20)]), Ok(Some(20)));
+    for order in [
+        [("max_episode_steps", 20), ("episode_steps", 10)],
+        [("episode_steps", 10), ("max_episode_steps", 20)],
+    ] {
+        let e = steps(order.to_vec()).unwrap_err();
+        assert_eq!(field(&e), "episode_steps", "{e}");
+        assert!(
+            e.to_string().contains("`max_episode_steps`") && e.to_string().contains("20"),
+            "{e}"
+        );
+    }
 }

@@ -75,14 +75,14 @@ impl FishEnv {
         match (&fixed_path, &config.path) {
             // Build once now so every configuration error surfaces at construction.
             (Some(path), _) => {
+                Scenario::check_derived_episode_steps(&config, path.length())?;
                 let scenario = Scenario::on_path(&config, path.clone(), Vec::new())?;
                 reference_table = Some(Arc::new(ReferenceTable::new(&scenario)));
             }
-            // Draw one track, so settings no track can satisfy fail here and not at reset.
+            // Settings that draw tracks unreliably fail here, not at some reset.
             (None, PathSpec::Random(track)) => {
-                let path = Path::random_track(&mut ChaCha8Rng::seed_from_u64(0), track)
-                    .map_err(track_error)?;
-                Scenario::on_path(&config, Arc::new(path), Vec::new())?;
+                let longest = track.check_drawable().map_err(track_error)?;
+                Scenario::check_derived_episode_steps(&config, longest)?;
             }
             (None, _) => {}
         }
@@ -131,6 +131,19 @@ impl FishEnv {
             trail.reserve(TRAIL_CAPACITY.saturating_sub(trail.len()));
         }
         Ok(env)
+    }
+
+    /// Heap memory this env holds of its own (bytes; a fixed path is shared, not counted).
+    pub fn heap_bytes(&self) -> usize {
+        let own_path = match (&self.scenario, &self.fixed_path) {
+            (Some(sc), None) => sc.path.heap_bytes(),
+            _ => 0,
+        };
+        let obstacles = self.scenario.as_ref().map_or(0, |sc| {
+            sc.obstacles.capacity() * std::mem::size_of::<crate::obstacles::Obstacle>()
+        });
+        let trail = self.trail.as_ref().map_or(0, |t| t.capacity() * 16);
+        own_path + obstacles + self.obstacle_distances.capacity() * 8 + trail
     }
 
     /// Keeps the last positions for rendering (off by default: it costs a copy per step).
@@ -204,24 +217,31 @@ impl FishEnv {
     }
 
     /// Starts an episode. `Some(seed)` reseeds the env's generator; `None` continues its stream.
+    /// A reset of a constructed env does not fail (random tracks fall back rather than give
+    /// up, [`Path::random_track_or_fallback`]); were it to, the env would be as it was.
     pub fn reset(&mut self, seed: Option<u64>) -> Result<Observation> {
-        if let Some(seed) = seed {
-            self.rng = ChaCha8Rng::seed_from_u64(seed);
-        }
         let scenario = match (&self.fixed_path, &self.config.path) {
             // A fixed path's scenario never changes: reuse it (a reset then allocates nothing).
             (Some(_), _) if self.scenario.is_some() => self.scenario.take().expect("checked"),
             (Some(path), _) => Scenario::on_path(&self.config, path.clone(), Vec::new())?,
             (None, PathSpec::Random(track)) => {
-                let path = Arc::new(Path::random_track(&mut self.rng, track).map_err(track_error)?);
+                // Drawn from a copy of the generator, kept only once the reset succeeds.
+                let mut rng = seed.map_or_else(|| self.rng.clone(), ChaCha8Rng::seed_from_u64);
+                let path = Path::random_track_or_fallback(&mut rng, track).map_err(track_error)?;
+                let path = Arc::new(path);
                 let extra = match &self.config.random_obstacles {
-                    Some(r) => r.sample(&mut self.rng, &path),
+                    Some(r) => r.sample(&mut rng, &path),
                     None => Vec::new(),
                 };
-                Scenario::on_path(&self.config, path, extra)?
+                let scenario = Scenario::on_path(&self.config, path, extra)?;
+                self.rng = rng;
+                scenario
             }
             (None, _) => return Err(Error::state("scenario has no path")),
         };
+        if let (Some(seed), Some(_)) = (seed, &self.fixed_path) {
+            self.rng = ChaCha8Rng::seed_from_u64(seed);
+        }
         self.state = scenario.start;
         self.time = 0.0;
         self.steps = 0;

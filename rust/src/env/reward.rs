@@ -46,21 +46,23 @@ impl RewardTerms {
         progress_delta: f64,
         end: Option<EndReason>,
     ) -> Self {
-        let tracking = -weights.tracking * tracking_error * tracking_error;
-        let effort = -weights.effort * effort;
-        let obstacle = -weights.obstacle * obstacle_penalty;
-        let progress = weights.progress * progress_delta;
+        let mut tracking = -weights.tracking * tracking_error * tracking_error;
+        let mut effort = -weights.effort * effort;
+        let mut obstacle = -weights.obstacle * obstacle_penalty;
+        let mut progress = weights.progress * progress_delta;
         let terminal = match end {
             Some(EndReason::Collision) => -weights.collision_penalty,
             Some(EndReason::LostTrack) | Some(EndReason::Diverged) => -weights.lost_track_penalty,
             Some(EndReason::Goal) => weights.goal_bonus,
             Some(EndReason::TimeLimit) | None => 0.0,
         };
-        let mut total = tracking + effort + obstacle + progress + terminal;
-        if !total.is_finite() {
-            // Keep the reward finite whatever the state did; `Diverged` reports why.
-            total = -weights.lost_track_penalty;
+        // The ranges of the weights and of ζ keep every term finite for a finite state; a
+        // state that is not (`Diverged`) gets zero terms, so the reward stays finite and
+        // still equals their sum.
+        if !(tracking + effort + obstacle + progress).is_finite() {
+            (tracking, effort, obstacle, progress) = (0.0, 0.0, 0.0, 0.0);
         }
+        let total = tracking + effort + obstacle + progress + terminal;
         RewardTerms { tracking, effort, obstacle, progress, terminal, total }
     }
 }

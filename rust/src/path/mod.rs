@@ -415,6 +415,11 @@ impl Path {
         self.samples.iter().map(|s| [s.x, s.y])
     }
 
+    /// Heap memory of the samples (bytes).
+    pub fn heap_bytes(&self) -> usize {
+        self.samples.capacity() * std::mem::size_of::<Sample>()
+    }
+
     /// Largest |curvature| over the samples (1/m).
     pub fn max_curvature(&self) -> f64 {
         self.samples.iter().fold(0.0, |m: f64, s| m.max(s.curvature.abs()))

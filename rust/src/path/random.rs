@@ -20,11 +20,17 @@
 //! |curvature| is at most `max_curvature`; otherwise it is redrawn, at most `max_attempts`
 //! times in all. Only the rng passed in is used, so the same rng state gives a bit-identical
 //! path.
+//!
+//! An env must reset whatever its seed, so it draws with [`Path::random_track_or_fallback`]:
+//! after `max_attempts` refused draws it takes a fixed track that meets the constraints
+//! ([`RandomTrackConfig::fallback_track`]). Settings under which that could happen more than
+//! about once in a million resets are refused when the env is made
+//! ([`RandomTrackConfig::check_drawable`], from the attempts of 16 probe draws).
 
 use super::spline::CubicSpline;
 use super::{Path, DEFAULT_SPACING};
 use crate::error::{check_positive, check_range, Error, Range, Result};
-use rand::{Rng, RngExt};
+use rand::{Rng, RngExt, SeedableRng};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
@@ -45,7 +51,7 @@ pub struct RandomTrackConfig {
     /// The spline may bulge a little beyond the waypoints; the whole path must stay inside the
     /// square itself. Default: 0.5.
     pub margin: f64,
-    /// Open tracks: mean distance between consecutive waypoints (m), (0, 1e4], and
+    /// Open tracks: mean distance between consecutive waypoints (m), [0.1, 1e4], and
     /// `segment_length (1 + segment_length_jitter) <= 2 (extent - margin)`. Default: 2.5.
     pub segment_length: f64,
     /// Open tracks: relative spread of the leg lengths, [0, 0.9]. Default: 0.3.
@@ -96,8 +102,8 @@ impl RandomTrackConfig {
     pub const N_WAYPOINTS: Range = Range::closed(2.0, 1000.0);
     /// Allowed `extent` (m).
     pub const EXTENT: Range = Range::open_closed(0.0, 1e4);
-    /// Allowed `segment_length` (m).
-    pub const SEGMENT_LENGTH: Range = Range::open_closed(0.0, 1e4);
+    /// Allowed `segment_length` (m): the shortest legs still span several path samples.
+    pub const SEGMENT_LENGTH: Range = Range::closed(0.1, 1e4);
     /// Allowed `max_turn` (rad).
     pub const MAX_TURN: Range = Range::closed(0.0, PI);
 
@@ -226,6 +232,178 @@ fn loop_waypoints<R: Rng + ?Sized>(rng: &mut R, c: &RandomTrackConfig) -> Vec<[f
         .collect()
 }
 
+/// How one draw of at most `max_attempts` tracks ended.
+struct Draw {
+    /// The first track that met the constraints, if any did.
+    path: Option<Path>,
+    /// Tracks drawn (the accepted one included).
+    attempts: usize,
+    /// Tracks refused for their curvature.
+    curvature_failures: usize,
+    /// Tracks refused for leaving the square.
+    extent_failures: usize,
+}
+
+impl Draw {
+    /// Draws until a track meets `c`'s constraints, at most `max_attempts` times.
+    fn run<R: Rng + ?Sized>(rng: &mut R, c: &RandomTrackConfig) -> Result<Self> {
+        let (xmin, ymin) = (c.centre[0] - c.extent, c.centre[1] - c.extent);
+        let (xmax, ymax) = (c.centre[0] + c.extent, c.centre[1] + c.extent);
+        let mut draw = Draw { path: None, attempts: 0, curvature_failures: 0, extent_failures: 0 };
+        while draw.attempts < c.max_attempts {
+            draw.attempts += 1;
+            let waypoints = if c.closed {
+                loop_waypoints(rng, c)
+            } else {
+                match walk_waypoints(rng, c) {
+                    Some(w) => w,
+                    None => {
+                        draw.extent_failures += 1;
+                        continue;
+                    }
+                }
+            };
+            let Ok(spline) = CubicSpline::new(&waypoints, c.closed) else {
+                draw.extent_failures += 1;
+                continue;
+            };
+            // Cheap pre-check on the spline itself before the arc-length resampling.
+            let (kmax, bb) = spline.scan(24);
+            if kmax > c.max_curvature {
+                draw.curvature_failures += 1;
+                continue;
+            }
+            if bb[0] < xmin || bb[1] < ymin || bb[2] > xmax || bb[3] > ymax {
+                draw.extent_failures += 1;
+                continue;
+            }
+            let path = spline.to_path(c.closed, c.spacing)?;
+            if path.max_curvature() > c.max_curvature {
+                draw.curvature_failures += 1;
+                continue;
+            }
+            if !path
+                .positions()
+                .all(|p| p[0] >= xmin && p[0] <= xmax && p[1] >= ymin && p[1] <= ymax)
+            {
+                draw.extent_failures += 1;
+                continue;
+            }
+            draw.path = Some(path);
+            break;
+        }
+        Ok(draw)
+    }
+
+    /// The settings that make tracks hard to draw, the likelier culprit first.
+    fn culprits(&self) -> (&'static str, [&'static str; 5]) {
+        if self.curvature_failures >= self.extent_failures {
+            ("max_curvature", ["max_turn", "n_waypoints", "extent", "segment_length", "closed"])
+        } else {
+            ("extent", ["n_waypoints", "segment_length", "max_turn", "closed", "max_curvature"])
+        }
+    }
+}
+
+/// Seeds of the draws [`RandomTrackConfig::check_drawable`] makes.
+const PROBES: u64 = 16;
+/// Largest accepted estimate of the chance that a reset finds no track and takes the fallback.
+const MAX_FALLBACK_RATE: f64 = 1e-6;
+
+impl RandomTrackConfig {
+    /// The track a draw falls back to when none of `max_attempts` met the constraints, made
+    /// without randomness: an open track is the straight line through the centre along +x,
+    /// its waypoints evenly spaced (as long as the legs allow and the square holds); a closed
+    /// one is the unperturbed loop, the circle of `radius`. Errors if even it breaks the
+    /// constraints (a closed loop bent more than `max_curvature` allows).
+    pub fn fallback_track(&self) -> Result<Path> {
+        self.validate()?;
+        let n = self.n_waypoints;
+        let waypoints: Vec<[f64; 2]> = if self.closed {
+            (0..n)
+                .map(|j| {
+                    let th = 2.0 * PI * j as f64 / n as f64;
+                    [
+                        self.centre[0] + self.radius * th.cos(),
+                        self.centre[1] + self.radius * th.sin(),
+                    ]
+                })
+                .collect()
+        } else {
+            let half = (0.5 * (n - 1) as f64 * self.segment_length).min(self.extent - self.margin);
+            let leg = 2.0 * half / (n - 1) as f64;
+            (0..n).map(|j| [self.centre[0] - half + leg * j as f64, self.centre[1]]).collect()
+        };
+        // The spline's own errors would name `waypoints`, which the caller did not set.
+        let size = if self.closed { "radius" } else { "segment_length" };
+        let path = CubicSpline::new(&waypoints, self.closed)
+            .and_then(|spline| spline.to_path(self.closed, self.spacing))
+            .map_err(|e| {
+                Error::config_with(size, format!("no fallback track: {e}"), &["extent"])
+            })?;
+        if path.max_curvature() > self.max_curvature {
+            return Err(Error::config_with(
+                "max_curvature",
+                format!(
+                    "a closed random track cannot be bent less than its unperturbed loop, whose \
+                     curvature reaches {:.4} 1/m, above the limit of {} 1/m",
+                    path.max_curvature(),
+                    self.max_curvature
+                ),
+                &["radius", "n_waypoints", "closed"],
+            ));
+        }
+        Ok(path)
+    }
+
+    /// Checks that these settings draw tracks reliably, so a reset never fails: the fallback
+    /// track meets the constraints, and draws from [`PROBES`] fixed seeds all succeed with so
+    /// few attempts that a reset taking the fallback is estimated rarer than one in a
+    /// million. Returns the probe tracks' largest length (m).
+    pub fn check_drawable(&self) -> Result<f64> {
+        self.fallback_track()?;
+        let mut attempts = 0;
+        let mut longest: f64 = 0.0;
+        let mut failures =
+            Draw { path: None, attempts: 0, curvature_failures: 0, extent_failures: 0 };
+        let mut found = 0;
+        for seed in 0..PROBES {
+            let draw = Draw::run(&mut rand_chacha::ChaCha8Rng::seed_from_u64(seed), self)?;
+            attempts += draw.attempts;
+            failures.curvature_failures += draw.curvature_failures;
+            failures.extent_failures += draw.extent_failures;
+            if let Some(path) = &draw.path {
+                found += 1;
+                longest = longest.max(path.length());
+            }
+        }
+        // Attempts until success are geometric: a reset falls back with (1 - p)^max_attempts.
+        let p = found as f64 / attempts as f64;
+        let fallback_rate = (1.0 - p).powf(self.max_attempts as f64);
+        if found == PROBES && fallback_rate <= MAX_FALLBACK_RATE {
+            return Ok(longest);
+        }
+        let (field, related) = failures.culprits();
+        Err(Error::config_with(
+            field,
+            format!(
+                "random tracks with these settings are too hard to draw: {PROBES} probe draws \
+                 found {found} tracks in {attempts} attempts ({} exceeded the curvature limit of \
+                 {} 1/m, {} left the square of half-width {} m), so about one reset in \
+                 {:.0} would find no track in {} attempts; turn less, use fewer or shorter legs, \
+                 or enlarge the square",
+                failures.curvature_failures,
+                self.max_curvature,
+                failures.extent_failures,
+                self.extent,
+                1.0 / fallback_rate.max(f64::MIN_POSITIVE),
+                self.max_attempts
+            ),
+            &related,
+        ))
+    }
+}
+
 impl Path {
     /// A seeded random track (see [`RandomTrackConfig`] and this module's docs for the
     /// construction). Same rng state gives a bit-identical path; only `rng` is used.
@@ -235,67 +413,38 @@ impl Path {
     /// draws.
     pub fn random_track<R: Rng + ?Sized>(rng: &mut R, config: &RandomTrackConfig) -> Result<Path> {
         config.validate()?;
-        let c = config;
-        let (xmin, ymin) = (c.centre[0] - c.extent, c.centre[1] - c.extent);
-        let (xmax, ymax) = (c.centre[0] + c.extent, c.centre[1] + c.extent);
-        let mut curvature_failures = 0usize;
-        let mut extent_failures = 0usize;
-        for _ in 0..c.max_attempts {
-            let waypoints = if c.closed {
-                loop_waypoints(rng, c)
-            } else {
-                match walk_waypoints(rng, c) {
-                    Some(w) => w,
-                    None => {
-                        extent_failures += 1;
-                        continue;
-                    }
-                }
-            };
-            let Ok(spline) = CubicSpline::new(&waypoints, c.closed) else {
-                extent_failures += 1;
-                continue;
-            };
-            // Cheap pre-check on the spline itself before the arc-length resampling.
-            let (kmax, bb) = spline.scan(24);
-            if kmax > c.max_curvature {
-                curvature_failures += 1;
-                continue;
-            }
-            if bb[0] < xmin || bb[1] < ymin || bb[2] > xmax || bb[3] > ymax {
-                extent_failures += 1;
-                continue;
-            }
-            let path = spline.to_path(c.closed, c.spacing)?;
-            if path.max_curvature() > c.max_curvature {
-                curvature_failures += 1;
-                continue;
-            }
-            if !path
-                .positions()
-                .all(|p| p[0] >= xmin && p[0] <= xmax && p[1] >= ymin && p[1] <= ymax)
-            {
-                extent_failures += 1;
-                continue;
-            }
+        let draw = Draw::run(rng, config)?;
+        if let Some(path) = draw.path {
             return Ok(path);
         }
-        // Every drawing setting can make the constraints unreachable: name them all, the
-        // likelier culprit first.
-        let (field, related) = if curvature_failures >= extent_failures {
-            ("max_curvature", ["max_turn", "n_waypoints", "extent", "segment_length", "closed"])
-        } else {
-            ("extent", ["n_waypoints", "segment_length", "max_turn", "closed", "max_curvature"])
-        };
+        // Every drawing setting can make the constraints unreachable: name them all.
+        let (field, related) = draw.culprits();
         Err(Error::config_with(
             field,
             format!(
-                "no random track met the constraints in {} attempts ({curvature_failures} exceeded \
-                 the curvature limit of {} 1/m, {extent_failures} left the square of half-width \
+                "no random track met the constraints in {} attempts ({} exceeded \
+                 the curvature limit of {} 1/m, {} left the square of half-width \
                  {} m): turn less, use fewer or shorter legs, or enlarge the square",
-                c.max_attempts, c.max_curvature, c.extent
+                config.max_attempts,
+                draw.curvature_failures,
+                config.max_curvature,
+                draw.extent_failures,
+                config.extent
             ),
             &related,
         ))
+    }
+
+    /// [`Path::random_track`] that never fails for settings that passed
+    /// [`RandomTrackConfig::check_drawable`]: when no draw meets the constraints it returns
+    /// [`RandomTrackConfig::fallback_track`] (estimated rarer than once in a million resets).
+    pub fn random_track_or_fallback<R: Rng + ?Sized>(
+        rng: &mut R,
+        config: &RandomTrackConfig,
+    ) -> Result<Path> {
+        match Draw::run(rng, config)?.path {
+            Some(path) => Ok(path),
+            None => config.fallback_track(),
+        }
     }
 }

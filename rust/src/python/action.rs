@@ -1,10 +1,11 @@
 //! Reading an action from Python: numpy float arrays (fast path) or a sequence of 2 numbers.
 
 use numpy::{PyArray1, PyArrayDescrMethods, PyArrayMethods, PyUntypedArray, PyUntypedArrayMethods};
-use pyo3::exceptions::PyValueError;
+use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyBool, PyList, PyTuple};
+use pyo3::types::{PyBool, PyComplex, PyList, PyTuple};
 
+use super::config::numpy_kind;
 use super::errors::type_name;
 
 fn bad(message: String) -> PyErr {
@@ -37,6 +38,11 @@ pub(crate) fn read_action(obj: &Bound<'_, PyAny>) -> PyResult<[f64; 2]> {
         }
         let dtype = a.dtype();
         let kind = dtype.kind();
+        if kind == b'c' {
+            return Err(PyTypeError::new_err(format!(
+                "invalid `action`: must have a real floating-point dtype, got {dtype}"
+            )));
+        }
         if kind != b'f' {
             return Err(bad(format!(
                 "must have a floating-point dtype (float32 or float64), got {dtype}"
@@ -56,6 +62,13 @@ pub(crate) fn read_action(obj: &Bound<'_, PyAny>) -> PyResult<[f64; 2]> {
             let item = obj.get_item(i)?;
             if item.is_instance_of::<PyBool>() {
                 return Err(bad(format!("component {i} must be a real number, got bool")));
+            }
+            if item.is_instance_of::<PyComplex>() || numpy_kind(&item) == Some('c') {
+                // Complex (Python's or numpy's) would lose its imaginary part.
+                return Err(PyTypeError::new_err(format!(
+                    "invalid `action`: component {i} must be a real number, got {}",
+                    type_name(&item)
+                )));
             }
             *slot = item.extract::<f64>().map_err(|_| {
                 bad(format!("component {i} must be a real number, got {}", type_name(&item)))

@@ -5,7 +5,7 @@
 
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString};
+use pyo3::types::{PyBool, PyByteArray, PyBytes, PyDict, PyFloat, PyInt, PyList, PyString};
 
 use super::errors::type_name;
 use crate::keywords::{self, Keyword, Kind, Value, KEYWORDS};
@@ -93,18 +93,35 @@ fn type_error(key: &str, expected: &str, value: &Bound<'_, PyAny>) -> PyErr {
     PyTypeError::new_err(format!("`{key}` must be {expected}, got {}", type_name(value)))
 }
 
+/// numpy's kind letter of a numpy scalar or 0-d array ('f' float, 'i'/'u' integer, 'c'
+/// complex, 'b' bool, ...); `None` for anything without a numpy dtype.
+pub(crate) fn numpy_kind(value: &Bound<'_, PyAny>) -> Option<char> {
+    let kind = value.getattr("dtype").ok()?.getattr("kind").ok()?;
+    kind.extract::<String>().ok()?.chars().next()
+}
+
+/// A Python or numpy real number: float or int, not bool and not complex (whose `__float__`
+/// would drop the imaginary part).
+fn is_real(value: &Bound<'_, PyAny>) -> bool {
+    if value.is_instance_of::<PyBool>() {
+        return false;
+    }
+    value.is_instance_of::<PyFloat>()
+        || value.is_instance_of::<PyInt>()
+        || matches!(numpy_kind(value), Some('f' | 'i' | 'u'))
+}
+
 fn real(key: &str, value: &Bound<'_, PyAny>) -> PyResult<f64> {
-    let numeric = value.is_instance_of::<PyFloat>() || value.is_instance_of::<PyInt>();
-    let numpy_scalar =
-        value.hasattr("dtype").unwrap_or(false) && value.hasattr("__float__").unwrap_or(false);
-    if value.is_instance_of::<PyBool>() || !(numeric || numpy_scalar) {
+    if !is_real(value) {
         return Err(type_error(key, "a real number", value));
     }
     value.extract::<f64>().map_err(|_| type_error(key, "a real number", value))
 }
 
+/// A Python int or a numpy integer (not bool).
 fn integer(key: &str, value: &Bound<'_, PyAny>) -> PyResult<i64> {
-    if value.is_instance_of::<PyBool>() || !value.is_instance_of::<PyInt>() {
+    let int = value.is_instance_of::<PyInt>() || matches!(numpy_kind(value), Some('i' | 'u'));
+    if value.is_instance_of::<PyBool>() || !int {
         return Err(type_error(key, "an int", value));
     }
     value
@@ -112,10 +129,18 @@ fn integer(key: &str, value: &Bound<'_, PyAny>) -> PyResult<i64> {
         .map_err(|_| PyValueError::new_err(format!("invalid `{key}`: integer out of range")))
 }
 
+/// Iterable but no sequence of numbers: text, bytes (iterated as small ints) and mappings.
+fn is_text_or_mapping(value: &Bound<'_, PyAny>) -> bool {
+    value.is_instance_of::<PyString>()
+        || value.is_instance_of::<PyBytes>()
+        || value.is_instance_of::<PyByteArray>()
+        || value.is_instance_of::<PyDict>()
+}
+
 /// A sequence of sequences of `width` reals (waypoints, obstacles, pairs).
 fn rows(key: &str, value: &Bound<'_, PyAny>, width: usize) -> PyResult<Vec<Vec<f64>>> {
     let expected = format!("a sequence of {width}-element sequences of numbers");
-    if value.is_instance_of::<PyString>() || value.is_instance_of::<PyDict>() {
+    if is_text_or_mapping(value) {
         return Err(type_error(key, &expected, value));
     }
     let mut out = Vec::new();
@@ -128,7 +153,7 @@ fn rows(key: &str, value: &Bound<'_, PyAny>, width: usize) -> PyResult<Vec<Vec<f
 
 /// A sequence of reals, of length `width` if given.
 fn vector(key: &str, value: &Bound<'_, PyAny>, width: Option<usize>) -> PyResult<Vec<f64>> {
-    if value.is_instance_of::<PyString>() || value.is_instance_of::<PyDict>() {
+    if is_text_or_mapping(value) {
         return Err(type_error(key, "a sequence of numbers", value));
     }
     let iter = value.try_iter().map_err(|_| type_error(key, "a sequence of numbers", value))?;

@@ -1,6 +1,6 @@
 //! Mapping of [`crate::Error`] and of panics onto Python exceptions.
 
-use pyo3::exceptions::{PyException, PyValueError};
+use pyo3::exceptions::{PyException, PyMemoryError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyString;
 
@@ -20,7 +20,7 @@ pyo3::create_exception!(
 );
 
 /// Bad configuration or arguments become `ValueError`; a call in the wrong state becomes
-/// Gymnasium's `ResetNeeded` where Gymnasium is importable.
+/// Gymnasium's `ResetNeeded` where Gymnasium is importable; a failed allocation `MemoryError`.
 pub(crate) fn to_py(py: Python<'_>, error: Error) -> PyErr {
     match error {
         Error::InvalidConfig { .. } | Error::InvalidArgument { .. } => {
@@ -35,6 +35,7 @@ pub(crate) fn to_py(py: Python<'_>, error: Error) -> PyErr {
                 Err(_) => FishenvError::new_err(message),
             }
         }
+        Error::OutOfMemory { .. } => PyMemoryError::new_err(error.to_string()),
     }
 }
 

@@ -3,8 +3,12 @@
 //! allocated once; each step writes into them with the GIL released, and hands out the same
 //! arrays (the wrapper copies them unless `copy=False`).
 
-use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray2, PyUntypedArrayMethods};
+use numpy::ndarray::{Dimension, Ix2};
+use numpy::{
+    Element, PyArray, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray2, PyUntypedArrayMethods,
+};
 use pyo3::exceptions::PyValueError;
+use pyo3::intern;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -46,11 +50,29 @@ struct InfoArrays {
     views: Vec<(&'static str, Py<PyAny>)>,
 }
 
+/// A C-contiguous numpy array of `shape` filled with `fill`, made by numpy itself so that a
+/// batch too large for memory is numpy's `MemoryError` (rust-numpy's constructors panic).
+fn filled<'py, T, D>(
+    py: Python<'py>,
+    shape: &[usize],
+    fill: impl IntoPyObject<'py>,
+) -> PyResult<Bound<'py, PyArray<T, D>>>
+where
+    T: Element,
+    D: Dimension,
+{
+    let numpy = py.import(intern!(py, "numpy"))?;
+    let kwargs = PyDict::new(py);
+    kwargs.set_item(intern!(py, "dtype"), T::get_dtype(py))?;
+    let array = numpy.call_method(intern!(py, "full"), (shape.to_vec(), fill), Some(&kwargs))?;
+    Ok(array.cast_into::<PyArray<T, D>>()?)
+}
+
 impl InfoArrays {
     fn new(py: Python<'_>, n: usize, slots: usize) -> PyResult<Self> {
-        let f64_columns = PyArray2::<f64>::zeros(py, [n, N_F64], false);
-        let bool_columns = PyArray2::<bool>::zeros(py, [n, N_BOOL], false);
-        let int_columns = PyArray2::<i64>::zeros(py, [n, N_INT], false);
+        let f64_columns = filled::<f64, Ix2>(py, &[n, N_F64], 0.0)?;
+        let bool_columns = filled::<bool, Ix2>(py, &[n, N_BOOL], false)?;
+        let int_columns = filled::<i64, Ix2>(py, &[n, N_INT], 0)?;
         let mut views = Vec::new();
         for (block, names) in [
             (f64_columns.as_any(), F64_NAMES),
@@ -66,11 +88,9 @@ impl InfoArrays {
             bool_columns: bool_columns.unbind(),
             int_columns: int_columns.unbind(),
             // +inf (no obstacle) until the first reset, as the Rust batch's own buffers.
-            obstacle_distances: PyArray1::from_vec(py, vec![f64::INFINITY; n * slots])
-                .reshape([n, slots])?
-                .unbind(),
-            end_reason: PyArray1::zeros(py, n, false).unbind(),
-            reset: PyArray1::from_vec(py, vec![false; n]).unbind(),
+            obstacle_distances: filled(py, &[n, slots], f64::INFINITY)?.unbind(),
+            end_reason: filled(py, &[n], 0u8)?.unbind(),
+            reset: filled(py, &[n], false)?.unbind(),
             views,
         })
     }
@@ -146,12 +166,11 @@ impl PyVecEnv {
             }
             let info = InfoArrays::new(py, n, inner.slots())?;
             Ok(PyVecEnv {
-                obs: PyArray2::zeros(py, [n, OBS_DIM], false).unbind(),
-                rewards: PyArray1::zeros(py, n, false).unbind(),
-                terminated: PyArray1::from_vec(py, vec![false; n]).unbind(),
-                truncated: PyArray1::from_vec(py, vec![false; n]).unbind(),
-                final_obs: PyArray2::zeros(py, [if same_step { n } else { 0 }, OBS_DIM], false)
-                    .unbind(),
+                obs: filled(py, &[n, OBS_DIM], 0.0f32)?.unbind(),
+                rewards: filled(py, &[n], 0.0)?.unbind(),
+                terminated: filled(py, &[n], false)?.unbind(),
+                truncated: filled(py, &[n], false)?.unbind(),
+                final_obs: filled(py, &[if same_step { n } else { 0 }, OBS_DIM], 0.0f32)?.unbind(),
                 info,
                 inner,
             })

@@ -359,7 +359,8 @@ impl VecEnv {
 
     /// Steps every env with its normalised action (`actions[2i..2i+2]`), resetting those that
     /// ended at the previous step instead. A non-finite action rejects the whole call before
-    /// any env moves.
+    /// any env moves; past the checks nothing fails (a constructed env's reset does not, see
+    /// [`FishEnv::reset`]), so no batch is left half stepped.
     pub fn step(&mut self, actions: &[f32], out: Buffers<'_>) -> Result<()> {
         let n = self.envs.len();
         if actions.len() != 2 * n {

@@ -225,3 +225,27 @@ fn observation_entries_cover_every_index_once() {
     }
     assert_eq!(next, OBS_DIM);
 }
+
+#[test]
+fn derived_step_limits_beyond_the_largest_are_refused_and_resets_do_not_fail() {
+    use fishenv_core::Error;
+    let slow = ScenarioConfig { speed: 0.001, dt: 1e-4, ..ScenarioConfig::circle_obstacles() };
+    match FishEnv::new(slow.clone()) {
+        Err(Error::InvalidConfig { field, related, .. }) => {
+            assert_eq!(field, "episode_steps");
+            assert_eq!(related, ["speed", "dt"]);
+        }
+        other => panic!("{other:?}"),
+    }
+    // Set explicitly, the limit is the caller's.
+    let mut env =
+        FishEnv::new(ScenarioConfig { max_episode_steps: Some(10_000_000), ..slow }).unwrap();
+    env.reset(Some(0)).unwrap();
+    assert_eq!(env.scenario().unwrap().max_episode_steps, 10_000_000);
+    // A reset leaves the generator's stream as a fresh env's: drawing from a copy is exact.
+    let mut a = FishEnv::new(ScenarioConfig::random_track()).unwrap();
+    let mut b = a.clone();
+    for seed in [Some(4), None, None, Some(9), None] {
+        assert_eq!(a.reset(seed).unwrap(), b.reset(seed).unwrap());
+    }
+}

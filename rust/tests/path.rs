@@ -22,7 +22,7 @@ fn field_of(e: &Error) -> &str {
     match e {
         Error::InvalidConfig { field, .. } => field,
         Error::InvalidArgument { argument, .. } => argument,
-        Error::InvalidState { .. } => "",
+        Error::InvalidState { .. } | Error::OutOfMemory { .. } => "",
     }
 }
 
@@ -660,4 +660,39 @@ fn bench_at_project_near() {
          0.01 m/step): {near_ns:.1} ns; project (global, {} segments): {global_ns:.0} ns",
         p.n_segments()
     );
+}
+
+#[test]
+fn the_fallback_track_meets_the_constraints_and_hard_settings_are_refused() {
+    for closed in [false, true] {
+        let cfg = RandomTrackConfig { closed, ..RandomTrackConfig::default() };
+        let path = cfg.fallback_track().unwrap();
+        assert_eq!(path.is_closed(), closed);
+        assert!(path.max_curvature() <= cfg.max_curvature, "{}", path.max_curvature());
+        assert!(path
+            .positions()
+            .all(|q| (0.0..=10.0).contains(&q[0]) && (0.0..=10.0).contains(&q[1])));
+        let longest = cfg.check_drawable().unwrap();
+        assert!(longest > 0.0 && longest.is_finite());
+    }
+    // Turning back and forth at every waypoint: hardly any draw meets the curvature limit.
+    let hard =
+        RandomTrackConfig { n_waypoints: 10, max_turn: 3.14, ..RandomTrackConfig::default() };
+    let e = hard.check_drawable().unwrap_err();
+    assert_eq!(field_of(&e), "max_curvature", "{e}");
+    assert!(e.to_string().contains("probe draws"), "{e}");
+    // Yet a draw with the fallback never fails, and is the fixed track where no draw succeeds.
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    let fallback = hard.fallback_track().unwrap();
+    let mut fell_back = 0;
+    for _ in 0..20 {
+        let path = Path::random_track_or_fallback(&mut rng, &hard).unwrap();
+        assert!(path.max_curvature() <= hard.max_curvature);
+        fell_back += usize::from(path == fallback);
+    }
+    assert!(fell_back > 10, "{fell_back} of 20 fell back");
+    // A loop bent more than the limit allows has no fallback: refused, naming the limit.
+    let tight =
+        RandomTrackConfig { closed: true, max_curvature: 0.2, ..RandomTrackConfig::default() };
+    assert_eq!(field_of(&tight.fallback_track().unwrap_err()), "max_curvature");
 }

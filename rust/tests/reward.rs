@@ -39,8 +39,14 @@ fn terminal_term_follows_the_end_reason() {
     assert_eq!(terminal(Some(EndReason::Goal)), 2.5);
     assert_eq!(terminal(Some(EndReason::TimeLimit)), 0.0);
     assert_eq!(terminal(None), 0.0);
-    // A non-finite sum never reaches the caller.
-    assert_eq!(RewardTerms::new(&w, f64::INFINITY, 0.0, 0.0, 0.0, None).total, -4.0);
+    // A non-finite term (a diverged state) never reaches the caller: the terms are zeroed,
+    // so the reward stays finite and their sum.
+    for end in [Some(EndReason::Diverged), None] {
+        let r = RewardTerms::new(&w, f64::INFINITY, 0.0, f64::NAN, 0.0, end);
+        assert_eq!((r.tracking, r.effort, r.obstacle, r.progress), (0.0, 0.0, 0.0, 0.0));
+        assert_eq!(r.total, r.terminal);
+        assert_eq!(r.total, if end.is_some() { -4.0 } else { 0.0 });
+    }
 }
 
 #[test]

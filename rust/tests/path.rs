@@ -677,7 +677,7 @@ fn the_fallback_track_meets_the_constraints_and_hard_settings_are_refused() {
     }
     // Turning back and forth at every waypoint: hardly any draw meets the curvature limit.
     let hard =
-        RandomTrackConfig { n_waypoints: 10, max_turn: 3.14, ..RandomTrackConfig::default() };
+        RandomTrackConfig { n_waypoints: 10, max_turn: 0.999 * PI, ..RandomTrackConfig::default() };
     let e = hard.check_drawable().unwrap_err();
     assert_eq!(field_of(&e), "max_curvature", "{e}");
     assert!(e.to_string().contains("probe draws"), "{e}");

@@ -359,3 +359,50 @@ def test_the_step_limits_two_names_must_agree_in_make_vec():
     envs.reset(seed=0)
     flags = [envs.step(np.zeros((2, 2), np.float32))[3][0] for _ in range(5)]
     assert flags == [False] * 4 + [True]
+
+
+# ----------------------------------------------------- the property behind items 1, 2, 7
+
+NUMERIC = {k: s for k, s in KEYS.items() if s["kind"] in ("real", "int", "int or None")}
+
+
+def _at(spec: dict, where: str):
+    """The keyword's value at its range's low or high end (just inside an open one), or mid."""
+    integer = spec["kind"].startswith("int")
+    low, high = spec["low"], spec["high"]
+    if where == "mid":
+        x = np.sqrt(low * high) if low > 0 else 0.5 * (low + high)
+    elif where == "low":
+        x = low if spec["low_inclusive"] else (low + 1 if integer else np.nextafter(low, np.inf))
+    else:
+        x = high if spec["high_inclusive"] else (high - 1 if integer else np.nextafter(high, 0))
+    return int(x) if integer else float(x)
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    preset=st.sampled_from(["Track", "SCurve", "CircleObstacles", "RandomTrack"]),
+    picks=st.dictionaries(
+        st.sampled_from(sorted(NUMERIC)), st.sampled_from(["low", "high", "mid"]), max_size=4
+    ),
+    seed=st.integers(0, 2**32),
+)
+def test_any_accepted_config_runs_episodes_and_batches(preset, picks, seed):
+    config = {name: _at(NUMERIC[name], where) for name, where in picks.items()}
+    try:
+        env = FishEnv(preset, **config)
+    except (ValueError, TypeError) as exc:
+        assert str(exc).startswith("invalid `"), exc  # refused at make, naming a keyword
+        return
+    episode = PurePursuit().run_episode(env, seed=seed, max_steps=150)
+    assert 1 <= episode["steps"] <= 150
+    rewards = episode["rewards"]
+    assert np.isfinite(rewards).all()
+    terms = sum(episode[t] for t in [*REWARD_TERMS, "reward_terminal"])
+    assert np.array_equal(rewards, terms)
+    envs = FishVectorEnv(num_envs=3, preset=preset, **config)
+    envs.reset(seed=seed)
+    rng = np.random.default_rng(seed)
+    for _ in range(40):
+        obs, rewards, *_ = envs.step(rng.uniform(-1, 1, (3, 2)).astype(np.float32))
+        assert np.isfinite(obs).all() and np.isfinite(rewards).all()

@@ -233,6 +233,7 @@ fn loop_waypoints<R: Rng + ?Sized>(rng: &mut R, c: &RandomTrackConfig) -> Vec<[f
 }
 
 /// How one draw of at most `max_attempts` tracks ended.
+#[derive(Default)]
 struct Draw {
     /// The first track that met the constraints, if any did.
     path: Option<Path>,
@@ -242,6 +243,8 @@ struct Draw {
     curvature_failures: usize,
     /// Tracks refused for leaving the square.
     extent_failures: usize,
+    /// Tracks too long to sample.
+    length_failures: usize,
 }
 
 impl Draw {
@@ -249,7 +252,7 @@ impl Draw {
     fn run<R: Rng + ?Sized>(rng: &mut R, c: &RandomTrackConfig) -> Result<Self> {
         let (xmin, ymin) = (c.centre[0] - c.extent, c.centre[1] - c.extent);
         let (xmax, ymax) = (c.centre[0] + c.extent, c.centre[1] + c.extent);
-        let mut draw = Draw { path: None, attempts: 0, curvature_failures: 0, extent_failures: 0 };
+        let mut draw = Draw::default();
         while draw.attempts < c.max_attempts {
             draw.attempts += 1;
             let waypoints = if c.closed {
@@ -277,7 +280,11 @@ impl Draw {
                 draw.extent_failures += 1;
                 continue;
             }
-            let path = spline.to_path(c.closed, c.spacing)?;
+            // Too long to sample at `spacing` (the path's limit on samples): a failed draw.
+            let Ok(path) = spline.to_path(c.closed, c.spacing) else {
+                draw.length_failures += 1;
+                continue;
+            };
             if path.max_curvature() > c.max_curvature {
                 draw.curvature_failures += 1;
                 continue;
@@ -296,8 +303,11 @@ impl Draw {
     }
 
     /// The settings that make tracks hard to draw, the likelier culprit first.
-    fn culprits(&self) -> (&'static str, [&'static str; 5]) {
-        if self.curvature_failures >= self.extent_failures {
+    fn culprits(&self, closed: bool) -> (&'static str, [&'static str; 5]) {
+        if self.length_failures > self.curvature_failures.max(self.extent_failures) {
+            let size = if closed { "radius" } else { "segment_length" };
+            (size, ["n_waypoints", "extent", "max_turn", "closed", "max_curvature"])
+        } else if self.curvature_failures >= self.extent_failures {
             ("max_curvature", ["max_turn", "n_waypoints", "extent", "segment_length", "closed"])
         } else {
             ("extent", ["n_waypoints", "segment_length", "max_turn", "closed", "max_curvature"])
@@ -334,13 +344,9 @@ impl RandomTrackConfig {
             let leg = 2.0 * half / (n - 1) as f64;
             (0..n).map(|j| [self.centre[0] - half + leg * j as f64, self.centre[1]]).collect()
         };
-        // The spline's own errors would name `waypoints`, which the caller did not set.
-        let size = if self.closed { "radius" } else { "segment_length" };
         let path = CubicSpline::new(&waypoints, self.closed)
             .and_then(|spline| spline.to_path(self.closed, self.spacing))
-            .map_err(|e| {
-                Error::config_with(size, format!("no fallback track: {e}"), &["extent"])
-            })?;
+            .map_err(|e| self.too_long(e))?;
         if path.max_curvature() > self.max_curvature {
             return Err(Error::config_with(
                 "max_curvature",
@@ -356,6 +362,26 @@ impl RandomTrackConfig {
         Ok(path)
     }
 
+    /// A path error of a drawn track (too long to sample, or degenerate) as the error of the
+    /// settings that size the track: the path's own would name its `spacing` or `waypoints`,
+    /// which the caller did not set.
+    fn too_long(&self, error: Error) -> Error {
+        let (size, related) = if self.closed {
+            ("radius", ["extent", "n_waypoints"])
+        } else {
+            ("segment_length", ["n_waypoints", "extent"])
+        };
+        let message = match error {
+            Error::InvalidConfig { message, .. } => message,
+            other => other.to_string(),
+        };
+        Error::config_with(
+            size,
+            format!("cannot sample a track of these settings: {message}"),
+            &related,
+        )
+    }
+
     /// Checks that these settings draw tracks reliably, so a reset never fails: the fallback
     /// track meets the constraints, and draws from [`PROBES`] fixed seeds all succeed with so
     /// few attempts that a reset taking the fallback is estimated rarer than one in a
@@ -364,14 +390,14 @@ impl RandomTrackConfig {
         self.fallback_track()?;
         let mut attempts = 0;
         let mut longest: f64 = 0.0;
-        let mut failures =
-            Draw { path: None, attempts: 0, curvature_failures: 0, extent_failures: 0 };
+        let mut failures = Draw::default();
         let mut found = 0;
         for seed in 0..PROBES {
             let draw = Draw::run(&mut rand_chacha::ChaCha8Rng::seed_from_u64(seed), self)?;
             attempts += draw.attempts;
             failures.curvature_failures += draw.curvature_failures;
             failures.extent_failures += draw.extent_failures;
+            failures.length_failures += draw.length_failures;
             if let Some(path) = &draw.path {
                 found += 1;
                 longest = longest.max(path.length());
@@ -383,19 +409,20 @@ impl RandomTrackConfig {
         if found == PROBES && fallback_rate <= MAX_FALLBACK_RATE {
             return Ok(longest);
         }
-        let (field, related) = failures.culprits();
+        let (field, related) = failures.culprits(self.closed);
         Err(Error::config_with(
             field,
             format!(
                 "random tracks with these settings are too hard to draw: {PROBES} probe draws \
                  found {found} tracks in {attempts} attempts ({} exceeded the curvature limit of \
-                 {} 1/m, {} left the square of half-width {} m), so about one reset in \
-                 {:.0} would find no track in {} attempts; turn less, use fewer or shorter legs, \
-                 or enlarge the square",
+                 {} 1/m, {} left the square of half-width {} m, {} were too long to sample), \
+                 so about one reset in {:.0} would find no track in {} attempts; turn less, use \
+                 fewer or shorter legs, or enlarge the square",
                 failures.curvature_failures,
                 self.max_curvature,
                 failures.extent_failures,
                 self.extent,
+                failures.length_failures,
                 1.0 / fallback_rate.max(f64::MIN_POSITIVE),
                 self.max_attempts
             ),
@@ -418,18 +445,20 @@ impl Path {
             return Ok(path);
         }
         // Every drawing setting can make the constraints unreachable: name them all.
-        let (field, related) = draw.culprits();
+        let (field, related) = draw.culprits(config.closed);
         Err(Error::config_with(
             field,
             format!(
                 "no random track met the constraints in {} attempts ({} exceeded \
                  the curvature limit of {} 1/m, {} left the square of half-width \
-                 {} m): turn less, use fewer or shorter legs, or enlarge the square",
+                 {} m, {} were too long to sample): turn less, use fewer or shorter legs, or \
+                 enlarge the square",
                 config.max_attempts,
                 draw.curvature_failures,
                 config.max_curvature,
                 draw.extent_failures,
-                config.extent
+                config.extent,
+                draw.length_failures
             ),
             &related,
         ))

@@ -65,8 +65,8 @@ def test_ids_that_are_not_fishenvs_are_named(tmp_path):
 
 
 def test_a_reset_that_fails_is_that_episodes_error(tmp_path):
-    # No random track meets this turn limit for seed 1 (seed 0 draws one); were the core to
-    # refuse the config at make, the file would be named instead: either way one named error.
+    # Hardly any random track meets this turn limit: the core refuses the config at make (the
+    # file is named); were a reset to fail instead, that episode would be: one named error.
     rt = tmp_path / "rt.json"
     rt.write_text(
         json.dumps({"id": "fishenv/RandomTrack-v0", "track_waypoints": 10, "track_max_turn": 3.14})
@@ -79,6 +79,17 @@ def test_a_reset_that_fails_is_that_episodes_error(tmp_path):
     assert "`track_max_turn`" in errors
     assert "pp on rt (seed 1): ValueError" in errors or f"scenario file {rt}" in errors
     assert report["scenarios"]["circle"]["agents"]["pp"]["aggregate"]["episodes"] == 2
+
+
+def test_a_scenario_whose_derived_step_limit_is_absurd_is_named_not_an_abort(tmp_path):
+    # It used to reserve memory for 1.5e11 steps and die of SIGABRT without metrics.json.
+    slow = tmp_path / "slow.json"
+    slow.write_text(json.dumps({"waypoints": [[0, 0], [10000, 0]], "speed": 0.001, "dt": 1e-4}))
+    code, err, report = run_cli(tmp_path / "out", "--scenarios", str(slow), "circle")
+    assert code == 1 and "Traceback" not in err
+    errors = " ".join(report["errors"])
+    assert str(slow) in errors and "`episode_steps`" in errors and "`speed`" in errors
+    assert_circle_evaluated(report)
 
 
 CONTENTS: dict[str, tuple[bytes | None, str]] = {

@@ -33,6 +33,7 @@ use crate::error::{check_positive, check_range, Error, Range, Result};
 use rand::{Rng, RngExt, SeedableRng};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
+use std::sync::Mutex;
 
 /// Random track generator settings. Every field has a documented default
 /// ([`RandomTrackConfig::default`]); [`RandomTrackConfig::validate`] names the field at fault.
@@ -387,6 +388,28 @@ impl RandomTrackConfig {
     /// few attempts that a reset taking the fallback is estimated rarer than one in a
     /// million. Returns the probe tracks' largest length (m).
     pub fn check_drawable(&self) -> Result<f64> {
+        // Envs are made many times over with one config (vector envs, wrappers, tests): the
+        // last verdicts are kept, as the probes cost about as much as 16 resets.
+        static VERDICTS: Mutex<Vec<(RandomTrackConfig, Result<f64>)>> = Mutex::new(Vec::new());
+        const KEPT: usize = 8;
+        let known = |v: &Vec<(RandomTrackConfig, Result<f64>)>| {
+            v.iter().find(|(c, _)| c == self).map(|(_, r)| r.clone())
+        };
+        if let Some(verdict) = VERDICTS.lock().ok().and_then(|v| known(&v)) {
+            return verdict;
+        }
+        let verdict = self.probe();
+        if let Ok(mut v) = VERDICTS.lock() {
+            if v.len() == KEPT {
+                drop(v.remove(0));
+            }
+            v.push((self.clone(), verdict.clone()));
+        }
+        verdict
+    }
+
+    /// [`RandomTrackConfig::check_drawable`] without the kept verdicts.
+    fn probe(&self) -> Result<f64> {
         self.fallback_track()?;
         let mut attempts = 0;
         let mut longest: f64 = 0.0;

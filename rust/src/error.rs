@@ -54,26 +54,38 @@ impl Error {
     pub fn state(message: impl Into<String>) -> Self {
         Error::InvalidState { message: message.into() }
     }
+
+    /// This error as what is wrong inside `argument`: a restored snapshot whose `dt` is out
+    /// of range is an error for `state` reading "invalid `state`: {context}: `dt` must be ...".
+    pub fn inside(self, argument: &str, context: &str) -> Self {
+        Error::argument(argument, format!("{context}: {}", self.told(" ")))
+    }
+
+    /// "`name`{separator}message" of a config or argument error, with the other settings of
+    /// its constraint; a state error's message.
+    fn told(&self, separator: &str) -> String {
+        let (name, message, related): (&str, &str, &[String]) = match self {
+            Error::InvalidConfig { field, message, related } => (field, message, related),
+            Error::InvalidArgument { argument, message } => (argument, message, &[]),
+            Error::InvalidState { message } => return message.clone(),
+        };
+        let mut text = format!("`{name}`{separator}{message}");
+        if !related.is_empty() {
+            let names: Vec<String> = std::iter::once(name)
+                .chain(related.iter().map(String::as_str))
+                .map(|name| format!("`{name}`"))
+                .collect();
+            text += &format!(" (the settings: {})", names.join(", "));
+        }
+        text
+    }
 }
 
 impl fmt::Display for Error {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            Error::InvalidConfig { field, message, related } => {
-                write!(f, "invalid `{field}`: {message}")?;
-                if !related.is_empty() {
-                    let names: Vec<String> = std::iter::once(field)
-                        .chain(related)
-                        .map(|name| format!("`{name}`"))
-                        .collect();
-                    write!(f, " (the settings: {})", names.join(", "))?;
-                }
-                Ok(())
-            }
-            Error::InvalidArgument { argument, message } => {
-                write!(f, "invalid `{argument}`: {message}")
-            }
             Error::InvalidState { message } => write!(f, "{message}"),
+            _ => write!(f, "invalid {}", self.told(": ")),
         }
     }
 }

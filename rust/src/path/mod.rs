@@ -88,11 +88,41 @@ struct Sample {
     cos_heading: f64,
 }
 
+impl Sample {
+    /// A sample at (x, y) with its heading and curvature, not yet linked to the next.
+    fn new(x: f64, y: f64, heading: f64, curvature: f64) -> Self {
+        let (sin_heading, cos_heading) = heading.sin_cos();
+        Sample {
+            x,
+            y,
+            heading,
+            dheading: 0.0,
+            curvature,
+            inv_chord2: 0.0,
+            sin_heading,
+            cos_heading,
+        }
+    }
+
+    /// This sample with the heading change and the inverse squared chord of its segment to
+    /// `next`.
+    fn linked(self, next: &Sample) -> Self {
+        let (ex, ey) = (next.x - self.x, next.y - self.y);
+        let c2 = ex * ex + ey * ey;
+        Sample {
+            dheading: wrap_always(next.heading - self.heading),
+            inv_chord2: if c2 > 0.0 { 1.0 / c2 } else { 0.0 },
+            ..self
+        }
+    }
+}
+
 /// An arc-length parameterised planar curve, open or closed, stored as samples uniformly
 /// spaced in arc length.
 ///
-/// Invariants: at least 2 samples; sample `i` lies at arc length `i * spacing`; the last sample
-/// lies at `length`; for a closed path the last sample is an exact copy of the first.
+/// Invariants ([`Path::validate`]): at least 2 samples; sample `i` lies at arc length
+/// `i * spacing`; the last sample lies at `length`; for a closed path the last sample is an
+/// exact copy of the first.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Path {
     samples: Vec<Sample>,
@@ -359,30 +389,93 @@ impl Path {
                 return Err(bad_curve());
             }
             prev_heading = heading;
-            let (sin_heading, cos_heading) = heading.sin_cos();
-            samples.push(Sample {
-                x: p[0],
-                y: p[1],
-                heading,
-                dheading: 0.0,
-                curvature,
-                inv_chord2: 0.0,
-                sin_heading,
-                cos_heading,
-            });
+            samples.push(Sample::new(p[0], p[1], heading, curvature));
         }
         if closed {
             samples[n] = samples[0];
         }
         for i in 0..n {
-            let (a, b) = (samples[i], samples[i + 1]);
-            let ex = b.x - a.x;
-            let ey = b.y - a.y;
-            let c2 = ex * ex + ey * ey;
-            samples[i].dheading = wrap_always(b.heading - a.heading);
-            samples[i].inv_chord2 = if c2 > 0.0 { 1.0 / c2 } else { 0.0 };
+            samples[i] = samples[i].linked(&samples[i + 1]);
         }
         Ok(Path { samples, ds, inv_ds: 1.0 / ds, length, closed })
+    }
+
+    /// Checks the invariants every constructor guarantees (a path restored from a snapshot
+    /// must hold them too; lookups and projections rely on them): 2 to [`MAX_SEGMENTS`] + 1
+    /// samples; a finite positive spacing and its inverse; the length the segments times the
+    /// spacing; finite positions and curvatures, headings in [-π, π]; the fields derived from
+    /// them as the constructors derive them (the heading's sine and cosine, the heading change
+    /// and inverse squared chord to the next sample); a closed path's last sample a copy of
+    /// its first, after at least 3 segments. Errors name `samples`, `spacing`, `length` or
+    /// `closed`.
+    pub fn validate(&self) -> Result<()> {
+        let n = self.samples.len().saturating_sub(1);
+        if !(1..=MAX_SEGMENTS).contains(&n) {
+            return Err(Error::config(
+                "samples",
+                format!("must be 2 to {} samples, got {}", MAX_SEGMENTS + 1, self.samples.len()),
+            ));
+        }
+        let ds = self.ds;
+        if !(ds.is_finite() && ds > 0.0 && self.inv_ds == 1.0 / ds) {
+            return Err(Error::config(
+                "spacing",
+                format!(
+                    "must be finite and positive, stored with its inverse, got {ds} m and {} 1/m",
+                    self.inv_ds
+                ),
+            ));
+        }
+        // ds = length / n, rounded once: n · ds is within a few ulps of the length.
+        let expected = ds * n as f64;
+        let off = (self.length - expected).abs();
+        if off.is_nan() || off > 1e-12 * expected {
+            return Err(Error::config(
+                "length",
+                format!(
+                    "must be the {n} segments times the spacing {ds} m = {expected} m, got {} m",
+                    self.length
+                ),
+            ));
+        }
+        for (i, sample) in self.samples.iter().enumerate() {
+            let &Sample { x, y, heading, curvature, .. } = sample;
+            let finite = [x, y, heading, curvature].iter().all(|v| v.is_finite());
+            if !finite || heading.abs() > std::f64::consts::PI {
+                return Err(Error::config(
+                    "samples",
+                    format!(
+                        "sample {i} must have a finite position and curvature and a heading in \
+                         [-π, π] rad, got ({x}, {y}) m, {heading} rad, {curvature} 1/m"
+                    ),
+                ));
+            }
+            let unlinked = Sample::new(x, y, heading, curvature);
+            let derived = match self.samples.get(i + 1) {
+                Some(next) => unlinked.linked(next),
+                None => unlinked,
+            };
+            if derived != *sample {
+                return Err(Error::config(
+                    "samples",
+                    format!(
+                        "sample {i}: the heading's sine and cosine, the heading change or the \
+                         inverse squared chord to the next sample are not those its position \
+                         and heading give"
+                    ),
+                ));
+            }
+        }
+        let (first, last) = (&self.samples[0], &self.samples[n]);
+        if self.closed
+            && (n < 3 || last != &Sample::new(first.x, first.y, first.heading, first.curvature))
+        {
+            return Err(Error::config(
+                "closed",
+                "a closed path's last sample must repeat its first, after at least 3 segments",
+            ));
+        }
+        Ok(())
     }
 
     /// Total arc length (m).
@@ -658,5 +751,49 @@ mod tests {
         let pr = p.project_near([0.3, -0.2], 0.9);
         assert!((pr.s - 0.3).abs() < 1e-12);
         assert!((pr.signed_distance + 0.2).abs() < 1e-12);
+    }
+
+    fn field_of(result: Result<()>) -> String {
+        match result {
+            Err(Error::InvalidConfig { field, .. }) => field,
+            other => panic!("expected a config error, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn constructed_paths_validate() {
+        let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(5);
+        let random = Path::random_track(&mut rng, &RandomTrackConfig::default()).unwrap();
+        let spline = Path::spline(&[[0.0, 0.0], [3.0, 1.0], [6.0, 0.0]], false).unwrap();
+        let circle = Path::circle([5.0, 5.0], 3.0).unwrap();
+        for path in [Path::s_curve(), Path::cloverleaf(), circle, spline, random] {
+            path.validate().unwrap();
+        }
+    }
+
+    /// What a damaged snapshot can hold, each refused naming the field.
+    #[test]
+    fn broken_invariants_are_refused_naming_the_field() {
+        let good = Path::circle([0.0, 0.0], 1.0).unwrap();
+        let broken = |change: &dyn Fn(&mut Path)| {
+            let mut path = good.clone();
+            change(&mut path);
+            field_of(path.validate())
+        };
+        assert_eq!(broken(&|p| p.samples.truncate(1)), "samples");
+        assert_eq!(broken(&|p| p.samples.clear()), "samples");
+        assert_eq!(broken(&|p| p.samples[3].x = f64::NAN), "samples");
+        assert_eq!(broken(&|p| p.samples[3].heading = 4.0), "samples");
+        assert_eq!(broken(&|p| p.samples[3].sin_heading += 1e-3), "samples");
+        assert_eq!(broken(&|p| p.samples[3].dheading = 0.5), "samples");
+        assert_eq!(broken(&|p| p.samples[3].y += 1e-9), "samples");
+        assert_eq!(broken(&|p| p.ds = -p.ds), "spacing");
+        assert_eq!(broken(&|p| p.inv_ds *= 2.0), "spacing");
+        assert_eq!(broken(&|p| p.length *= 1.001), "length");
+        assert_eq!(broken(&|p| p.length = f64::NAN), "length");
+        // An open path flagged closed: its last sample is not its first.
+        let mut open = Path::s_curve();
+        open.closed = true;
+        assert_eq!(field_of(open.validate()), "closed");
     }
 }

@@ -2,8 +2,11 @@
 //! `cloudpickle`: serde derives encoded with postcard behind a header that names the format,
 //! the crate version and the kind of object. A restored object continues bit-identically; a
 //! snapshot of another kind, another fishenv version or format, or with truncated or
-//! malformed bytes is refused with an error naming the problem. There is no checksum: like
-//! any pickle, a snapshot is trusted input.
+//! malformed bytes is refused with an error naming the problem. Decoded bytes are then held
+//! to the invariants the object's constructors guarantee ([`Restore`]: its config's
+//! validation, sizes and states consistent with that config), so damaged bytes are an error
+//! for `state`, never a panic or a hang later. There is no checksum: a flipped bit that leaves
+//! every value valid restores a (different) valid object.
 
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
@@ -26,6 +29,13 @@ struct Header<'a> {
     kind: &'a str,
 }
 
+/// A snapshotted type: what its decoded value must satisfy before it is used.
+pub trait Restore: DeserializeOwned {
+    /// Checks the decoded value's invariants (an error names the field at fault) and rebuilds
+    /// what the snapshot does not hold (caches).
+    fn restore(&mut self) -> Result<()>;
+}
+
 /// Encodes `value` as a snapshot of `kind` (e.g. "FishEnv").
 pub fn to_bytes<T: Serialize>(kind: &str, value: &T) -> Vec<u8> {
     let header = Header { magic: MAGIC, format: FORMAT, version: VERSION, kind };
@@ -34,8 +44,9 @@ pub fn to_bytes<T: Serialize>(kind: &str, value: &T) -> Vec<u8> {
     bytes
 }
 
-/// Decodes a snapshot of `kind` written by [`to_bytes`] of this fishenv version.
-pub fn from_bytes<T: DeserializeOwned>(kind: &str, bytes: &[u8]) -> Result<T> {
+/// Decodes a snapshot of `kind` written by [`to_bytes`] of this fishenv version and restores
+/// it ([`Restore`]); every failure is an error for `state` saying what is wrong inside.
+pub fn from_bytes<T: Restore>(kind: &str, bytes: &[u8]) -> Result<T> {
     let bad = |message: String| Error::argument("state", message);
     let (header, body) = postcard::take_from_bytes::<Header>(bytes)
         .ok()
@@ -51,9 +62,11 @@ pub fn from_bytes<T: DeserializeOwned>(kind: &str, bytes: &[u8]) -> Result<T> {
     if header.kind != kind {
         return Err(bad(format!("a {} snapshot, expected a {kind} snapshot", header.kind)));
     }
-    match postcard::take_from_bytes::<T>(body) {
-        Ok((value, [])) => Ok(value),
-        Ok(_) => Err(bad(format!("damaged {kind} snapshot (trailing bytes)"))),
-        Err(e) => Err(bad(format!("damaged {kind} snapshot ({e})"))),
-    }
+    let mut value = match postcard::take_from_bytes::<T>(body) {
+        Ok((value, [])) => value,
+        Ok(_) => return Err(bad(format!("damaged {kind} snapshot (trailing bytes)"))),
+        Err(e) => return Err(bad(format!("damaged {kind} snapshot ({e})"))),
+    };
+    value.restore().map_err(|e| e.inside("state", &format!("damaged {kind} snapshot")))?;
+    Ok(value)
 }

@@ -32,6 +32,7 @@ use super::{normalised, Agent};
 use crate::error::{Error, Range, Result};
 use crate::keywords::{self, field, Keyword};
 use crate::model::{step, Control, PSI, U, V, X, Y};
+use crate::snapshot::Restore;
 
 /// Settings of [`Dwa`], each with its unit and default.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -229,6 +230,48 @@ pub struct DwaReport {
 }
 
 impl DwaReport {
+    /// Checks the report is one `act` under `config` writes (or the default before it):
+    /// n² samples, at most that many admissible, a fallback exactly when none is (with a NaN
+    /// cost), a finite non-negative time. Errors name `last_solve.<field>`.
+    fn validate(&self, config: &DwaConfig) -> Result<()> {
+        let bad = |field: &str, message: String| {
+            Err(Error::config(format!("last_solve.{field}"), message))
+        };
+        if self.samples == 0 {
+            if *self != DwaReport::default() {
+                return bad("samples", "0 (not run) must come with an empty report".into());
+            }
+            return Ok(());
+        }
+        let n = config.samples_per_axis;
+        if self.samples != n * n || self.admissible > self.samples {
+            return bad(
+                "samples",
+                format!(
+                    "must be {n}² with at most as many admissible, got {} and {}",
+                    self.samples, self.admissible
+                ),
+            );
+        }
+        if self.fallback != (self.admissible == 0) || self.fallback != self.cost.is_nan() {
+            return bad(
+                "fallback",
+                format!(
+                    "must be set exactly when no sample is admissible (cost NaN), got {} with \
+                     {} admissible and cost {}",
+                    self.fallback, self.admissible, self.cost
+                ),
+            );
+        }
+        if !(self.solve_time.is_finite() && self.solve_time >= 0.0) {
+            return bad(
+                "solve_time",
+                format!("must be finite and >= 0 s, got {}", self.solve_time),
+            );
+        }
+        Ok(())
+    }
+
     /// The status: not run (no sample yet), else a fallback before an escape before ok.
     pub fn status(&self) -> DwaStatus {
         if self.samples == 0 {
@@ -242,6 +285,9 @@ impl DwaReport {
         }
     }
 }
+
+/// Most entries of the progress history (steps of `stuck_time`).
+const MAX_HISTORY: usize = 1_000_000;
 
 /// The DWA agent. Its progress history is allocated at `reset`.
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -279,6 +325,43 @@ impl Dwa {
     /// The settings.
     pub fn config(&self) -> &DwaConfig {
         &self.config
+    }
+
+    /// Checks the invariants `new`, `reset` and `act` keep (a restored agent is held to
+    /// them), each error naming its field: the config's validation; a progress history empty
+    /// (before `reset`) or of 1 to 10⁶ entries, with its cursor and fill inside; an escape
+    /// side of -1, 0 or 1 and an escape end that is a time (or -∞: none); a consistent report.
+    pub fn validate(&self) -> Result<()> {
+        self.config.validate()?;
+        let n = self.history.len();
+        let inside = if n == 0 {
+            self.cursor == 0 && self.history_len == 0
+        } else {
+            n <= MAX_HISTORY && self.cursor < n && self.history_len <= n
+        };
+        if !inside {
+            return Err(Error::config(
+                "history",
+                format!(
+                    "must be empty or hold 1 to {MAX_HISTORY} entries with its cursor and fill \
+                     inside, got {n} entries, cursor {}, {} filled",
+                    self.cursor, self.history_len
+                ),
+            ));
+        }
+        if ![-1.0, 0.0, 1.0].contains(&self.escape_side) {
+            return Err(Error::config(
+                "escape_side",
+                format!("must be -1, 0 or 1, got {}", self.escape_side),
+            ));
+        }
+        if !(self.escape_until.is_finite() || self.escape_until == f64::NEG_INFINITY) {
+            return Err(Error::config(
+                "escape_until",
+                format!("must be finite or -inf (no escape), got {} s", self.escape_until),
+            ));
+        }
+        self.last.validate(&self.config)
     }
 
     /// What the last `act` did, in DWA's own terms.
@@ -326,11 +409,21 @@ impl Dwa {
     }
 }
 
+impl Restore for Dwa {
+    fn restore(&mut self) -> Result<()> {
+        self.validate()?;
+        // The capacity `reset` gives, so that `act` allocates no more than the original's.
+        let len = self.required_sq.len();
+        self.required_sq.reserve(self.closest_sq.len().saturating_sub(len));
+        Ok(())
+    }
+}
+
 impl Agent for Dwa {
     fn reset(&mut self, situation: &Situation) -> Result<()> {
         situation.checked_state()?;
         let dt = situation.limits.dt;
-        let n = ((self.config.stuck_time / dt).ceil() as usize).clamp(1, 1_000_000);
+        let n = ((self.config.stuck_time / dt).ceil() as usize).clamp(1, MAX_HISTORY);
         self.history = vec![0.0; n];
         self.history_len = 0;
         self.cursor = 0;
@@ -459,5 +552,52 @@ impl Agent for Dwa {
             solve_time: self.last.solve_time,
             fallback: self.last.fallback,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::env::{FishEnv, OBS_DIM};
+    use crate::scenario::ScenarioConfig;
+
+    /// A DWA that has acted `steps` times on CircleObstacles.
+    fn acted(steps: usize) -> Dwa {
+        let mut env = FishEnv::new(ScenarioConfig::circle_obstacles()).unwrap();
+        env.reset(Some(0)).unwrap();
+        let mut dwa = Dwa::new(DwaConfig::default()).unwrap();
+        dwa.validate().unwrap();
+        dwa.reset(&env.situation().unwrap()).unwrap();
+        let mut obs = [0.0f32; OBS_DIM];
+        for _ in 0..steps {
+            let action = dwa.act(&env.situation().unwrap()).unwrap();
+            dwa.validate().unwrap();
+            env.step(action, &mut obs).unwrap();
+        }
+        dwa
+    }
+
+    #[test]
+    fn buffers_and_report_must_fit_the_config() {
+        acted(0).validate().unwrap();
+        let broken = |change: &dyn Fn(&mut Dwa)| {
+            let mut dwa = acted(3);
+            change(&mut dwa);
+            match dwa.validate() {
+                Err(Error::InvalidConfig { field, .. }) => field,
+                other => panic!("expected a config error, got {other:?}"),
+            }
+        };
+        assert_eq!(broken(&|a| a.config.samples_per_axis = 0), "samples_per_axis");
+        assert_eq!(broken(&|a| a.config.rollout_dt = 2.4e-11), "rollout_dt");
+        assert_eq!(broken(&|a| a.config.horizon = -1.0), "horizon");
+        assert_eq!(broken(&|a| a.cursor = a.history.len()), "history");
+        assert_eq!(broken(&|a| a.history_len = a.history.len() + 1), "history");
+        assert_eq!(broken(&|a| a.history.clear()), "history");
+        assert_eq!(broken(&|a| a.escape_side = 0.5), "escape_side");
+        assert_eq!(broken(&|a| a.escape_until = f64::NAN), "escape_until");
+        assert_eq!(broken(&|a| a.last.samples = 7), "last_solve.samples");
+        assert_eq!(broken(&|a| a.last.admissible = 0), "last_solve.fallback");
+        assert_eq!(broken(&|a| a.last.solve_time = f64::INFINITY), "last_solve.solve_time");
     }
 }

@@ -20,6 +20,7 @@ use super::{normalised, Agent};
 use crate::error::{Error, Range, Result};
 use crate::keywords::{self, field, Keyword};
 use crate::model::{Control, Dynamics, State, PSI, U, V, X, Y};
+use crate::snapshot::Restore;
 
 /// Settings of [`PurePursuit`], with the paper's values as defaults.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -179,6 +180,34 @@ impl PurePursuit {
         &self.config
     }
 
+    /// Checks the invariants `new`, `reset` and `act` keep (a restored agent is held to
+    /// them), each error naming its field: the config's validation, no `act` before `reset`,
+    /// a finite non-negative time and a finite arc and lookahead point.
+    pub fn validate(&self) -> Result<()> {
+        self.config.validate()?;
+        if self.acted && !self.ready {
+            return Err(Error::config("acted", "an agent acts only after its reset"));
+        }
+        if !(self.last_time.is_finite() && self.last_time >= 0.0) {
+            return Err(Error::config(
+                "last_time",
+                format!("must be finite and >= 0 s, got {}", self.last_time),
+            ));
+        }
+        let [x, y] = self.last_lookahead;
+        if ![self.last_curvature, x, y].iter().all(|v| v.is_finite()) {
+            return Err(Error::config(
+                "last_curvature",
+                format!(
+                    "the last arc's curvature and lookahead point must be finite, got {} 1/m \
+                     and ({x}, {y}) m",
+                    self.last_curvature
+                ),
+            ));
+        }
+        Ok(())
+    }
+
     /// Curvature of the last pursuit arc (1/m) and its lookahead point (m).
     pub fn last_arc(&self) -> (f64, [f64; 2]) {
         (self.last_curvature, self.last_lookahead)
@@ -196,6 +225,12 @@ impl PurePursuit {
         } else {
             PurePursuitStatus::NotRun
         }
+    }
+}
+
+impl Restore for PurePursuit {
+    fn restore(&mut self) -> Result<()> {
+        self.validate()
     }
 }
 
@@ -252,5 +287,28 @@ impl Agent for PurePursuit {
             solve_time: self.last_time,
             fallback: false,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn state_must_fit_the_config() {
+        let good = PurePursuit::new(PurePursuitConfig::default()).unwrap();
+        good.validate().unwrap();
+        let broken = |change: &dyn Fn(&mut PurePursuit)| {
+            let mut pp = good.clone();
+            change(&mut pp);
+            match pp.validate() {
+                Err(Error::InvalidConfig { field, .. }) => field,
+                other => panic!("expected a config error, got {other:?}"),
+            }
+        };
+        assert_eq!(broken(&|a| a.config.lookahead_distance = 0.0), "lookahead_distance");
+        assert_eq!(broken(&|a| a.acted = true), "acted");
+        assert_eq!(broken(&|a| a.last_time = -1.0), "last_time");
+        assert_eq!(broken(&|a| a.last_lookahead[1] = f64::NAN), "last_curvature");
     }
 }

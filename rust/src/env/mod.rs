@@ -6,6 +6,7 @@ pub mod info;
 pub mod observation;
 mod reference;
 mod render;
+mod restore;
 pub mod reward;
 pub mod termination;
 
@@ -111,26 +112,10 @@ impl FishEnv {
         snapshot::to_bytes("FishEnv", self)
     }
 
-    /// An env restored from [`FishEnv::snapshot`]'s bytes, continuing where that one was.
+    /// An env restored from [`FishEnv::snapshot`]'s bytes, continuing where that one was;
+    /// bytes that decode to an env breaking [`FishEnv::validate`] are refused.
     pub fn from_snapshot(bytes: &[u8]) -> Result<Self> {
-        let mut env: FishEnv = snapshot::from_bytes("FishEnv", bytes)?;
-        env.config.validate()?;
-        env.fixed_path = match &env.scenario {
-            Some(sc) if !matches!(env.config.path, PathSpec::Random(_)) => Some(sc.path.clone()),
-            _ => env.config.fixed_path()?.map(Arc::new),
-        };
-        if let Some(path) = &env.fixed_path {
-            env.reference_table = Some(Arc::new(match &env.scenario {
-                Some(scenario) => ReferenceTable::new(scenario),
-                None => {
-                    ReferenceTable::new(&Scenario::on_path(&env.config, path.clone(), Vec::new())?)
-                }
-            }));
-        }
-        if let Some(trail) = &mut env.trail {
-            trail.reserve(TRAIL_CAPACITY.saturating_sub(trail.len()));
-        }
-        Ok(env)
+        snapshot::from_bytes("FishEnv", bytes)
     }
 
     /// Keeps the last positions for rendering (off by default: it costs a copy per step).

@@ -16,7 +16,7 @@ use crate::agents::pure_pursuit::{self, PurePursuit};
 use crate::agents::{Agent, Report};
 use crate::keywords::{self, Keyword};
 use crate::rollout::run_episode;
-use crate::snapshot;
+use crate::snapshot::{self, Restore};
 
 /// Runs `agent` for one episode on `env` in Rust, with the GIL released.
 pub(crate) fn run_in_rust<'py>(
@@ -99,7 +99,18 @@ impl AnyAgent {
     }
 }
 
-/// An agent restored from `AgentCore.__reduce__`'s bytes (pickle, deepcopy).
+impl Restore for AnyAgent {
+    fn restore(&mut self) -> crate::Result<()> {
+        match self {
+            AnyAgent::Nmpc(a) => a.restore(),
+            AnyAgent::PurePursuit(a) => a.restore(),
+            AnyAgent::Dwa(a) => a.restore(),
+        }
+    }
+}
+
+/// An agent restored from `AgentCore.__reduce__`'s bytes (pickle, deepcopy); bytes that
+/// decode to an agent breaking its `validate` are refused.
 #[pyfunction]
 pub(crate) fn _restore_agent(py: Python<'_>, state: &[u8]) -> PyResult<PyAgent> {
     guard(|| {

@@ -233,6 +233,22 @@ impl NmpcConfig {
         }
     }
 
+    /// (Np, Nc) of an episode with or without obstacles: the configured horizons, else the
+    /// paper's; an error if a configured Nc exceeds that Np.
+    pub(super) fn horizons(&self, with_obstacles: bool) -> Result<(usize, usize)> {
+        let np = self.prediction_horizon.unwrap_or(Self::paper_prediction_horizon(with_obstacles));
+        let nc = self.control_horizon.unwrap_or(Self::PAPER_CONTROL_HORIZON).min(np);
+        if let Some(nc_given) = self.control_horizon {
+            if nc_given > np {
+                return Err(Error::config(
+                    "control_horizon",
+                    format!("must be at most the prediction horizon {np}, got {nc_given}"),
+                ));
+            }
+        }
+        Ok((np, nc))
+    }
+
     /// Checks every field, naming the first one at fault.
     pub fn validate(&self) -> Result<()> {
         keywords::check_ranges(KEYWORDS, self)?;

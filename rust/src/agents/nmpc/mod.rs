@@ -58,6 +58,7 @@ use super::{braking, normalised, Agent};
 use crate::error::{Error, Result};
 use crate::model::{Control, State, PSI, U, V, X, Y};
 use crate::obstacles::insert_nearest;
+use crate::snapshot::Restore;
 use qp::Qp;
 use workspace::{Dims, Workspace};
 
@@ -110,6 +111,45 @@ impl Nmpc {
         } else {
             &[]
         }
+    }
+
+    /// Checks the invariants `new`, `reset` and `act` keep (a restored agent is held to
+    /// them), each error naming its field: the config's validation; after a reset, sizes
+    /// (`dims`) that config gives (its horizons or the paper's, its `dt` or a positive one,
+    /// at most its constrained obstacles), the work memory and QP data of those sizes, a
+    /// finite warm start; before one, no plan; a consistent report.
+    pub fn validate(&self) -> Result<()> {
+        let c = &self.config;
+        c.validate()?;
+        match self.dims {
+            Some(d) => {
+                // Constrained obstacles mean the episode had obstacles, and their horizons.
+                let horizons = [false, true]
+                    .into_iter()
+                    .any(|with| (with || d.m == 0) && c.horizons(with).ok() == Some((d.np, d.nc)));
+                let dt = match c.dt {
+                    Some(dt) => d.dt == dt,
+                    None => d.dt.is_finite() && d.dt > 0.0,
+                };
+                let sizes = d.m <= c.constrained_obstacles && Dims::new(d.np, d.nc, d.m, d.dt) == d;
+                if !(horizons && dt && sizes) {
+                    return Err(Error::config(
+                        "dims",
+                        format!("must be sizes `reset` gives under the config, got {d:?}"),
+                    ));
+                }
+                self.work.validate(&d)?;
+                self.qp.validate(&d)?;
+            }
+            None if self.work.has_plan || self.last.status != SolveStatus::NotRun => {
+                return Err(Error::config(
+                    "dims",
+                    "an agent has a plan and a solve report only after its reset",
+                ));
+            }
+            None => {}
+        }
+        self.last.validate(c)
     }
 
     /// (Np, Nc, T) in use (after `reset`).
@@ -203,27 +243,20 @@ impl Nmpc {
     }
 }
 
+impl Restore for Nmpc {
+    fn restore(&mut self) -> Result<()> {
+        // The clarabel solver is rebuilt on the next solve, from the first QP's data.
+        self.validate()
+    }
+}
+
 impl Agent for Nmpc {
     fn reset(&mut self, situation: &Situation) -> Result<()> {
         situation.checked_state()?;
-        let has_obstacles = !situation.obstacles.is_empty();
-        let np = self
-            .config
-            .prediction_horizon
-            .unwrap_or(NmpcConfig::paper_prediction_horizon(has_obstacles));
-        let nc = self.config.control_horizon.unwrap_or(NmpcConfig::PAPER_CONTROL_HORIZON).min(np);
-        if let Some(nc_given) = self.config.control_horizon {
-            if nc_given > np {
-                return Err(Error::config(
-                    "control_horizon",
-                    format!("must be at most the prediction horizon {np}, got {nc_given}"),
-                ));
-            }
-        }
+        let (np, nc) = self.config.horizons(!situation.obstacles.is_empty())?;
         let dt = self.config.dt.unwrap_or(situation.limits.dt);
         let m = self.config.constrained_obstacles.min(situation.obstacles.len());
-        let nu = 2 * nc;
-        let dims = Dims { np, nc, nu, m, nz: nu + m, rows: 2 * nu + m * np + m, dt };
+        let dims = Dims::new(np, nc, m, dt);
         if self.dims != Some(dims) {
             self.qp.size(&dims);
             self.work.size(&dims);
@@ -340,5 +373,65 @@ impl Agent for Nmpc {
             solve_time: self.last.solve_time,
             fallback: self.last.fallback,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::env::{FishEnv, OBS_DIM};
+    use crate::scenario::ScenarioConfig;
+
+    fn field_of(result: Result<()>) -> String {
+        match result {
+            Err(Error::InvalidConfig { field, .. }) => field,
+            other => panic!("expected a config error, got {other:?}"),
+        }
+    }
+
+    /// An NMPC that has acted `steps` times on CircleObstacles (obstacles: Np = 10).
+    fn acted(steps: usize) -> Nmpc {
+        let mut env = FishEnv::new(ScenarioConfig::circle_obstacles()).unwrap();
+        env.reset(Some(0)).unwrap();
+        let mut nmpc = Nmpc::new(NmpcConfig::default()).unwrap();
+        nmpc.validate().unwrap();
+        nmpc.reset(&env.situation().unwrap()).unwrap();
+        let mut obs = [0.0f32; OBS_DIM];
+        for _ in 0..steps {
+            let action = nmpc.act(&env.situation().unwrap()).unwrap();
+            nmpc.validate().unwrap();
+            env.step(action, &mut obs).unwrap();
+        }
+        nmpc
+    }
+
+    #[test]
+    fn work_memory_and_report_must_fit_the_config() {
+        acted(0).validate().unwrap();
+        let broken = |change: &dyn Fn(&mut Nmpc)| {
+            let mut nmpc = acted(3);
+            change(&mut nmpc);
+            field_of(nmpc.validate())
+        };
+        assert_eq!(broken(&|a| a.config.qp_tolerance = f64::NAN), "qp_tolerance");
+        assert_eq!(broken(&|a| a.dims.as_mut().unwrap().np = 7), "dims");
+        assert_eq!(broken(&|a| a.dims.as_mut().unwrap().rows += 1), "dims");
+        assert_eq!(broken(&|a| a.dims.as_mut().unwrap().m = 33), "dims");
+        assert_eq!(broken(&|a| a.dims.as_mut().unwrap().dt = -0.05), "dims");
+        assert_eq!(broken(&|a| a.config.dt = Some(0.02)), "dims");
+        assert_eq!(broken(&|a| a.work.plan.truncate(1)), "work.plan");
+        assert_eq!(broken(&|a| a.work.plan[0][1] = f64::NAN), "work.plan");
+        assert_eq!(broken(&|a| a.work.sens.push(0.0)), "work.sens");
+        assert_eq!(broken(&|a| a.work.nearest.clear()), "work.nearest");
+        assert_eq!(broken(&|a| a.qp.b.clear()), "qp.b");
+        assert_eq!(broken(&|a| a.last.sqp_iterations = 4), "last_solve.sqp_iterations");
+        assert_eq!(broken(&|a| a.last.fallback = !a.last.fallback), "last_solve.fallback");
+        assert_eq!(broken(&|a| a.last.solve_time = -1.0), "last_solve.solve_time");
+        assert_eq!(broken(&|a| a.last.max_slack = f64::NAN), "last_solve.max_slack");
+        assert_eq!(broken(&|a| a.last.status = SolveStatus::NotRun), "last_solve.status");
+        // Before a reset there is no plan and no report.
+        let mut fresh = Nmpc::new(NmpcConfig::default()).unwrap();
+        fresh.work.has_plan = true;
+        assert_eq!(field_of(fresh.validate()), "dims");
     }
 }

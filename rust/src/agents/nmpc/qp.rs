@@ -20,6 +20,7 @@ use serde::{Deserialize, Serialize};
 
 use super::workspace::Dims;
 use super::NmpcConfig;
+use crate::error::{Error, Result};
 
 /// The QP data the clarabel solver was built from. Clarabel keeps the equilibration of its
 /// first data for every later update, so a restored agent rebuilds its solver from these to
@@ -82,6 +83,49 @@ impl Qp {
         self.gradient = vec![0.0; d.nz];
         self.b = vec![0.0; d.rows];
         self.row_buf = vec![0.0; d.nu];
+    }
+
+    /// Checks the patterns and buffer lengths are those `size` gives for `d`, and the first
+    /// QP's data (which a restored solver is built from) fit them and are finite, as every
+    /// solved QP's are. Errors name `qp.<field>`.
+    pub(super) fn validate(&self, d: &Dims) -> Result<()> {
+        let mut sized = Qp::new();
+        sized.size(d);
+        let bad = |field: &str, message: String| Err(Error::config(format!("qp.{field}"), message));
+        for (name, pattern, expected) in [
+            ("p_pattern", &self.p_pattern, &sized.p_pattern),
+            ("a_pattern", &self.a_pattern, &sized.a_pattern),
+        ] {
+            if pattern != expected {
+                return bad(name, "must be the sparsity pattern of the horizons in use".into());
+            }
+        }
+        let lengths = |qp: &Qp| {
+            [
+                ("hessian", qp.hessian.len()),
+                ("gradient", qp.gradient.len()),
+                ("p_values", qp.p_values.len()),
+                ("a_values", qp.a_values.len()),
+                ("b", qp.b.len()),
+                ("row_buf", qp.row_buf.len()),
+            ]
+        };
+        let wrong = lengths(self).into_iter().zip(lengths(&sized)).find(|(a, b)| a.1 != b.1);
+        if let Some(((name, len), (_, expected))) = wrong {
+            return bad(
+                name,
+                format!("must have {expected} entries for the horizons in use, got {len}"),
+            );
+        }
+        if let Some(first) = &self.first_qp {
+            let data = [&first.p_values, &first.gradient, &first.a_values, &first.b];
+            let fits = data.map(Vec::len)
+                == [&self.p_values, &self.gradient, &self.a_values, &self.b].map(Vec::len);
+            if !fits || !data.iter().all(|v| v.iter().all(|x| x.is_finite())) {
+                return bad("first_qp", "must be finite data of the sizes in use".into());
+            }
+        }
+        Ok(())
     }
 
     fn build_patterns(&mut self, d: &Dims) {
@@ -191,6 +235,59 @@ impl Qp {
         match &self.solver {
             Some(s) if d.m > 0 => s.solution.x[d.nu..].iter().fold(0.0f64, |a, &b| a.max(b)),
             _ => 0.0,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn patterns_and_first_data_must_fit_the_sizes() {
+        let d = Dims::new(10, 3, 2, 0.05);
+        let mut good = Qp::new();
+        good.size(&d);
+        good.first_qp = Some(FirstQp {
+            p_values: good.p_values.clone(),
+            gradient: good.gradient.clone(),
+            a_values: good.a_values.clone(),
+            b: good.b.clone(),
+        });
+        good.validate(&d).unwrap();
+        let broken = |change: &dyn Fn(&mut Qp)| {
+            let mut qp = good.clone_data();
+            change(&mut qp);
+            match qp.validate(&d) {
+                Err(Error::InvalidConfig { field, .. }) => field,
+                other => panic!("expected a config error, got {other:?}"),
+            }
+        };
+        assert_eq!(broken(&|q| q.p_pattern.1[2] = 9), "qp.p_pattern");
+        assert_eq!(broken(&|q| q.a_pattern.0.push(0)), "qp.a_pattern");
+        assert_eq!(broken(&|q| q.row_buf.clear()), "qp.row_buf");
+        assert_eq!(broken(&|q| q.first_qp.as_mut().unwrap().b.clear()), "qp.first_qp");
+        let inf = |q: &mut Qp| q.first_qp.as_mut().unwrap().gradient[0] = f64::INFINITY;
+        assert_eq!(broken(&inf), "qp.first_qp");
+        // Sizes for other horizons.
+        assert!(good.validate(&Dims::new(10, 2, 2, 0.05)).is_err());
+    }
+
+    impl Qp {
+        /// A copy of the data (the solver is not cloned).
+        fn clone_data(&self) -> Qp {
+            Qp {
+                hessian: self.hessian.clone(),
+                gradient: self.gradient.clone(),
+                p_pattern: self.p_pattern.clone(),
+                p_values: self.p_values.clone(),
+                a_pattern: self.a_pattern.clone(),
+                a_values: self.a_values.clone(),
+                b: self.b.clone(),
+                row_buf: self.row_buf.clone(),
+                solver: None,
+                first_qp: self.first_qp.clone(),
+            }
         }
     }
 }

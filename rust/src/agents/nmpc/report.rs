@@ -4,6 +4,9 @@
 use clarabel::solver::SolverStatus;
 use serde::{Deserialize, Serialize};
 
+use super::NmpcConfig;
+use crate::error::{Error, Result};
+
 /// How the last action was chosen.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum SolveStatus {
@@ -64,6 +67,51 @@ impl Default for SolveReport {
             max_slack: 0.0,
             fallback: false,
         }
+    }
+}
+
+impl SolveReport {
+    /// Checks the report is one `act` under `config` writes (or the default before it):
+    /// 1 to `sqp_iterations` iterations, a fallback exactly for the fallback statuses, a
+    /// finite non-negative time and a non-negative slack. Errors name `last_solve.<field>`.
+    pub(super) fn validate(&self, config: &NmpcConfig) -> Result<()> {
+        let bad = |field: &str, message: String| {
+            Err(Error::config(format!("last_solve.{field}"), message))
+        };
+        if self.status == SolveStatus::NotRun {
+            if *self != SolveReport::default() {
+                return bad("status", "not_run must come with an empty report".into());
+            }
+            return Ok(());
+        }
+        let most = config.sqp_iterations;
+        if !(1..=most).contains(&self.sqp_iterations) {
+            return bad(
+                "sqp_iterations",
+                format!("must be in [1, {most}] after an act, got {}", self.sqp_iterations),
+            );
+        }
+        let fallback = matches!(self.status, SolveStatus::ShiftedPlan | SolveStatus::SafeAction);
+        if self.fallback != fallback {
+            return bad(
+                "fallback",
+                format!(
+                    "must be {fallback} with status {}, got {}",
+                    self.status.name(),
+                    self.fallback
+                ),
+            );
+        }
+        if !(self.solve_time.is_finite() && self.solve_time >= 0.0) {
+            return bad(
+                "solve_time",
+                format!("must be finite and >= 0 s, got {}", self.solve_time),
+            );
+        }
+        if self.max_slack.is_nan() || self.max_slack < 0.0 {
+            return bad("max_slack", format!("must be >= 0 m, got {}", self.max_slack));
+        }
+        Ok(())
     }
 }
 

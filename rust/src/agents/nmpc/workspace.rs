@@ -9,6 +9,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::error::{Error, Result};
 use crate::model::{Control, ControlJacobian, State, StateJacobian, NX};
 
 /// Problem sizes fixed at `reset`.
@@ -25,6 +26,14 @@ pub(super) struct Dims {
     /// Constraint rows: 2·nu (box) + m·Np (clearance) + m (slack ≥ 0).
     pub(super) rows: usize,
     pub(super) dt: f64,
+}
+
+impl Dims {
+    /// The sizes of horizons `np`, `nc` with `m` constrained obstacles and step `dt` (s).
+    pub(super) fn new(np: usize, nc: usize, m: usize, dt: f64) -> Self {
+        let nu = 2 * nc;
+        Dims { np, nc, nu, m, nz: nu + m, rows: 2 * nu + m * np + m, dt }
+    }
 }
 
 /// The plan and its linearisation (everything but the QP's data).
@@ -93,6 +102,43 @@ impl Workspace {
         self.trial_xs = vec![State::zeros(); d.np + 1];
         self.step_dir = vec![0.0; d.nu];
         self.has_plan = false;
+    }
+
+    /// The length of every buffer, by name.
+    fn lengths(&self) -> [(&'static str, usize); 12] {
+        [
+            ("plan", self.plan.len()),
+            ("backup", self.backup.len()),
+            ("trial_plan", self.trial_plan.len()),
+            ("trial_xs", self.trial_xs.len()),
+            ("step_dir", self.step_dir.len()),
+            ("predicted", self.predicted.len()),
+            ("xs", self.xs.len()),
+            ("jac_a", self.jac_a.len()),
+            ("jac_b", self.jac_b.len()),
+            ("sens", self.sens.len()),
+            ("refs", self.refs.len()),
+            ("nearest", self.nearest.len()),
+        ]
+    }
+
+    /// Checks every buffer has the length `reset` gives it for `d` and the warm start is
+    /// finite (the rest is overwritten before it is read). Errors name `work.<buffer>`.
+    pub(super) fn validate(&self, d: &Dims) -> Result<()> {
+        let mut sized = Workspace::new();
+        sized.size(d);
+        sized.restart(d);
+        let wrong = self.lengths().into_iter().zip(sized.lengths()).find(|(a, b)| a.1 != b.1);
+        if let Some(((name, len), (_, expected))) = wrong {
+            return Err(Error::config(
+                format!("work.{name}"),
+                format!("must have {expected} entries for the horizons in use, got {len}"),
+            ));
+        }
+        if !self.plan.iter().all(|a| a.iter().all(|x| x.is_finite())) {
+            return Err(Error::config("work.plan", "the warm start must be finite"));
+        }
+        Ok(())
     }
 
     /// ∂ζ_k[i]/∂z, a row of nu entries.

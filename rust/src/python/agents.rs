@@ -63,14 +63,14 @@ fn agent_config<C: Default>(
 /// `fishenv.config_keys()` describes the scenario's.
 #[pyfunction]
 pub(crate) fn agent_keys<'py>(py: Python<'py>, kind: &str) -> PyResult<Bound<'py, PyDict>> {
-    match kind {
+    guard(|| match kind {
         "nmpc" => describe_keywords(py, nmpc::KEYWORDS, |k| k.default_value()),
         "pure_pursuit" => describe_keywords(py, pure_pursuit::KEYWORDS, |k| k.default_value()),
         "dwa" => describe_keywords(py, dwa::KEYWORDS, |k| k.default_value()),
         _ => Err(PyValueError::new_err(format!(
             "unknown agent kind {kind:?}; expected \"nmpc\", \"pure_pursuit\" or \"dwa\""
         ))),
-    }
+    })
 }
 
 /// One of the Rust agents (serialisable for pickle).
@@ -170,8 +170,8 @@ impl PyAgent {
 
     /// The agent kind.
     #[getter]
-    fn kind(&self) -> &'static str {
-        self.kind
+    fn kind(&self) -> PyResult<&'static str> {
+        guard(|| Ok(self.kind))
     }
 
     /// Prepares for an episode on `env` (after `env.reset()`), from the env's situation.
@@ -201,60 +201,64 @@ impl PyAgent {
     /// fallback) and per-agent details.
     #[getter]
     fn last_solve<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let d = PyDict::new(py);
-        let report = self.inner.report();
-        match &self.inner {
-            AnyAgent::Nmpc(a) => {
-                let r = a.last_solve();
-                d.set_item("status", report.status.name())?;
-                d.set_item("qp_status", format!("{:?}", r.qp_status))?;
-                d.set_item("sqp_iterations", r.sqp_iterations)?;
-                d.set_item("qp_iterations", r.qp_iterations)?;
-                d.set_item("solve_time", r.solve_time)?;
-                d.set_item("max_slack", r.max_slack)?;
-                d.set_item("fallback", r.fallback)?;
+        guard(|| {
+            let d = PyDict::new(py);
+            let report = self.inner.report();
+            match &self.inner {
+                AnyAgent::Nmpc(a) => {
+                    let r = a.last_solve();
+                    d.set_item("status", report.status.name())?;
+                    d.set_item("qp_status", format!("{:?}", r.qp_status))?;
+                    d.set_item("sqp_iterations", r.sqp_iterations)?;
+                    d.set_item("qp_iterations", r.qp_iterations)?;
+                    d.set_item("solve_time", r.solve_time)?;
+                    d.set_item("max_slack", r.max_slack)?;
+                    d.set_item("fallback", r.fallback)?;
+                }
+                AnyAgent::PurePursuit(a) => {
+                    let (curvature, lookahead) = a.last_arc();
+                    d.set_item("status", report.status.name())?;
+                    d.set_item("solve_time", report.solve_time)?;
+                    d.set_item("fallback", report.fallback)?;
+                    d.set_item("curvature", curvature)?;
+                    d.set_item("lookahead_point", (lookahead[0], lookahead[1]))?;
+                }
+                AnyAgent::Dwa(a) => {
+                    let r = a.last_solve();
+                    d.set_item("status", report.status.name())?;
+                    d.set_item("solve_time", r.solve_time)?;
+                    d.set_item("fallback", r.fallback)?;
+                    d.set_item("samples", r.samples)?;
+                    d.set_item("admissible", r.admissible)?;
+                    d.set_item("escaping", r.escaping)?;
+                    d.set_item("cost", r.cost)?;
+                }
             }
-            AnyAgent::PurePursuit(a) => {
-                let (curvature, lookahead) = a.last_arc();
-                d.set_item("status", report.status.name())?;
-                d.set_item("solve_time", report.solve_time)?;
-                d.set_item("fallback", report.fallback)?;
-                d.set_item("curvature", curvature)?;
-                d.set_item("lookahead_point", (lookahead[0], lookahead[1]))?;
-            }
-            AnyAgent::Dwa(a) => {
-                let r = a.last_solve();
-                d.set_item("status", report.status.name())?;
-                d.set_item("solve_time", r.solve_time)?;
-                d.set_item("fallback", r.fallback)?;
-                d.set_item("samples", r.samples)?;
-                d.set_item("admissible", r.admissible)?;
-                d.set_item("escaping", r.escaping)?;
-                d.set_item("cost", r.cost)?;
-            }
-        }
-        d.set_item("iterations", report.iterations)?;
-        Ok(d)
+            d.set_item("iterations", report.iterations)?;
+            Ok(d)
+        })
     }
 
     /// NMPC: predicted states of the last plan, shape (Np + 1, 5); other agents: (0, 5).
     #[getter]
     fn predicted_trajectory<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let rows = match &self.inner {
-            AnyAgent::Nmpc(a) => a.predicted(),
-            _ => &[],
-        };
-        let flat: Vec<f64> = rows.iter().flat_map(|s| s.iter().copied()).collect();
-        PyArray1::from_vec(py, flat).reshape([rows.len(), 5])
+        guard(|| {
+            let rows = match &self.inner {
+                AnyAgent::Nmpc(a) => a.predicted(),
+                _ => &[],
+            };
+            let flat: Vec<f64> = rows.iter().flat_map(|s| s.iter().copied()).collect();
+            PyArray1::from_vec(py, flat).reshape([rows.len(), 5])
+        })
     }
 
     /// NMPC: (Np, Nc, T) in use after `reset`; other agents: None.
     #[getter]
-    fn horizons(&self) -> Option<(usize, usize, f64)> {
-        match &self.inner {
-            AnyAgent::Nmpc(a) => a.horizons(),
-            _ => None,
-        }
+    fn horizons(&self) -> PyResult<Option<(usize, usize, f64)>> {
+        guard(|| match &self.inner {
+            AnyAgent::Nmpc(a) => Ok(a.horizons()),
+            _ => Ok(None),
+        })
     }
 
     /// Resets `env` (with `seed`; skipped with `reset=False`, after the caller's own reset)

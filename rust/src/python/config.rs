@@ -20,11 +20,13 @@ pub(crate) fn config_keys<'py>(
     py: Python<'py>,
     preset: Option<&str>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let preset = preset
-        .map(ScenarioConfig::preset)
-        .transpose()
-        .map_err(|e| PyValueError::new_err(e.to_string()))?;
-    describe_keywords(py, KEYWORDS, |k| k.default_in(preset.as_ref()))
+    super::errors::guard(|| {
+        let preset = preset
+            .map(ScenarioConfig::preset)
+            .transpose()
+            .map_err(|e| PyValueError::new_err(e.to_string()))?;
+        describe_keywords(py, KEYWORDS, |k| k.default_in(preset.as_ref()))
+    })
 }
 
 /// Every keyword of `table`: name -> {kind, unit, default, doc, and for numbers low, high,

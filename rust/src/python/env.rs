@@ -102,8 +102,11 @@ impl PyFishEnv {
     }
 
     /// Keep the trail of positions for rendering.
-    fn record_trail(&mut self, on: bool) {
-        self.inner.record_trail(on)
+    fn record_trail(&mut self, on: bool) -> PyResult<()> {
+        guard(|| {
+            self.inner.record_trail(on);
+            Ok(())
+        })
     }
 
     /// `reset(seed)` -> (observation, info). `seed=None` continues the env's own generator.
@@ -145,99 +148,109 @@ impl PyFishEnv {
 
     /// The true state [u, v, psi, X, Y] (float64 copy).
     #[getter]
-    fn state<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        PyArray1::from_slice(py, self.inner.state().as_slice())
+    fn state<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        guard(|| Ok(PyArray1::from_slice(py, self.inner.state().as_slice())))
     }
 
     /// Simulation time since reset (s).
     #[getter]
-    fn time(&self) -> f64 {
-        self.inner.time()
+    fn time(&self) -> PyResult<f64> {
+        guard(|| Ok(self.inner.time()))
     }
 
     /// Steps since reset.
     #[getter]
-    fn steps(&self) -> usize {
-        self.inner.steps()
+    fn steps(&self) -> PyResult<usize> {
+        guard(|| Ok(self.inner.steps()))
     }
 
     /// Sampling time (s).
     #[getter]
-    fn dt(&self) -> f64 {
-        self.inner.config().dt
+    fn dt(&self) -> PyResult<f64> {
+        guard(|| Ok(self.inner.config().dt))
     }
 
     /// Acceleration limit F_p/m (m/s²).
     #[getter]
-    fn max_acceleration(&self) -> f64 {
-        self.inner.config().max_acceleration
+    fn max_acceleration(&self) -> PyResult<f64> {
+        guard(|| Ok(self.inner.config().max_acceleration))
     }
 
     /// Safety distance, fish centre to obstacle centre (m).
     #[getter]
-    fn safety_distance(&self) -> f64 {
-        self.inner.config().safety_distance
+    fn safety_distance(&self) -> PyResult<f64> {
+        guard(|| Ok(self.inner.config().safety_distance))
     }
 
     /// Name of the preset this env started from.
     #[getter]
-    fn preset(&self) -> String {
-        self.inner.config().name.clone()
+    fn preset(&self) -> PyResult<String> {
+        guard(|| Ok(self.inner.config().name.clone()))
     }
 
     /// Whether each reset draws a new random track.
     #[getter]
-    fn random_track(&self) -> bool {
-        matches!(self.inner.config().path, PathSpec::Random(_))
+    fn random_track(&self) -> PyResult<bool> {
+        guard(|| Ok(matches!(self.inner.config().path, PathSpec::Random(_))))
     }
 
     /// Steps after which the current episode truncates (after reset).
     #[getter]
     fn max_episode_steps(&self) -> PyResult<usize> {
-        Ok(self.scenario()?.max_episode_steps)
+        guard(|| Ok(self.scenario()?.max_episode_steps))
     }
 
     /// Samples of the reference path, shape (n, 2), m (after reset).
     fn path_positions<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let sc = self.scenario()?;
-        let flat: Vec<f64> = sc.path.positions().flat_map(|p| p.into_iter()).collect();
-        let n = flat.len() / 2;
-        PyArray1::from_vec(py, flat).reshape([n, 2])
+        guard(|| {
+            let sc = self.scenario()?;
+            let flat: Vec<f64> = sc.path.positions().flat_map(|p| p.into_iter()).collect();
+            let n = flat.len() / 2;
+            PyArray1::from_vec(py, flat).reshape([n, 2])
+        })
     }
 
     /// Length of the reference path (m) and whether it is closed (after reset).
     fn path_info(&self) -> PyResult<(f64, bool)> {
-        let sc = self.scenario()?;
-        Ok((sc.path.length(), sc.path.is_closed()))
+        guard(|| {
+            let sc = self.scenario()?;
+            Ok((sc.path.length(), sc.path.is_closed()))
+        })
     }
 
     /// Obstacles of the current episode, shape (n, 3): x, y, radius (m).
     fn obstacles<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let sc = self.scenario()?;
-        let flat: Vec<f64> =
-            sc.obstacles.iter().flat_map(|o| [o.centre[0], o.centre[1], o.radius]).collect();
-        PyArray1::from_vec(py, flat).reshape([sc.obstacles.len(), 3])
+        guard(|| {
+            let sc = self.scenario()?;
+            let flat: Vec<f64> =
+                sc.obstacles.iter().flat_map(|o| [o.centre[0], o.centre[1], o.radius]).collect();
+            PyArray1::from_vec(py, flat).reshape([sc.obstacles.len(), 3])
+        })
     }
 
     /// The time-indexed reference point p_ref(t) (m) and its arc length s_ref(t) (m).
     fn reference(&self, t: f64) -> PyResult<(f64, f64, f64)> {
-        let sc = self.scenario()?;
-        let s = self.inner.reference_arc_length(t);
-        let p = sc.path.at(s);
-        Ok((p.position[0], p.position[1], s))
+        guard(|| {
+            let sc = self.scenario()?;
+            let s = self.inner.reference_arc_length(t);
+            let p = sc.path.at(s);
+            Ok((p.position[0], p.position[1], s))
+        })
     }
 
     /// The time-indexed reference at time `t`: (x, y) in m and velocity (vx, vy) in m/s.
     fn reference_state(&self, t: f64) -> PyResult<((f64, f64), (f64, f64))> {
-        self.scenario()?;
-        let (p, v) = self.inner.reference_state(t).expect("reset checked");
-        Ok(((p[0], p[1]), (v[0], v[1])))
+        guard(|| {
+            self.scenario()?;
+            let (p, v) = self.inner.reference_state(t).expect("reset checked");
+            Ok(((p[0], p[1]), (v[0], v[1])))
+        })
     }
 
     /// The complete configuration: every keyword that applies to this env, with its value
     /// (JSON-serialisable), such that `FishEnvCore(preset, config())` rebuilds the same env.
     fn config<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        config_to_py(py, self.inner.config())
+        guard(|| config_to_py(py, self.inner.config()))
     }
 
     /// An RGB image of the scene, shape (height, width, 3), uint8.

@@ -4,6 +4,7 @@ use numpy::{PyArray1, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
+use super::errors::guard;
 use crate::env::info::{Width, BOOL_NAMES, COLUMNS, F64_NAMES, INT_NAMES};
 use crate::env::EndReason;
 use crate::rollout::Episode;
@@ -11,43 +12,50 @@ use crate::rollout::Episode;
 /// Every info column: a list of {name, dtype, width ("one" or "per_obstacle"), unit, doc}.
 #[pyfunction]
 pub(crate) fn info_columns<'py>(py: Python<'py>) -> PyResult<Vec<Bound<'py, PyDict>>> {
-    COLUMNS
-        .iter()
-        .map(|c| {
-            let d = PyDict::new(py);
-            d.set_item("name", c.name)?;
-            d.set_item("dtype", c.dtype.name())?;
-            d.set_item("width", if c.width == Width::One { "one" } else { "per_obstacle" })?;
-            d.set_item("unit", c.unit)?;
-            d.set_item("doc", c.doc)?;
-            Ok(d)
-        })
-        .collect()
+    guard(|| {
+        COLUMNS
+            .iter()
+            .map(|c| {
+                let d = PyDict::new(py);
+                d.set_item("name", c.name)?;
+                d.set_item("dtype", c.dtype.name())?;
+                d.set_item("width", if c.width == Width::One { "one" } else { "per_obstacle" })?;
+                d.set_item("unit", c.unit)?;
+                d.set_item("doc", c.doc)?;
+                Ok(d)
+            })
+            .collect()
+    })
 }
+
+/// Two float32 arrays: (low, high).
+type Bounds<'py> = (Bound<'py, PyArray1<f32>>, Bound<'py, PyArray1<f32>>);
 
 /// (low, high) of the observation space, float32.
 #[pyfunction]
-pub(crate) fn observation_bounds(
-    py: Python<'_>,
-) -> (Bound<'_, PyArray1<f32>>, Bound<'_, PyArray1<f32>>) {
-    let (low, high) = crate::env::observation::bounds();
-    (PyArray1::from_slice(py, &low), PyArray1::from_slice(py, &high))
+pub(crate) fn observation_bounds(py: Python<'_>) -> PyResult<Bounds<'_>> {
+    guard(|| {
+        let (low, high) = crate::env::observation::bounds();
+        Ok((PyArray1::from_slice(py, &low), PyArray1::from_slice(py, &high)))
+    })
 }
 
 /// The observation's blocks: a list of {first, len, content, unit}, in index order.
 #[pyfunction]
 pub(crate) fn observation_entries<'py>(py: Python<'py>) -> PyResult<Vec<Bound<'py, PyDict>>> {
-    crate::env::observation::ENTRIES
-        .iter()
-        .map(|e| {
-            let d = PyDict::new(py);
-            d.set_item("first", e.first)?;
-            d.set_item("len", e.len)?;
-            d.set_item("content", e.content)?;
-            d.set_item("unit", e.unit)?;
-            Ok(d)
-        })
-        .collect()
+    guard(|| {
+        crate::env::observation::ENTRIES
+            .iter()
+            .map(|e| {
+                let d = PyDict::new(py);
+                d.set_item("first", e.first)?;
+                d.set_item("len", e.len)?;
+                d.set_item("content", e.content)?;
+                d.set_item("unit", e.unit)?;
+                Ok(d)
+            })
+            .collect()
+    })
 }
 
 /// An episode as a dict of numpy arrays: `states` (steps + 1, 5), `times` (steps + 1,),

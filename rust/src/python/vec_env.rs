@@ -168,25 +168,28 @@ impl PyVecEnv {
 
     /// Number of sub-envs.
     #[getter]
-    fn num_envs(&self) -> usize {
-        self.inner.len()
+    fn num_envs(&self) -> PyResult<usize> {
+        guard(|| Ok(self.inner.len()))
     }
 
     /// Threads stepping the batch.
     #[getter]
-    fn num_threads(&self) -> usize {
-        self.inner.threads()
+    fn num_threads(&self) -> PyResult<usize> {
+        guard(|| Ok(self.inner.threads()))
     }
 
     /// Sampling time (s).
     #[getter]
-    fn dt(&self) -> f64 {
-        self.inner.envs()[0].config().dt
+    fn dt(&self) -> PyResult<f64> {
+        guard(|| Ok(self.inner.envs()[0].config().dt))
     }
 
     /// Keep the sub-envs' trails for rendering.
-    fn record_trail(&mut self, on: bool) {
-        self.inner.record_trail(on)
+    fn record_trail(&mut self, on: bool) -> PyResult<()> {
+        guard(|| {
+            self.inner.record_trail(on);
+            Ok(())
+        })
     }
 
     /// Resets every sub-env; `seeds` has one int or None per sub-env.

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import copy
 import pickle
+import struct
 import subprocess
 import sys
 
@@ -159,6 +160,68 @@ def test_damaged_and_foreign_snapshots_are_refused_with_a_clear_error():
     other = env_bytes[0].replace(fishenv.__version__.encode(), b"9" * len(fishenv.__version__), 1)
     with pytest.raises(ValueError, match=r"written by fishenv 9+ .* cannot be restored"):
         _core._restore_env(other)
+
+
+def _patched(data: bytes, old: bytes, new: bytes) -> bytes:
+    assert data.count(old) == 1, "the patched bytes occur once"
+    return data.replace(old, new)
+
+
+_HORIZON, _ROLLOUT_DT = struct.pack("<d", 1.0), struct.pack("<d", 0.1)
+#: One flipped exponent bit: 0.1 s becomes 2.3e-11 s, 4e10 rollout steps per sample.
+_FLIPPED = struct.pack("<Q", struct.unpack("<Q", _ROLLOUT_DT)[0] ^ (1 << 57))
+_DWA_DAMAGE = {
+    "a flipped bit in rollout_dt": (_ROLLOUT_DT, _FLIPPED, "rollout_dt"),
+    "a NaN rollout_dt": (_ROLLOUT_DT, struct.pack("<d", float("nan")), "rollout_dt"),
+    "a negative horizon": (
+        _HORIZON + _ROLLOUT_DT,
+        struct.pack("<d", -1.0) + _ROLLOUT_DT,
+        "horizon",
+    ),
+    # samples_per_axis (21, one varint byte) comes just before the horizon.
+    "samples_per_axis=0": (
+        bytes([21]) + _HORIZON + _ROLLOUT_DT,
+        bytes([0]) + _HORIZON + _ROLLOUT_DT,
+        "samples_per_axis",
+    ),
+}
+
+
+@pytest.mark.parametrize("damage", list(_DWA_DAMAGE))
+def test_a_dwa_snapshot_with_a_bad_config_is_refused_naming_state_and_the_field(damage):
+    assert struct.unpack("<d", _FLIPPED)[0] == pytest.approx(2.3e-11, rel=0.02)
+    old, new, field = _DWA_DAMAGE[damage]
+    _, (data,) = DWA()._core.__reduce__()
+    expected = rf"^invalid `state`: damaged AgentCore snapshot: `{field}`"
+    with pytest.raises(ValueError, match=expected):
+        _core._restore_agent(_patched(data, old, new))
+
+
+def _varint(n: int) -> bytes:
+    """postcard's encoding of an unsigned integer (LEB128)."""
+    out = bytearray()
+    while True:
+        low, n = n & 0x7F, n >> 7
+        out.append(low | (0x80 if n else 0))
+        if not n:
+            return bytes(out)
+
+
+def test_an_env_snapshot_whose_path_has_one_sample_is_refused_at_restore():
+    env = gym.make("fishenv/Track-v0").unwrapped
+    env.reset(seed=0)
+    positions = env.core.path_positions()
+    _, (data,) = env.core.__reduce__()
+    # The samples: a varint count, then 64 bytes each, the first 16 the position.
+    first = data.index(positions[0].tobytes())
+    while data[first + 64 : first + 80] != positions[1].tobytes():
+        first = data.index(positions[0].tobytes(), first + 1)
+    count = _varint(len(positions))
+    assert data[first - len(count) : first] == count
+    after = first + 64 * len(positions)
+    one = data[: first - len(count)] + _varint(1) + data[first : first + 64] + data[after:]
+    with pytest.raises(ValueError, match=r"^invalid `state`: .*`scenario.path.samples` must be 2"):
+        _core._restore_env(one)
 
 
 def test_the_vector_env_refuses_pickling_with_a_clear_error():

@@ -61,6 +61,32 @@ impl Error {
     pub fn out_of_memory(what: impl Into<String>, bytes: usize) -> Self {
         Error::OutOfMemory { what: what.into(), bytes }
     }
+
+    /// This error as what is wrong inside `argument`: a restored snapshot whose `dt` is out
+    /// of range is an error for `state` reading "invalid `state`: {context}: `dt` must be ...".
+    pub fn inside(self, argument: &str, context: &str) -> Self {
+        Error::argument(argument, format!("{context}: {}", self.told(" ")))
+    }
+
+    /// "`name`{separator}message" of a config or argument error, with the other settings of
+    /// its constraint; a state error's message.
+    fn told(&self, separator: &str) -> String {
+        let (name, message, related): (&str, &str, &[String]) = match self {
+            Error::InvalidConfig { field, message, related } => (field, message, related),
+            Error::InvalidArgument { argument, message } => (argument, message, &[]),
+            Error::InvalidState { message } => return message.clone(),
+            Error::OutOfMemory { .. } => return self.to_string(),
+        };
+        let mut text = format!("`{name}`{separator}{message}");
+        if !related.is_empty() {
+            let names: Vec<String> = std::iter::once(name)
+                .chain(related.iter().map(String::as_str))
+                .map(|name| format!("`{name}`"))
+                .collect();
+            text += &format!(" (the settings: {})", names.join(", "));
+        }
+        text
+    }
 }
 
 /// Reserves room for `additional` more elements of `vec` (for `what`), or an
@@ -84,24 +110,11 @@ pub fn try_filled<T: Clone>(value: T, n: usize, what: &str) -> Result<Vec<T>> {
 impl fmt::Display for Error {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            Error::InvalidConfig { field, message, related } => {
-                write!(f, "invalid `{field}`: {message}")?;
-                if !related.is_empty() {
-                    let names: Vec<String> = std::iter::once(field)
-                        .chain(related)
-                        .map(|name| format!("`{name}`"))
-                        .collect();
-                    write!(f, " (the settings: {})", names.join(", "))?;
-                }
-                Ok(())
-            }
-            Error::InvalidArgument { argument, message } => {
-                write!(f, "invalid `{argument}`: {message}")
-            }
             Error::InvalidState { message } => write!(f, "{message}"),
             Error::OutOfMemory { what, bytes } => {
                 write!(f, "out of memory: cannot allocate {bytes} bytes for {what}")
             }
+            _ => write!(f, "invalid {}", self.told(": ")),
         }
     }
 }

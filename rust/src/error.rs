@@ -89,6 +89,15 @@ impl Error {
     }
 }
 
+/// The field a config error names (for unit tests of validations).
+#[cfg(test)]
+pub(crate) fn field_of(result: Result<()>) -> String {
+    match result {
+        Err(Error::InvalidConfig { field, .. }) => field,
+        other => panic!("expected a config error, got {other:?}"),
+    }
+}
+
 /// Reserves room for `additional` more elements of `vec` (for `what`), or an
 /// [`Error::OutOfMemory`] instead of the abort an infallible allocation ends in.
 pub fn try_reserve<T>(vec: &mut Vec<T>, additional: usize, what: &str) -> Result<()> {

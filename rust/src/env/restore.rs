@@ -214,12 +214,7 @@ mod tests {
     use crate::obstacles::Obstacle;
     use crate::scenario::ScenarioConfig;
 
-    fn field_of(result: Result<()>) -> String {
-        match result {
-            Err(Error::InvalidConfig { field, .. }) => field,
-            other => panic!("expected a config error, got {other:?}"),
-        }
-    }
+    use crate::error::field_of;
 
     /// A CircleObstacles env 40 steps into an episode.
     fn stepped() -> FishEnv {

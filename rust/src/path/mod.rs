@@ -758,12 +758,7 @@ mod tests {
         assert!((pr.signed_distance + 0.2).abs() < 1e-12);
     }
 
-    fn field_of(result: Result<()>) -> String {
-        match result {
-            Err(Error::InvalidConfig { field, .. }) => field,
-            other => panic!("expected a config error, got {other:?}"),
-        }
-    }
+    use crate::error::field_of;
 
     #[test]
     fn constructed_paths_validate() {

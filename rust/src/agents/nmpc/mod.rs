@@ -382,12 +382,7 @@ mod tests {
     use crate::env::{FishEnv, OBS_DIM};
     use crate::scenario::ScenarioConfig;
 
-    fn field_of(result: Result<()>) -> String {
-        match result {
-            Err(Error::InvalidConfig { field, .. }) => field,
-            other => panic!("expected a config error, got {other:?}"),
-        }
-    }
+    use crate::error::field_of;
 
     /// An NMPC that has acted `steps` times on CircleObstacles (obstacles: Np = 10).
     fn acted(steps: usize) -> Nmpc {

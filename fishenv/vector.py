@@ -26,49 +26,87 @@ _END_REASONS = np.array(_core.VecEnvCore.end_reasons(), dtype=object)
 def batch_actions(actions: Any, num_envs: int) -> np.ndarray:
     """`actions` as the contiguous float32 (num_envs, 2) array the batch core steps with.
 
-    Wider floats are clipped to [-1, 1] before narrowing, as the single env clips; NaN and
+    Wider floats are clipped to [-1, 1] before narrowing, as the single env clips; integers
+    are converted to float64 first (as the single env reads ints), then clipped; NaN and
     ±inf stay as they are, so the core rejects them (clipping would turn inf into ±1).
 
     Raises:
-        ValueError: a non-float dtype, a ragged nesting or a shape other than (num_envs, 2),
-            naming `actions`.
-        TypeError: complex actions (their imaginary part would be dropped).
+        TypeError: not an array or a nesting of numbers (a scalar, None, ...), as
+            Gymnasium's `SyncVectorEnv` raises for actions it cannot iterate; complex
+            actions (their imaginary part would be dropped).
+        ValueError: a bool, str or object dtype (as the single env), a ragged nesting or a
+            shape other than (num_envs, 2), naming `actions`.
     """
+    shape = f"({num_envs}, 2)"
     try:
         array = np.asarray(actions)
     except (ValueError, TypeError) as exc:
-        shape = f"({num_envs}, 2)"
         raise ValueError(f"invalid `actions`: not an array of shape {shape}: {exc}") from None
+    if array.ndim == 0:
+        raise TypeError(
+            f"invalid `actions`: must be an array of shape {shape}, got {type(actions).__name__}"
+        )
     if array.dtype.kind == "c":
         raise TypeError(f"invalid `actions`: must be real, got dtype {array.dtype}")
+    if array.dtype.kind in "iu":
+        array = array.astype(np.float64)
     if array.dtype.kind != "f":
-        raise ValueError(f"invalid `actions`: must have a floating-point dtype, got {array.dtype}")
+        raise ValueError(
+            f"invalid `actions`: must have a floating-point or integer dtype, got {array.dtype}"
+        )
     if array.shape != (num_envs, 2):
-        raise ValueError(f"invalid `actions`: must have shape ({num_envs}, 2), got {array.shape}")
+        raise ValueError(f"invalid `actions`: must have shape {shape}, got {array.shape}")
     if array.dtype != np.float32:
         array = np.where(np.isfinite(array), np.clip(array, -1.0, 1.0), array)
     return np.ascontiguousarray(array, dtype=np.float32)
 
 
+def autoreset_mode_of(mode: Any) -> AutoresetMode:
+    """`mode` (an `AutoresetMode` or its value, "NextStep", "SameStep", "Disabled") as the
+    enum; a `ValueError` naming `autoreset_mode` otherwise."""
+    if isinstance(mode, AutoresetMode):
+        return mode
+    try:
+        return AutoresetMode(mode)
+    except (ValueError, TypeError):
+        values = [m.value for m in AutoresetMode]
+        raise ValueError(
+            f"invalid `autoreset_mode`: must be an AutoresetMode or one of {values}, got {mode!r}"
+        ) from None
+
+
 class FishVectorEnv(VectorEnv):
     """N robotic-fish envs of one scenario, stepped together in Rust.
 
-    Equivalent to N `gymnasium.make(id)` envs: sub-env i of `reset(seed=s)` is seeded with
-    s + i (a list gives one seed per sub-env; None continues each sub-env's own generator),
-    and N = 1 matches the single env step for step, bit for bit, for float32 actions (the
-    action space's dtype; other float dtypes are clipped and converted to float32 first).
-    Autoreset is Gymnasium's next-step mode (`metadata["autoreset_mode"]`): the step after a
-    sub-env ends resets it, ignores its action and returns its reset observation with reward 0.
+    Equivalent to `gymnasium.vector.SyncVectorEnv` over N `gymnasium.make(id)` envs
+    (tests/test_vector_conformance.py checks it step for step): sub-env i of `reset(seed=s)`
+    is seeded with s + i (a list gives one seed per sub-env; None continues each sub-env's
+    own generator; `np_random_seed` is the tuple of the sub-envs' seeds), and N = 1 matches
+    the single env step for step, bit for bit, for float32 actions (the action space's dtype;
+    other float and integer dtypes are converted to float64, clipped and narrowed first).
+
+    Autoreset (`metadata["autoreset_mode"]`) is Gymnasium's next-step mode by default: the
+    step after a sub-env ends resets it, ignores its action and returns its reset observation
+    with reward 0. `autoreset_mode=AutoresetMode.SAME_STEP` resets it within the step that
+    ended it, as `SyncVectorEnv` does (the step's reward and flags, the reset observation
+    and info; the last observation and info in `info["final_obs"]`, `info["final_info"]`).
+    `AutoresetMode.DISABLED` never resets: `reset(options={"reset_mask": mask})` resets the
+    masked sub-envs only (in any mode, after a first full reset; the others' infos are
+    zero with their masks False, as SyncVectorEnv gives them), and a step while an ended
+    sub-env awaits its reset raises `ResetNeeded` (SyncVectorEnv asserts).
 
     Args:
         num_envs: number of sub-envs, ≥ 1.
         preset: the scenario preset (set by the registered id).
-        render_mode: None or "rgb_array" (frames of the first `render_envs` sub-envs).
+        render_mode: None or "rgb_array" (`render()`: one frame per sub-env).
         num_threads: threads stepping the batch (1: the calling thread).
         copy: return copies of the output arrays (default); False returns the core's own
             arrays (observations, rewards, flags and every info array), overwritten in place
             by the next step (zero-copy); `end_reason` and the `_key` masks are read-only.
-        render_envs: how many sub-envs `render()` draws (default 4).
+        render_envs: draw only the first `render_envs` sub-envs (default: all of them).
+        autoreset_mode: an `AutoresetMode` or its value ("NextStep", "SameStep",
+            "Disabled"); `gymnasium.make_vec(id, num_envs=N, autoreset_mode=...)` (Gymnasium
+            refuses `vector_kwargs` for a vector entry point).
         **config: the scenario keywords of `fishenv.config_keys()`, as for the single env.
 
     Info: the single env's keys as arrays of shape (num_envs,) (`obstacle_distances`:
@@ -99,7 +137,8 @@ class FishVectorEnv(VectorEnv):
         render_mode: str | None = None,
         num_threads: int = 1,
         copy: bool = True,
-        render_envs: int = 4,
+        render_envs: int | None = None,
+        autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
         **config: Any,
     ):
         for name, value in (("num_envs", num_envs), ("num_threads", num_threads)):
@@ -113,23 +152,45 @@ class FishVectorEnv(VectorEnv):
                 f"invalid `render_mode`: must be one of {self.metadata['render_modes']} "
                 f"or None, got {render_mode!r}"
             )
-        self._core = _core.VecEnvCore(preset, int(num_envs), int(num_threads), config)
+        mode = autoreset_mode_of(autoreset_mode)
+        self._core = _core.VecEnvCore(
+            preset,
+            int(num_envs),
+            int(num_threads),
+            config,
+            same_step=mode == AutoresetMode.SAME_STEP,
+            disabled=mode == AutoresetMode.DISABLED,
+        )
+        self.autoreset_mode = mode
         self.num_envs = int(num_envs)
         self.render_mode = render_mode
         self._copy = bool(copy)
-        self._render_envs = max(1, min(int(render_envs), self.num_envs))
-        self.metadata = {**self.metadata, "render_fps": max(1, round(1.0 / self._core.dt))}
+        if render_envs is None:
+            self._render_envs = self.num_envs
+        else:
+            self._render_envs = max(1, min(operator.index(render_envs), self.num_envs))
+        self.metadata = {
+            **self.metadata,
+            "autoreset_mode": mode,
+            "render_fps": max(1, round(1.0 / self._core.dt)),
+        }
         self.single_action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
         low, high = _core.observation_bounds()
         self.single_observation_space = spaces.Box(low, high, dtype=np.float32)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self._obs, self._rewards, self._terminated, self._truncated = self._core.outputs()
+        self._final_obs = self._core.final_observations()
         self._mask = np.ones(self.num_envs, dtype=bool)
         self._mask.flags.writeable = False
         # The core's info arrays, overwritten in place by every reset and step.
         self._columns: dict[str, np.ndarray] = self._core.info()
         self._end_codes: np.ndarray = self._columns.pop("end_reason_code")
+        # The scalar columns of each info block, in the block's order (`sub_infos` rows).
+        scalar = [(k, c) for k, c in self._columns.items() if c.ndim == 1 and k != "autoreset"]
+        self._blocks = [
+            [k for k, c in scalar if c.dtype == dtype] for dtype in (np.float64, np.bool_, np.int64)
+        ]
         # `end_reason` as strings, updated only where a code changed since the last call
         # (a full rewrite of an object array costs ~40 ns per sub-env); read-only, so that
         # what copy=False hands out cannot drift from the codes.
@@ -141,8 +202,15 @@ class FishVectorEnv(VectorEnv):
         self._masks = {f"_{key}": self._mask for key in keys}
         self._seeded = False
         self._has_reset = False
+        self._sub_seeds: list[int] = [-1] * self.num_envs
         if render_mode is not None:
             self._core.record_trail(True)
+
+    @property
+    def np_random_seed(self) -> tuple[int, ...]:  # type: ignore[override]
+        """The seed of each sub-env's last seeded reset, as `SyncVectorEnv` reports its envs'
+        (-1 before the first reset)."""
+        return tuple(self._sub_seeds)
 
     def _seeds(self, seed: int | list[int | None] | None) -> list[int | None]:
         n = self.num_envs
@@ -170,22 +238,58 @@ class FishVectorEnv(VectorEnv):
         seed: int | list[int | None] | None = None,
         options: dict[str, Any] | None = None,
     ) -> tuple[np.ndarray, dict[str, Any]]:
+        mask = None
         if options:
-            raise ValueError(f"invalid `options`: no reset options are supported, got {options!r}")
+            options = dict(options)
+            if "reset_mask" in options:
+                mask = self._reset_mask(options.pop("reset_mask"))
+            if options:
+                raise ValueError(
+                    "invalid `options`: no reset options but `reset_mask` are supported, "
+                    f"got {options!r}"
+                )
         # A reset that raises leaves Gymnasium's generator as it was.
         saved = self._np_random, self._np_random_seed
         try:
+            if mask is not None and not self._has_reset:
+                raise gym.error.ResetNeeded("call reset() without a reset_mask first")
             seeds = self._seeds(seed)
             if seed is not None and not isinstance(seed, (list, tuple)):
                 super().reset(seed=operator.index(seed))
-            self._core.reset(seeds)
+            if mask is None:
+                self._core.reset(seeds)
+            else:
+                self._core.reset(seeds, mask.tolist())
         except BaseException:
             self._np_random, self._np_random_seed = saved
             raise
+        for i, s in enumerate(seeds):
+            if s is not None and (mask is None or mask[i]):
+                self._sub_seeds[i] = s
         self._seeded = True
         self._has_reset = True
         obs = self._obs.copy() if self._copy else self._obs
-        return obs, self._info()
+        info = self._info()
+        if mask is not None:
+            # As SyncVectorEnv: only the reset sub-envs report their info.
+            info = _masked_info(info, mask)
+        return obs, info
+
+    def _reset_mask(self, mask: Any) -> np.ndarray:
+        """`options["reset_mask"]` checked as SyncVectorEnv checks it."""
+        n = self.num_envs
+        if not isinstance(mask, np.ndarray):
+            raise TypeError(f"`options['reset_mask']` must be a numpy array, got {type(mask)}")
+        if mask.shape != (n,):
+            raise ValueError(f"`options['reset_mask']` must have shape `({n},)`, got {mask.shape}")
+        if mask.dtype != np.bool_:
+            raise TypeError(f"`options['reset_mask']` must have `dtype=np.bool_`, got {mask.dtype}")
+        if not mask.any():
+            raise ValueError(
+                "`options['reset_mask']` must contain a boolean array with at least one True "
+                f"value, got reset_mask={mask}"
+            )
+        return mask.copy()
 
     def step(
         self, actions: np.ndarray
@@ -193,6 +297,11 @@ class FishVectorEnv(VectorEnv):
         if not self._has_reset:
             raise gym.error.ResetNeeded("call reset() before step()")
         self._core.step(batch_actions(actions, self.num_envs))
+        final: dict[str, Any] = {}
+        if self.autoreset_mode == AutoresetMode.SAME_STEP:
+            ended = np.flatnonzero(self._columns["autoreset"])
+            if ended.size:
+                final = self._same_step_final(ended)
         if self._copy:
             out = (
                 self._obs.copy(),
@@ -202,7 +311,35 @@ class FishVectorEnv(VectorEnv):
             )
         else:
             out = (self._obs, self._rewards, self._terminated, self._truncated)
-        return (*out, self._info())
+        info = self._info()
+        info.update(final)
+        return (*out, info)
+
+    def _same_step_final(self, ended: np.ndarray) -> dict[str, Any]:
+        """SyncVectorEnv's same-step keys for the sub-envs `ended` (which ended and were reset
+        within this step): `final_obs` (object array, None elsewhere), `final_info` (the last
+        step's info, zeros elsewhere, with its masks), and their masks; the top-level info of
+        those sub-envs becomes their reset info."""
+        n = self.num_envs
+        mask = np.zeros(n, dtype=bool)
+        mask[ended] = True
+        final_obs = np.full(n, None, dtype=object)
+        for i in ended.tolist():  # only the sub-envs that ended
+            final_obs[i] = self._final_obs[i].copy()
+        final_info = _masked_info(self._info(), mask)
+        # The reset info of the ended sub-envs, in place of their last step's.
+        blocks = self._core.sub_infos(ended.tolist())
+        for keys, block in zip(self._blocks, blocks[:3], strict=True):
+            for k, key in enumerate(keys):
+                self._columns[key][ended] = block[:, k]
+        self._columns["obstacle_distances"][ended] = blocks[3]
+        self._end_codes[ended] = blocks[4]
+        return {
+            "final_obs": final_obs,
+            "_final_obs": mask,
+            "final_info": final_info,
+            "_final_info": mask.copy(),
+        }
 
     def _info(self) -> dict[str, Any]:
         changed = np.flatnonzero(self._end_codes != self._shown_codes)
@@ -222,6 +359,8 @@ class FishVectorEnv(VectorEnv):
         return info
 
     def render(self) -> tuple[np.ndarray, ...] | None:
+        """One (480, 480, 3) uint8 frame per sub-env (the first `render_envs` if given), as
+        `SyncVectorEnv.render` returns."""
         if self.render_mode is None:
             gym.logger.warn("render() called without a render_mode; pass render_mode to make_vec()")
             return None
@@ -229,3 +368,20 @@ class FishVectorEnv(VectorEnv):
 
     def close_extras(self, **kwargs: Any) -> None:
         self._has_reset = False
+
+
+def _masked_info(info: dict[str, Any], mask: np.ndarray) -> dict[str, Any]:
+    """`info` as SyncVectorEnv batches the infos of the sub-envs in `mask` only: values of the
+    others zero (None in object arrays), every `_key` mask `mask`."""
+    out: dict[str, Any] = {}
+    for key, value in info.items():
+        if key.startswith("_"):
+            continue
+        if value.dtype == object:
+            array = np.full(value.shape, None, dtype=object)
+        else:
+            array = np.zeros_like(value)
+        array[mask] = value[mask]
+        out[key] = array
+        out[f"_{key}"] = mask.copy()
+    return out

@@ -147,7 +147,7 @@ def test_bad_input_names_the_argument_and_changes_nothing():
     for actions, match in [
         (bad, "`actions`: must be finite; env 2"),
         (np.zeros((3, 2), np.float32), r"`actions`: must have shape \(4, 2\)"),
-        (np.zeros((4, 2), np.int64), "`actions`: must have a floating-point dtype"),
+        (np.zeros((4, 2), bool), "`actions`: must have a floating-point or integer dtype"),
         (np.zeros(8, np.float32), "actions"),
     ]:
         with pytest.raises(ValueError, match=match):
@@ -168,13 +168,18 @@ def test_bad_input_names_the_argument_and_changes_nothing():
         gym.make_vec("fishenv/SCurve-v0", num_envs=2, bogus=1)
 
 
-def test_render_draws_the_first_sub_envs():
+def test_render_draws_every_sub_env_or_the_first_render_envs():
     envs = gym.make_vec("fishenv/CircleObstacles-v0", num_envs=6, render_mode="rgb_array")
     envs.reset(seed=0)
     frames = envs.render()
-    assert len(frames) == 4 and all(
+    assert len(frames) == 6 and all(
         f.shape == (480, 480, 3) and f.dtype == np.uint8 for f in frames
     )
+    few = gym.make_vec(
+        "fishenv/CircleObstacles-v0", num_envs=6, render_mode="rgb_array", render_envs=4
+    )
+    few.reset(seed=0)
+    assert len(few.render()) == 4
 
 
 @pytest.mark.parametrize("bad", [np.inf, -np.inf, np.nan])

@@ -39,6 +39,9 @@ pub enum Autoreset {
     NextStep,
     /// Within the step that ended it (SB3); the last observation goes to `final_obs`.
     SameStep,
+    /// Never (Gymnasium's disabled mode): the caller resets ended sub-envs with
+    /// [`VecEnv::reset_masked`]; a step while one awaits its reset is refused.
+    Disabled,
 }
 
 impl InfoBuffers {
@@ -357,6 +360,42 @@ impl VecEnv {
         Ok(())
     }
 
+    /// Resets only the envs where `mask` is set (`seeds[i]` as in [`VecEnv::reset`]); the
+    /// others, and their rows of every buffer, are left as they are. Needs a full `reset`
+    /// first. Every env's reset succeeds once the batch has been reset (see
+    /// [`FishEnv::reset`]), so no batch is left half reset.
+    pub fn reset_masked(
+        &mut self,
+        seeds: &[Option<u64>],
+        mask: &[bool],
+        mut out: Buffers<'_>,
+    ) -> Result<()> {
+        let n = self.envs.len();
+        if seeds.len() != n {
+            return Err(Error::argument("seed", format!("needs {n} seeds, got {}", seeds.len())));
+        }
+        if mask.len() != n {
+            return Err(Error::argument(
+                "reset_mask",
+                format!("must have {n} entries, got {}", mask.len()),
+            ));
+        }
+        out.check(n, self.slots, self.autoreset)?;
+        if !self.ready {
+            return Err(Error::state("call reset() without a reset_mask before a masked reset"));
+        }
+        for (i, env) in self.envs.iter_mut().enumerate() {
+            if !mask[i] {
+                continue;
+            }
+            *out.obs_row(i) = env.reset(seeds[i])?;
+            out.write(i, self.slots, env, true);
+            out.reset[i] = false;
+            self.pending_reset[i] = false;
+        }
+        Ok(())
+    }
+
     /// Steps every env with its normalised action (`actions[2i..2i+2]`), resetting those that
     /// ended at the previous step instead. A non-finite action rejects the whole call before
     /// any env moves; past the checks nothing fails (a constructed env's reset does not, see
@@ -380,6 +419,14 @@ impl VecEnv {
         }
         if !self.ready {
             return Err(Error::state("call reset() before step()"));
+        }
+        if self.autoreset == Autoreset::Disabled {
+            if let Some(i) = self.pending_reset.iter().position(|&p| p) {
+                return Err(Error::state(format!(
+                    "sub-env {i} has ended and autoreset is disabled: reset it first \
+                     (reset(options={{\"reset_mask\": mask}}))"
+                )));
+            }
         }
         let shape = Shape { slots: self.slots, same_step: self.autoreset == Autoreset::SameStep };
         let chunk = n.div_ceil(self.threads).max(MIN_CHUNK);

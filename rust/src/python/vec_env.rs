@@ -138,10 +138,13 @@ fn busy(e: &dyn std::fmt::Display) -> PyErr {
 
 #[pymethods]
 impl PyVecEnv {
-    /// `VecEnvCore(preset, num_envs, num_threads=1, config=None, same_step=False)`;
-    /// `same_step=True` resets ended sub-envs within the step (SB3's convention).
+    /// `VecEnvCore(preset, num_envs, num_threads=1, config=None, same_step=False,
+    /// disabled=False)`; `same_step=True` resets ended sub-envs within the step (SB3's
+    /// convention); `disabled=True` never resets them (masked `reset` does).
     #[new]
-    #[pyo3(signature = (preset, num_envs, num_threads = 1, config = None, same_step = false))]
+    #[pyo3(signature = (
+        preset, num_envs, num_threads = 1, config = None, same_step = false, disabled = false
+    ))]
     fn new(
         py: Python<'_>,
         preset: &str,
@@ -149,6 +152,7 @@ impl PyVecEnv {
         num_threads: i64,
         config: Option<&Bound<'_, PyDict>>,
         same_step: bool,
+        disabled: bool,
     ) -> PyResult<Self> {
         guard(|| {
             let n = usize::try_from(num_envs).map_err(|_| {
@@ -161,8 +165,16 @@ impl PyVecEnv {
             })?;
             let config = scenario_config(preset, config)?;
             let mut inner = VecEnv::new(config, n, threads).map_err(|e| to_py(py, e))?;
+            if same_step && disabled {
+                return Err(PyValueError::new_err(
+                    "invalid `same_step`: same_step and disabled are exclusive",
+                ));
+            }
             if same_step {
                 inner.set_autoreset(Autoreset::SameStep).expect("a new batch has no pending reset");
+            }
+            if disabled {
+                inner.set_autoreset(Autoreset::Disabled).expect("a new batch has no pending reset");
             }
             let info = InfoArrays::new(py, n, inner.slots())?;
             Ok(PyVecEnv {
@@ -211,9 +223,79 @@ impl PyVecEnv {
         })
     }
 
-    /// Resets every sub-env; `seeds` has one int or None per sub-env.
-    fn reset(&mut self, py: Python<'_>, seeds: Vec<Option<u64>>) -> PyResult<()> {
-        guard(|| self.with_buffers(py, move |v, b| v.reset(&seeds, b)))
+    /// Resets every sub-env, or with `mask` only those where it is set (the others' rows
+    /// are left as they are); `seeds` has one int or None per sub-env.
+    #[pyo3(signature = (seeds, mask = None))]
+    fn reset(
+        &mut self,
+        py: Python<'_>,
+        seeds: Vec<Option<u64>>,
+        mask: Option<Vec<bool>>,
+    ) -> PyResult<()> {
+        guard(|| match mask {
+            None => self.with_buffers(py, move |v, b| v.reset(&seeds, b)),
+            Some(mask) => self.with_buffers(py, move |v, b| v.reset_masked(&seeds, &mask, b)),
+        })
+    }
+
+    /// The current info of the sub-envs `indices` (after a same-step autoreset: their reset
+    /// info), as the info blocks hold it: (f64 (k, width), bool (k, width), int64 (k, width),
+    /// obstacle distances (k, slots), end-reason codes (k,)).
+    #[allow(clippy::type_complexity)]
+    fn sub_infos<'py>(
+        &self,
+        py: Python<'py>,
+        indices: Vec<usize>,
+    ) -> PyResult<(
+        Bound<'py, PyArray2<f64>>,
+        Bound<'py, PyArray2<bool>>,
+        Bound<'py, PyArray2<i64>>,
+        Bound<'py, PyArray2<f64>>,
+        Bound<'py, PyArray1<u8>>,
+    )> {
+        guard(|| {
+            let envs = self.inner.envs();
+            let slots = self.inner.slots();
+            let (mut f, mut b, mut k, mut d, mut c) = (vec![], vec![], vec![], vec![], vec![]);
+            for &i in &indices {
+                let env = envs.get(i).ok_or_else(|| {
+                    PyValueError::new_err(format!(
+                        "invalid `indices`: must be < {}, got {i}",
+                        envs.len()
+                    ))
+                })?;
+                let info = env.last_info().ok_or_else(|| {
+                    to_py(py, crate::error::Error::state("call reset() before reading infos"))
+                })?;
+                f.extend_from_slice(&info.f64_row());
+                b.extend_from_slice(&info.bool_row());
+                k.extend_from_slice(&info.int_row());
+                d.extend_from_slice(env.obstacle_distances());
+                c.push(EndReason::code(info.end_reason));
+            }
+            let m = indices.len();
+            let shaped = |e: numpy::ndarray::ShapeError| PyValueError::new_err(e.to_string());
+            use numpy::ndarray::Array2;
+            Ok((
+                PyArray2::from_owned_array(
+                    py,
+                    Array2::from_shape_vec((m, N_F64), f).map_err(shaped)?,
+                ),
+                PyArray2::from_owned_array(
+                    py,
+                    Array2::from_shape_vec((m, N_BOOL), b).map_err(shaped)?,
+                ),
+                PyArray2::from_owned_array(
+                    py,
+                    Array2::from_shape_vec((m, N_INT), k).map_err(shaped)?,
+                ),
+                PyArray2::from_owned_array(
+                    py,
+                    Array2::from_shape_vec((m, slots), d).map_err(shaped)?,
+                ),
+                PyArray1::from_vec(py, c),
+            ))
+        })
     }
 
     /// Steps every sub-env with `actions` (float32, shape (num_envs, 2)), resetting ended ones

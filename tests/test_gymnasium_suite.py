@@ -165,6 +165,41 @@ def test_spec_round_trips_and_remakes_the_same_env(env_id):
     assert gym.make(custom.spec).unwrapped.config == custom.unwrapped.config
 
 
+MAKE_VEC_KWARGS = {
+    "default": {},
+    "num_envs": {"num_envs": 3},
+    "sync": {"vectorization_mode": "sync"},
+    "render_mode": {"render_mode": "rgb_array"},
+    "keyword": {"speed": 0.3},
+    "max_episode_steps": {"max_episode_steps": 5},
+    "sync_max_episode_steps": {"vectorization_mode": "sync", "max_episode_steps": 5},
+}
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+@pytest.mark.parametrize("kwargs", list(MAKE_VEC_KWARGS))
+def test_make_vec_spec_remakes_the_same_vector_env(env_id, kwargs):
+    envs = gym.make_vec(env_id, **MAKE_VEC_KWARGS[kwargs])
+    again = gym.make_vec(envs.spec)
+    assert envs.spec == again.spec and envs.spec.id == env_id
+    assert type(envs) is type(again) and envs.num_envs == again.num_envs
+    assert envs.observation_space == again.observation_space
+    assert envs.single_action_space == again.single_action_space
+    assert envs.render_mode == again.render_mode
+    np.testing.assert_array_equal(envs.reset(seed=2)[0], again.reset(seed=2)[0])
+    actions = np.zeros((envs.num_envs, 2), np.float32)
+    for _ in range(6):
+        out, out_again = envs.step(actions), again.step(actions)
+        for a, b in zip(out[:4], out_again[:4], strict=True):
+            np.testing.assert_array_equal(a, b)
+        if "max_episode_steps" in kwargs and out[3].any():
+            break
+    else:
+        assert "max_episode_steps" not in kwargs, "a 5-step limit truncates within 6 steps"
+    envs.close()
+    again.close()
+
+
 # --- the wrappers any env must support ---------------------------------------------------------
 
 

@@ -117,7 +117,7 @@ def test_seeded_rollouts_are_bit_identical_across_an_episode_end(env_id):
             np.testing.assert_array_equal(reset_a[0], reset_b[0])
             _assert_info_equal(reset_a[1], reset_b[1], "reset")
     assert ends >= 2
-    # The same seed again gives the first rollout again; another seed differs where it can.
+    # The same seed again starts the first rollout again.
     np.testing.assert_array_equal(env_a.reset(seed=7)[0], gym.make(env_id).reset(seed=7)[0])
 
 
@@ -204,14 +204,14 @@ def test_make_vec_spec_remakes_the_same_vector_env(env_id, kwargs):
 
 
 def _run(env, steps=80, seed=0):
-    obs, info = env.reset(seed=seed)
-    assert env.observation_space.contains(obs) or not isinstance(
-        env.observation_space, gym.spaces.Box
-    )
+    obs, _ = env.reset(seed=seed)
+    out = [(obs, 0.0, False, False, {})]
     actions = _action_stream(seed, env.action_space.shape, bias=0.0)
-    out = []
     for _ in range(steps):
-        action = np.asarray(next(actions), dtype=env.action_space.dtype)
+        action, box = next(actions), env.action_space
+        # Into a rescaled box (RescaleAction); as they are into [-1, 1] or ClipAction's (-inf, inf).
+        if box.is_bounded() and not (np.all(box.low == -1) and np.all(box.high == 1)):
+            action = (box.low + (action + 1.0) / 2.0 * (box.high - box.low)).astype(box.dtype)
         step = env.step(action)
         out.append(step)
         if step[2] or step[3]:
@@ -235,6 +235,8 @@ def test_common_wrappers(env_id, wrapper):
     env = WRAPPERS[wrapper](gym.make(env_id, **SHORT))
     steps = _run(env)
     assert all(np.all(np.isfinite(step[0])) for step in steps)
+    if wrapper != "NormalizeObservation":  # the others keep the env's observations
+        assert all(env.observation_space.contains(step[0]) for step in steps)
     if wrapper in ("FlattenObservation", "ClipAction"):
         # Neither changes the numbers of a Box env with in-range float32 actions.
         plain = _run(gym.make(env_id, **SHORT))

@@ -239,13 +239,13 @@ def test_vec_video_recorder_over_the_adapter(tmp_path):
     assert list(tmp_path.glob("*.mp4"))
 
 
-def test_adapter_renders_frames_for_video():
-    # What VecVideoRecorder reads (without moviepy): the tiled frame of get_images().
+def test_adapter_renders_the_frame_vec_video_recorder_reads():
+    # Without moviepy: the tiled frame of get_images() that VecVideoRecorder would encode.
     venv = FishSB3VecEnv("fishenv/SCurve-v0", 2, render_mode="rgb_array")
     venv.reset()
     frame = venv.render(mode="rgb_array")
     assert frame.dtype == np.uint8 and frame.ndim == 3 and frame.shape[2] == 3
-    assert VecVideoRecorder is not None
+    assert len(venv.get_images()) == 2
 
 
 # --- the CleanRL-style PPO example ------------------------------------------------------------

@@ -347,11 +347,6 @@ def test_make_vec_without_short_limit_equals_sync(env_id):
     assert _compare_vector_rollouts(native, sync, steps=100) >= 1
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=AssertionError,
-    reason="issue 14: np_random_seed is the first seed, not a tuple",
-)
 @pytest.mark.parametrize("env_id", ENV_IDS)
 def test_np_random_seed_equals_sync(env_id):
     native, sync = gym.make_vec(env_id, num_envs=4), _sync(env_id)
@@ -385,9 +380,6 @@ def test_render_frames_equal_sync(num_envs):
         np.testing.assert_array_equal(a, b)
 
 
-@pytest.mark.xfail(
-    strict=True, raises=AssertionError, reason="issue 14: render() draws 4 sub-envs, not one each"
-)
 def test_render_gives_one_frame_per_sub_env():
     envs = gym.make_vec("fishenv/SCurve-v0", num_envs=6, render_mode="rgb_array")
     envs.reset(seed=0)
@@ -417,9 +409,6 @@ def test_step_before_reset_raises_reset_needed():
         envs.step(np.zeros((2, 2), np.float32))
 
 
-@pytest.mark.xfail(
-    strict=True, raises=ValueError, reason="issue 14: step(0) raises ValueError, not TypeError"
-)
 def test_step_with_a_scalar_raises_the_sync_exception_type():
     native, sync = gym.make_vec("fishenv/SCurve-v0", num_envs=4), _sync("fishenv/SCurve-v0")
     native.reset(seed=0)
@@ -430,9 +419,6 @@ def test_step_with_a_scalar_raises_the_sync_exception_type():
         native.step(0)
 
 
-@pytest.mark.xfail(
-    strict=True, raises=ValueError, reason="issue 14: integer actions are refused (ValueError)"
-)
 @pytest.mark.parametrize("dtype", [np.int64, np.int32])
 def test_integer_actions_are_accepted(dtype):
     envs = gym.make_vec("fishenv/SCurve-v0", num_envs=4)
@@ -446,15 +432,10 @@ def test_integer_actions_are_accepted(dtype):
         np.testing.assert_array_equal(a, b)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=gym.error.Error,
-    reason="issue 14: autoreset_mode not selectable (SAME_STEP)",
-)
 @pytest.mark.parametrize("env_id", ["fishenv/CircleObstacles-v0", "fishenv/RandomTrack-v0"])
 def test_same_step_autoreset_equals_sync(env_id):
     mode = AutoresetMode.SAME_STEP
-    native = gym.make_vec(env_id, num_envs=4, vector_kwargs={"autoreset_mode": mode}, **SHORT)
+    native = gym.make_vec(env_id, num_envs=4, autoreset_mode=mode, **SHORT)
     sync = SyncVectorEnv([lambda: gym.make(env_id, **SHORT)] * 4, autoreset_mode=mode)
     assert native.metadata["autoreset_mode"] == mode
     obs_n, _ = native.reset(seed=0)
@@ -479,12 +460,9 @@ def test_same_step_autoreset_equals_sync(env_id):
     assert ends > 0
 
 
-@pytest.mark.xfail(
-    strict=True, raises=gym.error.Error, reason="issue 14: autoreset_mode not selectable (DISABLED)"
-)
 def test_disabled_autoreset_with_reset_mask_equals_sync():
     env_id, mode = "fishenv/Track-v0", AutoresetMode.DISABLED
-    native = gym.make_vec(env_id, num_envs=4, vector_kwargs={"autoreset_mode": mode}, **SHORT)
+    native = gym.make_vec(env_id, num_envs=4, autoreset_mode=mode, **SHORT)
     sync = SyncVectorEnv([lambda: gym.make(env_id, **SHORT)] * 4, autoreset_mode=mode)
     np.testing.assert_array_equal(native.reset(seed=0)[0], sync.reset(seed=0)[0])
     actions = _action_stream(0, (4, 2))

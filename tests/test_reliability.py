@@ -139,7 +139,7 @@ BAD_BATCHES = {
     "one-inf": lambda n: np.vstack([np.zeros((n - 1, 2)), [[0, np.inf]]]).astype(np.float32),
     "shape": lambda n: np.zeros((n, 3), np.float32),
     "ragged": lambda n: [[0.0, 0.0]] * (n - 1) + [[0.0]],
-    "int": lambda n: np.zeros((n, 2), np.int64),
+    "bool": lambda n: np.zeros((n, 2), bool),
     "complex": lambda n: np.zeros((n, 2), np.complex128),
     "str": lambda n: "left",
 }

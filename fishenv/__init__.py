@@ -30,6 +30,9 @@ __all__ = [
 
 
 def _register() -> None:
+    # No max_episode_steps: a fixed TimeLimit per id would cut the episodes of keywords that
+    # derive a longer limit (dt, speed, waypoints, episode_steps). A made env's spec carries
+    # its own limit instead (FishEnv.spec), so spec readers and TimeAwareObservation see it.
     for env_id, preset in ENV_IDS.items():
         register(
             id=env_id,

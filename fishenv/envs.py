@@ -6,12 +6,14 @@ the core does not, and only adapts the calls to Gymnasium's API.
 
 from __future__ import annotations
 
+import dataclasses
 import operator
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
+from gymnasium.envs.registration import EnvSpec
 
 from fishenv import _core
 
@@ -23,6 +25,32 @@ ENV_IDS: dict[str, str] = {
     "fishenv/Track-v0": "Track",
     "fishenv/RandomTrack-v0": "RandomTrack",
 }
+
+
+#: The largest step limit an env can have (`episode_steps`' upper bound; a derived limit is
+#: capped there): the spec's limit of a random track, whose own limit is drawn with it.
+STEP_LIMIT_BOUND = 10_000_000
+
+# The step limit of each fixed-path config seen (preset and keywords -> steps), for `spec`.
+_STEP_LIMITS: dict[tuple[str, str], int] = {}
+
+
+def step_limit(preset: str, config: dict[str, Any], random_track: bool) -> int:
+    """The step limit an env of `preset` with `config` has in every episode, or, for a random
+    track without `episode_steps`, `STEP_LIMIT_BOUND` (each drawn track derives its own)."""
+    for name in ("episode_steps", "max_episode_steps"):
+        if config.get(name) is not None:
+            return operator.index(config[name])
+    if random_track:
+        return STEP_LIMIT_BOUND
+    key = (preset, repr(sorted(config.items())))
+    if key not in _STEP_LIMITS:
+        core = _core.FishEnvCore(preset, config)
+        core.reset(0)  # a fixed path's limit does not depend on the seed
+        if len(_STEP_LIMITS) >= 64:
+            _STEP_LIMITS.clear()
+        _STEP_LIMITS[key] = int(core.max_episode_steps)
+    return _STEP_LIMITS[key]
 
 
 def checked_seed(seed: Any) -> int:
@@ -130,7 +158,13 @@ class FishEnv(gym.Env[np.ndarray, np.ndarray]):
     `speed` (m/s), `speed_ramp` (m/s²), `obstacles` (list of (x, y, radius), m), `dt` (s),
     `start` ([u, v, ψ, X, Y]), `safety_distance` (m), `max_acceleration` (m/s²),
     `integrator` ("euler" or "rk4"), `episode_steps` (the env's own step limit;
-    `gymnasium.make`'s own `max_episode_steps` adds Gymnasium's `TimeLimit` on top).
+    `gymnasium.make`'s own `max_episode_steps` adds Gymnasium's `TimeLimit` on top, which
+    truncates with `info["end_reason"]` still "": `make` keeps that argument from the env).
+    `env.spec.max_episode_steps` is the env's own limit (no `TimeLimit` is added for it): the
+    derived or given one on a fixed path; on `RandomTrack-v0` without `episode_steps`, whose
+    limit is derived from each drawn track, the largest possible one, `STEP_LIMIT_BOUND`.
+    `render_mode="human"` where no window can open (Linux without a display, or matplotlib's
+    Agg backend) draws nothing and warns once, at the first step.
     `config_keys()` gives each keyword's kind, unit, default and allowed range;
     `env.unwrapped.config` is the complete configuration of an env, and
     `gymnasium.make(env.spec.id, **env.unwrapped.config)` rebuilds it.
@@ -160,6 +194,8 @@ class FishEnv(gym.Env[np.ndarray, np.ndarray]):
                 f"invalid `render_mode`: must be one of {self.metadata['render_modes']} "
                 f"or None, got {render_mode!r}"
             )
+        self._spec: EnvSpec | None = None
+        self._preset, self._given = preset, dict(config)
         self._core = _core.FishEnvCore(preset, config)
         self.render_mode = render_mode
         self.metadata = {**self.metadata, "render_fps": max(1, round(1.0 / self._core.dt))}
@@ -168,8 +204,23 @@ class FishEnv(gym.Env[np.ndarray, np.ndarray]):
         self.observation_space = spaces.Box(low, high, dtype=np.float32)
         self._seeded = False
         self._viewer: Any = None
+        self._warned_no_window = False
         if render_mode is not None:
             self._core.record_trail(True)
+
+    @property
+    def spec(self) -> EnvSpec | None:  # type: ignore[override]
+        """The spec `gymnasium.make` gave this env, carrying the env's own step limit."""
+        return self.__dict__.get("_spec")
+
+    @spec.setter
+    def spec(self, value: EnvSpec | None) -> None:
+        # `make` sets a spec without a limit (its TimeLimit, if any, holds that): the env's own
+        # limit is the one Gymnasium readers (TimeAwareObservation, spec.max_episode_steps) see.
+        if value is not None and value.max_episode_steps is None:
+            limit = step_limit(self._preset, self._given, self._core.random_track)
+            value = dataclasses.replace(value, max_episode_steps=limit)
+        self._spec = value
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -198,6 +249,13 @@ class FishEnv(gym.Env[np.ndarray, np.ndarray]):
         result = self._core.step(action)
         if self.render_mode == "human":
             self.render()
+            if self._viewer.no_window and not self._warned_no_window:
+                # Warned at the first step, not at make or reset: Gymnasium's check_env makes
+                # and resets a human-mode env to test it, and expects that to be silent.
+                from fishenv.rendering import no_window_message
+
+                self._warned_no_window = True
+                gym.logger.warn(no_window_message(self._viewer.no_window))
         return result
 
     def render(self) -> np.ndarray | None:

@@ -2,9 +2,35 @@
 
 from __future__ import annotations
 
+import os
+import sys
 from typing import Any
 
 import numpy as np
+
+
+def no_window_reason() -> str | None:
+    """Why `render_mode="human"` can show no window here (None if it can): no display on
+    Linux, or a non-interactive matplotlib backend (Agg, ...), which draws nothing on screen."""
+    if sys.platform.startswith("linux") and not (
+        os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+    ):
+        return "neither DISPLAY nor WAYLAND_DISPLAY is set"
+    import matplotlib
+    from matplotlib.backends import BackendFilter, backend_registry
+
+    backend = matplotlib.get_backend()
+    if backend.lower() in backend_registry.list_builtin(BackendFilter.NON_INTERACTIVE):
+        return f"matplotlib's backend is {backend!r}, which draws no window"
+    return None
+
+
+def no_window_message(reason: str) -> str:
+    return (
+        f'render_mode="human" shows nothing: {reason}, so no window opens and no frame is '
+        'drawn. Use render_mode="rgb_array" (env.render() returns the frame) or None, or '
+        "run with a display and an interactive matplotlib backend (e.g. MPLBACKEND=TkAgg)."
+    )
 
 
 class HumanViewer:
@@ -18,11 +44,15 @@ class HumanViewer:
                 'render_mode="human" needs matplotlib: pip install "fishenv[plot]"'
             ) from exc
         self._plt = plt
+        #: Why no window can show (see `no_window_reason`), or None.
+        self.no_window = no_window_reason()
         self._pause = 1.0 / fps
         self._image: Any = None
         self._figure: Any = None
 
     def show(self, frame: np.ndarray) -> None:
+        if self.no_window:  # nothing would show: neither draw nor pause (FishEnv warns)
+            return
         if self._image is None:
             self._figure, axes = self._plt.subplots()
             axes.set_axis_off()

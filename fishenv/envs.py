@@ -7,6 +7,7 @@ the core does not, and only adapts the calls to Gymnasium's API.
 from __future__ import annotations
 
 import dataclasses
+import json
 import operator
 from typing import Any
 
@@ -35,21 +36,23 @@ STEP_LIMIT_BOUND = 10_000_000
 _STEP_LIMITS: dict[tuple[str, str], int] = {}
 
 
-def step_limit(preset: str, config: dict[str, Any], random_track: bool) -> int:
-    """The step limit an env of `preset` with `config` has in every episode, or, for a random
-    track without `episode_steps`, `STEP_LIMIT_BOUND` (each drawn track derives its own)."""
+def step_limit(core: Any, config: dict[str, Any]) -> int:
+    """The step limit an env with this core (built from `config`) has in every episode, or,
+    for a random track without `episode_steps`, `STEP_LIMIT_BOUND` (each track derives its own).
+    """
     for name in ("episode_steps", "max_episode_steps"):
         if config.get(name) is not None:
             return operator.index(config[name])
-    if random_track:
+    if core.random_track:
         return STEP_LIMIT_BOUND
-    key = (preset, repr(sorted(config.items())))
+    # Keyed by the complete config (JSON: no elided arrays), which determines the limit.
+    key = (core.preset, json.dumps(core.config(), sort_keys=True))
     if key not in _STEP_LIMITS:
-        core = _core.FishEnvCore(preset, config)
-        core.reset(0)  # a fixed path's limit does not depend on the seed
+        probe = _core.FishEnvCore(core.preset, config)
+        probe.reset(0)  # a fixed path's limit does not depend on the seed
         if len(_STEP_LIMITS) >= 64:
             _STEP_LIMITS.clear()
-        _STEP_LIMITS[key] = int(core.max_episode_steps)
+        _STEP_LIMITS[key] = int(probe.max_episode_steps)
     return _STEP_LIMITS[key]
 
 
@@ -195,7 +198,7 @@ class FishEnv(gym.Env[np.ndarray, np.ndarray]):
                 f"or None, got {render_mode!r}"
             )
         self._spec: EnvSpec | None = None
-        self._preset, self._given = preset, dict(config)
+        self._given = dict(config)
         self._core = _core.FishEnvCore(preset, config)
         self.render_mode = render_mode
         self.metadata = {**self.metadata, "render_fps": max(1, round(1.0 / self._core.dt))}
@@ -218,7 +221,7 @@ class FishEnv(gym.Env[np.ndarray, np.ndarray]):
         # `make` sets a spec without a limit (its TimeLimit, if any, holds that): the env's own
         # limit is the one Gymnasium readers (TimeAwareObservation, spec.max_episode_steps) see.
         if value is not None and value.max_episode_steps is None:
-            limit = step_limit(self._preset, self._given, self._core.random_track)
+            limit = step_limit(self._core, self._given)
             value = dataclasses.replace(value, max_episode_steps=limit)
         self._spec = value
 

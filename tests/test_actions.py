@@ -69,8 +69,6 @@ BAD_ACTIONS = {
     "shape-(1,2)": np.zeros((1, 2), dtype=np.float32),
     "shape-(0,)": np.zeros(0, dtype=np.float64),
     "shape-(2,2)": np.zeros((2, 2)),
-    "int-array": np.array([1, 0], dtype=np.int64),
-    "int32-array": np.array([1, 0], dtype=np.int32),
     "bool-array": np.array([True, False]),
     "object-array": np.array([0.5, 0.5], dtype=object),
     "str-array": np.array(["a", "b"]),
@@ -162,7 +160,7 @@ def test_bad_action_messages_say_what_is_wrong():
     cases = {
         "finite": np.array([np.nan, 0.0], dtype=np.float32),
         "shape": np.zeros(3, dtype=np.float32),
-        "dtype": np.array([1, 0]),
+        "dtype": np.array([True, False]),
         "length 3": [0.1, 0.2, 0.3],
         "component 1": [0.1, "a"],
         "bool": [True, 0.5],
@@ -224,6 +222,14 @@ def test_int_list_equals_float_list():
     env, twin = _pair("fishenv/Track-v0")
     _assert_steps_equal(env.step([1, 0]), twin.step(np.array([1.0, 0.0], dtype=np.float32)))
     _assert_steps_equal(env.step((-1, 2)), twin.step(np.array([-1.0, 1.0], dtype=np.float32)))
+
+
+@pytest.mark.parametrize("dtype", [np.int64, np.int32, np.uint8, np.int8])
+def test_int_arrays_equal_float_arrays_as_in_the_vector_env(dtype):
+    env, twin = _pair("fishenv/Track-v0")
+    ints = np.array([1, 0] if dtype == np.uint8 else [-1, 2], dtype=dtype)
+    floats = np.clip(ints.astype(np.float32), -1, 1)
+    _assert_steps_equal(env.step(ints), twin.step(floats))
 
 
 def test_action_is_not_mutated():

@@ -7,8 +7,6 @@ the env checker, the passive checker, determinism of a seeded rollout through an
 pickling mid-episode, the spec's round trips, the wrappers every env must support, and the
 native vector env against Gymnasium's `SyncVectorEnv` over the same ids.
 
-Checks that fail on the current native vector env (issue 14) are strict xfails: each flips to
-an error when the fix lands, as a reminder to remove its mark.
 """
 
 from __future__ import annotations
@@ -268,11 +266,6 @@ def test_record_episode_statistics(env_id):
     assert episodes >= 2 and len(env.return_queue) == episodes
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=ValueError,
-    reason="issue 14: TimeAwareObservation needs spec.max_episode_steps, not registered yet",
-)
 @pytest.mark.parametrize("env_id", ENV_IDS)
 def test_time_aware_observation(env_id):
     env = gym.wrappers.TimeAwareObservation(gym.make(env_id))

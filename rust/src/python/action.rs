@@ -1,4 +1,5 @@
-//! Reading an action from Python: numpy float arrays (fast path) or a sequence of 2 numbers.
+//! Reading an action from Python: numpy float arrays (fast path), integer arrays, or a sequence
+//! of 2 numbers.
 
 use numpy::{PyArray1, PyArrayDescrMethods, PyArrayMethods, PyUntypedArray, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyTypeError, PyValueError};
@@ -43,12 +44,13 @@ pub(crate) fn read_action(obj: &Bound<'_, PyAny>) -> PyResult<[f64; 2]> {
                 "invalid `action`: must have a real floating-point dtype, got {dtype}"
             )));
         }
-        if kind != b'f' {
+        if !matches!(kind, b'f' | b'i' | b'u') {
             return Err(bad(format!(
-                "must have a floating-point dtype (float32 or float64), got {dtype}"
+                "must have a floating-point or integer dtype (float32 or float64), got {dtype}"
             )));
         }
-        // Other float widths (float16, longdouble): convert once through numpy.
+        // Other float widths (float16, longdouble) and integers, as a list of ints is read:
+        // convert once through numpy.
         let converted = obj.call_method1("astype", ("float64",))?;
         return pair(converted.cast::<PyArray1<f64>>()?);
     }

@@ -204,8 +204,8 @@ def test_adapter_bad_input_names_the_argument():
     venv.reset()
     with pytest.raises(ValueError, match=r"`actions`.*\(2, 2\)"):
         venv.step_async(np.zeros((3, 2), dtype=np.float32))
-    with pytest.raises(ValueError, match="`actions`.*int64"):
-        venv.step_async(np.zeros((2, 2), dtype=np.int64))
+    with pytest.raises(ValueError, match="`actions`.*bool"):
+        venv.step_async(np.zeros((2, 2), dtype=bool))
     with pytest.raises(ValueError, match="`actions`.*finite"):
         venv.step(np.array([[0.5, 0.5], [np.inf, 0.0]], dtype=np.float32))
     # The rejected step moved no sub-env: the next one equals a fresh adapter's first step.

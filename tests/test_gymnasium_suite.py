@@ -528,9 +528,10 @@ def test_vector_record_video(tmp_path):
     from gymnasium.wrappers.vector import RecordVideo
 
     envs = gym.make_vec("fishenv/SCurve-v0", num_envs=2, render_mode="rgb_array", **SHORT)
-    envs = RecordVideo(envs, str(tmp_path), step_trigger=lambda t: t == 0, video_length=20)
+    folder = tmp_path / "videos"  # a new folder: an existing one is a warning (an error here)
+    envs = RecordVideo(envs, str(folder), step_trigger=lambda t: t == 0, video_length=20)
     envs.reset(seed=0)
     for _ in range(25):
         envs.step(np.zeros((2, 2), np.float32))
     envs.close()
-    assert list(tmp_path.glob("*.mp4"))
+    assert list(folder.glob("*.mp4"))

@@ -149,7 +149,7 @@ def test_render_gives_one_frame_per_sub_env_as_record_video_needs(tmp_path):
     pytest.importorskip("moviepy")
     recorded = gym.wrappers.vector.RecordVideo(
         gym.make_vec("fishenv/CircleObstacles-v0", num_envs=3, render_mode="rgb_array"),
-        str(tmp_path),
+        str(tmp_path / "videos"),  # a new folder: an existing one is a warning (an error here)
         episode_trigger=lambda episode: episode == 0,
         video_length=3,
     )
@@ -157,7 +157,7 @@ def test_render_gives_one_frame_per_sub_env_as_record_video_needs(tmp_path):
     for _ in range(4):
         recorded.step(np.zeros((3, 2), np.float32))
     recorded.close()
-    assert list(tmp_path.glob("*.mp4"))
+    assert list((tmp_path / "videos").glob("*.mp4"))
 
 
 def test_bad_actions_raise_what_sync_vector_env_raises():

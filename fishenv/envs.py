@@ -7,7 +7,6 @@ the core does not, and only adapts the calls to Gymnasium's API.
 from __future__ import annotations
 
 import dataclasses
-import json
 import operator
 from typing import Any
 
@@ -30,30 +29,7 @@ ENV_IDS: dict[str, str] = {
 
 #: The largest step limit an env can have (`episode_steps`' upper bound; a derived limit is
 #: capped there): the spec's limit of a random track, whose own limit is drawn with it.
-STEP_LIMIT_BOUND = 10_000_000
-
-# The step limit of each fixed-path config seen (preset and keywords -> steps), for `spec`.
-_STEP_LIMITS: dict[tuple[str, str], int] = {}
-
-
-def step_limit(core: Any, config: dict[str, Any]) -> int:
-    """The step limit an env with this core (built from `config`) has in every episode, or,
-    for a random track without `episode_steps`, `STEP_LIMIT_BOUND` (each track derives its own).
-    """
-    for name in ("episode_steps", "max_episode_steps"):
-        if config.get(name) is not None:
-            return operator.index(config[name])
-    if core.random_track:
-        return STEP_LIMIT_BOUND
-    # Keyed by the complete config (JSON: no elided arrays), which determines the limit.
-    key = (core.preset, json.dumps(core.config(), sort_keys=True))
-    if key not in _STEP_LIMITS:
-        probe = _core.FishEnvCore(core.preset, config)
-        probe.reset(0)  # a fixed path's limit does not depend on the seed
-        if len(_STEP_LIMITS) >= 64:
-            _STEP_LIMITS.clear()
-        _STEP_LIMITS[key] = int(probe.max_episode_steps)
-    return _STEP_LIMITS[key]
+STEP_LIMIT_BOUND = int(_core.config_keys()["episode_steps"]["high"])
 
 
 def checked_seed(seed: Any) -> int:
@@ -198,7 +174,6 @@ class FishEnv(gym.Env[np.ndarray, np.ndarray]):
                 f"or None, got {render_mode!r}"
             )
         self._spec: EnvSpec | None = None
-        self._given = dict(config)
         self._core = _core.FishEnvCore(preset, config)
         self.render_mode = render_mode
         self.metadata = {**self.metadata, "render_fps": max(1, round(1.0 / self._core.dt))}
@@ -221,8 +196,7 @@ class FishEnv(gym.Env[np.ndarray, np.ndarray]):
         # `make` sets a spec without a limit (its TimeLimit, if any, holds that): the env's own
         # limit is the one Gymnasium readers (TimeAwareObservation, spec.max_episode_steps) see.
         if value is not None and value.max_episode_steps is None:
-            limit = step_limit(self._core, self._given)
-            value = dataclasses.replace(value, max_episode_steps=limit)
+            value = dataclasses.replace(value, max_episode_steps=self._core.step_limit)
         self._spec = value
 
     def reset(

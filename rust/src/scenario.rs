@@ -287,6 +287,15 @@ impl Scenario {
         ((1.5 * timing.time_to_cover(length) + 10.0) / config.dt).ceil()
     }
 
+    /// The step limit of an episode on a path of `length` m: the given one, else the derived
+    /// one, at most the largest one may set (`FishEnv::new` refuses a fixed path beyond it).
+    pub fn episode_steps(config: &ScenarioConfig, timing: &Timing, length: f64) -> usize {
+        config.max_episode_steps.unwrap_or_else(|| {
+            Self::derived_episode_steps(config, timing, length)
+                .min(ScenarioConfig::EPISODE_STEPS.high) as usize
+        })
+    }
+
     /// The error for a derived step limit beyond the largest allowed one, naming what sets it.
     pub fn check_derived_episode_steps(config: &ScenarioConfig, length: f64) -> Result<()> {
         if config.max_episode_steps.is_some() {
@@ -327,11 +336,7 @@ impl Scenario {
         };
         let mut obstacles = config.obstacles.clone();
         obstacles.extend(extra);
-        let max_episode_steps = config.max_episode_steps.unwrap_or_else(|| {
-            // At most the largest limit one may set (`new` refuses a fixed path beyond it).
-            Self::derived_episode_steps(config, &timing, path.length())
-                .min(ScenarioConfig::EPISODE_STEPS.high) as usize
-        });
+        let max_episode_steps = Self::episode_steps(config, &timing, path.length());
         Ok(Scenario {
             config: Arc::clone(config),
             model: config.model(),

@@ -20,7 +20,7 @@ use crate::error::{Error, Result};
 use crate::keywords::track_error;
 use crate::model::{self, wrap_angle, Control, Integrator, State, PSI, U, V, X, Y};
 use crate::obstacles::insert_nearest;
-use crate::path::{Path, Projection};
+use crate::path::{Path, Projection, Timing};
 use crate::scenario::{PathSpec, Scenario, ScenarioConfig};
 use crate::snapshot;
 use reference::{reference_arc_length, ReferencePoints, ReferenceTable};
@@ -116,6 +116,21 @@ impl FishEnv {
     /// bytes that decode to an env breaking [`FishEnv::validate`] are refused.
     pub fn from_snapshot(bytes: &[u8]) -> Result<Self> {
         snapshot::from_bytes("FishEnv", bytes)
+    }
+
+    /// The step limit of every episode, known before any reset: the given or derived one on
+    /// a fixed path; on a random track without `episode_steps`, the largest one any track can
+    /// derive (each derives its own at reset).
+    pub fn step_limit(&self) -> usize {
+        let timing = Timing::new(self.config.speed, self.config.speed_ramp);
+        match (&self.fixed_path, timing) {
+            (Some(path), Ok(timing)) => {
+                Scenario::episode_steps(&self.config, &timing, path.length())
+            }
+            _ => {
+                self.config.max_episode_steps.unwrap_or(ScenarioConfig::EPISODE_STEPS.high as usize)
+            }
+        }
     }
 
     /// Heap memory this env holds of its own (bytes; a fixed path is shared, not counted).

@@ -200,6 +200,13 @@ impl PyFishEnv {
         guard(|| Ok(self.scenario()?.max_episode_steps))
     }
 
+    /// The step limit of every episode, before any reset: the given or derived one on a fixed
+    /// path; on a random track without `episode_steps`, the largest one a track can derive.
+    #[getter]
+    fn step_limit(&self) -> PyResult<usize> {
+        guard(|| Ok(self.inner.step_limit()))
+    }
+
     /// Samples of the reference path, shape (n, 2), m (after reset).
     fn path_positions<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         guard(|| {

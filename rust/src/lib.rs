@@ -44,6 +44,7 @@ pub mod rollout;
 pub mod scenario;
 pub mod snapshot;
 pub mod vec_env;
+pub mod water;
 
 #[cfg(feature = "python")]
 mod python;

@@ -9,6 +9,7 @@ use crate::error::{Error, Range, Result};
 use crate::model::{FishModel, Integrator, Plant, State};
 use crate::obstacles::{Obstacle, RandomObstacleConfig};
 use crate::path::{Path, RandomTrackConfig, Timing};
+use crate::water::WaterConfig;
 
 /// Where the reference path comes from.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -110,6 +111,8 @@ pub struct ScenarioConfig {
     pub goal_tolerance: f64,
     /// Reward weights.
     pub reward: RewardConfig,
+    /// What the water adds to the plant (calm by default: the plant is the model).
+    pub water: WaterConfig,
 }
 
 impl ScenarioConfig {
@@ -149,6 +152,7 @@ impl ScenarioConfig {
             lose_track_distance: 3.0,
             goal_tolerance: 0.1,
             reward: RewardConfig::default(),
+            water: WaterConfig::default(),
         }
     }
 

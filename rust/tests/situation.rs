@@ -73,6 +73,7 @@ fn a_hand_built_situation_gives_the_same_actions_as_the_env() {
         safety_distance: config.safety_distance,
         body_radius: config.body_radius,
         dt: config.dt,
+        max_speed: None,
     };
     let model = config.model();
     let integrator = config.integrator;
@@ -103,6 +104,7 @@ fn a_hand_built_situation_gives_the_same_actions_as_the_env() {
             limits,
             model,
             integrator,
+            current: [0.0, 0.0],
         };
         let from_env = env.situation().unwrap();
         let mut actions = Vec::new();

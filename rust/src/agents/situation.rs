@@ -10,8 +10,9 @@
 //! Situation = ( ζ, t,
 //!               reference: (path, s_ref(·), s_proj, s_travelled),
 //!               obstacles: { (c_o, r_o, ċ_o) },
-//!               limits: (a_max, d_safe, r_body, T),
-//!               model: (F, integrator) )
+//!               limits: (a_max, d_safe, r_body, T, v_max),
+//!               model: (F, integrator),
+//!               c: the current at the fish )
 //! ```
 //!
 //! A situation borrows everything (a step builds one without allocating). [`FishEnv::situation`]
@@ -92,6 +93,8 @@ pub struct Limits {
     pub body_radius: f64,
     /// T: the time between two actions (s).
     pub dt: f64,
+    /// The largest speed through the water ‖(u, v)‖ the plant allows (m/s); `None`: no bound.
+    pub max_speed: Option<f64>,
 }
 
 impl Limits {
@@ -132,7 +135,14 @@ pub struct SensedObstacle {
 ///     reference: Reference { path: &path, timing: &timing, path_arc_length: 0.0, progress: 0.0 },
 ///     obstacles: &[],
 ///     obstacle_velocities: &[],
-///     limits: Limits { max_acceleration: 5.0, safety_distance: 0.3, body_radius: 0.0, dt: 0.02 },
+///     limits: Limits {
+///         max_acceleration: 5.0,
+///         safety_distance: 0.3,
+///         body_radius: 0.0,
+///         dt: 0.02,
+///         max_speed: None,
+///     },
+///     current: [0.0, 0.0],
 ///     model: FishModel::default(),
 ///     integrator: Integrator::Euler,
 /// };
@@ -161,6 +171,9 @@ pub struct Situation<'a> {
     pub model: FishModel,
     /// The integrator of the prediction model over a step.
     pub integrator: Integrator,
+    /// The water's velocity at the fish (world frame, m/s) as a flow sensor measures it;
+    /// [0, 0] in calm water. Only an agent asked to (NMPC's `current_model="oracle"`) reads it.
+    pub current: [f64; 2],
 }
 
 impl Situation<'_> {
@@ -238,9 +251,11 @@ impl FishEnv {
                 safety_distance: config.safety_distance,
                 body_radius: config.body_radius,
                 dt: config.dt,
+                max_speed: config.water.max_speed,
             },
             model: scenario.model,
             integrator: config.integrator,
+            current: self.current(),
         })
     }
 }

@@ -166,6 +166,11 @@ impl FishEnv {
         &self.state
     }
 
+    /// The water's velocity at the fish (world frame, m/s), as of the last reset/step.
+    pub fn current(&self) -> [f64; 2] {
+        [0.0, 0.0]
+    }
+
     /// Simulation time since reset (s).
     pub fn time(&self) -> f64 {
         self.time

@@ -24,6 +24,7 @@ ENV_IDS: dict[str, str] = {
     "fishenv/CircleObstacles-v0": "CircleObstacles",
     "fishenv/Track-v0": "Track",
     "fishenv/RandomTrack-v0": "RandomTrack",
+    "fishenv/RandomTrackCurrents-v0": "RandomTrackCurrents",
 }
 
 

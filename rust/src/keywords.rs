@@ -13,6 +13,7 @@ use crate::model::{FishModel, Integrator};
 use crate::obstacles::{Obstacle, RandomObstacleConfig};
 use crate::path::{RandomTrackConfig, Timing};
 use crate::scenario::{PathSpec, RewardConfig, ScenarioConfig};
+use crate::water::{CurrentSpec, Param, WaterConfig};
 
 /// What a keyword's value is.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -35,6 +36,12 @@ pub enum Kind {
     OptionalVector { len: usize },
     /// Two numbers (min, max), each in the range; integers if `integer`.
     Pair { range: Range, integer: bool },
+    /// A number in the range, or `[low, high]` in it (drawn at each reset).
+    Param(Range),
+    /// `len` numbers in the range, each of them a number or `[low, high]`.
+    Params { len: usize, range: Range },
+    /// The current's components: a list of dicts with a `kind` (see [`crate::water`]).
+    Components,
 }
 
 impl Kind {
@@ -51,6 +58,9 @@ impl Kind {
             Kind::OptionalVector { .. } => "list of reals or None",
             Kind::Pair { integer: true, .. } => "pair of ints",
             Kind::Pair { integer: false, .. } => "pair of reals",
+            Kind::Param(_) => "real or [low, high]",
+            Kind::Params { .. } => "list of reals or [low, high]",
+            Kind::Components => "list of dicts",
         }
     }
 
@@ -58,7 +68,9 @@ impl Kind {
     pub fn range(&self) -> Option<Range> {
         match self {
             Kind::Real(r) | Kind::OptionalReal(r) | Kind::Int(r) | Kind::OptionalInt(r) => Some(*r),
-            Kind::Pair { range, .. } => Some(*range),
+            Kind::Pair { range, .. } | Kind::Param(range) | Kind::Params { range, .. } => {
+                Some(*range)
+            }
             _ => None,
         }
     }
@@ -81,7 +93,17 @@ pub enum Value {
     Reals(Vec<f64>),
     /// Rows of reals.
     Rows(Vec<Vec<f64>>),
+    /// A number or a range drawn at reset.
+    Param(Param),
+    /// Numbers or ranges.
+    Params(Vec<Param>),
+    /// Components (the current's): each a kind and its parameters by name.
+    Components(Vec<Component>),
 }
+
+/// One component of a list-of-dicts keyword (`current`): its `kind` and its parameters by
+/// name, each one or two numbers or ranges.
+pub type Component = (String, Vec<(String, Vec<Param>)>);
 
 fn shape_error(name: &str, expected: &str, value: &Value) -> Error {
     Error::config(name, format!("must be {expected}, got {value:?}"))
@@ -122,6 +144,25 @@ impl Value {
                 Err(Error::config(name, format!("must have {len} elements, got {}", v.len())))
             }
             other => Err(shape_error(name, &format!("{len} numbers"), &other)),
+        }
+    }
+
+    fn param(self, name: &str) -> Result<Param> {
+        match self {
+            Value::Param(p) => Ok(p),
+            Value::Real(x) => Ok(Param::Fixed(x)),
+            Value::Int(i) => Ok(Param::Fixed(i as f64)),
+            other => Err(shape_error(name, "a number or [low, high]", &other)),
+        }
+    }
+
+    fn params<const N: usize>(self, name: &str) -> Result<[Param; N]> {
+        match self {
+            Value::Params(v) if v.len() == N => Ok(std::array::from_fn(|i| v[i])),
+            Value::Params(v) => {
+                Err(Error::config(name, format!("must have {N} elements, got {}", v.len())))
+            }
+            other => Err(shape_error(name, &format!("{N} numbers or ranges"), &other)),
         }
     }
 
@@ -651,6 +692,96 @@ pub static KEYWORDS: &[Keyword] = &[
         "bonus on reaching the end of the reference",
         |c| c.reward.goal_bonus
     ),
+    Keyword {
+        name: "current",
+        unit: "m/s",
+        doc: "water current, summed at the fish (world frame): a list of dicts {\"kind\": \
+              \"uniform\", \"speed\", \"direction\"}, {\"kind\": \"vortex\", \"center\", \
+              \"circulation\", \"core_radius\"} (Lamb-Oseen), {\"kind\": \"shear\", \"point\", \
+              \"direction\", \"speed\", \"gradient\"} (linear across the line), {\"kind\": \
+              \"gauss_markov\", \"intensity\", \"time_constant\"} (turbulence per axis); any \
+              number may be [low, high], drawn at each reset",
+        kind: Kind::Components,
+        track_field: None,
+        get: |c| {
+            let components = c.water.current.iter().map(|spec| {
+                let params = spec.params().into_iter().map(|(n, v)| (n.to_string(), v)).collect();
+                (spec.kind().to_string(), params)
+            });
+            Some(Value::Components(components.collect()))
+        },
+        set: |c, value| {
+            let Value::Components(components) = value else {
+                return Err(shape_error("current", "a list of dicts", &value));
+            };
+            c.water.current = components
+                .iter()
+                .enumerate()
+                .map(|(i, (kind, params))| {
+                    CurrentSpec::from_params(&format!("current[{i}]"), kind, params)
+                })
+                .collect::<Result<_>>()?;
+            Ok(())
+        },
+    },
+    Keyword {
+        name: "damping",
+        unit: "1/s, 1/m",
+        doc: "[d1, d2]: the plant's drag u' = a_x - d1 u - d2 u|u| (and v); each a number or \
+              [low, high]",
+        kind: Kind::Params { len: 2, range: WaterConfig::DAMPING },
+        track_field: None,
+        get: |c| Some(Value::Params(c.water.damping.to_vec())),
+        set: |c, value| {
+            c.water.damping = value.params("damping")?;
+            Ok(())
+        },
+    },
+    Keyword {
+        name: "actuator_lag",
+        unit: "s",
+        doc: "time constant of the first-order lag of the applied acceleration (0: none)",
+        kind: Kind::Param(WaterConfig::ACTUATOR_LAG),
+        track_field: None,
+        get: |c| Some(Value::Param(c.water.actuator_lag)),
+        set: |c, value| {
+            c.water.actuator_lag = value.param("actuator_lag")?;
+            Ok(())
+        },
+    },
+    Keyword {
+        name: "actuator_gain",
+        unit: "",
+        doc: "applied acceleration = actuator_gain x commanded",
+        kind: Kind::Param(WaterConfig::ACTUATOR_GAIN),
+        track_field: None,
+        get: |c| Some(Value::Param(c.water.actuator_gain)),
+        set: |c, value| {
+            c.water.actuator_gain = value.param("actuator_gain")?;
+            Ok(())
+        },
+    },
+    Keyword {
+        name: "observation_noise",
+        unit: "m, rad, m/s",
+        doc: "std of the Gaussian noise on the measured state the observation (and an agent) \
+              sees: [position, heading, speeds]",
+        kind: Kind::Params { len: 3, range: WaterConfig::NOISE },
+        track_field: None,
+        get: |c| Some(Value::Params(c.water.observation_noise.to_vec())),
+        set: |c, value| {
+            c.water.observation_noise = value.params("observation_noise")?;
+            Ok(())
+        },
+    },
+    field!(
+        OptionalReal,
+        "max_speed",
+        "m/s",
+        WaterConfig::MAX_SPEED,
+        "the plant's limit on the speed through the water |(u, v)|; None: unbounded",
+        |c| c.water.max_speed
+    ),
 ];
 
 /// The keyword called `name`.
@@ -810,6 +941,7 @@ pub fn validate(config: &ScenarioConfig) -> Result<()> {
     for (i, o) in config.obstacles.iter().enumerate() {
         o.validate(i)?;
     }
+    config.water.validate()?;
     match &config.path {
         PathSpec::Random(track) => track.validate().map_err(track_error)?,
         PathSpec::Waypoints { points, .. } => {

@@ -207,7 +207,42 @@ impl ScenarioConfig {
         c
     }
 
-    /// The preset of that name: "SCurve", "Cloverleaf", "CircleObstacles", "Track", "RandomTrack".
+    /// `RandomTrack` in disturbed water (`RandomTrackCurrents-v0`): at each reset a uniform
+    /// current of 0–0.3 m/s from any direction, turbulence of 0–0.05 m/s (τ 1–5 s), damping,
+    /// a lag of up to 50 ms, an actuator gain of 0.8–1.2 and a little measurement noise are
+    /// drawn; the speed through the water is at most twice the reference speed.
+    pub fn random_track_currents() -> Self {
+        use crate::water::{CurrentSpec, Param};
+        let mut c = Self::random_track();
+        c.name = "RandomTrackCurrents".to_string();
+        let pi = std::f64::consts::PI;
+        c.water = WaterConfig {
+            current: vec![
+                CurrentSpec::Uniform {
+                    speed: Param::Uniform(0.0, 0.3),
+                    direction: Param::Uniform(-pi, pi),
+                },
+                CurrentSpec::GaussMarkov {
+                    intensity: Param::Uniform(0.0, 0.05),
+                    time_constant: Param::Uniform(1.0, 5.0),
+                },
+            ],
+            damping: [Param::Uniform(0.0, 0.2), Param::Uniform(0.0, 0.3)],
+            actuator_lag: Param::Uniform(0.0, 0.05),
+            actuator_gain: Param::Uniform(0.8, 1.2),
+            observation_noise: [
+                Param::Uniform(0.0, 0.005),
+                Param::Uniform(0.0, 0.005),
+                Param::Uniform(0.0, 0.01),
+            ],
+            max_speed: Some(2.0 * c.speed),
+            observe_current: false,
+        };
+        c
+    }
+
+    /// The preset of that name: "SCurve", "Cloverleaf", "CircleObstacles", "Track",
+    /// "RandomTrack", "RandomTrackCurrents".
     pub fn preset(name: &str) -> Result<Self> {
         match name {
             "SCurve" => Ok(Self::s_curve()),
@@ -215,10 +250,11 @@ impl ScenarioConfig {
             "CircleObstacles" => Ok(Self::circle_obstacles()),
             "Track" => Ok(Self::track()),
             "RandomTrack" => Ok(Self::random_track()),
+            "RandomTrackCurrents" => Ok(Self::random_track_currents()),
             _ => Err(Error::config(
                 "preset",
                 format!(
-                    "unknown preset {name:?}; expected one of SCurve, Cloverleaf, CircleObstacles, Track, RandomTrack"
+                    "unknown preset {name:?}; expected one of SCurve, Cloverleaf, CircleObstacles, Track, RandomTrack, RandomTrackCurrents"
                 ),
             )),
         }

@@ -17,7 +17,7 @@ use crate::error::{Error, Result};
 const MAGIC: [u8; 8] = *b"FISHENV\0";
 /// Bumped whenever the encoding of any snapshotted type changes (2: `FishEnv::heading_trig`;
 /// 3: the heading's sin/cos in every path sample; 4: `StepInfo::time`).
-const FORMAT: u16 = 4;
+const FORMAT: u16 = 5;
 /// The crate version written into and required of every snapshot.
 const VERSION: &str = env!("CARGO_PKG_VERSION");
 

@@ -35,8 +35,10 @@ pub struct StepInfo {
     pub reward: RewardTerms,
     /// Why the episode ended, if it did at this step.
     pub end_reason: Option<EndReason>,
-    /// The (clipped) acceleration applied (m/s²).
+    /// The (clipped) acceleration commanded (m/s²).
     pub acceleration: [f64; 2],
+    /// The water's velocity at the fish (world frame, m/s); [0, 0] in calm water.
+    pub current: [f64; 2],
 }
 
 impl StepInfo {
@@ -196,6 +198,10 @@ info_schema! {
         reward_progress [""] "the reward's progress term, w_progress ds"
             = |i| i.reward.progress;
         reward_terminal [""] "the terminal penalty or bonus" = |i| i.reward.terminal;
+        current_x ["m/s"] "the water's velocity at the fish, world X component (0 in calm water)"
+            = |i| i.current[0];
+        current_y ["m/s"] "the water's velocity at the fish, world Y component (0 in calm water)"
+            = |i| i.current[1];
     }
     bool {
         safety_violation [""] "the fish is inside the safety distance of some obstacle"

@@ -23,6 +23,7 @@ use crate::obstacles::insert_nearest;
 use crate::path::{Path, Projection, Timing};
 use crate::scenario::{PathSpec, Scenario, ScenarioConfig};
 use crate::snapshot;
+use crate::water::{normal, Water};
 use reference::{reference_arc_length, ReferencePoints, ReferenceTable};
 
 pub use info::StepInfo;
@@ -62,6 +63,13 @@ pub struct FishEnv {
     /// (sin ψ, cos ψ) of `state`, set by every evaluate and used by the next Euler step.
     heading_trig: (f64, f64),
     obstacle_distances: Vec<f64>,
+    /// The episode's water (drawn at reset; calm by default), with its turbulence and
+    /// actuator state.
+    water: Water,
+    /// The measured state (the true one plus noise); read only when the water is noisy.
+    measured: State,
+    /// The current at the fish (world frame, m/s), as of the last reset/step.
+    current: [f64; 2],
     last_info: Option<StepInfo>,
     trail: Option<VecDeque<[f64; 2]>>,
 }
@@ -102,6 +110,9 @@ impl FishEnv {
             safety_violations: 0,
             heading_trig: (0.0, 1.0),
             obstacle_distances: Vec::new(),
+            water: Water::calm(),
+            measured: State::zeros(),
+            current: [0.0, 0.0],
             last_info: None,
             trail: None,
         })
@@ -168,7 +179,22 @@ impl FishEnv {
 
     /// The water's velocity at the fish (world frame, m/s), as of the last reset/step.
     pub fn current(&self) -> [f64; 2] {
-        [0.0, 0.0]
+        self.current
+    }
+
+    /// The episode's water: the numbers drawn at reset, the turbulence and actuator state.
+    pub fn water(&self) -> &Water {
+        &self.water
+    }
+
+    /// The measured state: the true state plus the observation noise (the true state when
+    /// the water has none). The observation and an agent's situation are computed from it.
+    pub fn measured_state(&self) -> &State {
+        if self.water.is_noisy() {
+            &self.measured
+        } else {
+            &self.state
+        }
     }
 
     /// Simulation time since reset (s).
@@ -247,7 +273,10 @@ impl FishEnv {
         if let (Some(seed), Some(_)) = (seed, &self.fixed_path) {
             self.rng = ChaCha8Rng::seed_from_u64(seed);
         }
+        // Calm water draws nothing, so the calm ids' streams are as they were.
+        self.config.water.draw_into(&mut self.rng, self.config.dt, &mut self.water);
         self.state = scenario.start;
+        self.sense();
         self.time = 0.0;
         self.steps = 0;
         self.safety_violations = 0;
@@ -316,6 +345,13 @@ impl FishEnv {
         };
         let dt = scenario.config.dt;
         let mut next = match scenario.config.integrator {
+            // The plant: the actuators respond, then the water moves the fish.
+            integrator if !self.water.calm => {
+                let applied = self.water.actuate([control[0], control[1]]);
+                let applied = Control::new(applied[0], applied[1]);
+                let state = &self.state;
+                scenario.plant.step_in(&self.water, integrator, state, &applied, dt, self.heading_trig)
+            }
             // Euler (Eq. 21) with the heading's sine and cosine kept from the last evaluate;
             // in calm water the plant's derivative is its model's.
             Integrator::Euler => {
@@ -329,6 +365,11 @@ impl FishEnv {
         self.state = next;
         self.time += dt;
         self.steps += 1;
+        if !self.water.calm {
+            self.water.advance_turbulence(&mut self.rng);
+            let sensed = (&mut self.rng, &mut self.measured, &mut self.current);
+            Self::sense_into(&self.state, &self.water, sensed);
+        }
         // Borrow the path; an Arc clone here would make every thread of a batch bump the
         // same shared reference count on every step.
         let path = &scenario.path;
@@ -353,6 +394,32 @@ impl FishEnv {
         }
         self.evaluate(&projection, &control, delta, obs);
         Ok(())
+    }
+
+    /// The current at the fish and the measured state, from the true state (draws the
+    /// measurement noise, if any, from the env's generator).
+    fn sense(&mut self) {
+        let sensed = (&mut self.rng, &mut self.measured, &mut self.current);
+        Self::sense_into(&self.state, &self.water, sensed);
+    }
+
+    /// [`FishEnv::sense`] on the fields it touches (a step holds the scenario borrowed).
+    fn sense_into(
+        state: &State,
+        water: &Water,
+        (rng, measured, current): (&mut ChaCha8Rng, &mut State, &mut [f64; 2]),
+    ) {
+        *current = water.current_at([state[X], state[Y]]);
+        if water.is_noisy() {
+            let [position_std, heading_std, speed_std] = water.observation_noise;
+            let mut m = *state;
+            m[U] += speed_std * normal(rng);
+            m[V] += speed_std * normal(rng);
+            m[PSI] = wrap_angle(m[PSI] + heading_std * normal(rng));
+            m[X] += position_std * normal(rng);
+            m[Y] += position_std * normal(rng);
+            *measured = m;
+        }
     }
 
     fn project(&self) -> Projection {
@@ -392,14 +459,29 @@ impl FishEnv {
         let tracking_error = (rx * rx + ry * ry).sqrt();
         let along_track_error = self.s_travelled - points.arc_length;
 
+        // The observation is of the measured state: with noise, its own projection (near the
+        // true one) and heading; without, the true state's.
+        let noisy = self.water.is_noisy();
+        let measured_projection;
+        let (seen, seen_heading, seen_projection, seen_along) = if noisy {
+            let m = &self.measured;
+            measured_projection = path.project_near([m[X], m[Y]], projection.s);
+            let mut ds = measured_projection.s - projection.s;
+            if path.is_closed() && (ds / path.length()).abs() >= 0.5 {
+                ds -= path.length() * (ds / path.length()).round();
+            }
+            (m, m[PSI].sin_cos(), &measured_projection, along_track_error + ds)
+        } else {
+            (state, heading, projection, along_track_error)
+        };
         // Raw entries, clipped to their bounds in one pass at the end.
         let mut raw = [0.0f64; OBS_DIM];
         observation::write_tracking(
             &mut raw,
-            state,
-            heading,
-            projection,
-            along_track_error,
+            seen,
+            seen_heading,
+            seen_projection,
+            seen_along,
             &points.lookahead,
         );
 
@@ -417,8 +499,18 @@ impl FishEnv {
             obstacle_penalty += RewardTerms::obstacle_penalty(&config.reward, speed_sq, d);
             insert_nearest(&mut nearest, d, i);
         }
-        observation::write_obstacles(&mut raw, &nearest, &scenario.obstacles, position, heading);
-        raw[observation::PROGRESS_INDEX] = self.s_travelled / path.length();
+        let seen_position = [seen[X], seen[Y]];
+        observation::write_obstacles(
+            &mut raw,
+            &nearest,
+            &scenario.obstacles,
+            seen_position,
+            seen_heading,
+        );
+        raw[observation::PROGRESS_INDEX] = match noisy {
+            true => (self.s_travelled + (seen_along - along_track_error)) / path.length(),
+            false => self.s_travelled / path.length(),
+        };
         observation::clip_into(&raw, obs);
 
         let safety_violation = min_distance < config.safety_distance;
@@ -458,6 +550,7 @@ impl FishEnv {
             reward,
             end_reason,
             acceleration: [control[0], control[1]],
+            current: self.current,
         });
     }
 

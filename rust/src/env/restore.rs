@@ -71,6 +71,7 @@ impl FishEnv {
     /// violations at most the steps, one obstacle distance per slot.
     pub fn validate(&self) -> Result<()> {
         self.config.validate()?;
+        self.water.validate()?;
         let state = &self.state;
         if !state.iter().all(|x| x.is_finite()) {
             return Err(Error::config(

@@ -8,7 +8,8 @@ use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyByteArray, PyBytes, PyDict, PyFloat, PyInt, PyList, PyString};
 
 use super::errors::type_name;
-use crate::keywords::{self, Keyword, Kind, Value, KEYWORDS};
+use crate::keywords::{self, Component, Keyword, Kind, Value, KEYWORDS};
+use crate::water::{CurrentSpec, Param};
 use crate::scenario::ScenarioConfig;
 
 /// Every scenario keyword: name -> {kind, unit, default, doc, and for numbers low, high,
@@ -75,6 +76,41 @@ pub(crate) fn value_to_py<'py, C>(
         }
         Value::Reals(v) => PyList::new(py, v)?.into_any(),
         Value::Rows(rows) => PyList::new(py, rows)?.into_any(),
+        Value::Param(p) => param_to_py(py, p)?,
+        Value::Params(ps) => {
+            let items = ps.into_iter().map(|p| param_to_py(py, p)).collect::<PyResult<Vec<_>>>()?;
+            PyList::new(py, items)?.into_any()
+        }
+        Value::Components(components) => {
+            let list = PyList::empty(py);
+            for (kind, params) in components {
+                let d = PyDict::new(py);
+                d.set_item("kind", kind)?;
+                for (name, values) in params {
+                    let item = match values.as_slice() {
+                        [one] if !CurrentSpec::is_position(&name) => param_to_py(py, *one)?,
+                        many => {
+                            let items = many
+                                .iter()
+                                .map(|p| param_to_py(py, *p))
+                                .collect::<PyResult<Vec<_>>>()?;
+                            PyList::new(py, items)?.into_any()
+                        }
+                    };
+                    d.set_item(name, item)?;
+                }
+                list.append(d)?;
+            }
+            list.into_any()
+        }
+    })
+}
+
+/// A number (fixed) or [low, high] (drawn at reset).
+fn param_to_py(py: Python<'_>, p: Param) -> PyResult<Bound<'_, PyAny>> {
+    Ok(match p {
+        Param::Fixed(x) => x.into_pyobject(py)?.into_any(),
+        Param::Uniform(low, high) => PyList::new(py, [low, high])?.into_any(),
     })
 }
 
@@ -174,6 +210,76 @@ fn vector(key: &str, value: &Bound<'_, PyAny>, width: Option<usize>) -> PyResult
     Ok(out)
 }
 
+/// A number (fixed) or a `[low, high]` pair (drawn at each reset).
+fn param(key: &str, value: &Bound<'_, PyAny>) -> PyResult<Param> {
+    if is_real(value) {
+        return Ok(Param::Fixed(real(key, value)?));
+    }
+    if is_text_or_mapping(value) || value.try_iter().is_err() {
+        return Err(type_error(key, "a number or [low, high]", value));
+    }
+    let pair = vector(key, value, Some(2))?;
+    Ok(Param::Uniform(pair[0], pair[1]))
+}
+
+/// `len` numbers or ranges (any length if `None`).
+fn params(key: &str, value: &Bound<'_, PyAny>, len: Option<usize>) -> PyResult<Vec<Param>> {
+    let expected = "a sequence of numbers or [low, high] pairs";
+    if is_text_or_mapping(value) {
+        return Err(type_error(key, expected, value));
+    }
+    let mut out = Vec::new();
+    for (i, item) in value.try_iter().map_err(|_| type_error(key, expected, value))?.enumerate() {
+        out.push(param(&format!("{key}[{i}]"), &item?)?);
+    }
+    if let Some(w) = len {
+        if out.len() != w {
+            return Err(PyValueError::new_err(format!(
+                "invalid `{key}`: must have {w} elements, got {}",
+                out.len()
+            )));
+        }
+    }
+    Ok(out)
+}
+
+/// A list of dicts, each with a str `kind` and numbers (or ranges; positions as [x, y]).
+fn components(key: &str, value: &Bound<'_, PyAny>) -> PyResult<Vec<Component>> {
+    let expected = "a list of dicts";
+    if value.is_instance_of::<PyString>() || value.is_instance_of::<PyDict>() {
+        return Err(type_error(key, expected, value));
+    }
+    let mut out = Vec::new();
+    for (i, item) in value.try_iter().map_err(|_| type_error(key, expected, value))?.enumerate() {
+        let item = item?;
+        let field = format!("{key}[{i}]");
+        let dict = item.cast::<PyDict>().map_err(|_| type_error(&field, "a dict", &item))?;
+        let mut kind = None;
+        let mut entries = Vec::new();
+        for (name, v) in dict.iter() {
+            let name: String = name
+                .extract()
+                .map_err(|_| PyTypeError::new_err(format!("`{field}`'s keys must be strings")))?;
+            let at = format!("{field}.{name}");
+            if name == "kind" {
+                kind = Some(v.extract::<String>().map_err(|_| type_error(&at, "a str", &v))?);
+            } else if CurrentSpec::is_position(&name) {
+                entries.push((name, params(&at, &v, Some(2))?));
+            } else {
+                entries.push((name, vec![param(&at, &v)?]));
+            }
+        }
+        let kind = kind.ok_or_else(|| {
+            PyValueError::new_err(format!(
+                "invalid `{field}.kind`: each component needs a \"kind\": \"uniform\", \
+                 \"vortex\", \"shear\" or \"gauss_markov\""
+            ))
+        })?;
+        out.push((kind, entries));
+    }
+    Ok(out)
+}
+
 fn boolean(key: &str, value: &Bound<'_, PyAny>) -> PyResult<bool> {
     if value.is_instance_of::<PyBool>() {
         return value.extract::<bool>();
@@ -203,6 +309,9 @@ pub(crate) fn value_of<C>(keyword: &Keyword<C>, value: &Bound<'_, PyAny>) -> PyR
         Kind::Rows { width } => Value::Rows(rows(key, value, width)?),
         Kind::OptionalVector { len } => Value::Reals(vector(key, value, Some(len))?),
         Kind::Pair { .. } => Value::Reals(vector(key, value, Some(2))?),
+        Kind::Param(_) => Value::Param(param(key, value)?),
+        Kind::Params { len, .. } => Value::Params(params(key, value, Some(len))?),
+        Kind::Components => Value::Components(components(key, value)?),
     })
 }
 

@@ -12,6 +12,7 @@ use super::errors::{guard, to_py};
 use crate::env::info::{BOOL_NAMES, F64_NAMES, INT_NAMES};
 use crate::env::{EndReason, FishEnv, StepInfo, OBS_DIM};
 use crate::scenario::{PathSpec, Scenario};
+use crate::water::{Current, Water};
 
 /// The environment core. Holds the Rust env as `inner`.
 #[pyclass(name = "FishEnvCore", module = "fishenv._core")]
@@ -47,6 +48,50 @@ fn info_dict<'py>(py: Python<'py>, env: &FishEnv, info: &StepInfo) -> PyResult<B
         intern!(py, "end_reason"),
         EndReason::NAMES[EndReason::code(info.end_reason) as usize],
     )?;
+    Ok(d)
+}
+
+/// The numbers an episode's water was drawn with (the reset info's `water`): the current's
+/// components (their drawn parameters), damping, actuator lag and gain, noise, speed limit.
+pub(crate) fn water_dict<'py>(py: Python<'py>, water: &Water) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    let components = pyo3::types::PyList::empty(py);
+    for c in &water.components {
+        let e = PyDict::new(py);
+        match *c {
+            Current::Uniform { velocity } => {
+                e.set_item("kind", "uniform")?;
+                e.set_item("speed", velocity[0].hypot(velocity[1]))?;
+                e.set_item("direction", velocity[1].atan2(velocity[0]))?;
+                e.set_item("velocity", velocity.to_vec())?;
+            }
+            Current::Vortex { centre, circulation, core_radius } => {
+                e.set_item("kind", "vortex")?;
+                e.set_item("center", centre.to_vec())?;
+                e.set_item("circulation", circulation)?;
+                e.set_item("core_radius", core_radius)?;
+            }
+            Current::Shear { point, along, speed, gradient } => {
+                e.set_item("kind", "shear")?;
+                e.set_item("point", point.to_vec())?;
+                e.set_item("direction", along[1].atan2(along[0]))?;
+                e.set_item("speed", speed)?;
+                e.set_item("gradient", gradient)?;
+            }
+            Current::GaussMarkov { intensity, time_constant, .. } => {
+                e.set_item("kind", "gauss_markov")?;
+                e.set_item("intensity", intensity)?;
+                e.set_item("time_constant", time_constant)?;
+            }
+        }
+        components.append(e)?;
+    }
+    d.set_item("current", components)?;
+    d.set_item("damping", water.damping.to_vec())?;
+    d.set_item("actuator_lag", water.actuator_lag)?;
+    d.set_item("actuator_gain", water.actuator_gain)?;
+    d.set_item("observation_noise", water.observation_noise.to_vec())?;
+    d.set_item("max_speed", water.max_speed)?;
     Ok(d)
 }
 
@@ -116,6 +161,9 @@ impl PyFishEnv {
             let obs = self.inner.reset(seed).map_err(|e| to_py(py, e))?;
             let info = *self.inner.last_info().expect("reset sets info");
             let info = info_dict(py, &self.inner, &info)?;
+            if !self.inner.water().calm {
+                info.set_item(intern!(py, "water"), water_dict(py, self.inner.water())?)?;
+            }
             PyTuple::new(py, [PyArray1::from_slice(py, &obs).into_any(), info.into_any()])
         })
     }

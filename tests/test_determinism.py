@@ -92,12 +92,12 @@ def test_seeded_reset_then_unseeded_resets_reproduce(env_id):
         assert np.array_equal(pa, pb)
         assert np.array_equal(xa, xb)
         assert_info_equal(ia, ib)
-    if env_id == "fishenv/RandomTrack-v0":
+    if env_id.startswith("fishenv/RandomTrack"):
         # The unseeded resets continue the stream: a new track each time.
         assert not np.array_equal(a[0][1], a[1][1])
         assert not np.array_equal(a[1][1], a[2][1])
     else:
-        # Only RandomTrack draws anything at reset.
+        # Only the random tracks draw anything at reset.
         assert all(np.array_equal(a[0][0], r[0]) for r in a)
 
 

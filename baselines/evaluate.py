@@ -3,6 +3,15 @@
     python -m baselines.evaluate [--agents nmpc pp dwa] [--scenarios scurve cloverleaf circle]
                                  [--seeds 0 1 ...] [--policy module:callable] [--sb3 PATH]
                                  [--out results] [--no-plots]
+                                 [--suite paper|currents] [--directions 4]
+                                 [--current-speeds 0 0.1 0.2 0.3]
+
+`--suite paper` (the default) runs the scenarios as they are; `--suite currents` runs each
+of them under water disturbances (`baselines.harness.suites`: uniform currents of each
+`--current-speeds` from `--directions` directions, a vortex beside the path, turbulence with
+drag and actuator lag; the plant's speed limit at twice the reference speed), by default with
+every agent variant of `AGENT_VARIANTS` too, and prints one pivot per scenario (agent ×
+current → max cross-track error) instead of one table per case.
 
 Every agent, `module:callable` and SB3 model becomes one kind of policy
 (`baselines.harness.policies`) and runs on the same seeded scenarios through the same env;
@@ -35,6 +44,8 @@ import gymnasium as gym
 import numpy as np
 
 import fishenv
+from baselines.harness import suites
+from baselines.harness.cli import positive
 from baselines.harness.episodes import run_episode
 from baselines.harness.metrics import aggregate, episode_metrics
 from baselines.harness.policies import AgentPolicy, Policy, SB3Policy, load_policy
@@ -102,15 +113,25 @@ class EvaluationError(Exception):
 
 
 class Scenario:
-    """A scenario to evaluate on: a registered fishenv id plus keyword overrides."""
+    """A scenario to evaluate on: a registered fishenv id plus keyword overrides; a suite's
+    case also says what it varies (`case`) and, if the seed cannot change its episodes, runs
+    only the first seed (`first_seed_only`)."""
 
-    def __init__(self, label: str, env_id: Any, kwargs: dict[str, Any]):
+    def __init__(
+        self,
+        label: str,
+        env_id: Any,
+        kwargs: dict[str, Any],
+        case: dict[str, Any] | None = None,
+        first_seed_only: bool = False,
+    ):
         # Other ids build envs without fishenv's core, which the metrics read.
         if not isinstance(env_id, str) or env_id not in fishenv.ENV_IDS:
             raise EvaluationError(
                 f"{env_id} is not a fishenv id; registered: {', '.join(fishenv.ENV_IDS)}"
             )
         self.label, self.env_id, self.kwargs = label, env_id, kwargs
+        self.case, self.first_seed_only = case, first_seed_only
         self.make()  # fail now, naming the problem, rather than per episode
 
     def make(self) -> gym.Env:
@@ -163,13 +184,52 @@ class Contestant:
         self.name, self.policy = name, policy
 
 
+#: Reference agents built with keywords (`--agents` names): name → (agent, keywords).
+AGENT_VARIANTS: dict[str, tuple[str, dict[str, Any]]] = {
+    "nmpc-offset-free": ("nmpc", {"current_model": "estimated"}),
+    "nmpc-oracle": ("nmpc", {"current_model": "oracle"}),
+    "dwa-offset-free": ("dwa", {"current_model": "estimated"}),
+}
+#: Every `--agents` name.
+AGENT_NAMES = {**{name: (name, {}) for name in AGENTS}, **AGENT_VARIANTS}
+
+
 def agent_contestant(name: str) -> Contestant:
-    """A reference agent (`--agents`): a fresh agent for every episode, so that an episode
-    does not depend on the ones before it (an NMPC keeps its solver's first scaling)."""
-    if name not in AGENTS:
-        raise EvaluationError(f"unknown agent {name!r}; use one of {', '.join(AGENTS)}")
-    cls = AGENTS[name]
-    return Contestant(name, lambda: AgentPolicy(cls(), name))
+    """A reference agent (`--agents`: an `AGENTS` name or an `AGENT_VARIANTS` one): a fresh
+    agent for every episode, so that an episode does not depend on the ones before it (an
+    NMPC keeps its solver's first scaling)."""
+    if name not in AGENT_NAMES:
+        raise EvaluationError(f"unknown agent {name!r}; use one of {', '.join(AGENT_NAMES)}")
+    kind, keywords = AGENT_NAMES[name]
+    cls = AGENTS[kind]
+    try:  # once now: a keyword this build's agent lacks is one error, not one per episode
+        cls(**keywords)
+    except (ValueError, TypeError) as exc:
+        raise EvaluationError(f"agent {name!r}: {_cause(exc)}") from None
+    return Contestant(name, lambda: AgentPolicy(cls(**keywords), name))
+
+
+def currents_scenarios(
+    base: Scenario, seed: int, speeds: list[float], n_directions: int
+) -> list[Scenario]:
+    """The currents suite's cases on `base` (`suites.currents_cases`), its path drawn from
+    `seed` (a random track's first seed) for the vortex's placement."""
+    env = base.make()
+    env.reset(seed=seed)
+    core = env.unwrapped.core
+    cases = suites.currents_cases(
+        base.label, core.path_positions(), core.config()["speed"], speeds, n_directions
+    )
+    return [
+        Scenario(
+            c.label,
+            base.env_id,
+            {**base.kwargs, **c.kwargs},
+            case={**c.case, **c.extra},
+            first_seed_only=not c.seeded,
+        )
+        for c in cases
+    ]
 
 
 def policy_contestant(spec: str) -> Contestant:
@@ -348,18 +408,74 @@ def print_table(label: str, env_id: str, rows: dict[str, dict]) -> None:
         print(PAPER[env_id])
 
 
+def print_currents_table(summary: dict[str, dict[str, dict[str, Any]]], groups: list[str]) -> None:
+    """One pivot per base scenario: agent × current → max cross-track error in m, the mean
+    over the group's directions / the worst; `!` marks a group with an episode that did not
+    reach the goal."""
+    print("\n(! marks a current under which an episode did not reach the goal)")
+    for base, agents in summary.items():
+        print(f"\n{base} under currents: max e_ct (m), mean/worst of the directions")
+        print(f"{'agent':17s} " + " ".join(f"{g:>15s}" for g in groups))
+        for agent, cells in agents.items():
+            row = []
+            for g in groups:
+                c = cells.get(g)
+                text = (
+                    f"{c['mean_max_cross_track_m']:.3f}/{c['worst_max_cross_track_m']:.3f}"
+                    + ("!" if c["success_rate"] < 1 else " ")
+                    if c
+                    else "-"
+                )
+                row.append(f"{text:>15s}")
+            print(f"{agent:17s} " + " ".join(row))
+
+
+def _non_negative_speed(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = -1.0
+    if not 0 <= value < math.inf:
+        raise argparse.ArgumentTypeError(f"must be finite numbers >= 0 (m/s), got {text!r}")
+    return value
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m baselines.evaluate", description=__doc__.splitlines()[0]
     )
-    parser.add_argument("--agents", nargs="*", default=list(AGENTS), help="nmpc, pp, dwa")
+    parser.add_argument(
+        "--agents", nargs="*", default=None, help=f"{', '.join(AGENT_NAMES)} (default: "
+        f"{', '.join(AGENTS)}; with --suite currents all of them)"
+    )  # fmt: skip
     parser.add_argument("--scenarios", nargs="*", default=list(SCENARIOS))
     parser.add_argument("--seeds", nargs="*", type=_seed, default=[0])
     parser.add_argument("--policy", action="append", default=[], help="module:callable")
     parser.add_argument("--sb3", action="append", default=[], help="SB3 model .zip")
     parser.add_argument("--out", default="results", help="folder for metrics.json and figures")
     parser.add_argument("--no-plots", action="store_true")
+    parser.add_argument("--suite", choices=("paper", "currents"), default="paper")
+    parser.add_argument(
+        "--directions", type=positive, default=None,
+        help=f"currents suite: directions of each uniform current (default {suites.DIRECTIONS})",
+    )  # fmt: skip
+    parser.add_argument(
+        "--current-speeds", nargs="+", type=_non_negative_speed, default=None,
+        help="currents suite: uniform current speeds in m/s (default "
+        f"{' '.join(f'{s:g}' for s in suites.CURRENT_SPEEDS)})",
+    )  # fmt: skip
     args = parser.parse_args(argv)
+    currents = args.suite == "currents"
+    for flag, value in (
+        ("--directions", args.directions),
+        ("--current-speeds", args.current_speeds),
+    ):
+        if value is not None and not currents:
+            parser.error(f"{flag}: only with --suite currents")
+    if args.agents is None:
+        args.agents = list(AGENT_NAMES if currents else AGENTS)
+    speeds = sorted(set(args.current_speeds or suites.CURRENT_SPEEDS))
+    n_directions = args.directions or suites.DIRECTIONS
     out = Path(args.out)
     if problem := _unwritable(out):  # now, not after an evaluation it would lose
         message = f"--out {args.out}: cannot write metrics.json there ({problem})"
@@ -385,9 +501,23 @@ def main(argv: list[str] | None = None) -> int:
     scenarios: list[Scenario] = []
     for spec in args.scenarios:
         try:
-            scenarios.append(resolve_scenario(spec))
+            base = resolve_scenario(spec)
+            if currents and args.seeds:
+                scenarios += currents_scenarios(base, args.seeds[0], speeds, n_directions)
+            else:
+                scenarios.append(base)
         except EvaluationError as exc:
             fail(str(exc))
+        except Exception as exc:  # noqa: BLE001 - a base whose keywords the water's contradict
+            fail(f"currents on {spec}: {_cause(exc)}")
+    # metrics.json and the figures are keyed by label: two files of one name must not collide.
+    used: set[str] = set()
+    for scenario in scenarios:
+        label, count = scenario.label, 1
+        while scenario.label in used:
+            count += 1
+            scenario.label = f"{label}-{count}"
+        used.add(scenario.label)
     if not contestants and not errors:
         fail("nothing to evaluate: --agents, --policy and --sb3 are all empty")
     if not args.seeds:
@@ -399,12 +529,25 @@ def main(argv: list[str] | None = None) -> int:
         "machine": platform.machine(),
         "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
         "seeds": args.seeds,
+        "suite": args.suite,
         "scenarios": {},
         "errors": errors,
     }
-    progress = _progress(len(scenarios) * len(contestants) * len(args.seeds))
+
+    def seeds_of(scenario: Scenario) -> list[int]:
+        return args.seeds[:1] if scenario.first_seed_only else args.seeds
+
+    # The currents figures' cases (a trajectory figure each), filled in as they are run.
+    shown: dict[str, dict[str, Any]] = {}
+    if currents and not args.no_plots:
+        cases = [{"label": s.label, **s.case} for s in scenarios if s.case is not None]
+        shown = {label: {"records": {}} for label in suites.figure_cases(cases)}
+
+    progress = _progress(sum(len(seeds_of(s)) for s in scenarios) * len(contestants))
     started = time.perf_counter()
+    aggregates: dict[str, dict[str, dict]] = {}
     for scenario in scenarios if args.seeds else []:
+        seeds = seeds_of(scenario)
         # Not reset: a seed whose reset fails (a random track) is that seed's episodes' error.
         core = scenario.make().unwrapped.core
         entry: dict[str, Any] = {
@@ -412,21 +555,27 @@ def main(argv: list[str] | None = None) -> int:
             "preset": core.preset,
             # The complete configuration: `gymnasium.make(id, **config)` rebuilds this env.
             "config": core.config(),
+            # The keywords given to gymnasium.make (a suite's case: its water too).
+            "kwargs": scenario.kwargs,
             "agents": {},
         }
+        if scenario.case is not None:
+            entry["case"], entry["seeds"] = scenario.case, seeds
         first_records: dict[str, dict] = {}
         tables: dict[str, dict] = {}
         for contestant in contestants:
             rows = []
-            for seed in args.seeds:
+            for seed in seeds:
                 try:
                     env = scenario.make()
                     record = run_episode(env, contestant.policy(), seed)
                     obstacles = env.unwrapped.core.obstacles()
                     m = episode_metrics(record, obstacles, core.max_acceleration, core.dt)
                     rows.append({"seed": seed, **m})
-                    if seed == args.seeds[0]:  # the figures show the first seed's track
+                    if seed == seeds[0]:  # the figures show the first seed's track
                         first_records.setdefault(contestant.name, record)
+                        if scenario.label in shown:
+                            shown[scenario.label]["records"][contestant.name] = record
                 # SystemExit too: a user's policy must not end the evaluation, nor exit 0.
                 except (Exception, SystemExit) as exc:  # noqa: BLE001 - report, go on
                     fail(f"{contestant.name} on {scenario.label} (seed {seed}): {_cause(exc)}")
@@ -439,9 +588,20 @@ def main(argv: list[str] | None = None) -> int:
                     "episodes": rows,
                 }
         report["scenarios"][scenario.label] = entry
-        if tables:
+        aggregates[scenario.label] = tables
+        if scenario.label in shown:
+            env = scenario.make()
+            env.reset(seed=seeds[0])
+            shown[scenario.label].update(
+                path=env.unwrapped.core.path_positions(),
+                obstacles=env.unwrapped.core.obstacles(),
+                safety=core.safety_distance,
+                current=scenario.kwargs["current"],
+                title="trajectories over the current",
+            )
+        if tables and not currents:  # the currents suite: one pivot per base, below
             print_table(scenario.label, scenario.env_id, tables)
-        if first_records and not args.no_plots:
+        if first_records and not args.no_plots and not currents:
             try:
                 from baselines.harness.plots import scenario_figures
 
@@ -460,6 +620,21 @@ def main(argv: list[str] | None = None) -> int:
                 fail(f"figures of {scenario.label}: {_cause(exc)}")
     if progress is not None:
         progress.close()
+    if currents:
+        cases = [{"label": s.label, **s.case} for s in scenarios if s.case is not None]
+        summary = suites.currents_summary(cases, aggregates)
+        groups = [f"uniform-{v:g}" for v in speeds] + ["vortex", "turbulence"]
+        report["currents"] = {"speeds": speeds, "directions": n_directions, "summary": summary}
+        print_currents_table(summary, groups)
+        if summary and not args.no_plots:
+            try:
+                from baselines.harness.plots import currents_figures
+
+                drawn = {label: item for label, item in shown.items() if item["records"]}
+                figures = currents_figures(out, summary, speeds, drawn)
+                report["currents"]["figures"] = [str(f) for f in figures]
+            except Exception as exc:  # noqa: BLE001 - no matplotlib, a file in the way
+                fail(f"figures of the currents suite: {_cause(exc)}")
     report["elapsed_s"] = time.perf_counter() - started
     (out / "metrics.json").write_text(json.dumps(_jsonable(report), indent=2, allow_nan=False))
     print(f"\nwrote {out / 'metrics.json'} ({report['elapsed_s']:.1f} s)")

@@ -32,9 +32,16 @@ def test_default_evaluation_succeeds_and_records_its_context(default_run):
     assert code == 0 and report["errors"] == []
     assert set(report["scenarios"]) == {"scurve", "cloverleaf", "circle"}
     assert report["seeds"] == [0] and report["fishenv_version"]
+    assert report["suite"] == "paper"
     for entry in report["scenarios"].values():
         assert set(entry["agents"]) == {"nmpc", "pp", "dwa"}
         assert entry["config"]["dt"] in (0.02, 0.05)
+        assert "case" not in entry and entry["kwargs"] == {}
+        for agent in entry["agents"].values():
+            # Calm water, no speed limit: the speeds are the agents' own.
+            a = agent["aggregate"]
+            assert a["max_current_mps"] == 0.0 and 0.5 < a["peak_speed_mps"] < 3.0
+            assert a["min_surge_mps"] <= a["peak_speed_mps"]
     assert report["elapsed_s"] < 30
 
 
@@ -207,6 +214,12 @@ def test_figures_are_written(tmp_path):
 def test_metrics_of_a_known_record():
     record = {
         "cross_track_error": np.array([0.1, -0.3, 0.2]),
+        # [u, v, psi, X, Y] of the 4 states around the 3 steps.
+        "states": np.array(
+            [[0.5, 0.0, 0, 0, 0], [1.0, 0.5, 0, 0, 0], [-0.2, 0.1, 0, 0, 0], [0.3, -0.4, 0, 0, 0]]
+        ),
+        "current_x": np.array([0.0, 0.3, 0.0]),
+        "current_y": np.array([0.0, 0.4, -0.1]),
         "tracking_error": np.array([0.2, 0.4, 0.0]),
         "obstacle_distances": np.array([[1.0, 2.0], [0.5, 3.0], [0.8, 0.9], [2.0, 2.0]]),
         "actions": np.array([[1.0, 0.0], [0.0, -0.5], [0.0, 0.0]]),
@@ -224,6 +237,9 @@ def test_metrics_of_a_known_record():
     assert m["control_effort"] == pytest.approx((4.0 + 1.0) * 0.1)
     assert m["step_time_median_us"] == pytest.approx(2.0)
     assert m["safety_violations"] == 1 and m["success"]
+    assert m["peak_speed_mps"] == pytest.approx(math.sqrt(1.25))
+    assert m["min_surge_mps"] == -0.2
+    assert m["max_current_mps"] == pytest.approx(0.5)
 
 
 def test_harness_failure_modes(tmp_path, capsys, monkeypatch):

@@ -13,6 +13,9 @@ def episode_metrics(record: dict[str, Any], obstacles: np.ndarray, a_max: float,
     Tracking errors: cross-track = distance to the path; reference = distance to the
     time-indexed reference point. Maximum deviation is the largest cross-track error (the
     paper's Fig. 11). Control effort = Σ ‖a‖² dt in m²/s³. Compute time per control step in µs.
+    Speeds through the water (the states' u, v, over every state of the episode): the peak
+    ‖(u, v)‖, which the plant's `max_speed` bounds, and the most negative surge u (swimming
+    backwards); the strongest current met at the fish, from the steps' `current_x/_y`.
     """
     cross = np.abs(record["cross_track_error"])
     tracking = record["tracking_error"]
@@ -20,6 +23,8 @@ def episode_metrics(record: dict[str, Any], obstacles: np.ndarray, a_max: float,
     closest = record["obstacle_distances"][:, :n_obstacles].min(axis=0) if n_obstacles else []
     accel = record["actions"] * a_max
     times = record["act_times"] * 1e6
+    u, v = record["states"][:, 0], record["states"][:, 1]
+    current = np.hypot(record["current_x"], record["current_y"])
     rms = (lambda x: float(np.sqrt(np.mean(x**2)))) if len(cross) else (lambda x: float("nan"))
     return {
         "success": record["end_reason"] == "goal",
@@ -36,6 +41,9 @@ def episode_metrics(record: dict[str, Any], obstacles: np.ndarray, a_max: float,
             float(d / r) if r > 0 else float("inf")
             for d, r in zip(closest, obstacles[:, 2], strict=True)
         ],
+        "peak_speed_mps": float(np.hypot(u, v).max()),
+        "min_surge_mps": float(u.min()),
+        "max_current_mps": float(current.max()) if len(current) else 0.0,
         "safety_violations": int(record["safety_violation"].sum()),
         "control_effort": float(np.sum(accel**2) * dt),
         "steps": int(record["steps"]),
@@ -46,12 +54,16 @@ def episode_metrics(record: dict[str, Any], obstacles: np.ndarray, a_max: float,
 
 
 def aggregate(rows: list[dict]) -> dict:
-    """Mean over seeds of each number; success as a rate, collisions and violations summed."""
+    """Mean over seeds of each number; success as a rate, collisions and violations summed;
+    the speeds' and the current's extremes as extremes over the seeds."""
     out: dict[str, Any] = {"episodes": len(rows)}
     out["success_rate"] = float(np.mean([r["success"] for r in rows]))
     out["collisions"] = int(sum(r["collision"] for r in rows))
     out["safety_violations"] = int(sum(r["safety_violations"] for r in rows))
     out["fallbacks"] = int(sum(r["fallbacks"] for r in rows))
+    out["peak_speed_mps"] = float(max(r["peak_speed_mps"] for r in rows))
+    out["min_surge_mps"] = float(min(r["min_surge_mps"] for r in rows))
+    out["max_current_mps"] = float(max(r["max_current_mps"] for r in rows))
     for key in (
         "max_cross_track_m",
         "rms_cross_track_m",

@@ -100,3 +100,65 @@ def scenario_figures(
         fig.savefig(written[-1], dpi=120, bbox_inches="tight")
         plt.close(fig)
     return written
+
+
+def currents_figures(
+    out: Path,
+    summary: dict[str, dict[str, dict[str, Any]]],
+    speeds: list[float],
+    shown: dict[str, dict[str, Any]],
+) -> list[Path]:
+    """The currents suite's figures: `currents_error_vs_speed.png` (max cross-track error
+    against the uniform current's speed, one panel per base scenario, one line per agent: the
+    mean over directions, a band up to the worst direction) and, per entry of `shown`
+    (label → {"path", "obstacles", "safety", "current", "records", "title"}),
+    `<base>_<kind>_currents.png`: each agent's trajectory over the current's steady field."""
+    from baselines.harness.suites import analytic_current
+
+    plt = _pyplot()
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+
+    bases = list(summary)
+    if bases:
+        fig, axes = plt.subplots(
+            1, len(bases), figsize=(4.6 * len(bases), 3.8), squeeze=False, sharey=True
+        )
+        for ax, base in zip(axes[0], bases, strict=True):
+            for agent, groups in summary[base].items():
+                xs = [s for s in speeds if f"uniform-{s:g}" in groups]
+                mean = [groups[f"uniform-{s:g}"]["mean_max_cross_track_m"] for s in xs]
+                worst = [groups[f"uniform-{s:g}"]["worst_max_cross_track_m"] for s in xs]
+                (line,) = ax.plot(xs, mean, "o-", lw=1.4, ms=4, label=agent)
+                ax.fill_between(xs, mean, worst, color=line.get_color(), alpha=0.15, lw=0)
+                ax.plot(xs, worst, "v", color=line.get_color(), ms=4)
+            ax.set(xlabel="uniform current speed (m/s)", title=base)
+            ax.grid(alpha=0.3)
+        axes[0, 0].set_ylabel("max cross-track error (m)\nmean over directions; ▼ worst")
+        axes[0, -1].legend(fontsize=8)
+        written.append(out / "currents_error_vs_speed.png")
+        fig.savefig(written[-1], dpi=120, bbox_inches="tight")
+        plt.close(fig)
+
+    for label, item in shown.items():
+        path, records = item["path"], item["records"]
+        fig, ax = plt.subplots(figsize=(6.4, 6.0))
+        points = [path] + [rec["states"][:, 3:5] for rec in records.values()]
+        low = np.min([p.min(axis=0) for p in points], axis=0) - 0.5
+        high = np.max([p.max(axis=0) for p in points], axis=0) + 0.5
+        x, y = np.meshgrid(np.linspace(low[0], high[0], 21), np.linspace(low[1], high[1], 21))
+        u, v = analytic_current(item["current"], x, y)
+        ax.quiver(x, y, u, v, np.hypot(u, v), cmap="Blues", alpha=0.6, angles="xy")
+        ax.plot(path[:, 0], path[:, 1], "r--", lw=1.2, label="reference")
+        _obstacles(ax, item["obstacles"], item["safety"])
+        for name, rec in records.items():
+            ax.plot(rec["states"][:, 3], rec["states"][:, 4], lw=1.4, label=name)
+        ax.set(xlabel="X (m)", ylabel="Y (m)", title=f"{label}: {item['title']}")
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.grid(alpha=0.3)
+        ax.legend(loc="best", fontsize=8)
+        base, _, kind = label.partition("/")
+        written.append(out / f"{base}_{kind.split('-')[0]}_currents.png")
+        fig.savefig(written[-1], dpi=120, bbox_inches="tight")
+        plt.close(fig)
+    return written

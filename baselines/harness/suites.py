@@ -1,0 +1,202 @@
+"""The evaluation's suites beyond the paper's: the water disturbances each scenario is run under.
+
+`currents_cases` turns one base scenario (a fishenv id plus keywords) into the currents
+suite's cases: uniform currents of several speeds from several directions, a vortex beside
+the path, and turbulence with drag and actuator lag. Each case is a label (unique within the
+suite), the keywords it adds to the base's and what it varies (`case`), which the summary
+(`currents_summary`) and the figures (`plots.currents_figures`) group by. The env does every
+bit of the physics; this module only writes keywords (and, for a figure, the analytic field
+of the keywords it wrote).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+#: Uniform current speeds (m/s) of the currents suite.
+CURRENT_SPEEDS = (0.0, 0.1, 0.2, 0.3)
+#: How many directions each nonzero uniform current comes from (evenly spaced from 0).
+DIRECTIONS = 4
+#: The vortex: its centre this far (m) from the path, its swirl this fast (m/s) where the
+#: path comes closest to it; a core (m) well inside that distance.
+VORTEX_OFFSET_M, VORTEX_SPEED_MPS, VORTEX_CORE_M = 1.0, 0.2, 0.3
+#: Turbulence (first-order Gauss-Markov per axis, seeded by the env seed) and what comes with
+#: it: drag [d1 1/s, d2 1/m] and a first-order actuator lag (s).
+TURBULENCE = {"kind": "gauss_markov", "intensity": 0.1, "time_constant": 2.0}
+TURBULENCE_DAMPING, TURBULENCE_LAG = [0.1, 0.2], 0.05
+#: The plant's speed limit through the water, as a multiple of the reference speed: an agent
+#: that fights a current by sprinting hits it.
+MAX_SPEED_FACTOR = 2.0
+
+
+@dataclass
+class Case:
+    """One scenario of a suite: `label`, the keywords added to the base's, what it varies."""
+
+    label: str
+    kwargs: dict[str, Any]
+    case: dict[str, Any]
+    #: Whether the env seed changes the water (turbulence): other cases run the first seed
+    #: only, since every seed would repeat the same episode.
+    seeded: bool = False
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+def directions(n: int) -> list[float]:
+    """`n` directions (rad) evenly spaced over the circle, from 0."""
+    return [2 * math.pi * k / n for k in range(n)]
+
+
+def vortex_swirl(circulation: float, core_radius: float, r: np.ndarray) -> np.ndarray:
+    """The Lamb-Oseen swirl speed (m/s) at distance `r` (m); the formula the env's
+    documentation gives, used here only to size the vortex and draw it."""
+    r = np.maximum(np.asarray(r, dtype=float), 1e-12)
+    return circulation / (2 * math.pi * r) * (1 - np.exp(-(r**2) / core_radius**2))
+
+
+def place_vortex(path: np.ndarray) -> dict[str, Any]:
+    """A vortex `VORTEX_OFFSET_M` off the path's middle sample, on the side where the path
+    stays farthest from it (an S-curve or a circle must not bend back into the core), with
+    the circulation that makes the swirl `VORTEX_SPEED_MPS` where the path comes closest."""
+    mid = len(path) // 2
+    tangent = path[min(mid + 1, len(path) - 1)] - path[max(mid - 1, 0)]
+    normal = np.array([-tangent[1], tangent[0]]) / np.linalg.norm(tangent)
+    best = None
+    for side in (1.0, -1.0):
+        centre = path[mid] + side * VORTEX_OFFSET_M * normal
+        closest = float(np.min(np.linalg.norm(path - centre, axis=1)))
+        if best is None or closest > best[1]:
+            best = (centre, closest)
+    assert best is not None
+    centre, closest = best
+    unit = float(vortex_swirl(1.0, VORTEX_CORE_M, np.array(closest)))
+    return {
+        "kind": "vortex",
+        "center": [float(centre[0]), float(centre[1])],
+        "circulation": VORTEX_SPEED_MPS / unit,
+        "core_radius": VORTEX_CORE_M,
+    }
+
+
+def currents_cases(
+    base: str,
+    path: np.ndarray,
+    reference_speed: float,
+    speeds: list[float],
+    n_directions: int,
+) -> list[Case]:
+    """The currents suite on the base scenario labelled `base` (its path samples `path`, its
+    reference speed in m/s): uniform currents (speed 0 once, every other speed from each of
+    `n_directions` directions), a vortex beside the path, turbulence. Every case sets
+    `max_speed` = `MAX_SPEED_FACTOR` × the reference speed."""
+    limit = {"max_speed": MAX_SPEED_FACTOR * reference_speed}
+    cases = []
+    for speed in speeds:
+        # Calm water is the speed-0 case: one episode, no direction.
+        for direction in directions(n_directions) if speed > 0 else [None]:
+            if direction is None:
+                label, current = f"{base}/uniform-0", []
+            else:
+                label = f"{base}/uniform-{speed:g}@{direction:.2f}"
+                current = [{"kind": "uniform", "speed": speed, "direction": direction}]
+            cases.append(
+                Case(
+                    label,
+                    {"current": current, **limit},
+                    {"base": base, "kind": "uniform", "speed": speed, "direction": direction},
+                )
+            )
+    vortex = place_vortex(path)
+    closest = float(np.min(np.linalg.norm(path - np.array(vortex["center"]), axis=1)))
+    cases.append(
+        Case(
+            f"{base}/vortex",
+            {"current": [vortex], **limit},
+            {"base": base, "kind": "vortex", "speed": VORTEX_SPEED_MPS, "direction": None},
+            extra={"path_distance_m": closest},
+        )
+    )
+    cases.append(
+        Case(
+            f"{base}/turbulence",
+            {
+                "current": [dict(TURBULENCE)],
+                "damping": list(TURBULENCE_DAMPING),
+                "actuator_lag": TURBULENCE_LAG,
+                **limit,
+            },
+            {"base": base, "kind": "turbulence", "speed": TURBULENCE["intensity"],
+             "direction": None},
+            seeded=True,
+        )
+    )  # fmt: skip
+    return cases
+
+
+def analytic_current(current: list[dict[str, Any]], x: np.ndarray, y: np.ndarray) -> tuple:
+    """(u, v) of the steady components (uniform, vortex) of a `current` keyword on a grid, for
+    a figure; turbulence has no field to draw and is left out."""
+    u, v = np.zeros_like(x, dtype=float), np.zeros_like(y, dtype=float)
+    for spec in current:
+        if spec["kind"] == "uniform":
+            u += spec["speed"] * math.cos(spec["direction"])
+            v += spec["speed"] * math.sin(spec["direction"])
+        elif spec["kind"] == "vortex":
+            dx, dy = x - spec["center"][0], y - spec["center"][1]
+            r = np.hypot(dx, dy)
+            swirl = vortex_swirl(spec["circulation"], spec["core_radius"], r)
+            u += -swirl * dy / np.maximum(r, 1e-12)
+            v += swirl * dx / np.maximum(r, 1e-12)
+    return u, v
+
+
+def figure_cases(cases: list[dict[str, Any]]) -> list[str]:
+    """The labels of the cases drawn over their current field: per base, the fastest uniform
+    current from the direction nearest π/2 (across an S-curve's start), and the vortex.
+    `cases` are the `case` dicts with "label"."""
+    picked = []
+    for base in dict.fromkeys(c["base"] for c in cases):
+        mine = [c for c in cases if c["base"] == base]
+        uniform = [c for c in mine if c["kind"] == "uniform" and c["direction"] is not None]
+        if uniform:
+            fastest = max(c["speed"] for c in uniform)
+            across = [c for c in uniform if c["speed"] == fastest]
+            off = [abs(math.remainder(c["direction"] - math.pi / 2, 2 * math.pi)) for c in across]
+            picked.append(across[int(np.argmin(off))]["label"])
+        picked += [c["label"] for c in mine if c["kind"] == "vortex"]
+    return picked
+
+
+def currents_summary(
+    cases: list[dict[str, Any]], aggregates: dict[str, dict[str, dict]]
+) -> dict[str, dict[str, dict[str, Any]]]:
+    """base → agent → group ("uniform-0.2", "vortex", "turbulence") → the maximum
+    cross-track error averaged over the group's cases (directions) and its worst case, with the
+    label of the worst and the success rate over the group's episodes. `cases` are the
+    `case` dicts by label (with "label"), `aggregates` label → agent → aggregate."""
+    out: dict[str, dict[str, dict[str, Any]]] = {}
+    groups: dict[tuple[str, str], list[str]] = {}
+    for case in cases:
+        group = f"uniform-{case['speed']:g}" if case["kind"] == "uniform" else case["kind"]
+        groups.setdefault((case["base"], group), []).append(case["label"])
+    for (base, group), labels in groups.items():
+        # In the order they ran (the contestants' order).
+        agents = dict.fromkeys(a for label in labels for a in aggregates.get(label, {}))
+        for agent in agents:
+            done = [(lb, aggregates[lb][agent]) for lb in labels if agent in aggregates[lb]]
+            errors = [a["max_cross_track_m"] for _, a in done]
+            worst = int(np.argmax(errors))
+            episodes = sum(a["episodes"] for _, a in done)
+            out.setdefault(base, {}).setdefault(agent, {})[group] = {
+                "mean_max_cross_track_m": float(np.mean(errors)),
+                "worst_max_cross_track_m": float(errors[worst]),
+                "worst_case": done[worst][0],
+                "success_rate": sum(a["success_rate"] * a["episodes"] for _, a in done) / episodes,
+                "peak_speed_mps": max(a["peak_speed_mps"] for _, a in done),
+                "cases": len(done),
+            }
+    return out

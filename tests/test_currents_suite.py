@@ -1,0 +1,163 @@
+"""The currents suite (`--suite currents`): unique cases with their water, the speed limit
+held, PP's error growing with the current, the figures, and its arguments.
+
+Kept small: the S-curve, currents 0 and 0.3 m/s from one direction, PP and NMPC."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from baselines import evaluate
+from baselines.harness import suites
+from fishenv.agents import PurePursuit
+
+SMALL = [
+    "--suite", "currents", "--scenarios", "scurve", "--current-speeds", "0", "0.3",
+    "--directions", "1", "--agents", "pp", "nmpc",
+]  # fmt: skip
+LABELS = {"scurve/uniform-0", "scurve/uniform-0.3@0.00", "scurve/vortex", "scurve/turbulence"}
+
+
+def _no_duplicates(pairs):
+    keys = [k for k, _ in pairs]
+    assert len(keys) == len(set(keys)), f"duplicate keys in metrics.json: {keys}"
+    return dict(pairs)
+
+
+def _read(out):
+    return json.loads((out / "metrics.json").read_text(), object_pairs_hook=_no_duplicates)
+
+
+@pytest.fixture(scope="module")
+def small_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("currents")
+    code = evaluate.main([*SMALL, "--out", str(out), "--no-plots"])
+    return code, _read(out)
+
+
+def test_every_case_is_one_unique_entry_with_its_water(small_run):
+    code, report = small_run
+    assert code == 0 and report["errors"] == [] and report["suite"] == "currents"
+    assert set(report["scenarios"]) == LABELS
+    for label, entry in report["scenarios"].items():
+        assert entry["case"]["base"] == "scurve" and set(entry["agents"]) == {"pp", "nmpc"}
+        # Twice the reference speed, in the keywords and in the config the env ran.
+        assert entry["kwargs"]["max_speed"] == 2 * entry["config"]["speed"] == 1.0
+        assert entry["config"]["max_speed"] == 1.0
+        assert entry["kwargs"]["current"] == entry["config"]["current"] or label.endswith("-0")
+    turbulence = report["scenarios"]["scurve/turbulence"]["kwargs"]
+    assert turbulence["damping"] == [0.1, 0.2] and turbulence["actuator_lag"] == 0.05
+
+
+def test_the_speed_limit_holds_and_the_current_is_what_was_asked(small_run):
+    _, report = small_run
+    for entry in report["scenarios"].values():
+        for agent in entry["agents"].values():
+            for episode in agent["episodes"]:
+                assert 0 < episode["peak_speed_mps"] <= entry["kwargs"]["max_speed"] + 1e-9
+                assert episode["min_surge_mps"] <= episode["peak_speed_mps"]
+    scenarios = report["scenarios"]
+    for agent in ("pp", "nmpc"):
+        calm = scenarios["scurve/uniform-0"]["agents"][agent]["aggregate"]
+        strong = scenarios["scurve/uniform-0.3@0.00"]["agents"][agent]["aggregate"]
+        vortex = scenarios["scurve/vortex"]["agents"][agent]["aggregate"]
+        assert calm["max_current_mps"] == 0.0
+        assert strong["max_current_mps"] == pytest.approx(0.3, abs=1e-12)
+        # The path's closest point sees 0.2 m/s; the fish, off the path, about that.
+        assert 0.1 < vortex["max_current_mps"] < 0.3
+
+
+def test_pure_pursuits_error_grows_with_the_current(small_run):
+    _, report = small_run
+    scenarios = report["scenarios"]
+    calm = scenarios["scurve/uniform-0"]["agents"]["pp"]["aggregate"]["max_cross_track_m"]
+    strong = scenarios["scurve/uniform-0.3@0.00"]["agents"]["pp"]["aggregate"]
+    assert strong["max_cross_track_m"] > calm
+    summary = report["currents"]["summary"]["scurve"]["pp"]
+    assert summary["uniform-0.3"]["worst_case"] == "scurve/uniform-0.3@0.00"
+    assert summary["uniform-0.3"]["mean_max_cross_track_m"] == strong["max_cross_track_m"]
+    assert set(summary) == {"uniform-0", "uniform-0.3", "vortex", "turbulence"}
+
+
+def test_figures_are_written(tmp_path):
+    pytest.importorskip("matplotlib")
+    code = evaluate.main([*SMALL[:-1], "--out", str(tmp_path)])  # PP alone: faster
+    assert code == 0
+    names = {p.name for p in tmp_path.glob("*.png")}
+    assert names == {
+        "currents_error_vs_speed.png",
+        "scurve_uniform_currents.png",
+        "scurve_vortex_currents.png",
+    }
+    assert all((tmp_path / n).stat().st_size > 10_000 for n in names)
+    assert len(_read(tmp_path)["currents"]["figures"]) == 3
+
+
+def test_the_drawn_field_is_the_envs():
+    # The figures draw the field from the keywords; the env's own current at the fish agrees.
+    env = gym.make("fishenv/SCurve-v0")
+    env.reset(seed=0)
+    vortex = suites.place_vortex(env.unwrapped.core.path_positions())
+    current = [vortex, {"kind": "uniform", "speed": 0.1, "direction": 1.0}]
+    record = PurePursuit().run_episode(gym.make("fishenv/SCurve-v0", current=current), seed=0)
+    x, y = record["states"][:, 3], record["states"][:, 4]
+    u, v = suites.analytic_current(current, x, y)
+    # Each step's current is the one at the state it started from or ended in.
+    for shift in (0, 1):
+        if np.allclose(record["current_x"], u[shift : shift + record["steps"]], atol=1e-9):
+            np.testing.assert_allclose(
+                record["current_y"], v[shift : shift + record["steps"]], atol=1e-9
+            )
+            break
+    else:
+        pytest.fail("the env's current at the fish is not the drawn field")
+
+
+def test_the_vortex_is_placed_beside_the_path():
+    line = np.column_stack([np.linspace(0, 10, 1001), np.zeros(1001)])
+    vortex = suites.place_vortex(line)
+    assert vortex["center"] == pytest.approx([5.0, 1.0])
+    swirl = suites.vortex_swirl(vortex["circulation"], vortex["core_radius"], np.array(1.0))
+    assert float(swirl) == pytest.approx(suites.VORTEX_SPEED_MPS)
+    cases = suites.currents_cases("line", line, 1.0, [0.0, 0.1, 0.2], 4)
+    labels = [c.label for c in cases]
+    assert len(labels) == len(set(labels)) == 1 + 2 * 4 + 2
+    assert "line/uniform-0.1@4.71" in labels
+    assert [c.label for c in cases if c.seeded] == ["line/turbulence"]
+    assert all(c.kwargs["max_speed"] == 2.0 for c in cases)  # twice the 1.0 m/s given
+    assert suites.directions(4) == pytest.approx([0, math.pi / 2, math.pi, 3 * math.pi / 2])
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--suite", "currents", "--directions", "0"], "--directions: must be >= 1"),
+        (["--suite", "currents", "--current-speeds", "-0.1"], "--current-speeds: must be"),
+        (["--suite", "currents", "--current-speeds", "nan"], "--current-speeds: must be"),
+        (["--directions", "4"], "--directions: only with --suite currents"),
+        (["--suite", "waves"], "--suite: invalid choice"),
+    ],
+)
+def test_bad_arguments_exit_2_naming_the_argument(tmp_path, capsys, args, message):
+    with pytest.raises(SystemExit) as exc:
+        evaluate.main([*args, "--out", str(tmp_path)])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert message in err[-1]
+
+
+def test_an_agent_variant_this_build_lacks_is_one_named_error(tmp_path, capsys, monkeypatch):
+    monkeypatch.setitem(evaluate.AGENT_NAMES, "pp-bogus", ("pp", {"no_such_keyword": 1.0}))
+    code = evaluate.main(
+        ["--agents", "pp-bogus", "pp", "--scenarios", "circle", "--out", str(tmp_path),
+         "--no-plots"]
+    )  # fmt: skip
+    assert code == 1
+    lines = [ln for ln in capsys.readouterr().err.splitlines() if ln.startswith("error: ")]
+    assert len(lines) == 1 and lines[0].startswith("error: agent 'pp-bogus': ValueError")
+    assert set(_read(tmp_path)["scenarios"]["circle"]["agents"]) == {"pp"}

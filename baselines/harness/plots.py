@@ -113,6 +113,8 @@ def currents_figures(
     mean over directions, a band up to the worst direction) and, per entry of `shown`
     (label → {"path", "obstacles", "safety", "current", "records", "title"}),
     `<base>_<kind>_currents.png`: each agent's trajectory over the current's steady field."""
+    from matplotlib.colors import ListedColormap
+
     from baselines.harness.suites import analytic_current
 
     plt = _pyplot()
@@ -148,7 +150,12 @@ def currents_figures(
         high = np.max([p.max(axis=0) for p in points], axis=0) + 0.5
         x, y = np.meshgrid(np.linspace(low[0], high[0], 21), np.linspace(low[1], high[1], 21))
         u, v = analytic_current(item["current"], x, y)
-        ax.quiver(x, y, u, v, np.hypot(u, v), cmap="Blues", alpha=0.6, angles="xy")
+        speed = np.hypot(u, v)
+        # Blues without its palest third: the weakest arrows must not fade into the background.
+        cmap = ListedColormap(plt.get_cmap("Blues")(np.linspace(0.35, 1.0, 256)))
+        arrows = ax.quiver(x, y, u, v, speed, cmap=cmap, alpha=0.8, angles="xy")
+        arrows.set_clim(0.0, max(speed.max(), 1e-9))
+        fig.colorbar(arrows, ax=ax, shrink=0.7, label="current (m/s)")
         ax.plot(path[:, 0], path[:, 1], "r--", lw=1.2, label="reference")
         _obstacles(ax, item["obstacles"], item["safety"])
         for name, rec in records.items():
@@ -156,7 +163,7 @@ def currents_figures(
         ax.set(xlabel="X (m)", ylabel="Y (m)", title=f"{label}: {item['title']}")
         ax.set_aspect("equal", adjustable="datalim")
         ax.grid(alpha=0.3)
-        ax.legend(loc="best", fontsize=8)
+        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=4, fontsize=8)
         base, _, kind = label.partition("/")
         written.append(out / f"{base}_{kind.split('-')[0]}_currents.png")
         fig.savefig(written[-1], dpi=120, bbox_inches="tight")

@@ -209,14 +209,33 @@ def agent_contestant(name: str) -> Contestant:
     return Contestant(name, lambda: AgentPolicy(cls(**keywords), name))
 
 
+def _seed_matters(base: Scenario, seeds: list[int]) -> bool:
+    """Whether `base` starts differently from one of `seeds` to another (a random track, random
+    obstacles, drawn ranges, observation noise): what the reset shows of it."""
+
+    def start(seed: int) -> list[Any]:
+        env = base.make()
+        obs, info = env.reset(seed=seed)
+        core = env.unwrapped.core
+        return [obs, core.state, core.path_positions(), core.obstacles(), info.get("water")]
+
+    first = start(seeds[0])
+    return any(
+        not all(np.array_equal(a, b) for a, b in zip(first, start(seed), strict=True))
+        for seed in seeds[1:]
+    )
+
+
 def currents_scenarios(
-    base: Scenario, seed: int, speeds: list[float], n_directions: int
+    base: Scenario, seeds: list[int], speeds: list[float], n_directions: int
 ) -> list[Scenario]:
-    """The currents suite's cases on `base` (`suites.currents_cases`), its path drawn from
-    `seed` (a random track's first seed) for the vortex's placement."""
+    """The currents suite's cases on `base` (`suites.currents_cases`), its path drawn from the
+    first seed (a random track's) for the vortex's placement. A case whose water the seed does
+    not change runs the first seed only, unless the base itself depends on the seed."""
     env = base.make()
-    env.reset(seed=seed)
+    env.reset(seed=seeds[0])
     core = env.unwrapped.core
+    seeded = _seed_matters(base, seeds)
     cases = suites.currents_cases(
         base.label, core.path_positions(), core.config()["speed"], speeds, n_directions
     )
@@ -226,7 +245,7 @@ def currents_scenarios(
             base.env_id,
             {**base.kwargs, **c.kwargs},
             case={**c.case, **c.extra},
-            first_seed_only=not c.seeded,
+            first_seed_only=not (c.seeded or seeded),
         )
         for c in cases
     ]
@@ -503,7 +522,7 @@ def main(argv: list[str] | None = None) -> int:
         try:
             base = resolve_scenario(spec)
             if currents and args.seeds:
-                scenarios += currents_scenarios(base, args.seeds[0], speeds, n_directions)
+                scenarios += currents_scenarios(base, args.seeds, speeds, n_directions)
             else:
                 scenarios.append(base)
         except EvaluationError as exc:

@@ -161,3 +161,34 @@ def test_an_agent_variant_this_build_lacks_is_one_named_error(tmp_path, capsys, 
     lines = [ln for ln in capsys.readouterr().err.splitlines() if ln.startswith("error: ")]
     assert len(lines) == 1 and lines[0].startswith("error: agent 'pp-bogus': ValueError")
     assert set(_read(tmp_path)["scenarios"]["circle"]["agents"]) == {"pp"}
+
+
+def test_only_turbulence_repeats_over_seeds_unless_the_base_depends_on_them():
+    fixed = evaluate.currents_scenarios(evaluate.resolve_scenario("scurve"), [0, 1], [0.1], 2)
+    assert [s.label for s in fixed if not s.first_seed_only] == ["scurve/turbulence"]
+    # A random track differs per seed, and so does every one of its cases.
+    track = evaluate.resolve_scenario("fishenv/RandomTrack-v0")
+    assert not any(s.first_seed_only for s in evaluate.currents_scenarios(track, [0, 1], [0.1], 1))
+    assert all(s.first_seed_only for s in evaluate.currents_scenarios(track, [0], [0.1], 1)[:-1])
+
+
+def test_learned_policies_run_the_suite_too(tmp_path, monkeypatch):
+    (tmp_path / "drift.py").write_text(
+        "import numpy as np\n"
+        "def coast(obs):\n    return np.zeros(2, dtype=np.float32)\n"
+    )  # fmt: skip
+    monkeypatch.syspath_prepend(str(tmp_path))
+    out = tmp_path / "out"
+    code = evaluate.main(
+        ["--suite", "currents", "--scenarios", "circle", "--current-speeds", "0.3",
+         "--directions", "1", "--agents", "--policy", "drift:coast", "--out", str(out),
+         "--no-plots"]
+    )  # fmt: skip
+    assert code == 0
+    report = _read(out)
+    coast = report["scenarios"]["circle/uniform-0.3@0.00"]["agents"]["coast"]["aggregate"]
+    # A Python policy gets the same record: the current at the fish is in it.
+    assert coast["max_current_mps"] == pytest.approx(0.3, abs=1e-12)
+    assert set(report["currents"]["summary"]["circle"]["coast"]) == {
+        "uniform-0.3", "vortex", "turbulence"
+    }  # fmt: skip

@@ -429,23 +429,24 @@ def print_table(label: str, env_id: str, rows: dict[str, dict]) -> None:
 
 def print_currents_table(summary: dict[str, dict[str, dict[str, Any]]], groups: list[str]) -> None:
     """One pivot per base scenario: agent × current → max cross-track error in m, the mean
-    over the group's directions / the worst; `!` marks a group with an episode that did not
-    reach the goal."""
-    print("\n(! marks a current under which an episode did not reach the goal)")
+    over the group's episodes (directions or seeds) / the worst, and the goals reached out of
+    the episodes where not all did."""
     for base, agents in summary.items():
-        print(f"\n{base} under currents: max e_ct (m), mean/worst of the directions")
-        print(f"{'agent':17s} " + " ".join(f"{g:>15s}" for g in groups))
+        print(
+            f"\n{base} under currents: max e_ct (m), mean/worst over directions (turbulence: "
+            "seeds); goals/episodes where not all"
+        )
+        print(f"{'agent':17s} " + " ".join(f"{g:>17s}" for g in groups))
         for agent, cells in agents.items():
             row = []
             for g in groups:
                 c = cells.get(g)
-                text = (
-                    f"{c['mean_max_cross_track_m']:.3f}/{c['worst_max_cross_track_m']:.3f}"
-                    + ("!" if c["success_rate"] < 1 else " ")
-                    if c
-                    else "-"
-                )
-                row.append(f"{text:>15s}")
+                text = "-"
+                if c:
+                    text = f"{c['mean_max_cross_track_m']:.3f}/{c['worst_max_cross_track_m']:.3f}"
+                    if c["goals"] < c["episodes"]:
+                        text += f" {c['goals']}/{c['episodes']}"
+                row.append(f"{text:>17s}")
             print(f"{agent:17s} " + " ".join(row))
 
 
@@ -564,7 +565,6 @@ def main(argv: list[str] | None = None) -> int:
 
     progress = _progress(sum(len(seeds_of(s)) for s in scenarios) * len(contestants))
     started = time.perf_counter()
-    aggregates: dict[str, dict[str, dict]] = {}
     for scenario in scenarios if args.seeds else []:
         seeds = seeds_of(scenario)
         # Not reset: a seed whose reset fails (a random track) is that seed's episodes' error.
@@ -607,7 +607,6 @@ def main(argv: list[str] | None = None) -> int:
                     "episodes": rows,
                 }
         report["scenarios"][scenario.label] = entry
-        aggregates[scenario.label] = tables
         if scenario.label in shown:
             env = scenario.make()
             env.reset(seed=seeds[0])
@@ -641,7 +640,8 @@ def main(argv: list[str] | None = None) -> int:
         progress.close()
     if currents:
         cases = [{"label": s.label, **s.case} for s in scenarios if s.case is not None]
-        summary = suites.currents_summary(cases, aggregates)
+        results = {label: e["agents"] for label, e in report["scenarios"].items()}
+        summary = suites.currents_summary(cases, results)
         groups = [f"uniform-{v:g}" for v in speeds] + ["vortex", "turbulence"]
         report["currents"] = {"speeds": speeds, "directions": n_directions, "summary": summary}
         print_currents_table(summary, groups)

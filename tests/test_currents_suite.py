@@ -192,3 +192,28 @@ def test_learned_policies_run_the_suite_too(tmp_path, monkeypatch):
     assert set(report["currents"]["summary"]["circle"]["coast"]) == {
         "uniform-0.3", "vortex", "turbulence"
     }  # fmt: skip
+
+
+def test_the_summary_pools_directions_and_seeds():
+    def episode(seed, error, goal=True):
+        return {"seed": seed, "max_cross_track_m": error, "success": goal, "collision": not goal,
+                "peak_speed_mps": 0.5 + error, "min_surge_mps": -error}  # fmt: skip
+
+    cases = [
+        {"label": "a/uniform-0.1@0.00", "base": "a", "kind": "uniform", "speed": 0.1},
+        {"label": "a/uniform-0.1@3.14", "base": "a", "kind": "uniform", "speed": 0.1},
+        {"label": "a/turbulence", "base": "a", "kind": "turbulence", "speed": 0.1},
+    ]
+    results = {
+        "a/uniform-0.1@0.00": {"pp": {"episodes": [episode(0, 0.2)]}},
+        "a/uniform-0.1@3.14": {"pp": {"episodes": [episode(0, 0.4, goal=False)]}},
+        "a/turbulence": {"pp": {"episodes": [episode(0, 0.1), episode(1, 0.3)]}},
+    }
+    summary = suites.currents_summary(cases, results)["a"]["pp"]
+    uniform, turbulence = summary["uniform-0.1"], summary["turbulence"]
+    assert uniform["mean_max_cross_track_m"] == pytest.approx(0.3)
+    assert uniform["worst_max_cross_track_m"] == 0.4
+    assert uniform["worst_case"] == "a/uniform-0.1@3.14"
+    assert (uniform["goals"], uniform["collisions"], uniform["episodes"]) == (1, 1, 2)
+    assert turbulence["worst_seed"] == 1 and turbulence["mean_max_cross_track_m"] == 0.2
+    assert turbulence["peak_speed_mps"] == 0.8 and turbulence["min_surge_mps"] == -0.3

@@ -172,12 +172,13 @@ def figure_cases(cases: list[dict[str, Any]]) -> list[str]:
 
 
 def currents_summary(
-    cases: list[dict[str, Any]], aggregates: dict[str, dict[str, dict]]
+    cases: list[dict[str, Any]], results: dict[str, dict[str, dict]]
 ) -> dict[str, dict[str, dict[str, Any]]]:
     """base → agent → group ("uniform-0.2", "vortex", "turbulence") → the maximum
-    cross-track error averaged over the group's cases (directions) and its worst case, with the
-    label of the worst and the success rate over the group's episodes. `cases` are the
-    `case` dicts by label (with "label"), `aggregates` label → agent → aggregate."""
+    cross-track error of the group's episodes (one per direction, or per seed) averaged and
+    at its worst, with the worst one's label and seed, how many reached the goal, and the
+    peak speed through the water. `cases` are the `case` dicts with "label", `results` label
+    → agent → {"episodes": [episode metrics with "seed"], ...}."""
     out: dict[str, dict[str, dict[str, Any]]] = {}
     groups: dict[tuple[str, str], list[str]] = {}
     for case in cases:
@@ -185,18 +186,24 @@ def currents_summary(
         groups.setdefault((case["base"], group), []).append(case["label"])
     for (base, group), labels in groups.items():
         # In the order they ran (the contestants' order).
-        agents = dict.fromkeys(a for label in labels for a in aggregates.get(label, {}))
+        agents = dict.fromkeys(a for label in labels for a in results.get(label, {}))
         for agent in agents:
-            done = [(lb, aggregates[lb][agent]) for lb in labels if agent in aggregates[lb]]
-            errors = [a["max_cross_track_m"] for _, a in done]
+            episodes = [
+                (label, e)
+                for label in labels
+                for e in results.get(label, {}).get(agent, {}).get("episodes", [])
+            ]
+            errors = [e["max_cross_track_m"] for _, e in episodes]
             worst = int(np.argmax(errors))
-            episodes = sum(a["episodes"] for _, a in done)
             out.setdefault(base, {}).setdefault(agent, {})[group] = {
                 "mean_max_cross_track_m": float(np.mean(errors)),
                 "worst_max_cross_track_m": float(errors[worst]),
-                "worst_case": done[worst][0],
-                "success_rate": sum(a["success_rate"] * a["episodes"] for _, a in done) / episodes,
-                "peak_speed_mps": max(a["peak_speed_mps"] for _, a in done),
-                "cases": len(done),
+                "worst_case": episodes[worst][0],
+                "worst_seed": episodes[worst][1]["seed"],
+                "episodes": len(episodes),
+                "goals": sum(e["success"] for _, e in episodes),
+                "collisions": sum(e["collision"] for _, e in episodes),
+                "peak_speed_mps": max(e["peak_speed_mps"] for _, e in episodes),
+                "min_surge_mps": min(e["min_surge_mps"] for _, e in episodes),
             }
     return out

@@ -20,9 +20,10 @@ every episode becomes the same record (`baselines.harness.episodes`), so the met
 and learned policies alike. The Rust agents run their episodes in Rust (bit-identical to
 stepping them through `gymnasium.make`), each from a freshly built agent.
 Prints one table per scenario, writes `metrics.json` (config, seeds, package version) and
-PNG figures into `--out`. Exits 1 if any name, file, episode or figure failed (each error is
-one line on stderr and in `metrics.json`, naming the file, keyword, id, agent or policy);
-whatever finished is still written. Bad arguments, and an `--out` that cannot be written,
+PNG figures into `--out` (the currents suite: also its pivots as Markdown, `currents.md`).
+Exits 1 if any name, file, episode or figure failed (each error is one line on stderr and in
+`metrics.json`, naming the file, keyword, id, agent or policy); whatever finished is still
+written. Bad arguments, and an `--out` that cannot be written,
 exit 2 before anything runs.
 """
 
@@ -645,6 +646,8 @@ def main(argv: list[str] | None = None) -> int:
         groups = [f"uniform-{v:g}" for v in speeds] + ["vortex", "turbulence"]
         report["currents"] = {"speeds": speeds, "directions": n_directions, "summary": summary}
         print_currents_table(summary, groups)
+        if summary:  # the tables docs/results.md shows
+            (out / "currents.md").write_text(suites.summary_markdown(summary, groups))
         if summary and not args.no_plots:
             try:
                 from baselines.harness.plots import currents_figures

@@ -96,6 +96,9 @@ def test_figures_are_written(tmp_path):
     }
     assert all((tmp_path / n).stat().st_size > 10_000 for n in names)
     assert len(_read(tmp_path)["currents"]["figures"]) == 3
+    table = (tmp_path / "currents.md").read_text()  # the docs' tables
+    assert "| agent | uniform-0 | uniform-0.3 | vortex | turbulence |" in table
+    assert table.count("| pp |") == 2
 
 
 def test_the_drawn_field_is_the_envs():

@@ -153,7 +153,12 @@ def currents_figures(
         speed = np.hypot(u, v)
         # Blues without its palest third: the weakest arrows must not fade into the background.
         cmap = ListedColormap(plt.get_cmap("Blues")(np.linspace(0.35, 1.0, 256)))
-        arrows = ax.quiver(x, y, u, v, speed, cmap=cmap, alpha=0.8, angles="xy")
+        # The fastest arrow spans one grid cell, so the core of a vortex does not cross the plot.
+        cell = min(x[0, 1] - x[0, 0], y[1, 0] - y[0, 0])
+        arrows = ax.quiver(
+            x, y, u, v, speed, cmap=cmap, alpha=0.8, angles="xy", scale_units="xy",
+            scale=max(speed.max(), 1e-9) / cell,
+        )  # fmt: skip
         arrows.set_clim(0.0, max(speed.max(), 1e-9))
         fig.colorbar(arrows, ax=ax, shrink=0.7, label="current (m/s)")
         ax.plot(path[:, 0], path[:, 1], "r--", lw=1.2, label="reference")

@@ -207,3 +207,34 @@ def currents_summary(
                 "min_surge_mps": min(e["min_surge_mps"] for _, e in episodes),
             }
     return out
+
+
+def summary_markdown(summary: dict[str, dict[str, dict[str, Any]]], groups: list[str]) -> str:
+    """The summary as Markdown tables, one per base (what `docs/results.md` shows): max
+    cross-track error in m, mean / worst over the group's episodes, goals out of episodes
+    where not all reached it; then the peak speed through the water and the most negative
+    surge over the whole suite, per agent."""
+    lines = []
+    for base, agents in summary.items():
+        lines += [f"**{base}**", "", "| agent | " + " | ".join(groups) + " |"]
+        lines.append("|---" * (len(groups) + 1) + "|")
+        for agent, cells in agents.items():
+            row = []
+            for g in groups:
+                c = cells.get(g)
+                text = "–"
+                if c:
+                    text = f"{c['mean_max_cross_track_m']:.3f} / {c['worst_max_cross_track_m']:.3f}"
+                    if c["goals"] < c["episodes"]:
+                        text += f" ({c['goals']}/{c['episodes']} goal)"
+                row.append(text)
+            lines.append(f"| {agent} | " + " | ".join(row) + " |")
+        lines.append("")
+    agents = list(dict.fromkeys(a for base in summary.values() for a in base))
+    lines += ["| agent | peak ‖(u, v)‖ (m/s) | min u (m/s) |", "|---|---|---|"]
+    for agent in agents:
+        cells = [c for base in summary.values() for c in base.get(agent, {}).values()]
+        peak = max(c["peak_speed_mps"] for c in cells)
+        surge = min(c["min_surge_mps"] for c in cells)
+        lines.append(f"| {agent} | {peak:.3f} | {surge:.3f} |")
+    return "\n".join(lines) + "\n"

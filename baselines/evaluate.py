@@ -643,7 +643,7 @@ def main(argv: list[str] | None = None) -> int:
         cases = [{"label": s.label, **s.case} for s in scenarios if s.case is not None]
         results = {label: e["agents"] for label, e in report["scenarios"].items()}
         summary = suites.currents_summary(cases, results)
-        groups = [f"uniform-{v:g}" for v in speeds] + ["vortex", "turbulence"]
+        groups = [f"uniform-{suites.speed_text(v)}" for v in speeds] + ["vortex", "turbulence"]
         report["currents"] = {"speeds": speeds, "directions": n_directions, "summary": summary}
         print_currents_table(summary, groups)
         if summary:  # the tables docs/results.md shows

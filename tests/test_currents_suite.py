@@ -134,6 +134,10 @@ def test_the_vortex_is_placed_beside_the_path():
     assert [c.label for c in cases if c.seeded] == ["line/turbulence"]
     assert all(c.kwargs["max_speed"] == 2.0 for c in cases)  # twice the 1.0 m/s given
     assert suites.directions(4) == pytest.approx([0, math.pi / 2, math.pi, 3 * math.pi / 2])
+    # Many directions, speeds that round alike: still one label each, one group per speed.
+    many = suites.currents_cases("line", line, 1.0, [0.1, 0.1000001], 1000)
+    assert len({c.label for c in many}) == len(many) == 2002
+    assert len({suites.group_of(c.case) for c in many}) == 4
 
 
 @pytest.mark.parametrize(

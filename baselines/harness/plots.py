@@ -115,7 +115,7 @@ def currents_figures(
     `<base>_<kind>_currents.png`: each agent's trajectory over the current's steady field."""
     from matplotlib.colors import ListedColormap
 
-    from baselines.harness.suites import analytic_current
+    from baselines.harness.suites import analytic_current, speed_text
 
     plt = _pyplot()
     out.mkdir(parents=True, exist_ok=True)
@@ -128,9 +128,12 @@ def currents_figures(
         )
         for ax, base in zip(axes[0], bases, strict=True):
             for agent, groups in summary[base].items():
-                xs = [s for s in speeds if f"uniform-{s:g}" in groups]
-                mean = [groups[f"uniform-{s:g}"]["mean_max_cross_track_m"] for s in xs]
-                worst = [groups[f"uniform-{s:g}"]["worst_max_cross_track_m"] for s in xs]
+                cells = [
+                    (s, groups[g]) for s in speeds if (g := f"uniform-{speed_text(s)}") in groups
+                ]
+                xs = [s for s, _ in cells]
+                mean = [c["mean_max_cross_track_m"] for _, c in cells]
+                worst = [c["worst_max_cross_track_m"] for _, c in cells]
                 (line,) = ax.plot(xs, mean, "o-", lw=1.4, ms=4, label=agent)
                 ax.fill_between(xs, mean, worst, color=line.get_color(), alpha=0.15, lw=0)
                 ax.plot(xs, worst, "v", color=line.get_color(), ms=4)

@@ -46,6 +46,17 @@ class Case:
     extra: dict[str, Any] = field(default_factory=dict)
 
 
+def speed_text(speed: float) -> str:
+    """A speed as labels and groups show it: short (`0.2`), yet one text per speed."""
+    short = f"{speed:g}"
+    return short if float(short) == speed else repr(float(speed))
+
+
+def group_of(case: dict[str, Any]) -> str:
+    """The summary's group of a case: "uniform-<speed>" over its directions, or its kind."""
+    return f"uniform-{speed_text(case['speed'])}" if case["kind"] == "uniform" else case["kind"]
+
+
 def directions(n: int) -> list[float]:
     """`n` directions (rad) evenly spaced over the circle, from 0."""
     return [2 * math.pi * k / n for k in range(n)]
@@ -94,6 +105,8 @@ def currents_cases(
     `n_directions` directions), a vortex beside the path, turbulence. Every case sets
     `max_speed` = `MAX_SPEED_FACTOR` × the reference speed."""
     limit = {"max_speed": MAX_SPEED_FACTOR * reference_speed}
+    # Enough decimals that neighbouring directions never share a label.
+    decimals = max(2, math.ceil(math.log10(n_directions / math.pi)) + 1)
     cases = []
     for speed in speeds:
         # Calm water is the speed-0 case: one episode, no direction.
@@ -101,7 +114,7 @@ def currents_cases(
             if direction is None:
                 label, current = f"{base}/uniform-0", []
             else:
-                label = f"{base}/uniform-{speed:g}@{direction:.2f}"
+                label = f"{base}/uniform-{speed_text(speed)}@{direction:.{decimals}f}"
                 current = [{"kind": "uniform", "speed": speed, "direction": direction}]
             cases.append(
                 Case(
@@ -182,8 +195,7 @@ def currents_summary(
     out: dict[str, dict[str, dict[str, Any]]] = {}
     groups: dict[tuple[str, str], list[str]] = {}
     for case in cases:
-        group = f"uniform-{case['speed']:g}" if case["kind"] == "uniform" else case["kind"]
-        groups.setdefault((case["base"], group), []).append(case["label"])
+        groups.setdefault((case["base"], group_of(case)), []).append(case["label"])
     for (base, group), labels in groups.items():
         # In the order they ran (the contestants' order).
         agents = dict.fromkeys(a for label in labels for a in results.get(label, {}))
@@ -230,11 +242,11 @@ def summary_markdown(summary: dict[str, dict[str, dict[str, Any]]], groups: list
                 row.append(text)
             lines.append(f"| {agent} | " + " | ".join(row) + " |")
         lines.append("")
-    agents = list(dict.fromkeys(a for base in summary.values() for a in base))
+    names = list(dict.fromkeys(a for per_base in summary.values() for a in per_base))
     lines += ["| agent | peak ‖(u, v)‖ (m/s) | min u (m/s) |", "|---|---|---|"]
-    for agent in agents:
-        cells = [c for base in summary.values() for c in base.get(agent, {}).values()]
-        peak = max(c["peak_speed_mps"] for c in cells)
-        surge = min(c["min_surge_mps"] for c in cells)
+    for agent in names:
+        every = [c for per_base in summary.values() for c in per_base.get(agent, {}).values()]
+        peak = max(c["peak_speed_mps"] for c in every)
+        surge = min(c["min_surge_mps"] for c in every)
         lines.append(f"| {agent} | {peak:.3f} | {surge:.3f} |")
     return "\n".join(lines) + "\n"

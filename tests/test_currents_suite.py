@@ -224,3 +224,29 @@ def test_the_summary_pools_directions_and_seeds():
     assert (uniform["goals"], uniform["collisions"], uniform["episodes"]) == (1, 1, 2)
     assert turbulence["worst_seed"] == 1 and turbulence["mean_max_cross_track_m"] == 0.2
     assert turbulence["peak_speed_mps"] == 0.8 and turbulence["min_surge_mps"] == -0.3
+
+
+def _variants_built() -> bool:
+    try:
+        for name in evaluate.AGENT_VARIANTS:
+            evaluate.agent_contestant(name)
+    except evaluate.EvaluationError:
+        return False
+    return True
+
+
+@pytest.mark.skipif(not _variants_built(), reason="this build's agents lack `current_model`")
+def test_the_agent_variants_run_the_suite(tmp_path):
+    out = tmp_path / "out"
+    code = evaluate.main(
+        ["--suite", "currents", "--scenarios", "scurve", "--current-speeds", "0.3",
+         "--directions", "1", "--agents", "nmpc", *evaluate.AGENT_VARIANTS, "--out", str(out),
+         "--no-plots"]
+    )  # fmt: skip
+    assert code == 0
+    report = _read(out)
+    strong = report["scenarios"]["scurve/uniform-0.3@0.00"]["agents"]
+    assert set(strong) == {"nmpc", *evaluate.AGENT_VARIANTS}
+    for entry in report["scenarios"].values():
+        for agent in entry["agents"].values():
+            assert agent["aggregate"]["peak_speed_mps"] <= entry["kwargs"]["max_speed"] + 1e-9

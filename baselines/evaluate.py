@@ -475,7 +475,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--sb3", action="append", default=[], help="SB3 model .zip")
     parser.add_argument("--out", default="results", help="folder for metrics.json and figures")
     parser.add_argument("--no-plots", action="store_true")
-    parser.add_argument("--suite", choices=("paper", "currents"), default="paper")
+    parser.add_argument(
+        "--suite", choices=("paper", "currents"), default="paper",
+        help="paper: the scenarios as they are; currents: under currents, a vortex, turbulence",
+    )  # fmt: skip
     parser.add_argument(
         "--directions", type=positive, default=None,
         help=f"currents suite: directions of each uniform current (default {suites.DIRECTIONS})",

@@ -163,6 +163,8 @@ class FishVectorEnv(VectorEnv):
         )
         self.autoreset_mode = mode
         self.num_envs = int(num_envs)
+        # Disturbed water: a reset info carries the numbers it was drawn with (`water`).
+        self._reports_water = bool(self._core.reports_water)
         self.render_mode = render_mode
         self._copy = bool(copy)
         if render_envs is None:
@@ -273,7 +275,16 @@ class FishVectorEnv(VectorEnv):
         if mask is not None:
             # As SyncVectorEnv: only the reset sub-envs report their info.
             info = _masked_info(info, mask)
+        if self._reports_water:
+            reset = range(self.num_envs) if mask is None else np.flatnonzero(mask).tolist()
+            info = self._with_water(info, reset)
         return obs, info
+
+    def _with_water(self, info: dict[str, Any], reset: Any) -> dict[str, Any]:
+        """`info` with the reset sub-envs' `water`, batched as SyncVectorEnv batches it."""
+        for i in reset:
+            info = self._add_info(info, {"water": self._core.water(i)}, i)
+        return info
 
     def _reset_mask(self, mask: Any) -> np.ndarray:
         """`options["reset_mask"]` checked as SyncVectorEnv checks it."""
@@ -313,6 +324,9 @@ class FishVectorEnv(VectorEnv):
             out = (self._obs, self._rewards, self._terminated, self._truncated)
         info = self._info()
         info.update(final)
+        if self._reports_water and self.autoreset_mode != AutoresetMode.DISABLED:
+            # The sub-envs reset by this step report their reset info's `water`.
+            info = self._with_water(info, np.flatnonzero(self._columns["autoreset"]).tolist())
         return (*out, info)
 
     def _same_step_final(self, ended: np.ndarray) -> dict[str, Any]:

@@ -24,6 +24,8 @@ INFO_KEYS = {
     "along_track_error",
     "progress",
     "time",
+    "current_x",
+    "current_y",
     "obstacle_distances",
     "safety_violation",
     "cost",
@@ -308,7 +310,7 @@ def test_info_obstacle_distances_are_euclidean(env_id):
         dist = info["obstacle_distances"]
         # One slot per obstacle the scenario can have (random tracks: up to 3), +inf if unused,
         # so every episode's info has the same shape (vector envs stack it).
-        slots = 3 if env_id == "fishenv/RandomTrack-v0" else len(obstacles)
+        slots = 3 if "RandomTrack" in env_id else len(obstacles)
         assert dist.shape == (slots,)
         expected = np.hypot(obstacles[:, 0] - u.state[3], obstacles[:, 1] - u.state[4])
         np.testing.assert_allclose(dist[: len(obstacles)], expected, rtol=1e-12, atol=1e-12)
@@ -336,7 +338,9 @@ def test_track_without_obstacles_pads_the_obstacle_block():
 
 @pytest.mark.parametrize("env_id", ENV_IDS)
 def test_observation_matches_state_and_info(env_id):
-    env = gym.make(env_id)
+    # Without measurement noise (RandomTrackCurrents has some), the observation is of the
+    # true state.
+    env = gym.make(env_id, observation_noise=[0, 0, 0])
     env.reset(seed=2)
     u = env.unwrapped
     for _ in range(40):
@@ -628,7 +632,7 @@ def test_package_surface():
     for env_id, preset in fishenv.ENV_IDS.items():
         env = gym.make(env_id)
         assert env.unwrapped.core.preset == preset
-        assert env.unwrapped.core.random_track is (preset == "RandomTrack")
+        assert env.unwrapped.core.random_track is preset.startswith("RandomTrack")
         assert env.spec.id == env_id
 
 

@@ -180,7 +180,7 @@ def test_every_preset_accepts_overrides(env_id):
     assert core.safety_distance == 0.4
     obstacles = core.obstacles()
     np.testing.assert_array_equal(obstacles[0], [2.0, 6.0, 0.2])
-    if env_id != RANDOM:
+    if "RandomTrack" not in env_id:
         assert obstacles.shape == (1, 3)
     # The reference now moves at 0.3 m/s once the ramp (0.5 m/s²) is over.
     s1, s2 = core.reference(20.0)[2], core.reference(21.0)[2]

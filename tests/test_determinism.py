@@ -112,7 +112,7 @@ def test_unseeded_first_reset_draws_fresh_entropy():
 
 def test_fixed_presets_ignore_the_seed():
     for env_id in ENV_IDS:
-        if env_id == "fishenv/RandomTrack-v0":
+        if "RandomTrack" in env_id:
             continue
         env = gym.make(env_id)
         a, ia = env.reset(seed=1)

@@ -45,6 +45,12 @@ def _assert_info_equal(a: dict, b: dict, context: str = "") -> None:
     assert a.keys() == b.keys(), context
     for key in a:
         assert type(a[key]) is type(b[key]), f"{context} {key}"
+        if isinstance(a[key], dict):  # nested (the water a reset drew)
+            _assert_info_equal(a[key], b[key], f"{context} {key}")
+            continue
+        if isinstance(a[key], np.ndarray) and a[key].dtype == object:
+            assert a[key].tolist() == b[key].tolist(), f"{context} {key}"
+            continue
         np.testing.assert_array_equal(a[key], b[key], err_msg=f"{context} {key}")
         if isinstance(a[key], np.ndarray):
             assert a[key].dtype == b[key].dtype, f"{context} {key}"
@@ -104,7 +110,9 @@ def test_seeded_rollouts_are_bit_identical_across_an_episode_end(env_id):
     assert env_a.observation_space.contains(reset_a[0])
     actions = _action_stream(1, (2,))
     ends = 0
-    for t in range(300):
+    for t in range(3000):
+        if ends >= 2:
+            break
         action = next(actions)
         step_a, step_b = env_a.step(action), env_b.step(action.copy())
         _assert_step_equal(step_a, step_b, f"step {t}")
@@ -313,7 +321,13 @@ NATIVE_EXTRA_KEYS = {"autoreset", "_autoreset"}
 def _assert_vector_info_equal(native: dict, sync: dict, context: str) -> None:
     assert set(native) - NATIVE_EXTRA_KEYS == set(sync), context
     for key, value in sync.items():
-        np.testing.assert_array_equal(native[key], value, err_msg=f"{context} {key}")
+        if isinstance(value, dict):  # nested (the water a reset drew)
+            _assert_vector_info_equal(native[key], value, f"{context} {key}")
+            continue
+        if value.dtype == object:
+            assert native[key].tolist() == value.tolist(), f"{context} {key}"
+        else:
+            np.testing.assert_array_equal(native[key], value, err_msg=f"{context} {key}")
         assert native[key].dtype == value.dtype, f"{context} {key}"
         assert native[key].shape == value.shape, f"{context} {key}"
 

@@ -127,6 +127,15 @@ def test_an_unreset_agent_pickles_and_configured_keywords_survive():
     assert clone.horizons[:2] == (8, 2)
 
 
+def _flat(value):
+    """The leaves of nested dicts and lists."""
+    if isinstance(value, dict):
+        return [leaf for v in value.values() for leaf in _flat(v)]
+    if isinstance(value, list):
+        return [leaf for v in value for leaf in _flat(v)]
+    return [value]
+
+
 @pytest.mark.parametrize("env_id", list(fishenv.ENV_IDS))
 def test_every_info_value_is_plain_and_pickles(env_id):
     env = gym.make(env_id)
@@ -139,9 +148,16 @@ def test_every_info_value_is_plain_and_pickles(env_id):
             infos.append(env.reset()[1])
     for info in infos:
         for key, value in info.items():
+            if key == "water":  # a reset in disturbed water: the numbers it drew
+                value = _flat(value)
+                assert all(isinstance(v, (float, str)) or v is None for v in value), value
+                continue
             assert isinstance(value, (bool, int, float, str, np.ndarray, np.generic)), key
         again = pickle.loads(pickle.dumps(info))
         for key in info:
+            if key == "water":
+                assert again[key] == info[key]
+                continue
             np.testing.assert_array_equal(info[key], again[key])
 
 

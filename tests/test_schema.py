@@ -38,6 +38,8 @@ def _value(spec: dict, x: float):
     """`x` in the keyword's kind (a pair holds `x` twice)."""
     if spec["kind"].startswith("pair"):
         return (int(x), int(x)) if "int" in spec["kind"] else (x, x)
+    if "len" in spec:  # a list of numbers (or ranges): `x` in each
+        return [x] * spec["len"]
     return int(x) if "int" in spec["kind"] else x
 
 
@@ -211,6 +213,9 @@ def test_single_vector_and_episode_views_carry_the_schema(env_id):
     env = gym.make(env_id)
     _, reset_info = env.reset(seed=0)
     *_, info = env.step(env.action_space.sample())
+    # Disturbed water adds the numbers a reset drew (`water`) to the reset info only.
+    assert ("water" in reset_info) is (env_id == "fishenv/RandomTrackCurrents-v0")
+    reset_info.pop("water", None)
     for view in (reset_info, info):
         assert sorted(view) == sorted(NAMES)
         for c in SCALARS:
@@ -221,6 +226,7 @@ def test_single_vector_and_episode_views_carry_the_schema(env_id):
     envs = gym.make_vec(env_id, num_envs=3)
     _, vector_info = envs.reset(seed=0)
     *_, vector_info = envs.step(envs.action_space.sample())
+    vector_info.pop("water", None)
     assert sorted(k for k in vector_info if not k.startswith("_")) == sorted([*NAMES, "autoreset"])
     assert all(f"_{name}" in vector_info for name in NAMES)
     for c in SCALARS:

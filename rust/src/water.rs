@@ -340,8 +340,10 @@ impl WaterConfig {
 
     /// Whether any number is drawn at reset.
     pub fn is_randomised(&self) -> bool {
-        let spec_random =
-            self.current.iter().any(|c| c.params().iter().flat_map(|(_, v)| v).any(|p| p.is_random()));
+        let spec_random = self
+            .current
+            .iter()
+            .any(|c| c.params().iter().flat_map(|(_, v)| v).any(|p| p.is_random()));
         spec_random
             || self.damping.iter().any(Param::is_random)
             || self.actuator_lag.is_random()
@@ -354,27 +356,22 @@ impl WaterConfig {
         if self.current.len() > Self::MAX_COMPONENTS {
             return Err(Error::config(
                 "current",
-                format!(
-                    "at most {} components, got {}",
-                    Self::MAX_COMPONENTS,
-                    self.current.len()
-                ),
+                format!("at most {} components, got {}", Self::MAX_COMPONENTS, self.current.len()),
             ));
         }
         for (i, c) in self.current.iter().enumerate() {
             c.validate(i)?;
         }
-        for (p, name) in self.damping.iter().zip(["damping[0]", "damping[1]"]) {
-            p.check(name, Self::DAMPING, if name == "damping[0]" { "1/s" } else { "1/m" })?;
+        // Element errors name the keyword; the unit tells which element.
+        for (p, unit) in self.damping.iter().zip(["1/s (d1)", "1/m (d2)"]) {
+            p.check("damping", Self::DAMPING, unit)?;
         }
         self.actuator_lag.check("actuator_lag", Self::ACTUATOR_LAG, "s")?;
         self.actuator_gain.check("actuator_gain", Self::ACTUATOR_GAIN, "")?;
-        for (p, (name, unit)) in self.observation_noise.iter().zip([
-            ("observation_noise[0]", "m"),
-            ("observation_noise[1]", "rad"),
-            ("observation_noise[2]", "m/s"),
-        ]) {
-            p.check(name, Self::NOISE, unit)?;
+        for (p, unit) in
+            self.observation_noise.iter().zip(["m (position)", "rad (heading)", "m/s (speeds)"])
+        {
+            p.check("observation_noise", Self::NOISE, unit)?;
         }
         if let Some(v) = self.max_speed {
             Self::MAX_SPEED.check("max_speed", v, "m/s")?;
@@ -519,9 +516,13 @@ impl Water {
     /// acceleration moves towards gain · a_cmd by the lag's exact factor.
     #[inline]
     pub fn actuate(&mut self, commanded: [f64; 2]) -> [f64; 2] {
-        let k = self.lag_factor;
+        let (k, gain) = (self.lag_factor, self.actuator_gain);
         for (applied, cmd) in self.applied.iter_mut().zip(commanded) {
-            *applied += k * (self.actuator_gain * cmd - *applied);
+            // Without lag, exactly gain · a_cmd (a + (b − a) can round away from b).
+            *applied = match k {
+                1.0 => gain * cmd,
+                _ => *applied + k * (gain * cmd - *applied),
+            };
         }
         self.applied
     }
@@ -609,7 +610,8 @@ mod tests {
         };
         let mut rng = ChaCha8Rng::seed_from_u64(3);
         let dt = 0.05;
-        let mut water = Water { calm: false, components: vec![spec.draw(&mut rng, dt)], ..Water::calm() };
+        let mut water =
+            Water { calm: false, components: vec![spec.draw(&mut rng, dt)], ..Water::calm() };
         let n = 200_000;
         let (mut sum2, mut lag1) = (0.0, 0.0);
         let mut previous = water.current_at([0.0, 0.0])[0];
@@ -636,7 +638,7 @@ mod tests {
             let x = Param::Uniform(0.1, 0.2).draw(&mut rng);
             assert!((0.1..0.2).contains(&x));
         }
-        assert!(Param::Uniform(0.3, 0.1).check("damping[0]", WaterConfig::DAMPING, "").is_err());
+        assert!(Param::Uniform(0.3, 0.1).check("damping", WaterConfig::DAMPING, "").is_err());
     }
 
     #[test]

@@ -14,13 +14,14 @@ mod rollout;
 mod situation;
 mod snapshot;
 mod vec_env;
+mod water;
 
 use fishenv_core::scenario::ScenarioConfig;
 use std::alloc::{GlobalAlloc, Layout, System};
 
 /// Every preset's config.
 pub fn presets() -> Vec<ScenarioConfig> {
-    ["SCurve", "Cloverleaf", "CircleObstacles", "Track", "RandomTrack"]
+    ["SCurve", "Cloverleaf", "CircleObstacles", "Track", "RandomTrack", "RandomTrackCurrents"]
         .iter()
         .map(|name| ScenarioConfig::preset(name).unwrap())
         .collect()

@@ -350,7 +350,14 @@ impl FishEnv {
                 let applied = self.water.actuate([control[0], control[1]]);
                 let applied = Control::new(applied[0], applied[1]);
                 let state = &self.state;
-                scenario.plant.step_in(&self.water, integrator, state, &applied, dt, self.heading_trig)
+                scenario.plant.step_in(
+                    &self.water,
+                    integrator,
+                    state,
+                    &applied,
+                    dt,
+                    self.heading_trig,
+                )
             }
             // Euler (Eq. 21) with the heading's sine and cosine kept from the last evaluate;
             // in calm water the plant's derivative is its model's.
@@ -561,6 +568,6 @@ impl FishEnv {
         };
         let reference = scenario.path.at(self.reference_arc_length(self.time)).position;
         let trail: Vec<[f64; 2]> = self.trail.iter().flatten().copied().collect();
-        Ok(render::draw(scenario, &self.state, reference, &trail, width, height))
+        Ok(render::draw(scenario, &self.water, &self.state, reference, &trail, width, height))
     }
 }

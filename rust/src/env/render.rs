@@ -2,6 +2,7 @@
 
 use crate::model::{State, PSI, X, Y};
 use crate::scenario::Scenario;
+use crate::water::Water;
 
 /// An RGB image, row-major, 3 bytes per pixel, row 0 at the top.
 #[derive(Debug, Clone, PartialEq)]
@@ -25,6 +26,10 @@ const OBSTACLE: [u8; 3] = [60, 60, 60];
 const SAFETY: [u8; 3] = [240, 150, 40];
 const FISH: [u8; 3] = [220, 40, 40];
 const REFERENCE: [u8; 3] = [40, 170, 80];
+const CURRENT: [u8; 3] = [150, 195, 235];
+
+/// Arrows of the current field across the scene, on a grid of about `ARROWS` per side.
+const ARROWS: f64 = 14.0;
 
 impl Canvas {
     fn new(width: usize, height: usize, bounds: [f64; 4]) -> Self {
@@ -93,6 +98,55 @@ impl Canvas {
         );
     }
 
+    /// An arrow from `tail` along `vector` (m), with a head of two short strokes.
+    fn arrow(&mut self, tail: [f64; 2], vector: [f64; 2], color: [u8; 3]) {
+        let tip = [tail[0] + vector[0], tail[1] + vector[1]];
+        self.segment(tail, tip, 1.5, color);
+        let length = vector[0].hypot(vector[1]);
+        if length * self.scale < 3.0 {
+            return;
+        }
+        let head = 0.3 * length;
+        let (ux, uy) = (vector[0] / length, vector[1] / length);
+        for side in [-1.0, 1.0] {
+            // Strokes at ±30° back from the tip.
+            let (c, s) = (0.866, 0.5 * side);
+            let back = [-(ux * c - uy * s) * head, -(uy * c + ux * s) * head];
+            self.segment(tip, [tip[0] + back[0], tip[1] + back[1]], 1.5, color);
+        }
+    }
+
+    /// The current field on a grid over the canvas: each arrow's length is its speed over
+    /// the largest speed on the grid times 0.8 grid spacings, so the field's shape shows at
+    /// any strength.
+    fn current_field(&mut self, water: &Water) {
+        let (w, h) = (self.width as f64 / self.scale, self.height as f64 / self.scale);
+        let spacing = w.max(h) / ARROWS;
+        let (nx, ny) = ((w / spacing).floor() as usize, (h / spacing).floor() as usize);
+        let (x0, y0) = (self.x0, self.y1 - h);
+        let at =
+            |i: usize, j: usize| [x0 + (i as f64 + 0.5) * spacing, y0 + (j as f64 + 0.5) * spacing];
+        let mut fastest = 0.0f64;
+        for i in 0..nx {
+            for j in 0..ny {
+                let c = water.current_at(at(i, j));
+                fastest = fastest.max(c[0].hypot(c[1]));
+            }
+        }
+        if !(fastest > 1e-9 && fastest.is_finite()) {
+            return;
+        }
+        let k = 0.8 * spacing / fastest;
+        for i in 0..nx {
+            for j in 0..ny {
+                let p = at(i, j);
+                let c = water.current_at(p);
+                let v = [k * c[0], k * c[1]];
+                self.arrow([p[0] - 0.5 * v[0], p[1] - 0.5 * v[1]], v, CURRENT);
+            }
+        }
+    }
+
     fn polyline(&mut self, points: &[[f64; 2]], width_px: f64, color: [u8; 3]) {
         for pair in points.windows(2) {
             self.segment(pair[0], pair[1], width_px, color);
@@ -100,9 +154,11 @@ impl Canvas {
     }
 }
 
-/// Draws the path, obstacles with their safety circles, the trail, the reference point and the fish.
+/// Draws the current field (arrows, when the water has a current), the path, obstacles with
+/// their safety circles, the trail, the reference point and the fish.
 pub(crate) fn draw(
     scenario: &Scenario,
+    water: &Water,
     state: &State,
     reference: [f64; 2],
     trail: &[[f64; 2]],
@@ -129,6 +185,9 @@ pub(crate) fn draw(
         grow(fish, 0.5);
     }
     let mut canvas = Canvas::new(width, height, bounds);
+    if water.has_current() {
+        canvas.current_field(water);
+    }
     let stride = (path.len() / 2000).max(1);
     let thinned: Vec<[f64; 2]> =
         path.iter().step_by(stride).copied().chain(path.last().copied()).collect();

@@ -9,8 +9,8 @@ use pyo3::types::{PyBool, PyByteArray, PyBytes, PyDict, PyFloat, PyInt, PyList, 
 
 use super::errors::type_name;
 use crate::keywords::{self, Component, Keyword, Kind, Value, KEYWORDS};
-use crate::water::{CurrentSpec, Param};
 use crate::scenario::ScenarioConfig;
+use crate::water::{CurrentSpec, Param};
 
 /// Every scenario keyword: name -> {kind, unit, default, doc, and for numbers low, high,
 /// low_inclusive, high_inclusive; choices for names}. Defaults are those of `preset` if
@@ -52,6 +52,9 @@ pub(crate) fn describe_keywords<'py, C>(
         }
         if let Kind::Choice(names) = k.kind {
             d.set_item("choices", names.to_vec())?;
+        }
+        if let Kind::Params { len, .. } = k.kind {
+            d.set_item("len", len)?;
         }
         out.set_item(k.name, d)?;
     }

@@ -13,7 +13,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use super::config::scenario_config;
-use super::env::render_array;
+use super::env::{render_array, water_dict};
 use super::errors::{guard, to_py};
 use crate::env::info::{BOOL_NAMES, F64_NAMES, INT_NAMES, N_BOOL, N_F64, N_INT};
 use crate::env::{EndReason, OBS_DIM};
@@ -358,6 +358,26 @@ impl PyVecEnv {
     #[staticmethod]
     fn end_reasons() -> Vec<&'static str> {
         EndReason::NAMES.to_vec()
+    }
+
+    /// Whether the sub-envs' water is disturbed, so their reset infos carry `water`.
+    #[getter]
+    fn reports_water(&self) -> PyResult<bool> {
+        guard(|| Ok(!self.inner.envs()[0].config().water.is_calm()))
+    }
+
+    /// The numbers sub-env `index`'s water was drawn with at its last reset (the single
+    /// env's reset info `water`).
+    fn water<'py>(&self, py: Python<'py>, index: usize) -> PyResult<Bound<'py, PyDict>> {
+        guard(|| {
+            let env = self.inner.envs().get(index).ok_or_else(|| {
+                PyValueError::new_err(format!(
+                    "invalid `index`: must be < {}, got {index}",
+                    self.inner.len()
+                ))
+            })?;
+            water_dict(py, env.water())
+        })
     }
 
     /// An RGB frame of sub-env `index` (after reset), shape (height, width, 3).

@@ -2,8 +2,11 @@
 //! the Rust side of `python -m baselines.bench.vector`, for profilers.
 //!
 //! ```text
-//! cargo run --release --example batch_step -- [steps=1000] [threads=1] [num_envs=8192]
+//! cargo run --release --example batch_step -- [steps=1000] [threads=1] [num_envs=8192] [water]
 //! ```
+//!
+//! `water` is `calm` (default), `uniform` (0.2 m/s), `turbulence` (Gauss–Markov, 0.1 m/s, 2 s)
+//! or `everything` (both, damping, a 50 ms lag, 1 mm noise, a 1 m/s speed limit).
 //!
 //! Timings on a shared machine vary; instruction and branch-mispredict counts do not. Per
 //! env-step, from the difference of two runs (the first only builds and resets the batch):
@@ -16,6 +19,28 @@
 
 use fishenv_core::scenario::ScenarioConfig;
 use fishenv_core::vec_env::VecEnv;
+use fishenv_core::water::{CurrentSpec, Param, WaterConfig};
+
+/// The water of case `name`.
+fn water(name: &str) -> WaterConfig {
+    let uniform = CurrentSpec::Uniform { speed: Param::Fixed(0.2), direction: Param::Fixed(1.0) };
+    let turbulence =
+        CurrentSpec::GaussMarkov { intensity: Param::Fixed(0.1), time_constant: Param::Fixed(2.0) };
+    match name {
+        "calm" => WaterConfig::default(),
+        "uniform" => WaterConfig { current: vec![uniform], ..Default::default() },
+        "turbulence" => WaterConfig { current: vec![turbulence], ..Default::default() },
+        "everything" => WaterConfig {
+            current: vec![uniform, turbulence],
+            damping: [Param::Fixed(0.1), Param::Fixed(0.2)],
+            actuator_lag: Param::Fixed(0.05),
+            observation_noise: [Param::Fixed(0.001); 3],
+            max_speed: Some(1.0),
+            ..Default::default()
+        },
+        other => panic!("water must be calm, uniform, turbulence or everything, got {other:?}"),
+    }
+}
 use rand::{RngExt, SeedableRng};
 
 fn main() {
@@ -23,7 +48,9 @@ fn main() {
         std::env::args().nth(k).map_or(default, |s| s.parse().expect("a non-negative integer"))
     };
     let (steps, threads, n) = (arg(1, 1000), arg(2, 1), arg(3, 8192));
-    let mut batch = VecEnv::new(ScenarioConfig::circle_obstacles(), n, threads).unwrap();
+    let mut config = ScenarioConfig::circle_obstacles();
+    config.water = water(&std::env::args().nth(4).unwrap_or_else(|| "calm".to_string()));
+    let mut batch = VecEnv::new(config, n, threads).unwrap();
     let mut outputs = batch.outputs();
     let seeds: Vec<Option<u64>> = (0..n as u64).map(Some).collect();
     batch.reset(&seeds, outputs.buffers()).unwrap();

@@ -145,6 +145,14 @@ class FishEnv(gym.Env[np.ndarray, np.ndarray]):
     limit is derived from each drawn track, the largest possible one, `STEP_LIMIT_BOUND`.
     `render_mode="human"` where no window can open (Linux without a display, or matplotlib's
     Agg backend) draws nothing and warns once, at the first step.
+    The water (default calm: the plant is the model): `current` (a list of components, dicts
+    of `kind` "uniform", "vortex", "shear" or "gauss_markov" and their parameters; m/s, m,
+    m²/s, s), `damping` ([d1 1/s, d2 1/m]), `actuator_lag` (s), `actuator_gain`,
+    `observation_noise` ([position m, heading rad, speeds m/s]) and `max_speed` (m/s, the
+    plant's bound on the speed through the water); any of their numbers may be `[low, high]`,
+    drawn at each reset and reported in the reset info's `water`. `info["current_x"]`,
+    `info["current_y"]` are the current at the fish (m/s); `RandomTrackCurrents-v0` is
+    `RandomTrack-v0` in randomised water.
     `config_keys()` gives each keyword's kind, unit, default and allowed range;
     `env.unwrapped.config` is the complete configuration of an env, and
     `gymnasium.make(env.spec.id, **env.unwrapped.config)` rebuilds it.
@@ -163,7 +171,9 @@ class FishEnv(gym.Env[np.ndarray, np.ndarray]):
 
     ## Version History
 
-    * v0: initial release.
+    * v0: initial release. Water keywords, `current_x`/`current_y` and
+      `RandomTrackCurrents-v0` were added later; in calm water (the default) every v0 id
+      steps exactly as before (golden hashes).
     """
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 20}

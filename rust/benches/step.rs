@@ -28,6 +28,50 @@ fn env_step(c: &mut Criterion) {
     }
 }
 
+/// One step of the circle course in calm water, a uniform current, turbulence, and every
+/// disturbance at once (the currents issue's speed goals: ≤ 1.2× and ≤ 1.5× calm).
+fn env_step_water(c: &mut Criterion) {
+    use fishenv_core::water::{CurrentSpec, Param, WaterConfig};
+    let uniform = CurrentSpec::Uniform { speed: Param::Fixed(0.2), direction: Param::Fixed(1.0) };
+    let turbulence =
+        CurrentSpec::GaussMarkov { intensity: Param::Fixed(0.1), time_constant: Param::Fixed(2.0) };
+    let cases = [
+        ("calm", WaterConfig::default()),
+        ("uniform", WaterConfig { current: vec![uniform], ..Default::default() }),
+        ("turbulence", WaterConfig { current: vec![turbulence], ..Default::default() }),
+        (
+            "everything",
+            WaterConfig {
+                current: vec![uniform, turbulence],
+                damping: [Param::Fixed(0.1), Param::Fixed(0.2)],
+                actuator_lag: Param::Fixed(0.05),
+                observation_noise: [Param::Fixed(0.001); 3],
+                max_speed: Some(1.0),
+                ..Default::default()
+            },
+        ),
+    ];
+    for (name, water) in cases {
+        let mut config = ScenarioConfig::circle_obstacles();
+        config.water = water;
+        let mut env = FishEnv::new(config).unwrap();
+        env.reset(Some(0)).unwrap();
+        let mut obs = [0.0f32; OBS_DIM];
+        let mut i = 0u64;
+        c.bench_function(&format!("env_step_water/{name}"), |b| {
+            b.iter(|| {
+                i += 1;
+                let a = [0.2 * ((i % 7) as f64 / 7.0), 0.05 * ((i % 5) as f64 / 5.0 - 0.5)];
+                let info = env.step(black_box(a), &mut obs).unwrap();
+                if info.end_reason.is_some() {
+                    env.reset(None).unwrap();
+                }
+                black_box(&obs);
+            })
+        });
+    }
+}
+
 fn model_step(c: &mut Criterion) {
     let model = FishModel::default();
     let x = State::new(0.5, 0.05, 1.0, 3.0, 4.0);
@@ -52,7 +96,7 @@ fn random_track(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, env_step, model_step, random_track);
+criterion_group!(benches, env_step, env_step_water, model_step, random_track);
 criterion_main!(benches, vec_benches);
 
 fn vec_env_step(c: &mut Criterion) {

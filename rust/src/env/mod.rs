@@ -154,7 +154,8 @@ impl FishEnv {
             sc.obstacles.capacity() * std::mem::size_of::<crate::obstacles::Obstacle>()
         });
         let trail = self.trail.as_ref().map_or(0, |t| t.capacity() * 16);
-        own_path + obstacles + self.obstacle_distances.capacity() * 8 + trail
+        let water = self.water.components.capacity() * std::mem::size_of::<crate::water::Current>();
+        own_path + obstacles + self.obstacle_distances.capacity() * 8 + trail + water
     }
 
     /// Keeps the last positions for rendering (off by default: it costs a copy per step).

@@ -152,6 +152,10 @@ class FishSB3VecEnv(VecEnv):
         self._reset_seeds()
         self._reset_options()
         self.reset_infos = self._infos()
+        if self._core.reports_water:
+            # A reset in disturbed water reports the numbers it drew, as the single env does.
+            for i, info in enumerate(self.reset_infos):
+                info["water"] = self._core.water(i)
         return self._obs.copy()
 
     def step_async(self, actions: np.ndarray) -> None:

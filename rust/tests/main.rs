@@ -19,9 +19,9 @@ mod water;
 use fishenv_core::scenario::ScenarioConfig;
 use std::alloc::{GlobalAlloc, Layout, System};
 
-/// Every preset's config.
+/// Every calm preset's config (the disturbed RandomTrackCurrents has its own tests, water.rs).
 pub fn presets() -> Vec<ScenarioConfig> {
-    ["SCurve", "Cloverleaf", "CircleObstacles", "Track", "RandomTrack", "RandomTrackCurrents"]
+    ["SCurve", "Cloverleaf", "CircleObstacles", "Track", "RandomTrack"]
         .iter()
         .map(|name| ScenarioConfig::preset(name).unwrap())
         .collect()

@@ -227,7 +227,8 @@ impl Situation<'_> {
 }
 
 impl FishEnv {
-    /// What an agent may know now: the env's true state as the measurement, its time,
+    /// What an agent may know now: the env's measured state (the true one, plus the water's
+    /// observation noise if it has any), the current at the fish, its time,
     /// reference, obstacles, limits and model. Borrows the env; allocates nothing.
     /// An error before the first reset.
     pub fn situation(&self) -> Result<Situation<'_>> {
@@ -236,7 +237,7 @@ impl FishEnv {
         };
         let config = &scenario.config;
         Ok(Situation {
-            state: *self.state(),
+            state: *self.measured_state(),
             time: self.time(),
             reference: Reference {
                 path: &scenario.path,

@@ -14,11 +14,12 @@ mod rollout;
 mod situation;
 mod snapshot;
 mod vec_env;
+mod water;
 
 use fishenv_core::scenario::ScenarioConfig;
 use std::alloc::{GlobalAlloc, Layout, System};
 
-/// Every preset's config.
+/// Every calm preset's config (the disturbed RandomTrackCurrents has its own tests, water.rs).
 pub fn presets() -> Vec<ScenarioConfig> {
     ["SCurve", "Cloverleaf", "CircleObstacles", "Track", "RandomTrack"]
         .iter()

@@ -154,7 +154,8 @@ impl FishEnv {
             sc.obstacles.capacity() * std::mem::size_of::<crate::obstacles::Obstacle>()
         });
         let trail = self.trail.as_ref().map_or(0, |t| t.capacity() * 16);
-        own_path + obstacles + self.obstacle_distances.capacity() * 8 + trail
+        let water = self.water.components.capacity() * std::mem::size_of::<crate::water::Current>();
+        own_path + obstacles + self.obstacle_distances.capacity() * 8 + trail + water
     }
 
     /// Keeps the last positions for rendering (off by default: it costs a copy per step).
@@ -350,7 +351,14 @@ impl FishEnv {
                 let applied = self.water.actuate([control[0], control[1]]);
                 let applied = Control::new(applied[0], applied[1]);
                 let state = &self.state;
-                scenario.plant.step_in(&self.water, integrator, state, &applied, dt, self.heading_trig)
+                scenario.plant.step_in(
+                    &self.water,
+                    integrator,
+                    state,
+                    &applied,
+                    dt,
+                    self.heading_trig,
+                )
             }
             // Euler (Eq. 21) with the heading's sine and cosine kept from the last evaluate;
             // in calm water the plant's derivative is its model's.
@@ -561,6 +569,6 @@ impl FishEnv {
         };
         let reference = scenario.path.at(self.reference_arc_length(self.time)).position;
         let trail: Vec<[f64; 2]> = self.trail.iter().flatten().copied().collect();
-        Ok(render::draw(scenario, &self.state, reference, &trail, width, height))
+        Ok(render::draw(scenario, &self.water, &self.state, reference, &trail, width, height))
     }
 }

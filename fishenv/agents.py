@@ -100,8 +100,20 @@ class NMPC(_RustAgent):
 
     After each `act`, `last_solve` says what happened: `status` ("solved", "partial",
     "fallback_shifted_plan", "fallback_safe_action"), `qp_status` (clarabel's), SQP and QP
-    iterations, `solve_time` (s), `max_slack` (m) and `fallback`. A failed QP never becomes the
-    action: the agent falls back to the shifted previous plan, then to braking.
+    iterations, `solve_time` (s), `max_slack` (m), `speed_slack` (m/s), `fallback`, and the
+    disturbance predicted with: `current_estimate` (world frame, m/s) and `bias` (body frame,
+    m/s²). A failed QP never becomes the action: the agent falls back to the shifted previous
+    plan, then to braking.
+
+    Water currents: `current_model="none"` (default) predicts with the model alone, the
+    paper's controller; `"oracle"` adds the true current at the fish to Ẋ, Ẏ over the horizon;
+    `"estimated"` is offset-free NMPC: a Kalman filter estimates a constant current (added to
+    Ẋ, Ẏ) and body-acceleration bias (added to u̇, v̇; it absorbs damping and actuator
+    mismatch) from the innovation of each measured state against its one-step prediction.
+    Its noise model is `estimator_current_noise`, `estimator_bias_noise` (random-walk
+    intensities) and `estimator_position_noise`, `estimator_speed_noise` (measurement standard
+    deviations). When the scenario sets `max_speed`, the predicted speed through the water is
+    kept below it by a soft constraint (one slack, priced like the clearance's).
 
     >>> import gymnasium as gym
     >>> import fishenv
@@ -128,6 +140,13 @@ class NMPC(_RustAgent):
     def horizons(self) -> tuple[int, int, float] | None:
         """(Np, Nc, T in s) in use, after `reset`."""
         return self._core.horizons
+
+    @property
+    def current_estimate(self) -> tuple[float, float]:
+        """The world-frame current (c_x, c_y) in m/s the last `act` predicted with: the
+        estimate for `current_model="estimated"`, the true current for "oracle", (0.0, 0.0)
+        for "none" and before the first `act` (a reset clears it)."""
+        return self._core.current_estimate
 
 
 class PurePursuit(_RustAgent):
@@ -158,7 +177,8 @@ class DWA(_RustAgent):
     required clearance of an obstacle are discarded, the rest scored on distance to the
     time-indexed reference at t + T, heading, clearance and speed. When the fish stalls in
     front of an obstacle, the goal moves sideways for a while (the escape). `dwa_keys()`
-    describes the keywords and the Rust docs give the cost.
+    describes the keywords and the Rust docs give the cost. `current_model` ("none",
+    "estimated" or "oracle", as NMPC's) lets the rollouts drift with a current.
 
     >>> import gymnasium as gym
     >>> import fishenv
@@ -169,6 +189,11 @@ class DWA(_RustAgent):
     """
 
     _kind = "dwa"
+
+    @property
+    def current_estimate(self) -> tuple[float, float]:
+        """The world-frame current (m/s) the last `act`'s rollouts drifted with (see NMPC's)."""
+        return self._core.current_estimate
 
 
 #: Agent names accepted by the evaluation harness.

@@ -26,12 +26,16 @@
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
+use super::estimator::{
+    current_model_keyword, disturbed_step, ground_velocity, CurrentModel, Disturbance, Estimator,
+    EstimatorConfig,
+};
 use super::report::{Report, Status};
 use super::situation::Situation;
 use super::{normalised, Agent};
 use crate::error::{Error, Range, Result};
 use crate::keywords::{self, field, Keyword};
-use crate::model::{step, Control, PSI, U, V, X, Y};
+use crate::model::{Control, PSI, U, V, X, Y};
 use crate::snapshot::Restore;
 
 /// Settings of [`Dwa`], each with its unit and default.
@@ -64,6 +68,10 @@ pub struct DwaConfig {
     pub escape_time: f64,
     /// Lateral offset of the escape goal beyond the obstacle's clearance (m). Default 0.3 m.
     pub escape_offset: f64,
+    /// The disturbance the rollouts drift with: none (default, the textbook DWA), the
+    /// estimate of [`crate::agents::estimator`] (current and bias, with its default noise
+    /// model) or the true current at the fish (oracle).
+    pub current_model: CurrentModel,
 }
 
 impl Default for DwaConfig {
@@ -82,6 +90,7 @@ impl Default for DwaConfig {
             stuck_time: 2.0,
             escape_time: 3.0,
             escape_offset: 0.3,
+            current_model: CurrentModel::None,
         }
     }
 }
@@ -170,6 +179,7 @@ pub static KEYWORDS: &[Keyword<DwaConfig>] = &[
         "lateral offset of the escape goal beyond the obstacle's clearance",
         |c| c.escape_offset
     ),
+    current_model_keyword!(DwaConfig),
 ];
 
 impl DwaConfig {
@@ -302,6 +312,10 @@ pub struct Dwa {
     /// Per-obstacle work memory of a rollout: required clearance² and closest distance² (m²).
     required_sq: Vec<f64>,
     closest_sq: Vec<f64>,
+    /// The disturbance estimator (`current_model = estimated`; idle otherwise).
+    estimator: Estimator,
+    /// The disturbance the last `act`'s rollouts drifted with.
+    disturbance: Disturbance,
     last: DwaReport,
 }
 
@@ -318,6 +332,8 @@ impl Dwa {
             escape_side: 0.0,
             required_sq: Vec::new(),
             closest_sq: Vec::new(),
+            estimator: Estimator::default(),
+            disturbance: Disturbance::default(),
             last: DwaReport::default(),
         })
     }
@@ -361,7 +377,28 @@ impl Dwa {
                 format!("must be finite or -inf (no escape), got {} s", self.escape_until),
             ));
         }
+        self.estimator.validate("estimator")?;
+        let used = match self.config.current_model {
+            CurrentModel::None => self.disturbance.is_zero(),
+            CurrentModel::Oracle => self.disturbance.bias == [0.0; 2],
+            CurrentModel::Estimated => true,
+        };
+        if !(used && self.disturbance.is_finite()) {
+            return Err(Error::config(
+                "disturbance",
+                format!(
+                    "must be finite, and the kind current_model={} predicts with, got {:?}",
+                    self.config.current_model.name(),
+                    self.disturbance
+                ),
+            ));
+        }
         self.last.validate(&self.config)
+    }
+
+    /// The disturbance the last `act`'s rollouts drifted with (zero for "none").
+    pub fn disturbance(&self) -> Disturbance {
+        self.disturbance
     }
 
     /// What the last `act` did, in DWA's own terms.
@@ -431,6 +468,8 @@ impl Agent for Dwa {
         let n_obstacles = situation.obstacles.len();
         self.required_sq = Vec::with_capacity(n_obstacles);
         self.closest_sq = vec![f64::INFINITY; n_obstacles];
+        self.estimator.reset();
+        self.disturbance = Disturbance::default();
         self.last = DwaReport::default();
         Ok(())
     }
@@ -443,6 +482,28 @@ impl Agent for Dwa {
         }
         let c = self.config;
         let a_max = situation.limits.max_acceleration;
+        self.disturbance = match c.current_model {
+            CurrentModel::None => Disturbance::default(),
+            CurrentModel::Oracle => {
+                let current = situation.current;
+                if !current.iter().all(|x| x.is_finite()) {
+                    return Err(Error::argument(
+                        "current",
+                        format!("must be finite, got {current:?}"),
+                    ));
+                }
+                Disturbance { current, bias: [0.0; 2] }
+            }
+            CurrentModel::Estimated => self.estimator.update(
+                &EstimatorConfig::default(),
+                &situation.model,
+                situation.integrator,
+                situation.limits.dt,
+                &state,
+                situation.time,
+            ),
+        };
+        let dist = self.disturbance;
         let (obstacles, reference) = (situation.obstacles, &situation.reference);
         let required = |i: usize| situation.required_clearance(&obstacles[i], c.clearance_margin);
         let escaping = self.update_escape(situation, required);
@@ -490,7 +551,16 @@ impl Agent for Dwa {
                 closest.fill(f64::INFINITY);
                 let mut blocked = false;
                 for _ in 0..steps {
-                    x = step(&situation.model, situation.integrator, &x, &a, c.rollout_dt);
+                    // Positions drift by c·dt per step in a current (the model's own step
+                    // in calm water).
+                    x = disturbed_step(
+                        &situation.model,
+                        &dist,
+                        situation.integrator,
+                        &x,
+                        &a,
+                        c.rollout_dt,
+                    );
                     for ((o, req_sq), best) in
                         obstacles.iter().zip(&self.required_sq).zip(closest.iter_mut())
                     {
@@ -515,7 +585,7 @@ impl Agent for Dwa {
                 }
                 admissible += 1;
                 let (s, co) = x[PSI].sin_cos();
-                let (vx, vy) = (x[U] * co - x[V] * s, x[U] * s + x[V] * co);
+                let (vx, vy) = ground_velocity(x[U], x[V], s, co, dist.current);
                 let speed = (vx * vx + vy * vy).sqrt();
                 // (1 − cos θ)/2 of the angle θ between motion and reference direction.
                 let alignment =
@@ -542,7 +612,9 @@ impl Agent for Dwa {
             cost: if fallback { f64::NAN } else { best.0 },
             solve_time: start.elapsed().as_secs_f64(),
         };
-        Ok(normalised(&control, a_max))
+        let action = normalised(&control, a_max);
+        self.estimator.applied(Control::new(action[0] * a_max, action[1] * a_max));
+        Ok(action)
     }
 
     fn last_report(&self) -> Report {

@@ -5,6 +5,7 @@
 //! a simulated step; a controller outside the simulator builds its own.
 
 pub mod dwa;
+pub mod estimator;
 pub mod nmpc;
 pub mod pure_pursuit;
 pub mod report;

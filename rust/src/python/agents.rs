@@ -213,7 +213,10 @@ impl PyAgent {
                     d.set_item("qp_iterations", r.qp_iterations)?;
                     d.set_item("solve_time", r.solve_time)?;
                     d.set_item("max_slack", r.max_slack)?;
+                    d.set_item("speed_slack", r.speed_slack)?;
                     d.set_item("fallback", r.fallback)?;
+                    d.set_item("current_estimate", (r.current[0], r.current[1]))?;
+                    d.set_item("bias", (r.bias[0], r.bias[1]))?;
                 }
                 AnyAgent::PurePursuit(a) => {
                     let (curvature, lookahead) = a.last_arc();
@@ -232,6 +235,8 @@ impl PyAgent {
                     d.set_item("admissible", r.admissible)?;
                     d.set_item("escaping", r.escaping)?;
                     d.set_item("cost", r.cost)?;
+                    let c = a.disturbance().current;
+                    d.set_item("current_estimate", (c[0], c[1]))?;
                 }
             }
             d.set_item("iterations", report.iterations)?;
@@ -249,6 +254,21 @@ impl PyAgent {
             };
             let flat: Vec<f64> = rows.iter().flat_map(|s| s.iter().copied()).collect();
             PyArray1::from_vec(py, flat).reshape([rows.len(), 5])
+        })
+    }
+
+    /// The world-frame current (m/s) the last `act` predicted with: the estimate
+    /// (`current_model="estimated"`), the true current ("oracle"), else (0, 0); Pure Pursuit
+    /// always (0, 0).
+    #[getter]
+    fn current_estimate(&self) -> PyResult<(f64, f64)> {
+        guard(|| {
+            let c = match &self.inner {
+                AnyAgent::Nmpc(a) => a.disturbance().current,
+                AnyAgent::Dwa(a) => a.disturbance().current,
+                AnyAgent::PurePursuit(_) => [0.0; 2],
+            };
+            Ok((c[0], c[1]))
         })
     }
 

@@ -17,23 +17,36 @@
 //! w₂ σ² + w₁ σ complete the cost. The constraints are the box
 //! −1 − ā/a_max ≤ z ≤ 1 − ā/a_max, the linearised clearance
 //! −n̂ᵀ J_p z − σ_o ≤ ‖p̄_k − c_o‖ − d_req (n̂ the unit vector from the obstacle to p̄_k) and
-//! σ ≥ 0.
+//! σ ≥ 0. With a speed bound v_max, the speed through the water is linearised around the plan
+//! like the clearance: ŵᵀ J_w z − σ_v ≤ v_max − ‖w̄_k‖ (w = (u, v), ŵ = w̄_k/‖w̄_k‖), one row
+//! per stage and one slack σ_v ≥ 0 for all, priced like a clearance slack. That is the tangent
+//! of the disc ‖w‖ ≤ v_max the plant enforces (re-linearised every SQP iteration); a box
+//! |u|, |v| ≤ v_max would let the plan ask √2·v_max on a diagonal, which the plant clips.
+//!
+//! With a current c in the prediction (`current_model`), the world velocity of the velocity
+//! cost is over ground, R(ψ)(u, v) + c, as the reference's is; its derivatives are unchanged.
 
 use super::qp::Qp;
 use super::workspace::{Dims, Workspace};
 use super::NmpcConfig;
 use crate::agents::situation::Situation;
-use crate::model::{step_with_jacobians, State, NX, PSI, U, V, X, Y};
+use crate::model::{step_with_jacobians, Dynamics, State, NX, PSI, U, V, X, Y};
 
-/// Simulates the plan from `state` and fills the Jacobians and sensitivities.
-pub(super) fn linearise(work: &mut Workspace, d: &Dims, situation: &Situation, state: &State) {
+/// Simulates the plan from `state` with `model` (the situation's, or it disturbed) and fills
+/// the Jacobians and sensitivities.
+pub(super) fn linearise<D: Dynamics>(
+    work: &mut Workspace,
+    d: &Dims,
+    model: &D,
+    situation: &Situation,
+    state: &State,
+) {
     let a_max = situation.limits.max_acceleration;
     let integrator = situation.integrator;
     work.xs[0] = *state;
     for k in 0..d.np {
         let a = work.plan[k.min(d.nc - 1)];
-        let (next, ja, jb) =
-            step_with_jacobians(&situation.model, integrator, &work.xs[k], &a, d.dt);
+        let (next, ja, jb) = step_with_jacobians(model, integrator, &work.xs[k], &a, d.dt);
         work.xs[k + 1] = next;
         work.jac_a[k] = ja;
         work.jac_b[k] = jb;
@@ -79,13 +92,15 @@ fn add_residual(hessian: &mut [f64], gradient: &mut [f64], nz: usize, row: &[f64
     }
 }
 
-/// Builds the QP's Hessian, gradient, constraint matrix and bounds along the plan.
+/// Builds the QP's Hessian, gradient, constraint matrix and bounds along the plan; `current`
+/// is the prediction's (m/s, world frame).
 pub(super) fn assemble(
     qp: &mut Qp,
     work: &Workspace,
     d: &Dims,
     c: &NmpcConfig,
     situation: &Situation,
+    current: [f64; 2],
 ) {
     let a_max = situation.limits.max_acceleration;
     let (nu, nz) = (d.nu, d.nz);
@@ -111,9 +126,10 @@ pub(super) fn assemble(
         if c.velocity_weight > 0.0 {
             let (s, co) = x[PSI].sin_cos();
             let (u, v) = (x[U], x[V]);
+            let (wx, wy) = crate::agents::estimator::ground_velocity(u, v, s, co, current);
             let grads = [
-                ([co, -s, -u * s - v * co], u * co - v * s - v_ref[0]),
-                ([s, co, u * co - v * s], u * s + v * co - v_ref[1]),
+                ([co, -s, -u * s - v * co], wx - v_ref[0]),
+                ([s, co, u * co - v * s], wy - v_ref[1]),
             ];
             let su = Workspace::sens_row(&work.sens, nu, k, U);
             let sv = Workspace::sens_row(&work.sens, nu, k, V);
@@ -165,7 +181,7 @@ pub(super) fn assemble(
     for i in 0..nu {
         qp.hessian[i * nz + i] += 2.0 * c.step_damping.max(1e-9);
     }
-    for m in 0..d.m {
+    for m in 0..d.m + d.speed {
         let i = nu + m;
         qp.hessian[i * nz + i] += 2.0 * c.slack_weight_quadratic;
         qp.gradient[i] += c.slack_weight;
@@ -178,7 +194,7 @@ pub(super) fn assemble(
             n += 1;
         }
     }
-    for m in 0..d.m {
+    for m in 0..d.m + d.speed {
         let i = nu + m;
         qp.p_values[n] = qp.hessian[i * nz + i];
         n += 1;
@@ -218,6 +234,23 @@ pub(super) fn assemble(
                 }
             }
         }
+        // Speed rows: ŵᵀ J_w z − σ_v ≤ v_max − ‖w̄_k‖.
+        if d.speed > 0 {
+            let v_max = situation.limits.max_speed.unwrap_or(f64::INFINITY);
+            for k in 1..=d.np {
+                let x = work.xs[k];
+                let speed = x[U].hypot(x[V]);
+                let (nu_, nv) =
+                    if speed > 1e-9 { (x[U] / speed, x[V] / speed) } else { (1.0, 0.0) };
+                let su = Workspace::sens_row(&work.sens, nu, k, U)[j];
+                let sv = Workspace::sens_row(&work.sens, nu, k, V)[j];
+                qp.a_values[n] = nu_ * su + nv * sv;
+                n += 1;
+                if j == 0 {
+                    qp.b[d.speed_row() + k - 1] = v_max - speed;
+                }
+            }
+        }
     }
     for m in 0..d.m {
         for _ in 0..d.np {
@@ -227,6 +260,13 @@ pub(super) fn assemble(
         qp.a_values[n] = -1.0;
         n += 1;
         qp.b[2 * nu + d.m * d.np + m] = 0.0;
+    }
+    if d.speed > 0 {
+        for _ in 0..=d.np {
+            qp.a_values[n] = -1.0;
+            n += 1;
+        }
+        qp.b[d.speed_row() + d.np] = 0.0;
     }
     qp.row_buf = row;
 }

@@ -1,5 +1,6 @@
 //! NMPC settings: one documented field each, with units, defaults and `validate()`.
 
+use crate::agents::estimator::{current_model_keyword, CurrentModel, EstimatorConfig};
 use crate::error::{Error, Range, Result};
 use crate::keywords::{self, field, Keyword};
 use serde::{Deserialize, Serialize};
@@ -48,6 +49,11 @@ pub struct NmpcConfig {
     pub qp_max_iterations: u32,
     /// Gap and feasibility tolerance of each QP. Default 1e-7.
     pub qp_tolerance: f64,
+    /// The disturbance in the prediction: none (calm water, the paper's; default), the
+    /// estimated current and acceleration bias (offset-free) or the true current (oracle).
+    pub current_model: CurrentModel,
+    /// The disturbance estimator's noise model (`current_model = estimated`).
+    pub estimator: EstimatorConfig,
 }
 
 impl Default for NmpcConfig {
@@ -70,6 +76,8 @@ impl Default for NmpcConfig {
             sqp_tolerance: 0.02,
             qp_max_iterations: 50,
             qp_tolerance: 1e-7,
+            current_model: CurrentModel::None,
+            estimator: EstimatorConfig::default(),
         }
     }
 }
@@ -212,6 +220,39 @@ pub static KEYWORDS: &[Keyword<NmpcConfig>] = &[
         Range::open_closed(0.0, 1e-1),
         "clarabel's gap and feasibility tolerance",
         |c| c.qp_tolerance
+    ),
+    current_model_keyword!(NmpcConfig),
+    field!(
+        Real,
+        "estimator_current_noise",
+        "m/s/√s",
+        EstimatorConfig::PROCESS_NOISE,
+        "random-walk intensity of the estimated current (current_model=\"estimated\")",
+        |c| c.estimator.current_noise
+    ),
+    field!(
+        Real,
+        "estimator_bias_noise",
+        "m/s²/√s",
+        EstimatorConfig::PROCESS_NOISE,
+        "random-walk intensity of the estimated body-acceleration bias",
+        |c| c.estimator.bias_noise
+    ),
+    field!(
+        Real,
+        "estimator_position_noise",
+        "m",
+        EstimatorConfig::MEASUREMENT_NOISE,
+        "standard deviation of a measured position, for the estimator",
+        |c| c.estimator.position_noise
+    ),
+    field!(
+        Real,
+        "estimator_speed_noise",
+        "m/s",
+        EstimatorConfig::MEASUREMENT_NOISE,
+        "standard deviation of a measured body speed, for the estimator",
+        |c| c.estimator.speed_noise
     ),
 ];
 

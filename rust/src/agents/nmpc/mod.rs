@@ -52,6 +52,7 @@ use std::time::Instant;
 
 use clarabel::solver::SolverStatus;
 
+use super::estimator::{disturbed_step, CurrentModel, Disturbance, Disturbed, Estimator};
 use super::report::{Report, Status};
 use super::situation::Situation;
 use super::{braking, normalised, Agent};
@@ -72,6 +73,10 @@ pub struct Nmpc {
     work: Workspace,
     /// The QP's data and solver.
     qp: Qp,
+    /// The disturbance estimator (`current_model = estimated`; idle otherwise).
+    estimator: Estimator,
+    /// The disturbance the last `act` predicted with (zero before it, and for "none").
+    disturbance: Disturbance,
     last: SolveReport,
 }
 
@@ -90,6 +95,8 @@ impl Nmpc {
             dims: None,
             work: Workspace::new(),
             qp: Qp::new(),
+            estimator: Estimator::default(),
+            disturbance: Disturbance::default(),
             last: SolveReport::default(),
         })
     }
@@ -102,6 +109,12 @@ impl Nmpc {
     /// What the last `act` did.
     pub fn last_solve(&self) -> &SolveReport {
         &self.last
+    }
+
+    /// The disturbance the last `act` predicted with: the estimate ("estimated"), the
+    /// situation's current ("oracle") or zero ("none", and before the first act).
+    pub fn disturbance(&self) -> Disturbance {
+        self.disturbance
     }
 
     /// Predicted states ζ_0 … ζ_Np of the last accepted plan (empty before the first act).
@@ -131,7 +144,9 @@ impl Nmpc {
                     Some(dt) => d.dt == dt,
                     None => d.dt.is_finite() && d.dt > 0.0,
                 };
-                let sizes = d.m <= c.constrained_obstacles && Dims::new(d.np, d.nc, d.m, d.dt) == d;
+                let sizes = d.m <= c.constrained_obstacles
+                    && d.speed <= 1
+                    && Dims::new(d.np, d.nc, d.m, d.speed, d.dt) == d;
                 if !(horizons && dt && sizes) {
                     return Err(Error::config(
                         "dims",
@@ -148,6 +163,22 @@ impl Nmpc {
                 ));
             }
             None => {}
+        }
+        self.estimator.validate("estimator")?;
+        let used = match c.current_model {
+            CurrentModel::None => self.disturbance.is_zero(),
+            CurrentModel::Oracle => self.disturbance.bias == [0.0; 2],
+            CurrentModel::Estimated => true,
+        };
+        if !(used && self.disturbance.is_finite()) {
+            return Err(Error::config(
+                "disturbance",
+                format!(
+                    "must be finite, and the kind current_model={} predicts with, got {:?}",
+                    c.current_model.name(),
+                    self.disturbance
+                ),
+            ));
         }
         self.last.validate(c)
     }
@@ -179,17 +210,20 @@ impl Nmpc {
     ) -> (f64, f64) {
         let d = self.dims.expect("reset");
         let c = &self.config;
+        let dist = &self.disturbance;
         let mut violations = [0.0f64; 32];
+        let mut speed_violation = 0.0f64;
+        let v_max = situation.limits.max_speed.unwrap_or(f64::INFINITY);
         let mut cost = 0.0;
         xs[0] = *state;
         for k in 1..=d.np {
             let a = plan[(k - 1).min(d.nc - 1)];
             let x =
-                crate::model::step(&situation.model, situation.integrator, &xs[k - 1], &a, d.dt);
+                disturbed_step(&situation.model, dist, situation.integrator, &xs[k - 1], &a, d.dt);
             xs[k] = x;
             let (p_ref, v_ref) = self.work.refs[k - 1];
             let (s, co) = x[PSI].sin_cos();
-            let (vx, vy) = (x[U] * co - x[V] * s, x[U] * s + x[V] * co);
+            let (vx, vy) = super::estimator::ground_velocity(x[U], x[V], s, co, dist.current);
             cost += c.position_weight * ((x[X] - p_ref[0]).powi(2) + (x[Y] - p_ref[1]).powi(2));
             cost += c.velocity_weight * ((vx - v_ref[0]).powi(2) + (vy - v_ref[1]).powi(2));
             cost += c.control_weight * (a[0] * a[0] + a[1] * a[1]);
@@ -204,9 +238,12 @@ impl Nmpc {
                 let gap = required - ob.centre_distance([x[X], x[Y]]);
                 violations[m] = violations[m].max(gap);
             }
+            if d.speed > 0 {
+                speed_violation = speed_violation.max(x[U].hypot(x[V]) - v_max);
+            }
         }
         let mut worst = 0.0f64;
-        for &v in &violations[..d.m] {
+        for &v in violations[..d.m].iter().chain([speed_violation].iter().take(d.speed)) {
             cost += c.slack_weight * v + c.slack_weight_quadratic * v * v;
             worst = worst.max(v);
         }
@@ -232,13 +269,49 @@ impl Nmpc {
         w.predicted[0] = *state;
         for k in 0..d.np {
             let a = w.plan[k.min(d.nc - 1)];
-            w.predicted[k + 1] = crate::model::step(
+            w.predicted[k + 1] = disturbed_step(
                 &situation.model,
+                &self.disturbance,
                 situation.integrator,
                 &w.predicted[k],
                 &a,
                 d.dt,
             );
+        }
+    }
+
+    /// The disturbance to predict with at this step (updating the estimate for "estimated").
+    fn disturbance_for(&mut self, situation: &Situation, state: &State) -> Result<Disturbance> {
+        Ok(match self.config.current_model {
+            CurrentModel::None => Disturbance::default(),
+            CurrentModel::Oracle => {
+                let current = situation.current;
+                if !current.iter().all(|x| x.is_finite()) {
+                    return Err(Error::argument(
+                        "current",
+                        format!("must be finite, got {current:?}"),
+                    ));
+                }
+                Disturbance { current, bias: [0.0; 2] }
+            }
+            CurrentModel::Estimated => self.estimator.update(
+                &self.config.estimator,
+                &situation.model,
+                situation.integrator,
+                situation.limits.dt,
+                state,
+                situation.time,
+            ),
+        })
+    }
+
+    /// One linearisation along the plan, with the model alone in calm water (its exact code).
+    fn linearise(&mut self, d: &Dims, situation: &Situation, state: &State) {
+        if self.disturbance.is_zero() {
+            condensing::linearise(&mut self.work, d, &situation.model, situation, state);
+        } else {
+            let model = Disturbed { model: &situation.model, disturbance: self.disturbance };
+            condensing::linearise(&mut self.work, d, &model, situation, state);
         }
     }
 }
@@ -256,13 +329,16 @@ impl Agent for Nmpc {
         let (np, nc) = self.config.horizons(!situation.obstacles.is_empty())?;
         let dt = self.config.dt.unwrap_or(situation.limits.dt);
         let m = self.config.constrained_obstacles.min(situation.obstacles.len());
-        let dims = Dims::new(np, nc, m, dt);
+        let speed = usize::from(situation.limits.max_speed.is_some());
+        let dims = Dims::new(np, nc, m, speed, dt);
         if self.dims != Some(dims) {
             self.qp.size(&dims);
             self.work.size(&dims);
             self.dims = Some(dims);
         }
         self.work.restart(&dims);
+        self.estimator.reset();
+        self.disturbance = Disturbance::default();
         self.last = SolveReport::default();
         Ok(())
     }
@@ -273,10 +349,12 @@ impl Agent for Nmpc {
         let Some(d) = self.dims else {
             return Err(Error::state("call agent.reset(env) before act(env)"));
         };
-        if situation.obstacles.len() < d.m || situation.limits.dt <= 0.0 {
+        let speed_bound = usize::from(situation.limits.max_speed.is_some());
+        if situation.obstacles.len() < d.m || situation.limits.dt <= 0.0 || speed_bound != d.speed {
             return Err(Error::state("the env changed since agent.reset(env); reset the agent"));
         }
         let a_max = situation.limits.max_acceleration;
+        self.disturbance = self.disturbance_for(situation, &state)?;
         if d.m > 0 {
             self.choose_obstacles(situation, [state[X], state[Y]]);
         }
@@ -289,8 +367,9 @@ impl Agent for Nmpc {
         let mut xs = std::mem::take(&mut self.work.trial_xs);
         let (mut merit, _) = self.merit(situation, &state, &self.work.plan, &mut xs);
         for _ in 0..self.config.sqp_iterations {
-            condensing::linearise(&mut self.work, &d, situation, &state);
-            condensing::assemble(&mut self.qp, &self.work, &d, &self.config, situation);
+            self.linearise(&d, situation, &state);
+            let current = self.disturbance.current;
+            condensing::assemble(&mut self.qp, &self.work, &d, &self.config, situation, current);
             let (status, iterations) = self.qp.solve(&d, &self.config);
             report.sqp_iterations += 1;
             report.qp_iterations += iterations;
@@ -303,6 +382,7 @@ impl Agent for Nmpc {
             self.work.step_dir.copy_from_slice(z);
             accepted += 1;
             report.max_slack = self.qp.max_slack(&d);
+            report.speed_slack = self.qp.speed_slack(&d);
             // Backtracking on the nonlinear merit: the linearisation of the yaw law is poor
             // where a body speed crosses zero, so a full step can break the clearance.
             let mut alpha = 1.0;
@@ -361,9 +441,14 @@ impl Agent for Nmpc {
         if d.nc > 1 {
             w.plan[last] = w.plan[last - 1];
         }
+        let normalised = normalised(&action, a_max);
+        // The estimator predicts the next measurement from what the plant applies: clipped.
+        self.estimator.applied(Control::new(normalised[0] * a_max, normalised[1] * a_max));
+        report.current = self.disturbance.current;
+        report.bias = self.disturbance.bias;
         report.solve_time = start.elapsed().as_secs_f64();
         self.last = report;
-        Ok(normalised(&action, a_max))
+        Ok(normalised)
     }
 
     fn last_report(&self) -> Report {

@@ -6,7 +6,8 @@
 //!
 //! over z = (Δā_0 … Δā_{Nc−1}, σ_1 … σ_m) (normalised input corrections, then slacks). P is
 //! stored as its upper triangle in compressed sparse columns (dense in the inputs, diagonal
-//! in the slacks); A's rows are the box (2·n_u), the clearance (m·Np) and σ ≥ 0 (m). The
+//! in the slacks); A's rows are the box (2·n_u), the clearance (m·Np), σ ≥ 0 (m) and, when
+//! the scenario bounds the speed, the speed rows (Np) and their slack's σ_v ≥ 0 (1). The
 //! patterns are fixed at `reset`; each iteration writes only the values. The solver is built
 //! on the first QP and afterwards only its data are updated. Clarabel keeps the first data's
 //! equilibration for every later update, so those data are kept ([`FirstQp`]) and a restored
@@ -134,7 +135,7 @@ impl Qp {
             rowval.extend(0..=j);
             colptr.push(rowval.len());
         }
-        for m in 0..d.m {
+        for m in 0..d.m + d.speed {
             rowval.push(d.nu + m);
             colptr.push(rowval.len());
         }
@@ -145,12 +146,19 @@ impl Qp {
             rowval.push(j);
             rowval.push(d.nu + j);
             rowval.extend(2 * d.nu..2 * d.nu + d.m * d.np);
+            let speed = d.speed_row();
+            rowval.extend(speed..speed + d.speed * d.np);
             colptr.push(rowval.len());
         }
         for m in 0..d.m {
             let first = 2 * d.nu + m * d.np;
             rowval.extend(first..first + d.np);
             rowval.push(2 * d.nu + d.m * d.np + m);
+            colptr.push(rowval.len());
+        }
+        if d.speed > 0 {
+            let first = d.speed_row();
+            rowval.extend(first..first + d.np + 1);
             colptr.push(rowval.len());
         }
         self.a_values = vec![0.0; rowval.len()];
@@ -230,10 +238,20 @@ impl Qp {
         self.solver.as_ref().map(|s| &s.solution.x[..nu])
     }
 
-    /// The largest slack of the last solve (m); 0 without constrained obstacles.
+    /// The largest clearance slack of the last solve (m); 0 without constrained obstacles.
     pub(super) fn max_slack(&self, d: &Dims) -> f64 {
         match &self.solver {
-            Some(s) if d.m > 0 => s.solution.x[d.nu..].iter().fold(0.0f64, |a, &b| a.max(b)),
+            Some(s) if d.m > 0 => {
+                s.solution.x[d.nu..d.nu + d.m].iter().fold(0.0f64, |a, &b| a.max(b))
+            }
+            _ => 0.0,
+        }
+    }
+
+    /// The speed-bound slack of the last solve (m/s); 0 without a speed bound.
+    pub(super) fn speed_slack(&self, d: &Dims) -> f64 {
+        match &self.solver {
+            Some(s) if d.speed > 0 => s.solution.x[d.nu + d.m].max(0.0),
             _ => 0.0,
         }
     }
@@ -245,7 +263,7 @@ mod tests {
 
     #[test]
     fn patterns_and_first_data_must_fit_the_sizes() {
-        let d = Dims::new(10, 3, 2, 0.05);
+        let d = Dims::new(10, 3, 2, 0, 0.05);
         let mut good = Qp::new();
         good.size(&d);
         good.first_qp = Some(FirstQp {
@@ -270,7 +288,7 @@ mod tests {
         let inf = |q: &mut Qp| q.first_qp.as_mut().unwrap().gradient[0] = f64::INFINITY;
         assert_eq!(broken(&inf), "qp.first_qp");
         // Sizes for other horizons.
-        assert!(good.validate(&Dims::new(10, 2, 2, 0.05)).is_err());
+        assert!(good.validate(&Dims::new(10, 2, 2, 0, 0.05)).is_err());
     }
 
     impl Qp {

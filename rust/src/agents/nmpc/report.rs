@@ -54,6 +54,12 @@ pub struct SolveReport {
     pub max_slack: f64,
     /// Whether the action came from a fallback.
     pub fallback: bool,
+    /// Speed-bound slack of the accepted plan (m/s); 0 when the bound holds or is absent.
+    pub speed_slack: f64,
+    /// The world-frame current (m/s) the step predicted with (`current_model`).
+    pub current: [f64; 2],
+    /// The body-frame acceleration bias (m/s²) the step predicted with ("estimated" only).
+    pub bias: [f64; 2],
 }
 
 impl Default for SolveReport {
@@ -66,6 +72,9 @@ impl Default for SolveReport {
             solve_time: 0.0,
             max_slack: 0.0,
             fallback: false,
+            speed_slack: 0.0,
+            current: [0.0; 2],
+            bias: [0.0; 2],
         }
     }
 }
@@ -110,6 +119,12 @@ impl SolveReport {
         }
         if self.max_slack.is_nan() || self.max_slack < 0.0 {
             return bad("max_slack", format!("must be >= 0 m, got {}", self.max_slack));
+        }
+        if self.speed_slack.is_nan() || self.speed_slack < 0.0 {
+            return bad("speed_slack", format!("must be >= 0 m/s, got {}", self.speed_slack));
+        }
+        if !self.current.iter().chain(&self.bias).all(|x| x.is_finite()) {
+            return bad("current", "the disturbance predicted with must be finite".into());
         }
         Ok(())
     }

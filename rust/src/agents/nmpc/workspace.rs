@@ -19,20 +19,30 @@ pub(super) struct Dims {
     pub(super) nc: usize,
     /// Input variables, 2·Nc.
     pub(super) nu: usize,
-    /// Constrained obstacles (= slacks).
+    /// Constrained obstacles (= clearance slacks).
     pub(super) m: usize,
-    /// QP variables, nu + m.
+    /// Speed-bound slacks: 1 when the scenario bounds the speed, else 0.
+    pub(super) speed: usize,
+    /// QP variables, nu + m + speed.
     pub(super) nz: usize,
-    /// Constraint rows: 2·nu (box) + m·Np (clearance) + m (slack ≥ 0).
+    /// Constraint rows: 2·nu (box) + m·Np (clearance) + m (slack ≥ 0), then with a speed
+    /// bound Np (speed) + 1 (its slack ≥ 0).
     pub(super) rows: usize,
     pub(super) dt: f64,
 }
 
 impl Dims {
-    /// The sizes of horizons `np`, `nc` with `m` constrained obstacles and step `dt` (s).
-    pub(super) fn new(np: usize, nc: usize, m: usize, dt: f64) -> Self {
+    /// The sizes of horizons `np`, `nc` with `m` constrained obstacles, `speed` (0 or 1)
+    /// speed-bound slacks and step `dt` (s).
+    pub(super) fn new(np: usize, nc: usize, m: usize, speed: usize, dt: f64) -> Self {
         let nu = 2 * nc;
-        Dims { np, nc, nu, m, nz: nu + m, rows: 2 * nu + m * np + m, dt }
+        let rows = 2 * nu + m * np + m + speed * (np + 1);
+        Dims { np, nc, nu, m, speed, nz: nu + m + speed, rows, dt }
+    }
+
+    /// The first speed-bound row (the speed rows k = 1..=Np follow, then the slack's row).
+    pub(super) fn speed_row(&self) -> usize {
+        2 * self.nu + self.m * self.np + self.m
     }
 }
 

@@ -613,7 +613,7 @@ impl Agent for Dwa {
             solve_time: start.elapsed().as_secs_f64(),
         };
         let action = normalised(&control, a_max);
-        self.estimator.applied(Control::new(action[0] * a_max, action[1] * a_max));
+        self.estimator.applied(super::estimator::applied_control(action, a_max));
         Ok(action)
     }
 

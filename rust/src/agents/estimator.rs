@@ -138,6 +138,14 @@ pub fn ground_velocity(u: f64, v: f64, s: f64, co: f64, current: [f64; 2]) -> (f
     }
 }
 
+/// The acceleration (m/s²) the plant applies for the normalised `action`, as the env and
+/// its harness pass it: through float32 (the Python API's dtype; `run_episode` does the
+/// same), clipped to [-1, 1], times `a_max`. In calm water the innovation is then exactly 0.
+pub fn applied_control(action: [f64; 2], a_max: f64) -> Control {
+    let f = |a: f64| (a as f32 as f64).clamp(-1.0, 1.0) * a_max;
+    Control::new(f(action[0]), f(action[1]))
+}
+
 /// Prior standard deviation of the current (m/s): the first updates' scale.
 pub const PRIOR_CURRENT: f64 = 0.5;
 /// Prior standard deviation of the bias (m/s²).

@@ -442,8 +442,7 @@ impl Agent for Nmpc {
             w.plan[last] = w.plan[last - 1];
         }
         let normalised = normalised(&action, a_max);
-        // The estimator predicts the next measurement from what the plant applies: clipped.
-        self.estimator.applied(Control::new(normalised[0] * a_max, normalised[1] * a_max));
+        self.estimator.applied(super::estimator::applied_control(normalised, a_max));
         report.current = self.disturbance.current;
         report.bias = self.disturbance.bias;
         report.solve_time = start.elapsed().as_secs_f64();

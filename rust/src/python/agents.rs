@@ -78,7 +78,7 @@ pub(crate) fn agent_keys<'py>(py: Python<'py>, kind: &str) -> PyResult<Bound<'py
 enum AnyAgent {
     Nmpc(Box<Nmpc>),
     PurePursuit(PurePursuit),
-    Dwa(Dwa),
+    Dwa(Box<Dwa>),
 }
 
 impl AnyAgent {
@@ -86,7 +86,7 @@ impl AnyAgent {
         match self {
             AnyAgent::Nmpc(a) => a.as_mut(),
             AnyAgent::PurePursuit(a) => a,
-            AnyAgent::Dwa(a) => a,
+            AnyAgent::Dwa(a) => a.as_mut(),
         }
     }
 
@@ -152,7 +152,7 @@ impl PyAgent {
                 "dwa" => {
                     let config = agent_config("DWA", dwa::KEYWORDS, config)?;
                     let agent = Dwa::new(config).map_err(|e| to_py(py, e))?;
-                    (AnyAgent::Dwa(agent), "dwa")
+                    (AnyAgent::Dwa(Box::new(agent)), "dwa")
                 }
                 _ => {
                     agent_keys(py, kind)?;

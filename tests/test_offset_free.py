@@ -1,0 +1,160 @@
+"""Offset-free NMPC (`current_model="estimated"`) on the env's own plant with water currents,
+damping, actuator lag and turbulence: it tracks and keeps clear as the paper's NMPC does in
+calm water; the default ("none") stays the paper's controller (test_golden holds it bit for
+bit). The Rust tests (rust/tests/currents.rs) check the same on a plant simulated there.
+"""
+
+from __future__ import annotations
+
+import math
+import pickle
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import fishenv
+from fishenv.agents import DWA, NMPC, nmpc_keys
+
+needs_water = pytest.mark.skipif(
+    "current" not in fishenv.config_keys(), reason="the env has no water currents yet"
+)
+
+DIRECTIONS = [k * math.pi / 4 for k in range(8)]
+
+
+def uniform(speed: float, direction: float) -> list[dict]:
+    return [{"kind": "uniform", "speed": speed, "direction": direction}]
+
+
+def episode(env_id: str, agent, seed: int = 0, **config) -> dict:
+    env = gym.make(env_id, **config)
+    return agent.run_episode(env, seed=seed)
+
+
+@needs_water
+@pytest.mark.parametrize("direction", DIRECTIONS)
+def test_s_curve_within_5_cm_in_a_current(direction):
+    agent = NMPC(current_model="estimated")
+    e = episode("fishenv/SCurve-v0", agent, current=uniform(0.2, direction))
+    worst = np.abs(e["cross_track_error"]).max()
+    assert e["end_reason"] == "goal"
+    assert worst <= 0.05, f"max |cross-track| {worst:.4f} m"
+    expected = 0.2 * np.array([math.cos(direction), math.sin(direction)])
+    assert np.allclose(agent.current_estimate, expected, atol=0.02), agent.current_estimate
+
+
+@needs_water
+@pytest.mark.parametrize("direction", DIRECTIONS)
+def test_cloverleaf_within_8_cm_in_a_current(direction):
+    e = episode(
+        "fishenv/Cloverleaf-v0", NMPC(current_model="estimated"), current=uniform(0.2, direction)
+    )
+    worst = np.abs(e["cross_track_error"]).max()
+    assert e["end_reason"] == "goal"
+    assert worst <= 0.08, f"max |cross-track| {worst:.4f} m"
+
+
+@needs_water
+@pytest.mark.parametrize("direction", DIRECTIONS)
+def test_circle_obstacles_kept_clear_in_a_current(direction):
+    e = episode(
+        "fishenv/CircleObstacles-v0",
+        NMPC(current_model="estimated"),
+        current=uniform(0.2, direction),
+    )
+    assert e["end_reason"] == "goal"
+    closest = np.min(e["obstacle_distances"])
+    assert closest >= 0.3, f"closest centre distance {closest:.4f} m"
+    deviation = np.abs(e["cross_track_error"]).max()
+    assert deviation <= 0.6, f"max |cross-track| {deviation:.4f} m"
+    # The time-indexed tracking error cannot meet 0.6 m: the paper's NMPC in calm water peaks
+    # at 0.749 m (it falls behind the reference while passing an obstacle); held to that.
+    calm = NMPC().run_episode(gym.make("fishenv/CircleObstacles-v0"), seed=0)
+    assert np.max(e["tracking_error"]) <= np.max(calm["tracking_error"])
+
+
+@needs_water
+def test_a_cross_current_leaves_no_offset_on_a_straight_track():
+    config = {"waypoints": [[0, 0], [20, 0]], "current": uniform(0.3, math.pi / 2)}
+    means = {}
+    for model in ["none", "estimated", "oracle"]:
+        e = episode("fishenv/Track-v0", NMPC(current_model=model), **config)
+        cte = np.abs(e["cross_track_error"])
+        means[model] = cte[len(cte) // 2 :].mean()
+    assert means["estimated"] <= 0.005, means
+    assert means["estimated"] < means["none"], means
+    assert means["oracle"] < means["none"], means
+
+
+@needs_water
+def test_no_collision_in_turbulence_with_damping_and_lag():
+    config = {
+        "current": [{"kind": "gauss_markov", "intensity": 0.1, "time_constant": 2.0}],
+        "damping": [0.1, 0.3],
+        "actuator_lag": 0.05,
+    }
+    ends = []
+    for seed in range(20):
+        e = episode("fishenv/CircleObstacles-v0", NMPC(current_model="estimated"), seed, **config)
+        ends.append(e["end_reason"])
+    assert "collision" not in ends, ends
+
+
+@needs_water
+def test_observation_noise_is_absorbed():
+    config = {"current": uniform(0.2, 1.0), "observation_noise": [0.01, 0.0, 0.0]}
+    e = episode("fishenv/SCurve-v0", NMPC(current_model="estimated"), **config)
+    assert e["end_reason"] == "goal"
+    assert np.abs(e["cross_track_error"]).max() <= 0.08
+
+
+@needs_water
+def test_estimate_survives_pickling_and_reset_clears_it():
+    env = gym.make("fishenv/SCurve-v0", current=uniform(0.2, 2.0))
+    env.reset(seed=0)
+    agent = NMPC(current_model="estimated")
+    agent.reset(env)
+    for _ in range(100):
+        env.step(agent.act(env))
+    estimate = agent.current_estimate
+    assert math.hypot(*estimate) > 0.1
+    copy = pickle.loads(pickle.dumps(agent))
+    assert copy.current_estimate == estimate
+    assert copy.last_solve["current_estimate"] == agent.last_solve["current_estimate"]
+    np.testing.assert_array_equal(copy.act(env), agent.act(env))
+    env.reset(seed=1)
+    agent.reset(env)
+    assert agent.current_estimate == (0.0, 0.0)
+
+
+@needs_water
+def test_oracle_uses_the_true_current_and_none_reports_zero():
+    env = gym.make("fishenv/SCurve-v0", current=uniform(0.2, 0.5))
+    env.reset(seed=0)
+    oracle, none = NMPC(current_model="oracle"), NMPC()
+    oracle.reset(env)
+    none.reset(env)
+    oracle.act(env)
+    none.act(env)
+    assert np.allclose(oracle.current_estimate, [0.2 * math.cos(0.5), 0.2 * math.sin(0.5)])
+    assert none.current_estimate == (0.0, 0.0)
+    assert none.last_solve["bias"] == (0.0, 0.0)
+
+
+@needs_water
+def test_dwa_with_a_current_model_keeps_clear():
+    e = episode(
+        "fishenv/CircleObstacles-v0", DWA(current_model="estimated"), current=uniform(0.2, 0.0)
+    )
+    assert e["end_reason"] != "collision"
+
+
+def test_keywords_are_described_and_checked():
+    keys = nmpc_keys()
+    assert keys["current_model"]["choices"] == ["none", "estimated", "oracle"]
+    assert keys["current_model"]["default"] == "none"
+    with pytest.raises(ValueError, match="current_model"):
+        NMPC(current_model="sometimes")
+    with pytest.raises(ValueError, match="estimator_position_noise"):
+        NMPC(estimator_position_noise=-0.1)

@@ -143,6 +143,21 @@ def test_oracle_uses_the_true_current_and_none_reports_zero():
 
 
 @needs_water
+def test_the_predicted_speed_keeps_the_plants_bound():
+    env = gym.make("fishenv/SCurve-v0", max_speed=0.45, current=uniform(0.2, 1.0))
+    env.reset(seed=0)
+    agent = NMPC(current_model="estimated")
+    agent.reset(env)
+    worst = 0.0
+    for _ in range(400):
+        env.step(agent.act(env))
+        plan = agent.predicted_trajectory
+        worst = max(worst, float(np.hypot(plan[:, 0], plan[:, 1]).max()))
+        assert agent.last_solve["speed_slack"] <= 1e-3
+    assert worst <= 0.45 + 1e-3, worst
+
+
+@needs_water
 def test_dwa_with_a_current_model_keeps_clear():
     e = episode(
         "fishenv/CircleObstacles-v0", DWA(current_model="estimated"), current=uniform(0.2, 0.0)

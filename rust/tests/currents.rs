@@ -302,6 +302,33 @@ fn offset_free_nmpc_absorbs_damping_and_noise() {
     assert!(e.mean_second_half() < n.mean_second_half());
 }
 
+/// 1 cm position noise on the measurement (which the env's situation does not carry yet: its
+/// measurement is the true state) with a 0.2 m/s current: still no collision, and the
+/// clearance within 4 cm of the 0.3 m safety distance, over 5 noise seeds and 4 directions.
+#[test]
+fn offset_free_nmpc_keeps_clear_with_a_noisy_measurement() {
+    let config = ScenarioConfig::circle_obstacles();
+    for direction in [0.0, PI / 2.0, PI, 1.5 * PI] {
+        for seed in 0..5 {
+            let water = Water { position_noise: 0.01, ..Water::uniform(0.2, direction) };
+            let mut agent = nmpc(CurrentModel::Estimated);
+            let e = run(&config, &mut agent, water, seed);
+            let closest = e.min_centre.iter().fold(f64::INFINITY, |a, &b| a.min(b));
+            eprintln!(
+                "noisy circle direction {direction:.3} seed {seed}: closest {closest:.4} m, \
+                 max |cte| {:.4} m, goal {}",
+                e.max_cross_track(),
+                e.goal
+            );
+            assert!(!e.collided && e.goal, "direction {direction}, seed {seed}");
+            // Measured: 0.271 m at worst (the oracle, with no estimator, 0.285 m: the noise on
+            // the initial state costs 1.5 cm, the estimate's noise 1.5 cm more; a smaller
+            // `estimator_current_noise` trades that for a slower response to turbulence).
+            assert!(closest >= 0.26, "direction {direction}, seed {seed}: {closest} m");
+        }
+    }
+}
+
 #[test]
 fn nmpc_keeps_the_speed_bound() {
     // A bound under the fish's natural speed on the S-curve (reference 0.5 m/s... the
@@ -460,32 +487,5 @@ fn solve_time_of_offset_free_against_nominal() {
             o * 1e6,
             o / n
         );
-    }
-}
-
-#[test]
-#[ignore]
-fn circle_tracking_report() {
-    let config = ScenarioConfig::circle_obstacles();
-    let calm = run_nmpc(&config, CurrentModel::None, Water::default());
-    let mx = |e: &Outcome| e.tracking.iter().fold(0.0f64, |a, &b| a.max(b));
-    eprintln!("calm none: tracking {:.4}", mx(&calm));
-    for direction in directions() {
-        let w = Water::uniform(0.2, direction);
-        let r: Vec<String> = [CurrentModel::None, CurrentModel::Estimated, CurrentModel::Oracle]
-            .iter()
-            .map(|&m| {
-                let e = run_nmpc(&config, m, w);
-                let closest = e.min_centre.iter().fold(f64::INFINITY, |a, &b| a.min(b));
-                let at = e.tracking.iter().position(|&t| t == mx(&e)).unwrap();
-                format!(
-                    "{m:?}: trk {:.3} at step {at}, cte {:.3}, closest {closest:.3}, goal {}",
-                    mx(&e),
-                    e.max_cross_track(),
-                    e.goal
-                )
-            })
-            .collect();
-        eprintln!("{direction:.3}: {}", r.join(" | "));
     }
 }

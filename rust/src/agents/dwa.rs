@@ -22,6 +22,12 @@
 //! `escape_offset` beyond the obstacle's clearance, to the side of the path away from it, for
 //! `escape_time`. If no sample is admissible, the one with the largest clearance is applied
 //! and the step is reported as a fallback.
+//!
+//! **Currents.** With `current_model` "oracle" (the true current at the fish) or "estimated"
+//! (the disturbance estimator of [`super::estimator`], current and acceleration bias, with its
+//! default noise model), each rollout step is that of the disturbed model: positions drift by
+//! c·dt per step, and the heading and speed terms score the velocity over ground. "none" (the
+//! default) is the textbook DWA above, bit for bit.
 
 use serde::{Deserialize, Serialize};
 use std::time::Instant;

@@ -406,6 +406,7 @@ pub(crate) use current_model_keyword;
 mod tests {
     use super::*;
     use crate::model::FishModel;
+    use std::f64::consts::PI;
 
     /// A plant with a constant current and linear damping, measured exactly.
     #[test]
@@ -431,6 +432,28 @@ mod tests {
         est.validate("estimator").unwrap();
         est.reset();
         assert_eq!(est, Estimator::default());
+    }
+
+    /// The heading wraps at ±π between two measurements: the estimate does not notice.
+    #[test]
+    fn the_heading_wrap_does_not_disturb_the_estimate() {
+        let model = FishModel::default();
+        let config = EstimatorConfig::default();
+        let truth = Disturbance { current: [0.1, 0.2], bias: [0.0; 2] };
+        let mut est = Estimator::default();
+        // Turning left through ψ = π.
+        let mut x = State::new(0.4, 0.0, PI - 0.05, 0.0, 0.0);
+        let dt = 0.02;
+        for k in 0..400 {
+            est.update(&config, &model, Integrator::Euler, dt, &x, k as f64 * dt);
+            let a = Control::new(0.0, 0.4);
+            est.applied(a);
+            x = disturbed_step(&model, &truth, Integrator::Euler, &x, &a, dt);
+            x[crate::model::PSI] = crate::angle::wrap(x[crate::model::PSI]);
+        }
+        let d = est.estimate();
+        assert!((d.current[0] - 0.1).abs() < 1e-6 && (d.current[1] - 0.2).abs() < 1e-6, "{d:?}");
+        assert!(d.bias[0].abs() < 1e-6 && d.bias[1].abs() < 1e-6, "{d:?}");
     }
 
     #[test]

@@ -173,3 +173,19 @@ def test_keywords_are_described_and_checked():
         NMPC(current_model="sometimes")
     with pytest.raises(ValueError, match="estimator_position_noise"):
         NMPC(estimator_position_noise=-0.1)
+
+
+@pytest.mark.parametrize(
+    "env_id", ["fishenv/SCurve-v0", "fishenv/CircleObstacles-v0", "fishenv/Track-v0"]
+)
+def test_in_calm_water_every_current_model_is_the_papers_controller(env_id):
+    # The innovation is exactly zero in calm water (the estimator predicts with the model and
+    # the float32 action the env applies), so the estimate stays exactly zero and the model's
+    # own code runs: the actions are bit for bit the default's.
+    nominal = NMPC().run_episode(gym.make(env_id), seed=0)["actions"]
+    dwa = DWA().run_episode(gym.make(env_id), seed=0)["actions"]
+    for model in ["estimated", "oracle"]:
+        actions = NMPC(current_model=model).run_episode(gym.make(env_id), seed=0)["actions"]
+        np.testing.assert_array_equal(actions, nominal)
+        actions = DWA(current_model=model).run_episode(gym.make(env_id), seed=0)["actions"]
+        np.testing.assert_array_equal(actions, dwa)

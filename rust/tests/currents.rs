@@ -302,8 +302,7 @@ fn offset_free_nmpc_absorbs_damping_and_noise() {
     assert!(e.mean_second_half() < n.mean_second_half());
 }
 
-/// 1 cm position noise on the measurement (which the env's situation does not carry yet: its
-/// measurement is the true state) with a 0.2 m/s current: still no collision, and the
+/// 1 cm position noise on the measurement with a 0.2 m/s current: still no collision, and the
 /// clearance within 4 cm of the 0.3 m safety distance, over 5 noise seeds and 4 directions.
 #[test]
 fn offset_free_nmpc_keeps_clear_with_a_noisy_measurement() {

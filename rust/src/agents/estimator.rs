@@ -331,6 +331,14 @@ impl Estimator {
     }
 }
 
+#[cfg(test)]
+impl Estimator {
+    /// An estimator holding `estimate` (as damaged bytes could decode to).
+    pub(crate) fn with_estimate(estimate: Disturbance) -> Self {
+        Estimator { estimate, ..Estimator::default() }
+    }
+}
+
 /// Where a controller takes its disturbance from (the `current_model` keyword).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 pub enum CurrentModel {

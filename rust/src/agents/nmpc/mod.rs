@@ -508,6 +508,20 @@ mod tests {
         assert_eq!(broken(&|a| a.last.solve_time = -1.0), "last_solve.solve_time");
         assert_eq!(broken(&|a| a.last.max_slack = f64::NAN), "last_solve.max_slack");
         assert_eq!(broken(&|a| a.last.status = SolveStatus::NotRun), "last_solve.status");
+        assert_eq!(broken(&|a| a.last.speed_slack = f64::NAN), "last_solve.speed_slack");
+        assert_eq!(broken(&|a| a.last.current[1] = f64::INFINITY), "last_solve.current");
+        // "none" predicts with no disturbance; an estimate must be finite.
+        assert_eq!(broken(&|a| a.disturbance.current = [0.1, 0.0]), "disturbance");
+        let nan_estimate = |a: &mut Nmpc| {
+            a.config.current_model = CurrentModel::Estimated;
+            a.disturbance.bias = [f64::NAN, 0.0];
+        };
+        assert_eq!(broken(&nan_estimate), "disturbance");
+        let bad_estimator = |a: &mut Nmpc| {
+            let nan = Disturbance { current: [f64::NAN, 0.0], bias: [0.0; 2] };
+            a.estimator = Estimator::with_estimate(nan);
+        };
+        assert_eq!(broken(&bad_estimator), "estimator.estimate");
         // Before a reset there is no plan and no report.
         let mut fresh = Nmpc::new(NmpcConfig::default()).unwrap();
         fresh.work.has_plan = true;

@@ -677,5 +677,6 @@ mod tests {
         assert_eq!(broken(&|a| a.last.samples = 7), "last_solve.samples");
         assert_eq!(broken(&|a| a.last.admissible = 0), "last_solve.fallback");
         assert_eq!(broken(&|a| a.last.solve_time = f64::INFINITY), "last_solve.solve_time");
+        assert_eq!(broken(&|a| a.disturbance.current = [0.1, 0.0]), "disturbance");
     }
 }

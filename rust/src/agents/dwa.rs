@@ -22,16 +22,26 @@
 //! `escape_offset` beyond the obstacle's clearance, to the side of the path away from it, for
 //! `escape_time`. If no sample is admissible, the one with the largest clearance is applied
 //! and the step is reported as a fallback.
+//!
+//! **Currents.** With `current_model` "oracle" (the true current at the fish) or "estimated"
+//! (the disturbance estimator of [`super::estimator`], current and acceleration bias, with its
+//! default noise model), each rollout step is that of the disturbed model: positions drift by
+//! c·dt per step, and the heading and speed terms score the velocity over ground. "none" (the
+//! default) is the textbook DWA above, bit for bit.
 
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
+use super::estimator::{
+    current_model_keyword, disturbed_step, ground_velocity, CurrentModel, Disturbance, Estimator,
+    EstimatorConfig,
+};
 use super::report::{Report, Status};
 use super::situation::Situation;
 use super::{normalised, Agent};
 use crate::error::{Error, Range, Result};
 use crate::keywords::{self, field, Keyword};
-use crate::model::{step, Control, PSI, U, V, X, Y};
+use crate::model::{Control, PSI, U, V, X, Y};
 use crate::snapshot::Restore;
 
 /// Settings of [`Dwa`], each with its unit and default.
@@ -64,6 +74,10 @@ pub struct DwaConfig {
     pub escape_time: f64,
     /// Lateral offset of the escape goal beyond the obstacle's clearance (m). Default 0.3 m.
     pub escape_offset: f64,
+    /// The disturbance the rollouts drift with: none (default, the textbook DWA), the
+    /// estimate of [`crate::agents::estimator`] (current and bias, with its default noise
+    /// model) or the true current at the fish (oracle).
+    pub current_model: CurrentModel,
 }
 
 impl Default for DwaConfig {
@@ -82,6 +96,7 @@ impl Default for DwaConfig {
             stuck_time: 2.0,
             escape_time: 3.0,
             escape_offset: 0.3,
+            current_model: CurrentModel::None,
         }
     }
 }
@@ -170,6 +185,7 @@ pub static KEYWORDS: &[Keyword<DwaConfig>] = &[
         "lateral offset of the escape goal beyond the obstacle's clearance",
         |c| c.escape_offset
     ),
+    current_model_keyword!(DwaConfig),
 ];
 
 impl DwaConfig {
@@ -302,6 +318,10 @@ pub struct Dwa {
     /// Per-obstacle work memory of a rollout: required clearance² and closest distance² (m²).
     required_sq: Vec<f64>,
     closest_sq: Vec<f64>,
+    /// The disturbance estimator (`current_model = estimated`; idle otherwise).
+    estimator: Estimator,
+    /// The disturbance the last `act`'s rollouts drifted with.
+    disturbance: Disturbance,
     last: DwaReport,
 }
 
@@ -318,6 +338,8 @@ impl Dwa {
             escape_side: 0.0,
             required_sq: Vec::new(),
             closest_sq: Vec::new(),
+            estimator: Estimator::default(),
+            disturbance: Disturbance::default(),
             last: DwaReport::default(),
         })
     }
@@ -361,7 +383,28 @@ impl Dwa {
                 format!("must be finite or -inf (no escape), got {} s", self.escape_until),
             ));
         }
+        self.estimator.validate("estimator")?;
+        let used = match self.config.current_model {
+            CurrentModel::None => self.disturbance.is_zero(),
+            CurrentModel::Oracle => self.disturbance.bias == [0.0; 2],
+            CurrentModel::Estimated => true,
+        };
+        if !(used && self.disturbance.is_finite()) {
+            return Err(Error::config(
+                "disturbance",
+                format!(
+                    "must be finite, and the kind current_model={} predicts with, got {:?}",
+                    self.config.current_model.name(),
+                    self.disturbance
+                ),
+            ));
+        }
         self.last.validate(&self.config)
+    }
+
+    /// The disturbance the last `act`'s rollouts drifted with (zero for "none").
+    pub fn disturbance(&self) -> Disturbance {
+        self.disturbance
     }
 
     /// What the last `act` did, in DWA's own terms.
@@ -431,6 +474,8 @@ impl Agent for Dwa {
         let n_obstacles = situation.obstacles.len();
         self.required_sq = Vec::with_capacity(n_obstacles);
         self.closest_sq = vec![f64::INFINITY; n_obstacles];
+        self.estimator.reset();
+        self.disturbance = Disturbance::default();
         self.last = DwaReport::default();
         Ok(())
     }
@@ -443,6 +488,28 @@ impl Agent for Dwa {
         }
         let c = self.config;
         let a_max = situation.limits.max_acceleration;
+        self.disturbance = match c.current_model {
+            CurrentModel::None => Disturbance::default(),
+            CurrentModel::Oracle => {
+                let current = situation.current;
+                if !current.iter().all(|x| x.is_finite()) {
+                    return Err(Error::argument(
+                        "current",
+                        format!("must be finite, got {current:?}"),
+                    ));
+                }
+                Disturbance { current, bias: [0.0; 2] }
+            }
+            CurrentModel::Estimated => self.estimator.update(
+                &EstimatorConfig::default(),
+                &situation.model,
+                situation.integrator,
+                situation.limits.dt,
+                &state,
+                situation.time,
+            ),
+        };
+        let dist = self.disturbance;
         let (obstacles, reference) = (situation.obstacles, &situation.reference);
         let required = |i: usize| situation.required_clearance(&obstacles[i], c.clearance_margin);
         let escaping = self.update_escape(situation, required);
@@ -490,7 +557,16 @@ impl Agent for Dwa {
                 closest.fill(f64::INFINITY);
                 let mut blocked = false;
                 for _ in 0..steps {
-                    x = step(&situation.model, situation.integrator, &x, &a, c.rollout_dt);
+                    // Positions drift by c·dt per step in a current (the model's own step
+                    // in calm water).
+                    x = disturbed_step(
+                        &situation.model,
+                        &dist,
+                        situation.integrator,
+                        &x,
+                        &a,
+                        c.rollout_dt,
+                    );
                     for ((o, req_sq), best) in
                         obstacles.iter().zip(&self.required_sq).zip(closest.iter_mut())
                     {
@@ -515,7 +591,7 @@ impl Agent for Dwa {
                 }
                 admissible += 1;
                 let (s, co) = x[PSI].sin_cos();
-                let (vx, vy) = (x[U] * co - x[V] * s, x[U] * s + x[V] * co);
+                let (vx, vy) = ground_velocity(x[U], x[V], s, co, dist.current);
                 let speed = (vx * vx + vy * vy).sqrt();
                 // (1 − cos θ)/2 of the angle θ between motion and reference direction.
                 let alignment =
@@ -542,7 +618,9 @@ impl Agent for Dwa {
             cost: if fallback { f64::NAN } else { best.0 },
             solve_time: start.elapsed().as_secs_f64(),
         };
-        Ok(normalised(&control, a_max))
+        let action = normalised(&control, a_max);
+        self.estimator.applied(super::estimator::applied_control(action, a_max));
+        Ok(action)
     }
 
     fn last_report(&self) -> Report {
@@ -599,5 +677,6 @@ mod tests {
         assert_eq!(broken(&|a| a.last.samples = 7), "last_solve.samples");
         assert_eq!(broken(&|a| a.last.admissible = 0), "last_solve.fallback");
         assert_eq!(broken(&|a| a.last.solve_time = f64::INFINITY), "last_solve.solve_time");
+        assert_eq!(broken(&|a| a.disturbance.current = [0.1, 0.0]), "disturbance");
     }
 }

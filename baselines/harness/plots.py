@@ -110,7 +110,8 @@ def currents_figures(
 ) -> list[Path]:
     """The currents suite's figures: `currents_error_vs_speed.png` (max cross-track error
     against the uniform current's speed, one panel per base scenario, one line per agent: the
-    mean over directions, a band up to the worst direction) and, per entry of `shown`
+    mean over directions, a band up to the worst direction, × where an episode missed the
+    goal) and, per entry of `shown`
     (label → {"path", "obstacles", "safety", "current", "records", "title"}),
     `<base>_<kind>_currents.png`: each agent's trajectory over the current's steady field."""
     from matplotlib.colors import ListedColormap
@@ -137,9 +138,18 @@ def currents_figures(
                 (line,) = ax.plot(xs, mean, "o-", lw=1.4, ms=4, label=agent)
                 ax.fill_between(xs, mean, worst, color=line.get_color(), alpha=0.15, lw=0)
                 ax.plot(xs, worst, "v", color=line.get_color(), ms=4)
+                # A speed under which an episode missed the goal (a collision, say).
+                missed = [(s, m) for (s, c), m in zip(cells, mean, strict=True)
+                          if c["goals"] < c["episodes"]]  # fmt: skip
+                if missed:
+                    ax.plot(*zip(*missed, strict=True), "x", color=line.get_color(), ms=9, mew=2)
             ax.set(xlabel="uniform current speed (m/s)", title=base)
+            # Symmetric log: millimetres (NMPC) and metres (PP) on one axis.
+            ax.set_yscale("symlog", linthresh=0.01)
             ax.grid(alpha=0.3)
-        axes[0, 0].set_ylabel("max cross-track error (m)\nmean over directions; ▼ worst")
+        axes[0, 0].set_ylabel(
+            "max cross-track error (m)\nmean over directions; ▼ worst, × not all goal"
+        )
         axes[0, -1].legend(fontsize=8)
         written.append(out / "currents_error_vs_speed.png")
         fig.savefig(written[-1], dpi=120, bbox_inches="tight")

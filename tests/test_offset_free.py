@@ -13,12 +13,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-import fishenv
 from fishenv.agents import DWA, NMPC, nmpc_keys
-
-needs_water = pytest.mark.skipif(
-    "current" not in fishenv.config_keys(), reason="the env has no water currents yet"
-)
 
 DIRECTIONS = [k * math.pi / 4 for k in range(8)]
 
@@ -32,7 +27,6 @@ def episode(env_id: str, agent, seed: int = 0, **config) -> dict:
     return agent.run_episode(env, seed=seed)
 
 
-@needs_water
 @pytest.mark.parametrize("direction", DIRECTIONS)
 def test_s_curve_within_5_cm_in_a_current(direction):
     agent = NMPC(current_model="estimated")
@@ -44,7 +38,6 @@ def test_s_curve_within_5_cm_in_a_current(direction):
     assert np.allclose(agent.current_estimate, expected, atol=0.02), agent.current_estimate
 
 
-@needs_water
 @pytest.mark.parametrize("direction", DIRECTIONS)
 def test_cloverleaf_within_8_cm_in_a_current(direction):
     e = episode(
@@ -55,7 +48,6 @@ def test_cloverleaf_within_8_cm_in_a_current(direction):
     assert worst <= 0.08, f"max |cross-track| {worst:.4f} m"
 
 
-@needs_water
 @pytest.mark.parametrize("direction", DIRECTIONS)
 def test_circle_obstacles_kept_clear_in_a_current(direction):
     e = episode(
@@ -74,7 +66,6 @@ def test_circle_obstacles_kept_clear_in_a_current(direction):
     assert np.max(e["tracking_error"]) <= np.max(calm["tracking_error"])
 
 
-@needs_water
 def test_a_cross_current_leaves_no_offset_on_a_straight_track():
     config = {"waypoints": [[0, 0], [20, 0]], "current": uniform(0.3, math.pi / 2)}
     means = {}
@@ -87,21 +78,46 @@ def test_a_cross_current_leaves_no_offset_on_a_straight_track():
     assert means["oracle"] < means["none"], means
 
 
-@needs_water
 def test_no_collision_in_turbulence_with_damping_and_lag():
     config = {
         "current": [{"kind": "gauss_markov", "intensity": 0.1, "time_constant": 2.0}],
         "damping": [0.1, 0.3],
         "actuator_lag": 0.05,
     }
-    ends = []
+    ends, closest = [], []
     for seed in range(20):
         e = episode("fishenv/CircleObstacles-v0", NMPC(current_model="estimated"), seed, **config)
         ends.append(e["end_reason"])
+        closest.append(np.min(e["obstacle_distances"]))
     assert "collision" not in ends, ends
+    # The default margin (0.02 m) lets the turbulence into the safety distance (measured:
+    # closest 0.249 m); the margin its bound calls for holds it.
+    assert min(closest) < 0.3
+    assert min(closest) > 0.2
 
 
-@needs_water
+def test_a_margin_from_the_disturbance_bound_holds_the_safety_distance_in_turbulence():
+    """Turbulence of std σ and correlation time τ changes the current over the horizon
+    H = Np T by a std of σ √(1 − e^(−2H/τ)) = 0.063 m/s (σ 0.1 m/s, τ 2 s, H 0.5 s), which
+    the constant-current prediction misses: a drift of about H/2 times it, 0.016 m (1σ) per
+    axis, 0.047 m at 3σ; the 50 ms lag adds its own share. With the speed limited to twice the
+    reference, a clearance margin of 0.07 m keeps every step outside the 0.3 m safety
+    distance over the 20 seeds (measured closest: 0.306 m; 0.292 m with a 0.05 m margin)."""
+    config = {
+        "current": [{"kind": "gauss_markov", "intensity": 0.1, "time_constant": 2.0}],
+        "damping": [0.1, 0.3],
+        "actuator_lag": 0.05,
+        # The disturbed scenarios' speed limit (2x the reference): without it NMPC dodges at
+        # up to 2.4 m/s, where the lag's share of the miss grows with the speed.
+        "max_speed": 1.0,
+    }
+    for seed in range(20):
+        agent = NMPC(current_model="estimated", clearance_margin=0.07)
+        e = episode("fishenv/CircleObstacles-v0", agent, seed, **config)
+        assert e["end_reason"] == "goal", (seed, e["end_reason"])
+        assert not e["safety_violation"].any(), (seed, np.min(e["obstacle_distances"]))
+
+
 def test_observation_noise_is_absorbed():
     config = {"current": uniform(0.2, 1.0), "observation_noise": [0.01, 0.0, 0.0]}
     e = episode("fishenv/SCurve-v0", NMPC(current_model="estimated"), **config)
@@ -109,7 +125,6 @@ def test_observation_noise_is_absorbed():
     assert np.abs(e["cross_track_error"]).max() <= 0.08
 
 
-@needs_water
 def test_estimate_survives_pickling_and_reset_clears_it():
     env = gym.make("fishenv/SCurve-v0", current=uniform(0.2, 2.0))
     env.reset(seed=0)
@@ -128,7 +143,6 @@ def test_estimate_survives_pickling_and_reset_clears_it():
     assert agent.current_estimate == (0.0, 0.0)
 
 
-@needs_water
 def test_oracle_uses_the_true_current_and_none_reports_zero():
     env = gym.make("fishenv/SCurve-v0", current=uniform(0.2, 0.5))
     env.reset(seed=0)
@@ -142,7 +156,6 @@ def test_oracle_uses_the_true_current_and_none_reports_zero():
     assert none.last_solve["bias"] == (0.0, 0.0)
 
 
-@needs_water
 def test_the_predicted_speed_keeps_the_plants_bound():
     env = gym.make("fishenv/SCurve-v0", max_speed=0.45, current=uniform(0.2, 1.0))
     env.reset(seed=0)
@@ -157,7 +170,6 @@ def test_the_predicted_speed_keeps_the_plants_bound():
     assert worst <= 0.45 + 1e-3, worst
 
 
-@needs_water
 def test_dwa_with_a_current_model_keeps_clear():
     e = episode(
         "fishenv/CircleObstacles-v0", DWA(current_model="estimated"), current=uniform(0.2, 0.0)

@@ -9,23 +9,28 @@ use std::hint::black_box;
 
 fn env_step(c: &mut Criterion) {
     for name in ["SCurve", "Cloverleaf", "CircleObstacles", "RandomTrack"] {
-        let mut env = FishEnv::new(ScenarioConfig::preset(name).unwrap()).unwrap();
-        env.reset(Some(0)).unwrap();
-        let mut obs = [0.0f32; OBS_DIM];
-        let mut i = 0u64;
-        c.bench_function(&format!("env_step/{name}"), |b| {
-            b.iter(|| {
-                i += 1;
-                // A gentle seeded-looking sequence that keeps the fish near its path.
-                let a = [0.2 * ((i % 7) as f64 / 7.0), 0.05 * ((i % 5) as f64 / 5.0 - 0.5)];
-                let info = env.step(black_box(a), &mut obs).unwrap();
-                if info.end_reason.is_some() {
-                    env.reset(None).unwrap();
-                }
-                black_box(&obs);
-            })
-        });
+        bench_steps(c, &format!("env_step/{name}"), ScenarioConfig::preset(name).unwrap());
     }
+}
+
+/// One env step of `config` under a gentle action sequence, reset at an episode's end.
+fn bench_steps(c: &mut Criterion, id: &str, config: ScenarioConfig) {
+    let mut env = FishEnv::new(config).unwrap();
+    env.reset(Some(0)).unwrap();
+    let mut obs = [0.0f32; OBS_DIM];
+    let mut i = 0u64;
+    c.bench_function(id, |b| {
+        b.iter(|| {
+            i += 1;
+            // A gentle seeded-looking sequence that keeps the fish near its path.
+            let a = [0.2 * ((i % 7) as f64 / 7.0), 0.05 * ((i % 5) as f64 / 5.0 - 0.5)];
+            let info = env.step(black_box(a), &mut obs).unwrap();
+            if info.end_reason.is_some() {
+                env.reset(None).unwrap();
+            }
+            black_box(&obs);
+        })
+    });
 }
 
 /// One step of the circle course in calm water, a uniform current, turbulence, and every
@@ -54,21 +59,7 @@ fn env_step_water(c: &mut Criterion) {
     for (name, water) in cases {
         let mut config = ScenarioConfig::circle_obstacles();
         config.water = water;
-        let mut env = FishEnv::new(config).unwrap();
-        env.reset(Some(0)).unwrap();
-        let mut obs = [0.0f32; OBS_DIM];
-        let mut i = 0u64;
-        c.bench_function(&format!("env_step_water/{name}"), |b| {
-            b.iter(|| {
-                i += 1;
-                let a = [0.2 * ((i % 7) as f64 / 7.0), 0.05 * ((i % 5) as f64 / 5.0 - 0.5)];
-                let info = env.step(black_box(a), &mut obs).unwrap();
-                if info.end_reason.is_some() {
-                    env.reset(None).unwrap();
-                }
-                black_box(&obs);
-            })
-        });
+        bench_steps(c, &format!("env_step_water/{name}"), config);
     }
 }
 

@@ -488,27 +488,12 @@ impl Agent for Dwa {
         }
         let c = self.config;
         let a_max = situation.limits.max_acceleration;
-        self.disturbance = match c.current_model {
-            CurrentModel::None => Disturbance::default(),
-            CurrentModel::Oracle => {
-                let current = situation.current;
-                if !current.iter().all(|x| x.is_finite()) {
-                    return Err(Error::argument(
-                        "current",
-                        format!("must be finite, got {current:?}"),
-                    ));
-                }
-                Disturbance { current, bias: [0.0; 2] }
-            }
-            CurrentModel::Estimated => self.estimator.update(
-                &EstimatorConfig::default(),
-                &situation.model,
-                situation.integrator,
-                situation.limits.dt,
-                &state,
-                situation.time,
-            ),
-        };
+        self.disturbance = c.current_model.disturbance(
+            &mut self.estimator,
+            &EstimatorConfig::default(),
+            situation,
+            &state,
+        )?;
         let dist = self.disturbance;
         let (obstacles, reference) = (situation.obstacles, &situation.reference);
         let required = |i: usize| situation.required_clearance(&obstacles[i], c.clearance_margin);

@@ -46,6 +46,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::situation::Situation;
 use crate::error::{Error, Range, Result};
 use crate::model::{
     step, Control, ControlJacobian, Dynamics, Integrator, State, StateJacobian, U, V, X, Y,
@@ -375,6 +376,38 @@ impl CurrentModel {
             CurrentModel::Estimated => "estimated",
             CurrentModel::Oracle => "oracle",
         }
+    }
+
+    /// The disturbance a controller predicts with at this step: none, the true current at
+    /// the fish (checked finite), or `estimator`'s updated estimate from the measured `state`.
+    pub fn disturbance(
+        self,
+        estimator: &mut Estimator,
+        config: &EstimatorConfig,
+        situation: &Situation,
+        state: &State,
+    ) -> Result<Disturbance> {
+        Ok(match self {
+            CurrentModel::None => Disturbance::default(),
+            CurrentModel::Oracle => {
+                let current = situation.current;
+                if !current.iter().all(|x| x.is_finite()) {
+                    return Err(Error::argument(
+                        "current",
+                        format!("must be finite, got {current:?}"),
+                    ));
+                }
+                Disturbance { current, bias: [0.0; 2] }
+            }
+            CurrentModel::Estimated => estimator.update(
+                config,
+                &situation.model,
+                situation.integrator,
+                situation.limits.dt,
+                state,
+                situation.time,
+            ),
+        })
     }
 }
 

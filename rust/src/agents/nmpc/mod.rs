@@ -280,31 +280,6 @@ impl Nmpc {
         }
     }
 
-    /// The disturbance to predict with at this step (updating the estimate for "estimated").
-    fn disturbance_for(&mut self, situation: &Situation, state: &State) -> Result<Disturbance> {
-        Ok(match self.config.current_model {
-            CurrentModel::None => Disturbance::default(),
-            CurrentModel::Oracle => {
-                let current = situation.current;
-                if !current.iter().all(|x| x.is_finite()) {
-                    return Err(Error::argument(
-                        "current",
-                        format!("must be finite, got {current:?}"),
-                    ));
-                }
-                Disturbance { current, bias: [0.0; 2] }
-            }
-            CurrentModel::Estimated => self.estimator.update(
-                &self.config.estimator,
-                &situation.model,
-                situation.integrator,
-                situation.limits.dt,
-                state,
-                situation.time,
-            ),
-        })
-    }
-
     /// One linearisation along the plan, with the model alone in calm water (its exact code).
     fn linearise(&mut self, d: &Dims, situation: &Situation, state: &State) {
         if self.disturbance.is_zero() {
@@ -354,7 +329,9 @@ impl Agent for Nmpc {
             return Err(Error::state("the env changed since agent.reset(env); reset the agent"));
         }
         let a_max = situation.limits.max_acceleration;
-        self.disturbance = self.disturbance_for(situation, &state)?;
+        let (model, estimator) = (self.config.current_model, &mut self.estimator);
+        self.disturbance =
+            model.disturbance(estimator, &self.config.estimator, situation, &state)?;
         if d.m > 0 {
             self.choose_obstacles(situation, [state[X], state[Y]]);
         }

@@ -439,15 +439,7 @@ def print_currents_table(summary: dict[str, dict[str, dict[str, Any]]], groups: 
         )
         print(f"{'agent':17s} " + " ".join(f"{g:>17s}" for g in groups))
         for agent, cells in agents.items():
-            row = []
-            for g in groups:
-                c = cells.get(g)
-                text = "-"
-                if c:
-                    text = f"{c['mean_max_cross_track_m']:.3f}/{c['worst_max_cross_track_m']:.3f}"
-                    if c["goals"] < c["episodes"]:
-                        text += f" {c['goals']}/{c['episodes']}"
-                row.append(f"{text:>17s}")
+            row = [f"{suites.cell_text(cells.get(g), markdown=False):>17s}" for g in groups]
             print(f"{agent:17s} " + " ".join(row))
 
 

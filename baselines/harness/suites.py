@@ -221,6 +221,19 @@ def currents_summary(
     return out
 
 
+def cell_text(cell: dict[str, Any] | None, markdown: bool) -> str:
+    """One summary cell: mean / worst max cross-track error (m) and, where not every episode
+    reached the goal, the goals; a dash for a cell without episodes."""
+    if not cell:
+        return "–" if markdown else "-"
+    sep = " / " if markdown else "/"
+    text = f"{cell['mean_max_cross_track_m']:.3f}{sep}{cell['worst_max_cross_track_m']:.3f}"
+    if cell["goals"] < cell["episodes"]:
+        goals = f"{cell['goals']}/{cell['episodes']}"
+        text += f" ({goals} goal)" if markdown else f" {goals}"
+    return text
+
+
 def summary_markdown(summary: dict[str, dict[str, dict[str, Any]]], groups: list[str]) -> str:
     """The summary as Markdown tables, one per base (what `docs/results.md` shows): max
     cross-track error in m, mean / worst over the group's episodes, goals out of episodes
@@ -231,15 +244,7 @@ def summary_markdown(summary: dict[str, dict[str, dict[str, Any]]], groups: list
         lines += [f"**{base}**", "", "| agent | " + " | ".join(groups) + " |"]
         lines.append("|---" * (len(groups) + 1) + "|")
         for agent, cells in agents.items():
-            row = []
-            for g in groups:
-                c = cells.get(g)
-                text = "–"
-                if c:
-                    text = f"{c['mean_max_cross_track_m']:.3f} / {c['worst_max_cross_track_m']:.3f}"
-                    if c["goals"] < c["episodes"]:
-                        text += f" ({c['goals']}/{c['episodes']} goal)"
-                row.append(text)
+            row = [cell_text(cells.get(g), markdown=True) for g in groups]
             lines.append(f"| {agent} | " + " | ".join(row) + " |")
         lines.append("")
     names = list(dict.fromkeys(a for per_base in summary.values() for a in per_base))

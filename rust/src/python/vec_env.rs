@@ -16,7 +16,7 @@ use super::config::scenario_config;
 use super::env::{render_array, water_dict};
 use super::errors::{guard, to_py};
 use crate::env::info::{BOOL_NAMES, F64_NAMES, INT_NAMES, N_BOOL, N_F64, N_INT};
-use crate::env::{EndReason, OBS_DIM};
+use crate::env::{EndReason, FishEnv, OBS_DIM};
 use crate::vec_env::{Autoreset, Buffers, VecEnv};
 
 /// The output arrays handed to Python: observations, rewards, terminations, truncations.
@@ -97,6 +97,16 @@ impl InfoArrays {
 }
 
 impl PyVecEnv {
+    /// Sub-env `index`, or an error naming `index` and its range.
+    fn sub_env(&self, index: usize) -> PyResult<&FishEnv> {
+        self.inner.envs().get(index).ok_or_else(|| {
+            PyValueError::new_err(format!(
+                "invalid `index`: must be < {}, got {index}",
+                self.inner.len()
+            ))
+        })
+    }
+
     /// Runs `f` on the batch and its output buffers, with the GIL released.
     fn with_buffers<F>(&mut self, py: Python<'_>, f: F) -> PyResult<()>
     where
@@ -370,12 +380,7 @@ impl PyVecEnv {
     /// env's reset info `water`).
     fn water<'py>(&self, py: Python<'py>, index: usize) -> PyResult<Bound<'py, PyDict>> {
         guard(|| {
-            let env = self.inner.envs().get(index).ok_or_else(|| {
-                PyValueError::new_err(format!(
-                    "invalid `index`: must be < {}, got {index}",
-                    self.inner.len()
-                ))
-            })?;
+            let env = self.sub_env(index)?;
             water_dict(py, env.water())
         })
     }
@@ -390,12 +395,7 @@ impl PyVecEnv {
         height: usize,
     ) -> PyResult<Bound<'py, numpy::PyArray3<u8>>> {
         guard(|| {
-            let env = self.inner.envs().get(index).ok_or_else(|| {
-                PyValueError::new_err(format!(
-                    "invalid `index`: must be < {}, got {index}",
-                    self.inner.len()
-                ))
-            })?;
+            let env = self.sub_env(index)?;
             render_array(py, env, width, height)
         })
     }

@@ -384,21 +384,7 @@ impl Dwa {
             ));
         }
         self.estimator.validate("estimator")?;
-        let used = match self.config.current_model {
-            CurrentModel::None => self.disturbance.is_zero(),
-            CurrentModel::Oracle => self.disturbance.bias == [0.0; 2],
-            CurrentModel::Estimated => true,
-        };
-        if !(used && self.disturbance.is_finite()) {
-            return Err(Error::config(
-                "disturbance",
-                format!(
-                    "must be finite, and the kind current_model={} predicts with, got {:?}",
-                    self.config.current_model.name(),
-                    self.disturbance
-                ),
-            ));
-        }
+        self.config.current_model.check_disturbance(&self.disturbance)?;
         self.last.validate(&self.config)
     }
 

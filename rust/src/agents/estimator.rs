@@ -378,6 +378,27 @@ impl CurrentModel {
         }
     }
 
+    /// Checks a restored controller's `disturbance` is finite and of the kind this model
+    /// predicts with (none: zero; oracle: a current, no bias).
+    pub fn check_disturbance(self, disturbance: &Disturbance) -> Result<()> {
+        let used = match self {
+            CurrentModel::None => disturbance.is_zero(),
+            CurrentModel::Oracle => disturbance.bias == [0.0; 2],
+            CurrentModel::Estimated => true,
+        };
+        if !(used && disturbance.is_finite()) {
+            return Err(Error::config(
+                "disturbance",
+                format!(
+                    "must be finite, and the kind current_model={} predicts with, got {:?}",
+                    self.name(),
+                    disturbance
+                ),
+            ));
+        }
+        Ok(())
+    }
+
     /// The disturbance a controller predicts with at this step: none, the true current at
     /// the fish (checked finite), or `estimator`'s updated estimate from the measured `state`.
     pub fn disturbance(

@@ -52,7 +52,7 @@ use std::time::Instant;
 
 use clarabel::solver::SolverStatus;
 
-use super::estimator::{disturbed_step, CurrentModel, Disturbance, Disturbed, Estimator};
+use super::estimator::{disturbed_step, Disturbance, Disturbed, Estimator};
 use super::report::{Report, Status};
 use super::situation::Situation;
 use super::{braking, normalised, Agent};
@@ -165,21 +165,7 @@ impl Nmpc {
             None => {}
         }
         self.estimator.validate("estimator")?;
-        let used = match c.current_model {
-            CurrentModel::None => self.disturbance.is_zero(),
-            CurrentModel::Oracle => self.disturbance.bias == [0.0; 2],
-            CurrentModel::Estimated => true,
-        };
-        if !(used && self.disturbance.is_finite()) {
-            return Err(Error::config(
-                "disturbance",
-                format!(
-                    "must be finite, and the kind current_model={} predicts with, got {:?}",
-                    c.current_model.name(),
-                    self.disturbance
-                ),
-            ));
-        }
+        c.current_model.check_disturbance(&self.disturbance)?;
         self.last.validate(c)
     }
 
@@ -440,6 +426,7 @@ impl Agent for Nmpc {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::agents::estimator::CurrentModel;
     use crate::env::{FishEnv, OBS_DIM};
     use crate::scenario::ScenarioConfig;
 

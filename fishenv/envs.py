@@ -151,8 +151,9 @@ class FishEnv(gym.Env[np.ndarray, np.ndarray]):
     `observation_noise` ([position m, heading rad, speeds m/s]) and `max_speed` (m/s, the
     plant's bound on the speed through the water); any of their numbers may be `[low, high]`,
     drawn at each reset and reported in the reset info's `water`. `info["current_x"]`,
-    `info["current_y"]` are the current at the fish (m/s); `RandomTrackCurrents-v0` is
-    `RandomTrack-v0` in randomised water.
+    `info["current_y"]` are the current at the fish (m/s); `observe_current=True` appends it
+    to the observation in the body frame (2 entries, m/s: a (31,) observation space);
+    `RandomTrackCurrents-v0` is `RandomTrack-v0` in randomised water.
     `config_keys()` gives each keyword's kind, unit, default and allowed range;
     `env.unwrapped.config` is the complete configuration of an env, and
     `gymnasium.make(env.spec.id, **env.unwrapped.config)` rebuilds it.
@@ -189,7 +190,7 @@ class FishEnv(gym.Env[np.ndarray, np.ndarray]):
         self.render_mode = render_mode
         self.metadata = {**self.metadata, "render_fps": max(1, round(1.0 / self._core.dt))}
         self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
-        low, high = _core.observation_bounds()
+        low, high = _core.observation_bounds(self._core.obs_dim > _core.OBS_DIM)
         self.observation_space = spaces.Box(low, high, dtype=np.float32)
         self._seeded = False
         self._viewer: Any = None

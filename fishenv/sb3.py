@@ -120,7 +120,7 @@ class FishSB3VecEnv(VecEnv):
         self.render_mode = render_mode
         if render_mode is not None:
             self._core.record_trail(True)
-        low, high = _core.observation_bounds()
+        low, high = _core.observation_bounds(self._core.obs_dim > _core.OBS_DIM)
         super().__init__(
             int(num_envs),
             spaces.Box(low, high, dtype=np.float32),

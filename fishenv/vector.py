@@ -177,7 +177,7 @@ class FishVectorEnv(VectorEnv):
             "render_fps": max(1, round(1.0 / self._core.dt)),
         }
         self.single_action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
-        low, high = _core.observation_bounds()
+        low, high = _core.observation_bounds(self._core.obs_dim > _core.OBS_DIM)
         self.single_observation_space = spaces.Box(low, high, dtype=np.float32)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)

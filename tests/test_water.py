@@ -218,3 +218,49 @@ def test_the_vector_env_steps_disturbed_water_as_the_single_env():
             np.testing.assert_array_equal(obs[i], o)
             assert rewards[i] == r
             assert info["current_x"][i] == single_info["current_x"]
+
+
+def test_a_flow_sensor_adds_the_body_frame_current_to_the_observation():
+    from gymnasium.utils.env_checker import check_env
+
+    kwargs = dict(
+        current=[{"kind": "uniform", "speed": 0.2, "direction": 0.3}], observe_current=True
+    )
+    env = gym.make("fishenv/CircleObstacles-v0", **kwargs)
+    assert env.observation_space.shape == (31,)
+    check_env(env.unwrapped, skip_render_check=True)
+    plain = gym.make("fishenv/CircleObstacles-v0", current=kwargs["current"])
+    obs, _ = env.reset(seed=1)
+    base, _ = plain.reset(seed=1)
+    rng = np.random.default_rng(0)
+    for _ in range(50):
+        np.testing.assert_array_equal(obs[:29], base)  # the 29 entries are as without it
+        psi = env.unwrapped.state[2]
+        cx, cy = 0.2 * math.cos(0.3), 0.2 * math.sin(0.3)
+        expected = [
+            cx * math.cos(psi) + cy * math.sin(psi),
+            cy * math.cos(psi) - cx * math.sin(psi),
+        ]
+        np.testing.assert_allclose(obs[29:], expected, atol=1e-7)
+        action = rng.uniform(-0.3, 0.3, 2).astype(np.float32)
+        obs, *_ = env.step(action)
+        base, *_ = plain.step(action)
+    # The vector env and the SB3 adapter carry the same 31 entries.
+    envs = gym.make_vec("fishenv/CircleObstacles-v0", num_envs=2, **kwargs)
+    vector_obs, _ = envs.reset(seed=1)
+    assert envs.single_observation_space.shape == (31,) and vector_obs.shape == (2, 31)
+    np.testing.assert_array_equal(vector_obs[0], env.reset(seed=1)[0])
+    assert gym.make("fishenv/CircleObstacles-v0").observation_space.shape == (29,)
+
+
+def test_the_sb3_adapter_carries_the_flow_sensor():
+    pytest.importorskip("stable_baselines3")
+    from fishenv.sb3 import FishSB3VecEnv
+
+    envs = FishSB3VecEnv("fishenv/SCurve-v0", num_envs=2, observe_current=True)
+    assert envs.observation_space.shape == (31,)
+    assert envs.reset().shape == (2, 31)
+    envs.step_async(np.zeros((2, 2), np.float32))
+    obs, *_ = envs.step_wait()
+    # Calm water: a flow sensor reads zero.
+    assert obs.shape == (2, 31) and not obs[:, 29:].any()

@@ -782,6 +782,19 @@ pub static KEYWORDS: &[Keyword] = &[
         "the plant's limit on the speed through the water |(u, v)|; None: unbounded",
         |c| c.water.max_speed
     ),
+    Keyword {
+        name: "observe_current",
+        unit: "",
+        doc: "the observation gains 2 entries: the current at the fish in its body frame (m/s, \
+              surge and sway components, each clipped to [-5, 5]), as a flow sensor reads it",
+        kind: Kind::Bool,
+        track_field: None,
+        get: |c| Some(Value::Bool(c.water.observe_current)),
+        set: |c, value| {
+            c.water.observe_current = value.bool("observe_current")?;
+            Ok(())
+        },
+    },
 ];
 
 /// The keyword called `name`.

@@ -236,6 +236,7 @@ impl ScenarioConfig {
                 Param::Uniform(0.0, 0.01),
             ],
             max_speed: Some(2.0 * c.speed),
+            observe_current: false,
         };
         c
     }

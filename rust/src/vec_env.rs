@@ -9,7 +9,7 @@
 //! flags and info stay those of the step that ended.
 
 use crate::env::info::{N_BOOL, N_F64, N_INT};
-use crate::env::{EndReason, FishEnv, OBS_DIM};
+use crate::env::{EndReason, FishEnv, Observation, OBS_DIM};
 use crate::error::{try_filled, Error, Result};
 use crate::scenario::ScenarioConfig;
 
@@ -129,11 +129,11 @@ impl<'a> Buffers<'a> {
     }
 
     /// Checks every buffer holds `n` envs' worth.
-    fn check(&self, n: usize, slots: usize, autoreset: Autoreset) -> Result<()> {
-        let final_obs = if autoreset == Autoreset::SameStep { n * OBS_DIM } else { 0 };
+    fn check(&self, n: usize, slots: usize, width: usize, autoreset: Autoreset) -> Result<()> {
+        let final_obs = if autoreset == Autoreset::SameStep { n * width } else { 0 };
         let sizes = [
             ("final_obs", self.final_obs.len(), final_obs),
-            ("observations", self.obs.len(), n * OBS_DIM),
+            ("observations", self.obs.len(), n * width),
             ("rewards", self.rewards.len(), n),
             ("terminated", self.terminated.len(), n),
             ("truncated", self.truncated.len(), n),
@@ -156,9 +156,9 @@ impl<'a> Buffers<'a> {
     }
 
     /// Splits every buffer after `mid` envs.
-    fn split_at(self, mid: usize, slots: usize) -> (Buffers<'a>, Buffers<'a>) {
-        // `final_obs` is empty (next-step mode) or OBS_DIM per env.
-        let final_width = if self.final_obs.is_empty() { 0 } else { OBS_DIM };
+    fn split_at(self, mid: usize, slots: usize, width: usize) -> (Buffers<'a>, Buffers<'a>) {
+        // `final_obs` is empty (next-step mode) or `width` per env.
+        let final_width = if self.final_obs.is_empty() { 0 } else { width };
         macro_rules! split {
             ($($field:ident * $w:expr),*) => {{
                 $(let $field = self.$field.split_at_mut(mid * $w);)*
@@ -169,7 +169,7 @@ impl<'a> Buffers<'a> {
             }};
         }
         split!(
-            obs * OBS_DIM,
+            obs * width,
             rewards * 1,
             terminated * 1,
             truncated * 1,
@@ -200,9 +200,18 @@ impl<'a> Buffers<'a> {
         self.rewards[i] = if reset { 0.0 } else { info.reward.total };
     }
 
-    /// Env `i`'s observation row.
-    fn obs_row(&mut self, i: usize) -> &mut [f32; OBS_DIM] {
-        (&mut self.obs[i * OBS_DIM..(i + 1) * OBS_DIM]).try_into().expect("OBS_DIM entries")
+    /// Env `i`'s observation row of `width` entries: the observation, and the entries after
+    /// it (the flow sensor's, with `observe_current`; none otherwise).
+    fn obs_row(&mut self, i: usize, width: usize) -> (&mut Observation, &mut [f32]) {
+        let (head, tail) = self.obs[i * width..(i + 1) * width].split_at_mut(OBS_DIM);
+        (head.try_into().expect("OBS_DIM entries"), tail)
+    }
+
+    /// Writes env `i`'s observation `obs` and, after it, what the env adds (its flow sensor).
+    fn put_obs(&mut self, i: usize, width: usize, obs: &Observation, env: &FishEnv) {
+        let (head, tail) = self.obs_row(i, width);
+        *head = *obs;
+        env.write_extra_observation(tail);
     }
 }
 
@@ -214,6 +223,8 @@ pub struct VecEnv {
     /// Every env was reset by the last `reset`, which succeeded (steps refused otherwise).
     ready: bool,
     slots: usize,
+    /// Observation entries per env.
+    width: usize,
     pool: Option<rayon::ThreadPool>,
     threads: usize,
     autoreset: Autoreset,
@@ -246,6 +257,7 @@ impl VecEnv {
         }
         let prototype = FishEnv::new(config)?;
         let slots = prototype.config().obstacle_slots();
+        let width = prototype.obs_dim();
         let pool = if threads > 1 {
             let pool =
                 rayon::ThreadPoolBuilder::new().num_threads(threads).build().map_err(|e| {
@@ -262,10 +274,16 @@ impl VecEnv {
             pending_reset: try_filled(false, n, "the batch's envs")?,
             ready: false,
             slots,
+            width,
             pool,
             threads,
             autoreset: Autoreset::NextStep,
         })
+    }
+
+    /// Observation entries per env ([`FishEnv::obs_dim`]).
+    pub fn obs_width(&self) -> usize {
+        self.width
     }
 
     /// Number of envs.
@@ -316,7 +334,7 @@ impl VecEnv {
     pub fn outputs(&self) -> Outputs {
         let n = self.envs.len();
         Outputs {
-            obs: vec![0.0; n * OBS_DIM],
+            obs: vec![0.0; n * self.width],
             rewards: vec![0.0; n],
             terminated: vec![false; n],
             truncated: vec![false; n],
@@ -340,11 +358,11 @@ impl VecEnv {
         if seeds.len() != n {
             return Err(Error::argument("seed", format!("needs {n} seeds, got {}", seeds.len())));
         }
-        out.check(n, self.slots, self.autoreset)?;
+        out.check(n, self.slots, self.width, self.autoreset)?;
         self.ready = false;
         for (i, (env, seed)) in self.envs.iter_mut().zip(seeds).enumerate() {
             let before = env.heap_bytes();
-            *out.obs_row(i) = env.reset(*seed)?;
+            out.put_obs(i, self.width, &env.reset(*seed)?, env);
             out.write(i, self.slots, env, true);
             out.reset[i] = false;
             if i == 0 {
@@ -380,7 +398,7 @@ impl VecEnv {
                 format!("must have {n} entries, got {}", mask.len()),
             ));
         }
-        out.check(n, self.slots, self.autoreset)?;
+        out.check(n, self.slots, self.width, self.autoreset)?;
         if !self.ready {
             return Err(Error::state("call reset() without a reset_mask before a masked reset"));
         }
@@ -388,7 +406,7 @@ impl VecEnv {
             if !mask[i] {
                 continue;
             }
-            *out.obs_row(i) = env.reset(seeds[i])?;
+            out.put_obs(i, self.width, &env.reset(seeds[i])?, env);
             out.write(i, self.slots, env, true);
             out.reset[i] = false;
             self.pending_reset[i] = false;
@@ -408,7 +426,7 @@ impl VecEnv {
                 format!("must have shape ({n}, 2), got {} values", actions.len()),
             ));
         }
-        out.check(n, self.slots, self.autoreset)?;
+        out.check(n, self.slots, self.width, self.autoreset)?;
         // One pass without an early exit (it vectorises); the position only on failure.
         if !actions.iter().fold(true, |finite, a| finite & a.is_finite()) {
             let bad = actions.iter().position(|a| !a.is_finite()).expect("a non-finite action");
@@ -428,7 +446,8 @@ impl VecEnv {
                 )));
             }
         }
-        let shape = Shape { slots: self.slots, same_step: self.autoreset == Autoreset::SameStep };
+        let same_step = self.autoreset == Autoreset::SameStep;
+        let shape = Shape { slots: self.slots, width: self.width, same_step };
         let chunk = n.div_ceil(self.threads).max(MIN_CHUNK);
         match &self.pool {
             Some(pool) if n > chunk => pool.install(|| {
@@ -452,6 +471,8 @@ fn ensure_available(bytes: usize, what: &str) -> Result<()> {
 #[derive(Clone, Copy)]
 struct Shape {
     slots: usize,
+    /// Observation entries per env.
+    width: usize,
     same_step: bool,
 }
 
@@ -471,7 +492,7 @@ fn step_split(
     let (e0, e1) = envs.split_at_mut(mid);
     let (p0, p1) = pending.split_at_mut(mid);
     let (a0, a1) = actions.split_at(2 * mid);
-    let (o0, o1) = out.split_at(mid, shape.slots);
+    let (o0, o1) = out.split_at(mid, shape.slots, shape.width);
     let (r0, r1) = rayon::join(
         || step_split(e0, p0, a0, o0, shape, chunk),
         || step_split(e1, p1, a1, o1, shape, chunk),
@@ -489,18 +510,21 @@ fn step_range(
 ) -> Result<()> {
     for (i, (env, reset_now)) in envs.iter_mut().zip(pending.iter_mut()).enumerate() {
         let reset = *reset_now;
+        let width = shape.width;
         if reset {
-            *out.obs_row(i) = env.reset(None)?;
+            out.put_obs(i, width, &env.reset(None)?, env);
         } else {
             let action = [actions[2 * i] as f64, actions[2 * i + 1] as f64];
-            env.advance(action, out.obs_row(i))?;
+            let (obs, extra) = out.obs_row(i, width);
+            env.advance(action, obs)?;
+            env.write_extra_observation(extra);
         }
         out.write(i, shape.slots, env, reset);
         let ended = !reset && env.last_info().is_some_and(|info| info.end_reason.is_some());
         if ended && shape.same_step {
-            let row = i * OBS_DIM..(i + 1) * OBS_DIM;
-            out.final_obs[row.clone()].copy_from_slice(&out.obs[row.clone()]);
-            out.obs[row].copy_from_slice(&env.reset(None)?);
+            let row = i * width..(i + 1) * width;
+            out.final_obs[row.clone()].copy_from_slice(&out.obs[row]);
+            out.put_obs(i, width, &env.reset(None)?, env);
             out.reset[i] = true;
             *reset_now = false;
         } else {

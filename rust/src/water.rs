@@ -268,7 +268,7 @@ pub(crate) fn normal<R: Rng + ?Sized>(rng: &mut R) -> f64 {
 }
 
 /// The water's settings of a scenario (keywords `current`, `damping`, `actuator_lag`,
-/// `actuator_gain`, `observation_noise`, `max_speed`). The default is
+/// `actuator_gain`, `observation_noise`, `max_speed`, `observe_current`). The default is
 /// calm water: the plant is the model.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct WaterConfig {
@@ -285,6 +285,10 @@ pub struct WaterConfig {
     pub observation_noise: [Param; 3],
     /// The largest speed through the water ‖(u, v)‖ (m/s) the plant allows; `None`: unbounded.
     pub max_speed: Option<f64>,
+    /// The observation gains the current at the fish in the body frame (a flow sensor, as a
+    /// lateral-line array): 2 entries after the 29. Default false. It changes what the fish
+    /// senses, not the water, so calm water stays calm with it.
+    pub observe_current: bool,
 }
 
 impl Default for WaterConfig {
@@ -296,6 +300,7 @@ impl Default for WaterConfig {
             actuator_gain: Param::Fixed(1.0),
             observation_noise: [Param::Fixed(0.0); 3],
             max_speed: None,
+            observe_current: false,
         }
     }
 }
@@ -332,7 +337,7 @@ impl WaterConfig {
 
     /// Calm water: nothing set, so the env steps the model itself and draws nothing.
     pub fn is_calm(&self) -> bool {
-        *self == WaterConfig::default()
+        *self == WaterConfig { observe_current: self.observe_current, ..Default::default() }
     }
 
     /// Whether any number is drawn at reset.

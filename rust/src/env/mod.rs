@@ -33,6 +33,11 @@ pub use reward::RewardTerms;
 use termination::EndCheck;
 pub use termination::EndReason;
 
+/// Entries the flow sensor adds to the observation (`observe_current`).
+pub const FLOW_DIM: usize = 2;
+/// Bound of each flow-sensor entry (m/s), as the observation's speeds.
+pub const FLOW_BOUND: f64 = 5.0;
+
 /// Positions kept for the rendered trail.
 const TRAIL_CAPACITY: usize = 4096;
 
@@ -181,6 +186,25 @@ impl FishEnv {
     /// The water's velocity at the fish (world frame, m/s), as of the last reset/step.
     pub fn current(&self) -> [f64; 2] {
         self.current
+    }
+
+    /// Observation entries: [`OBS_DIM`], plus 2 with `observe_current` (the flow sensor's,
+    /// [`FishEnv::write_extra_observation`]).
+    pub fn obs_dim(&self) -> usize {
+        OBS_DIM + if self.config.water.observe_current { FLOW_DIM } else { 0 }
+    }
+
+    /// Writes the entries after the observation into `extra` (`obs_dim() − OBS_DIM` of them):
+    /// with `observe_current`, the current at the fish in the body frame of the measured
+    /// heading (m/s, surge then sway, clipped to ±[`FLOW_BOUND`]), as float32. Nothing otherwise.
+    #[inline]
+    pub fn write_extra_observation(&self, extra: &mut [f32]) {
+        if let [surge, sway] = extra {
+            let (s, c) = self.measured_state()[PSI].sin_cos();
+            let [cx, cy] = self.current;
+            *surge = (cx * c + cy * s).clamp(-FLOW_BOUND, FLOW_BOUND) as f32;
+            *sway = (cy * c - cx * s).clamp(-FLOW_BOUND, FLOW_BOUND) as f32;
+        }
     }
 
     /// The episode's water: the numbers drawn at reset, the turbulence and actuator state.

@@ -95,6 +95,22 @@ pub(crate) fn water_dict<'py>(py: Python<'py>, water: &Water) -> PyResult<Bound<
     Ok(d)
 }
 
+/// The observation as a float32 array of `env.obs_dim()` entries: `obs`, then what the env
+/// adds after it (the flow sensor's, with `observe_current`).
+fn observation_array<'py>(
+    py: Python<'py>,
+    env: &FishEnv,
+    obs: &[f32; OBS_DIM],
+) -> Bound<'py, PyArray1<f32>> {
+    if env.obs_dim() == OBS_DIM {
+        return PyArray1::from_slice(py, obs);
+    }
+    let mut full = [0.0f32; OBS_DIM + crate::env::FLOW_DIM];
+    full[..OBS_DIM].copy_from_slice(obs);
+    env.write_extra_observation(&mut full[OBS_DIM..]);
+    PyArray1::from_slice(py, &full)
+}
+
 /// The env's frame as a (height, width, 3) uint8 array; sizes checked.
 pub(crate) fn render_array<'py>(
     py: Python<'py>,
@@ -164,7 +180,8 @@ impl PyFishEnv {
             if !self.inner.water().calm {
                 info.set_item(intern!(py, "water"), water_dict(py, self.inner.water())?)?;
             }
-            PyTuple::new(py, [PyArray1::from_slice(py, &obs).into_any(), info.into_any()])
+            let obs = observation_array(py, &self.inner, &obs);
+            PyTuple::new(py, [obs.into_any(), info.into_any()])
         })
     }
 
@@ -184,7 +201,7 @@ impl PyFishEnv {
             PyTuple::new(
                 py,
                 [
-                    PyArray1::from_slice(py, &obs).into_any(),
+                    observation_array(py, &self.inner, &obs).into_any(),
                     info.reward.total.into_pyobject(py)?.into_any(),
                     pyo3::types::PyBool::new(py, terminated).to_owned().into_any(),
                     pyo3::types::PyBool::new(py, truncated).to_owned().into_any(),
@@ -210,6 +227,12 @@ impl PyFishEnv {
     #[getter]
     fn steps(&self) -> PyResult<usize> {
         guard(|| Ok(self.inner.steps()))
+    }
+
+    /// Observation entries (29, or 31 with `observe_current`).
+    #[getter]
+    fn obs_dim(&self) -> PyResult<usize> {
+        guard(|| Ok(self.inner.obs_dim()))
     }
 
     /// Sampling time (s).

@@ -31,12 +31,20 @@ pub(crate) fn info_columns<'py>(py: Python<'py>) -> PyResult<Vec<Bound<'py, PyDi
 /// Two float32 arrays: (low, high).
 type Bounds<'py> = (Bound<'py, PyArray1<f32>>, Bound<'py, PyArray1<f32>>);
 
-/// (low, high) of the observation space, float32.
+/// (low, high) of the observation space, float32; with `observe_current`, the flow
+/// sensor's two entries (±5 m/s) after the 29.
 #[pyfunction]
-pub(crate) fn observation_bounds(py: Python<'_>) -> PyResult<Bounds<'_>> {
+#[pyo3(signature = (observe_current = false))]
+pub(crate) fn observation_bounds(py: Python<'_>, observe_current: bool) -> PyResult<Bounds<'_>> {
     guard(|| {
         let (low, high) = crate::env::observation::bounds();
-        Ok((PyArray1::from_slice(py, &low), PyArray1::from_slice(py, &high)))
+        let (mut low, mut high) = (low.to_vec(), high.to_vec());
+        if observe_current {
+            let bound = crate::env::FLOW_BOUND as f32;
+            low.extend([-bound; crate::env::FLOW_DIM]);
+            high.extend([bound; crate::env::FLOW_DIM]);
+        }
+        Ok((PyArray1::from_vec(py, low), PyArray1::from_vec(py, high)))
     })
 }
 

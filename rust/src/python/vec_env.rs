@@ -16,7 +16,7 @@ use super::config::scenario_config;
 use super::env::{render_array, water_dict};
 use super::errors::{guard, to_py};
 use crate::env::info::{BOOL_NAMES, F64_NAMES, INT_NAMES, N_BOOL, N_F64, N_INT};
-use crate::env::{EndReason, FishEnv, OBS_DIM};
+use crate::env::{EndReason, FishEnv};
 use crate::vec_env::{Autoreset, Buffers, VecEnv};
 
 /// The output arrays handed to Python: observations, rewards, terminations, truncations.
@@ -187,12 +187,13 @@ impl PyVecEnv {
                 inner.set_autoreset(Autoreset::Disabled).expect("a new batch has no pending reset");
             }
             let info = InfoArrays::new(py, n, inner.slots())?;
+            let width = inner.obs_width();
             Ok(PyVecEnv {
-                obs: filled(py, &[n, OBS_DIM], 0.0f32)?.unbind(),
+                obs: filled(py, &[n, width], 0.0f32)?.unbind(),
                 rewards: filled(py, &[n], 0.0)?.unbind(),
                 terminated: filled(py, &[n], false)?.unbind(),
                 truncated: filled(py, &[n], false)?.unbind(),
-                final_obs: filled(py, &[if same_step { n } else { 0 }, OBS_DIM], 0.0f32)?.unbind(),
+                final_obs: filled(py, &[if same_step { n } else { 0 }, width], 0.0f32)?.unbind(),
                 info,
                 inner,
             })
@@ -217,6 +218,12 @@ impl PyVecEnv {
     #[getter]
     fn num_threads(&self) -> PyResult<usize> {
         guard(|| Ok(self.inner.threads()))
+    }
+
+    /// Observation entries per sub-env (29, or 31 with `observe_current`).
+    #[getter]
+    fn obs_dim(&self) -> PyResult<usize> {
+        guard(|| Ok(self.inner.obs_width()))
     }
 
     /// Sampling time (s).

@@ -61,7 +61,7 @@ impl InfoBuffers {
 /// through [`Outputs::buffers`].
 #[derive(Debug, Clone)]
 pub struct Outputs {
-    /// Observations, `OBS_DIM` per env.
+    /// Observations, [`VecEnv::obs_width`] per env.
     pub obs: Vec<f32>,
     /// Rewards.
     pub rewards: Vec<f64>,
@@ -95,7 +95,7 @@ impl Outputs {
 
 /// The caller's output buffers for a range of envs: every slice is split together.
 pub struct Buffers<'a> {
-    /// Observations, `OBS_DIM` per env.
+    /// Observations, [`VecEnv::obs_width`] per env.
     pub obs: &'a mut [f32],
     /// Rewards.
     pub rewards: &'a mut [f64],
@@ -117,7 +117,7 @@ pub struct Buffers<'a> {
     /// the env ended and was reset in this step (its info is the last step's).
     pub reset: &'a mut [bool],
     /// Same-step autoreset only: the last observation of each episode that ended at this
-    /// step, `OBS_DIM` per env (rows of other envs are left as they were). Empty otherwise.
+    /// step, `obs_width` per env (rows of other envs are left as they were). Empty otherwise.
     pub final_obs: &'a mut [f32],
 }
 

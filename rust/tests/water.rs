@@ -232,3 +232,32 @@ fn a_snapshot_in_turbulence_continues_bit_identically() {
         assert_eq!(obs, obs2);
     }
 }
+
+#[test]
+fn a_batch_with_a_flow_sensor_has_rows_of_31_equal_to_the_single_env() {
+    use fishenv_core::vec_env::VecEnv;
+    let mut config = ScenarioConfig::s_curve();
+    config.water.current = vec![uniform(0.2, 0.7)];
+    config.water.observe_current = true;
+    let mut batch = VecEnv::new(config.clone(), 3, 1).unwrap();
+    assert_eq!(batch.obs_width(), OBS_DIM + 2);
+    let mut out = batch.outputs();
+    batch.reset(&[Some(0), Some(1), Some(2)], out.buffers()).unwrap();
+    let mut single = FishEnv::new(config).unwrap();
+    single.reset(Some(1)).unwrap();
+    let mut obs = [0.0f32; OBS_DIM];
+    let mut extra = [0.0f32; 2];
+    for _ in 0..20 {
+        batch.step(&[0.1, 0.0, 0.1, 0.0, 0.1, 0.0], out.buffers()).unwrap();
+        // The batch reads its actions as float32.
+        single.step([0.1f32 as f64, 0.0], &mut obs).unwrap();
+        single.write_extra_observation(&mut extra);
+        let row = &out.obs[31..62];
+        assert_eq!(&row[..OBS_DIM], &obs[..]);
+        assert_eq!(&row[OBS_DIM..], &extra[..]);
+    }
+    let psi = single.state()[fishenv_core::model::PSI];
+    let (cx, cy) = (0.2 * 0.7f64.cos(), 0.2 * 0.7f64.sin());
+    assert!((extra[0] as f64 - (cx * psi.cos() + cy * psi.sin())).abs() < 1e-7);
+    assert!((extra[1] as f64 - (cy * psi.cos() - cx * psi.sin())).abs() < 1e-7);
+}

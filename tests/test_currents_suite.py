@@ -102,14 +102,14 @@ def test_figures_are_written(tmp_path):
 
 
 def test_the_drawn_field_is_the_envs():
-    # The figures draw the field from the keywords; the env's own current at the fish agrees.
+    # The figures' field (the core's current_at) is the one the fish met at every step.
     env = gym.make("fishenv/SCurve-v0")
     env.reset(seed=0)
     vortex = suites.place_vortex(env.unwrapped.core.path_positions())
     current = [vortex, {"kind": "uniform", "speed": 0.1, "direction": 1.0}]
     record = PurePursuit().run_episode(gym.make("fishenv/SCurve-v0", current=current), seed=0)
     x, y = record["states"][:, 3], record["states"][:, 4]
-    u, v = suites.analytic_current(current, x, y)
+    u, v = suites.current_field(current, x, y)
     # Each step's current is the one at the state it started from or ended in.
     for shift in (0, 1):
         if np.allclose(record["current_x"], u[shift : shift + record["steps"]], atol=1e-9):
@@ -125,8 +125,9 @@ def test_the_vortex_is_placed_beside_the_path():
     line = np.column_stack([np.linspace(0, 10, 1001), np.zeros(1001)])
     vortex = suites.place_vortex(line)
     assert vortex["center"] == pytest.approx([5.0, 1.0])
-    swirl = suites.vortex_swirl(vortex["circulation"], vortex["core_radius"], np.array(1.0))
-    assert float(swirl) == pytest.approx(suites.VORTEX_SPEED_MPS)
+    # The path's closest point, (5, 0), is 1 m from the centre: the swirl there is the target.
+    u, v = suites.current_field([vortex], np.array([5.0]), np.array([0.0]))
+    assert float(np.hypot(u, v)[0]) == pytest.approx(suites.VORTEX_SPEED_MPS)
     cases = suites.currents_cases("line", line, 1.0, [0.0, 0.1, 0.2], 4)
     labels = [c.label for c in cases]
     assert len(labels) == len(set(labels)) == 1 + 2 * 4 + 2

@@ -185,9 +185,8 @@ def test_frames_draw_the_current_field_and_calm_frames_do_not():
     # Only arrow pixels differ (the scene above them is drawn the same).
     differ = np.any(a != b, axis=-1)
     assert np.array_equal(differ, arrows & differ)
-    # An eastward current: the arrows are horizontal strokes, so rows hold far more of them
-    # than columns do (about 14 arrows of 0.8 grid spacings across).
-    rows, cols = np.nonzero(arrows)
+    # The field is drawn across the whole frame, not only near the fish.
+    _, cols = np.nonzero(arrows)
     assert np.ptp(cols) > 0.8 * a.shape[1]
 
 
@@ -264,3 +263,19 @@ def test_the_sb3_adapter_carries_the_flow_sensor():
     obs, *_ = envs.step_wait()
     # Calm water: a flow sensor reads zero.
     assert obs.shape == (2, 31) and not obs[:, 29:].any()
+
+
+def test_the_core_evaluates_the_episodes_field_anywhere():
+    core = fishenv.FishEnv(
+        "SCurve",
+        current=[{"kind": "vortex", "center": [0, 6], "circulation": 1.0, "core_radius": 0.2}],
+    ).core
+    with pytest.raises(gym.error.ResetNeeded):
+        core.current_at(np.zeros((1, 2)))
+    obs, info = core.reset(0)
+    field = core.current_at(np.array([[0.0, 5.0], [0.0, 7.0], [1.0, 6.0]]))
+    assert field.shape == (3, 2)
+    np.testing.assert_array_equal(field[0], [info["current_x"], info["current_y"]])
+    np.testing.assert_allclose(field[1], -field[0], atol=1e-15)  # across the centre: opposite
+    with pytest.raises(ValueError, match="`points`"):
+        core.current_at(np.zeros((2, 3)))

@@ -116,7 +116,7 @@ def currents_figures(
     `<base>_<kind>_currents.png`: each agent's trajectory over the current's steady field."""
     from matplotlib.colors import ListedColormap
 
-    from baselines.harness.suites import analytic_current, speed_text
+    from baselines.harness.suites import current_field, speed_text
 
     plt = _pyplot()
     out.mkdir(parents=True, exist_ok=True)
@@ -162,7 +162,7 @@ def currents_figures(
         low = np.min([p.min(axis=0) for p in points], axis=0) - 0.5
         high = np.max([p.max(axis=0) for p in points], axis=0) + 0.5
         x, y = np.meshgrid(np.linspace(low[0], high[0], 21), np.linspace(low[1], high[1], 21))
-        u, v = analytic_current(item["current"], x, y)
+        u, v = current_field(item["current"], x, y)
         speed = np.hypot(u, v)
         # Blues without its palest third: the weakest arrows must not fade into the background.
         cmap = ListedColormap(plt.get_cmap("Blues")(np.linspace(0.35, 1.0, 256)))

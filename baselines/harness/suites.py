@@ -17,6 +17,8 @@ from typing import Any
 
 import numpy as np
 
+import fishenv
+
 #: Uniform current speeds (m/s) of the currents suite.
 CURRENT_SPEEDS = (0.0, 0.1, 0.2, 0.3)
 #: How many directions each nonzero uniform current comes from (evenly spaced from 0).
@@ -62,13 +64,6 @@ def directions(n: int) -> list[float]:
     return [2 * math.pi * k / n for k in range(n)]
 
 
-def vortex_swirl(circulation: float, core_radius: float, r: np.ndarray) -> np.ndarray:
-    """The Lamb-Oseen swirl speed (m/s) at distance `r` (m); the formula the env's
-    documentation gives, used here only to size the vortex and draw it."""
-    r = np.maximum(np.asarray(r, dtype=float), 1e-12)
-    return circulation / (2 * math.pi * r) * (1 - np.exp(-(r**2) / core_radius**2))
-
-
 def place_vortex(path: np.ndarray) -> dict[str, Any]:
     """A vortex `VORTEX_OFFSET_M` off the path's middle sample, on the side where the path
     stays farthest from it (an S-curve or a circle must not bend back into the core), with
@@ -84,7 +79,11 @@ def place_vortex(path: np.ndarray) -> dict[str, Any]:
             best = (centre, closest)
     assert best is not None
     centre, closest = best
-    unit = float(vortex_swirl(1.0, VORTEX_CORE_M, np.array(closest)))
+    # The swirl of a unit-circulation vortex at that distance, from the env's own field.
+    unit_vortex = {"kind": "vortex", "center": [float(c) for c in centre], "circulation": 1.0,
+                   "core_radius": VORTEX_CORE_M}  # fmt: skip
+    at = np.array([centre[0] + closest]), np.array([centre[1]])
+    unit = float(np.hypot(*current_field([unit_vortex], *at))[0])
     return {
         "kind": "vortex",
         "center": [float(centre[0]), float(centre[1])],
@@ -150,21 +149,16 @@ def currents_cases(
     return cases
 
 
-def analytic_current(current: list[dict[str, Any]], x: np.ndarray, y: np.ndarray) -> tuple:
-    """(u, v) of the steady components (uniform, vortex) of a `current` keyword on a grid, for
-    a figure; turbulence has no field to draw and is left out."""
-    u, v = np.zeros_like(x, dtype=float), np.zeros_like(y, dtype=float)
-    for spec in current:
-        if spec["kind"] == "uniform":
-            u += spec["speed"] * math.cos(spec["direction"])
-            v += spec["speed"] * math.sin(spec["direction"])
-        elif spec["kind"] == "vortex":
-            dx, dy = x - spec["center"][0], y - spec["center"][1]
-            r = np.hypot(dx, dy)
-            swirl = vortex_swirl(spec["circulation"], spec["core_radius"], r)
-            u += -swirl * dy / np.maximum(r, 1e-12)
-            v += swirl * dx / np.maximum(r, 1e-12)
-    return u, v
+def current_field(current: list[dict[str, Any]], x: np.ndarray, y: np.ndarray) -> tuple:
+    """(u, v) (m/s) of the steady components of a `current` keyword at the positions x, y (m),
+    evaluated by the env's own field (`FishEnvCore.current_at`), for a figure or to size a
+    case; turbulence has no steady field and is left out (ranges take a seed-0 draw)."""
+    steady = [c for c in current if c["kind"] != "gauss_markov"]
+    env = fishenv.FishEnv("SCurve", current=steady)
+    env.reset(seed=0)
+    points = np.column_stack([np.ravel(x), np.ravel(y)]).astype(float)
+    field = env.core.current_at(points)
+    return field[:, 0].reshape(np.shape(x)), field[:, 1].reshape(np.shape(y))
 
 
 def figure_cases(cases: list[dict[str, Any]]) -> list[str]:

@@ -53,11 +53,6 @@ impl Param {
         }
     }
 
-    /// Whether it is drawn at reset.
-    pub fn is_random(&self) -> bool {
-        matches!(self, Param::Uniform(..))
-    }
-
     /// Checks both ends are in `range` and low ≤ high, naming `field`.
     pub fn check(&self, field: &str, range: Range, unit: &str) -> Result<()> {
         let (low, high) = self.bounds();
@@ -338,19 +333,6 @@ impl WaterConfig {
     /// Calm water: nothing set, so the env steps the model itself and draws nothing.
     pub fn is_calm(&self) -> bool {
         *self == WaterConfig { observe_current: self.observe_current, ..Default::default() }
-    }
-
-    /// Whether any number is drawn at reset.
-    pub fn is_randomised(&self) -> bool {
-        let spec_random = self
-            .current
-            .iter()
-            .any(|c| c.params().iter().flat_map(|(_, v)| v).any(|p| p.is_random()));
-        spec_random
-            || self.damping.iter().any(Param::is_random)
-            || self.actuator_lag.is_random()
-            || self.actuator_gain.is_random()
-            || self.observation_noise.iter().any(Param::is_random)
     }
 
     /// Checks every number against its range, naming the keyword (and the component).

@@ -25,6 +25,8 @@ ENV_IDS: dict[str, str] = {
     "fishenv/Track-v0": "Track",
     "fishenv/RandomTrack-v0": "RandomTrack",
     "fishenv/RandomTrackCurrents-v0": "RandomTrackCurrents",
+    "fishenv/MovingObstacles-v0": "MovingObstacles",
+    "fishenv/RandomTrackMoving-v0": "RandomTrackMoving",
 }
 
 
@@ -190,7 +192,7 @@ class FishEnv(gym.Env[np.ndarray, np.ndarray]):
         self.render_mode = render_mode
         self.metadata = {**self.metadata, "render_fps": max(1, round(1.0 / self._core.dt))}
         self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
-        low, high = _core.observation_bounds(self._core.obs_dim > _core.OBS_DIM)
+        low, high = self._core.observation_bounds()
         self.observation_space = spaces.Box(low, high, dtype=np.float32)
         self._seeded = False
         self._viewer: Any = None

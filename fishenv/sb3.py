@@ -120,7 +120,7 @@ class FishSB3VecEnv(VecEnv):
         self.render_mode = render_mode
         if render_mode is not None:
             self._core.record_trail(True)
-        low, high = _core.observation_bounds(self._core.obs_dim > _core.OBS_DIM)
+        low, high = self._core.observation_bounds()
         super().__init__(
             int(num_envs),
             spaces.Box(low, high, dtype=np.float32),
@@ -192,10 +192,12 @@ class FishSB3VecEnv(VecEnv):
         columns = self._core.info()
         columns.pop("autoreset")
         reasons = _END_REASONS[columns.pop("end_reason_code")].tolist()
-        # Copied: the core overwrites its arrays at the next step.
-        distances = list(columns.pop("obstacle_distances").copy())
-        keys = [*columns, "obstacle_distances", "end_reason"]
-        rows = zip(*(c.tolist() for c in columns.values()), distances, reasons, strict=True)
+        # Per-slot arrays (distances; positions and velocities of moving obstacles) stay
+        # arrays, copied: the core overwrites its arrays at the next step.
+        arrays = {k: list(columns.pop(k).copy()) for k in list(columns) if columns[k].ndim > 1}
+        keys = [*columns, *arrays, "end_reason"]
+        values = (c.tolist() for c in columns.values())
+        rows = zip(*values, *arrays.values(), reasons, strict=True)
         return [dict(zip(keys, row, strict=True)) for row in rows]
 
     def close(self) -> None:

@@ -177,7 +177,7 @@ class FishVectorEnv(VectorEnv):
             "render_fps": max(1, round(1.0 / self._core.dt)),
         }
         self.single_action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
-        low, high = _core.observation_bounds(self._core.obs_dim > _core.OBS_DIM)
+        low, high = self._core.observation_bounds()
         self.single_observation_space = spaces.Box(low, high, dtype=np.float32)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
@@ -346,7 +346,11 @@ class FishVectorEnv(VectorEnv):
         for keys, block in zip(self._blocks, blocks[:3], strict=True):
             for k, key in enumerate(keys):
                 self._columns[key][ended] = block[:, k]
-        self._columns["obstacle_distances"][ended] = blocks[3]
+        obstacles = blocks[3]  # (k, slots, 1 or 5): distance, then x, y, vx, vy
+        self._columns["obstacle_distances"][ended] = obstacles[..., 0]
+        if "obstacle_positions" in self._columns:
+            self._columns["obstacle_positions"][ended] = obstacles[..., 1:3]
+            self._columns["obstacle_velocities"][ended] = obstacles[..., 3:5]
         self._end_codes[ended] = blocks[4]
         return {
             "final_obs": final_obs,

@@ -19,6 +19,17 @@ TESTS_DIR = Path(__file__).resolve().parent
 PRELUDE = f"import sys\nsys.path.insert(0, {str(TESTS_DIR)!r})\n"
 
 
+#: The ids whose obstacles move: their observation adds the 6 obstacle-velocity entries
+#: after the 29, and their info the obstacles' positions and velocities.
+MOVING_IDS = {"fishenv/MovingObstacles-v0", "fishenv/RandomTrackMoving-v0"}
+MOVING_INFO_KEYS = {"obstacle_positions", "obstacle_velocities"}
+
+
+def obs_dim(env_id: str) -> int:
+    """The observation length of a registered id."""
+    return 35 if env_id in MOVING_IDS else 29
+
+
 def actions(n_steps: int, seed: int = 0) -> np.ndarray:
     """`n_steps` seeded actions, some beyond the action bounds (the env clips them)."""
     return np.random.default_rng(seed).uniform(-1.2, 1.2, (n_steps, 2)).astype(np.float32)

@@ -6,6 +6,7 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 import pytest
+from _rollout import obs_dim
 
 import fishenv
 
@@ -18,7 +19,7 @@ def test_random_actions_stay_finite_and_in_space(env_id):
     env = gym.make(env_id)
     space = env.observation_space
     actions = np.random.default_rng(2024).uniform(-1.5, 1.5, (N_RANDOM, 2)).astype(np.float32)
-    observations = np.empty((2 * N_RANDOM + 1, 29), dtype=np.float32)
+    observations = np.empty((2 * N_RANDOM + 1, obs_dim(env_id)), dtype=np.float32)
     rewards = np.empty(N_RANDOM, dtype=np.float64)
     obs, _ = env.reset(seed=0)
     observations[0] = obs

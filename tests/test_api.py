@@ -9,6 +9,7 @@ import warnings
 import gymnasium as gym
 import numpy as np
 import pytest
+from _rollout import MOVING_IDS, MOVING_INFO_KEYS, obs_dim
 from gymnasium import spaces
 from gymnasium.utils.env_checker import check_env
 
@@ -73,7 +74,7 @@ def test_make_reset_step_through_passive_checker_is_silent(env_id):
             if terminated or truncated:
                 env.reset()
     assert [str(w.message) for w in caught] == []
-    assert set(info) == INFO_KEYS
+    assert set(info) == INFO_KEYS | (MOVING_INFO_KEYS if env_id in MOVING_IDS else set())
 
 
 @pytest.mark.parametrize("env_id", ENV_IDS)
@@ -81,12 +82,12 @@ def test_spaces(env_id):
     env = gym.make(env_id)
     assert env.action_space == spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
     assert isinstance(env.observation_space, spaces.Box)
-    assert env.observation_space.shape == (29,)
+    assert env.observation_space.shape == (obs_dim(env_id),)
     assert env.observation_space.dtype == np.float32
     assert np.all(np.isfinite(env.observation_space.low))
     assert np.all(np.isfinite(env.observation_space.high))
     obs, _ = env.reset(seed=3)
-    assert obs.dtype == np.float32 and obs.shape == (29,)
+    assert obs.dtype == np.float32 and obs.shape == (obs_dim(env_id),)
     assert env.observation_space.contains(obs)
     for _ in range(20):
         obs, *_ = env.step(env.action_space.sample())

@@ -10,6 +10,7 @@ import math
 import gymnasium as gym
 import numpy as np
 import pytest
+from _rollout import MOVING_IDS
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -188,6 +189,8 @@ def test_random_track_config_carries_its_settings():
 COLUMNS = fishenv.info_columns()
 NAMES = [c["name"] for c in COLUMNS]
 SCALARS = [c for c in COLUMNS if c["width"] == "one" and c["dtype"] != "str"]
+#: Keys only envs whose obstacles can move carry.
+MOVING = [c["name"] for c in COLUMNS if c["width"] == "per_moving_obstacle"]
 
 
 def _dtype(value) -> np.dtype:
@@ -216,8 +219,9 @@ def test_single_vector_and_episode_views_carry_the_schema(env_id):
     # Disturbed water adds the numbers a reset drew (`water`) to the reset info only.
     assert ("water" in reset_info) is (env_id == "fishenv/RandomTrackCurrents-v0")
     reset_info.pop("water", None)
+    names = NAMES if env_id in MOVING_IDS else [n for n in NAMES if n not in MOVING]
     for view in (reset_info, info):
-        assert sorted(view) == sorted(NAMES)
+        assert sorted(view) == sorted(names)
         for c in SCALARS:
             assert _dtype(view[c["name"]]) == np.dtype(c["dtype"]), c["name"]
         assert isinstance(view["end_reason"], str)
@@ -227,12 +231,15 @@ def test_single_vector_and_episode_views_carry_the_schema(env_id):
     _, vector_info = envs.reset(seed=0)
     *_, vector_info = envs.step(envs.action_space.sample())
     vector_info.pop("water", None)
-    assert sorted(k for k in vector_info if not k.startswith("_")) == sorted([*NAMES, "autoreset"])
-    assert all(f"_{name}" in vector_info for name in NAMES)
+    assert sorted(k for k in vector_info if not k.startswith("_")) == sorted([*names, "autoreset"])
+    assert all(f"_{name}" in vector_info for name in names)
     for c in SCALARS:
         column = vector_info[c["name"]]
         assert column.shape == (3,) and column.dtype == np.dtype(c["dtype"]), c["name"]
     assert vector_info["obstacle_distances"].shape == (3, *slots)
+    for name in set(MOVING) & set(names):
+        assert info[name].shape == (*slots, 2)
+        assert vector_info[name].shape == (3, *slots, 2), name
     assert vector_info["end_reason"].dtype == object
 
     record = PurePursuit().run_episode(env.unwrapped, seed=0, max_steps=20)
@@ -241,6 +248,8 @@ def test_single_vector_and_episode_views_carry_the_schema(env_id):
         assert record[c["name"]].shape == (steps,), c["name"]
         assert record[c["name"]].dtype == np.dtype(c["dtype"]), c["name"]
     assert record["obstacle_distances"].shape == (steps + 1, *slots)
+    for name in set(MOVING) & set(names):
+        assert record[name].shape == (steps + 1, *slots, 2), name
     assert isinstance(record["end_reason"], str)
 
     # The harness's record of a Python policy: the same keys, shapes and dtypes.

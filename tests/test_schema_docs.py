@@ -67,7 +67,11 @@ def keyword_table(keys: dict | None = None) -> str:
 def info_table() -> str:
     lines = ["| key | dtype | per step | unit | what it is |", "|---|---|---|---|---|"]
     for c in fishenv.info_columns():
-        width = "one per obstacle slot" if c["width"] == "per_obstacle" else "one"
+        width = {
+            "one": "one",
+            "per_obstacle": "one per obstacle slot",
+            "per_moving_obstacle": "(x, y) per obstacle slot, moving obstacles only",
+        }[c["width"]]
         doc = c["doc"].replace("|", "\\|")
         lines.append(f"| `{c['name']}` | {c['dtype']} | {width} | {c['unit'] or '–'} | {doc} |")
     return "\n".join(lines)

@@ -11,6 +11,7 @@ import textwrap
 import gymnasium as gym
 import numpy as np
 import pytest
+from _rollout import obs_dim
 from gymnasium.wrappers import TimeAwareObservation, TimeLimit
 
 import fishenv
@@ -52,7 +53,7 @@ def test_spec_carries_the_envs_own_step_limit(env_id):
 def test_time_aware_observation_works_on_every_id(env_id):
     env = TimeAwareObservation(gym.make(env_id))
     obs, _ = env.reset(seed=0)
-    assert obs.shape == (30,) and obs[-1] == 0
+    assert obs.shape == (obs_dim(env_id) + 1,) and obs[-1] == 0
     obs, *_ = env.step(ZERO)
     assert obs[-1] == 1
     assert env.observation_space.contains(obs)

@@ -6,6 +6,7 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 import pytest
+from _rollout import obs_dim
 from gymnasium.vector import AutoresetMode
 
 import fishenv
@@ -25,7 +26,10 @@ def test_make_vec_returns_the_native_vector_env(env_id):
     single = gym.make(env_id)
     assert envs.single_observation_space == single.observation_space
     assert envs.single_action_space == single.action_space
-    assert envs.observation_space.shape == (3, 29) and envs.action_space.shape == (3, 2)
+    assert envs.observation_space.shape == (3, obs_dim(env_id)) and envs.action_space.shape == (
+        3,
+        2,
+    )
     obs, info = envs.reset(seed=0)
     assert obs.dtype == np.float32 and envs.observation_space.contains(obs)
     obs, rewards, terminations, truncations, info = envs.step(envs.action_space.sample())

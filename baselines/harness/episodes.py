@@ -42,6 +42,8 @@ def record_policy_episode(env: gym.Env, policy: Policy, seed: int | None) -> dic
     reset_policy(policy, env)
     core = env.unwrapped.core
     states, times, distances = [core.state], [core.time], [info["obstacle_distances"]]
+    # Obstacles that move: where each was and how fast, per state (as run_episode records).
+    motion = {k: [info[k]] for k in ("obstacle_positions", "obstacle_velocities") if k in info}
     actions, rewards, act_times = [], [], []
     columns: dict[str, list] = {name: [] for name in STEP_COLUMNS}
     end = ""
@@ -58,6 +60,8 @@ def record_policy_episode(env: gym.Env, policy: Policy, seed: int | None) -> dic
         states.append(core.state)
         times.append(core.time)
         distances.append(info["obstacle_distances"])
+        for key, values in motion.items():
+            values.append(info[key])
         if terminated or truncated:
             end = info["end_reason"] or ("time_limit" if truncated else "")
             break
@@ -67,6 +71,7 @@ def record_policy_episode(env: gym.Env, policy: Policy, seed: int | None) -> dic
         "actions": np.array(actions),
         "rewards": np.array(rewards),
         "obstacle_distances": np.array(distances).reshape(len(states), -1),
+        **{key: np.array(values) for key, values in motion.items()},
         "act_times": np.array(act_times),
         "fallbacks": np.zeros(len(actions), dtype=bool),
         "end_reason": end,

@@ -10,7 +10,7 @@
 
 use crate::error::{Error, Range, Result};
 use crate::model::{FishModel, Integrator};
-use crate::obstacles::{Obstacle, RandomObstacleConfig};
+use crate::obstacles::{Motion, Obstacle, RandomObstacleConfig};
 use crate::path::{RandomTrackConfig, Timing};
 use crate::scenario::{PathSpec, RewardConfig, ScenarioConfig};
 use crate::water::{CurrentSpec, Param, WaterConfig};
@@ -42,6 +42,8 @@ pub enum Kind {
     Params { len: usize, range: Range },
     /// The current's components: a list of dicts with a `kind` (see [`crate::water`]).
     Components,
+    /// Obstacles: each a row (x, y, radius) at rest or a dict of a moving one.
+    Obstacles,
 }
 
 impl Kind {
@@ -61,6 +63,7 @@ impl Kind {
             Kind::Param(_) => "real or [low, high]",
             Kind::Params { .. } => "list of reals or [low, high]",
             Kind::Components => "list of dicts",
+            Kind::Obstacles => "list of rows or dicts",
         }
     }
 
@@ -99,6 +102,122 @@ pub enum Value {
     Params(Vec<Param>),
     /// Components (the current's): each a kind and its parameters by name.
     Components(Vec<Component>),
+    /// Obstacles, each a row or a dict.
+    Obstacles(Vec<ObstacleItem>),
+}
+
+/// One item of the `obstacles` keyword as written: a row (x, y, radius), or a dict's
+/// entries by name, each a number, numbers, rows of numbers or a bool.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ObstacleItem {
+    /// (x, y, radius): at rest.
+    Row(Vec<f64>),
+    /// `{"position", "radius", "velocity", "bounds"}` or `{"waypoints", "speed", "radius",
+    /// "loop"}`.
+    Dict(Vec<(String, Value)>),
+}
+
+impl ObstacleItem {
+    /// The keys a dict may have.
+    pub const KEYS: &'static [&'static str] =
+        &["position", "radius", "velocity", "bounds", "waypoints", "speed", "loop"];
+
+    /// The obstacle (its circle at t = 0) and its motion, errors naming `obstacles[index]`
+    /// (or the key inside it).
+    pub fn parse(self, index: usize) -> Result<(Obstacle, Motion)> {
+        let field = format!("obstacles[{index}]");
+        let entries = match self {
+            ObstacleItem::Row(r) if r.len() == 3 => {
+                return Ok((Obstacle { centre: [r[0], r[1]], radius: r[2] }, Motion::Static));
+            }
+            ObstacleItem::Row(r) => {
+                return Err(Error::config(field, format!("must have 3 elements, got {}", r.len())));
+            }
+            ObstacleItem::Dict(entries) => entries,
+        };
+        let mut entries = entries;
+        let mut get = |key: &str| {
+            entries.iter().position(|(k, _)| k == key).map(|i| entries.swap_remove(i).1)
+        };
+        let at = |key: &str| format!("{field}.{key}");
+        let radius = get("radius")
+            .ok_or_else(|| Error::config(at("radius"), "is required"))?
+            .real(&at("radius"))?;
+        let (position, velocity, bounds) = (get("position"), get("velocity"), get("bounds"));
+        let (waypoints, speed, looped) = (get("waypoints"), get("speed"), get("loop"));
+        if let Some((key, _)) = entries.first() {
+            return Err(Error::config(
+                at(key),
+                format!("is not an obstacle key; expected one of {}", Self::KEYS.join(", ")),
+            ));
+        }
+        let pair = |v: Value, key: &str| -> Result<[f64; 2]> {
+            let r = v.reals(&at(key), 2)?;
+            Ok([r[0], r[1]])
+        };
+        match (position, waypoints) {
+            (Some(position), None) if speed.is_none() && looped.is_none() => {
+                let centre = pair(position, "position")?;
+                let velocity = velocity.map(|v| pair(v, "velocity")).transpose()?;
+                let bounds = bounds
+                    .map(|b| b.reals(&at("bounds"), 4).map(|b| [b[0], b[1], b[2], b[3]]))
+                    .transpose()?;
+                let motion = match velocity {
+                    Some(velocity) => Motion::Linear { velocity, bounds },
+                    None if bounds.is_some() => {
+                        return Err(Error::config(at("bounds"), "needs a `velocity`"));
+                    }
+                    None => Motion::Static,
+                };
+                Ok((Obstacle { centre, radius }, motion))
+            }
+            (None, Some(waypoints)) if velocity.is_none() && bounds.is_none() => {
+                let points = waypoints.rows(&at("waypoints"), 2)?;
+                let waypoints: Vec<[f64; 2]> = points.iter().map(|p| [p[0], p[1]]).collect();
+                let speed = speed
+                    .ok_or_else(|| Error::config(at("speed"), "is required with `waypoints`"))?
+                    .real(&at("speed"))?;
+                let looped = looped.map(|l| l.bool(&at("loop"))).transpose()?.unwrap_or(false);
+                let centre = waypoints.first().copied().unwrap_or([f64::NAN; 2]);
+                Ok((Obstacle { centre, radius }, Motion::Patrol { waypoints, speed, looped }))
+            }
+            _ => Err(Error::config(
+                field,
+                "must be (x, y, radius), {\"position\", \"radius\"[, \"velocity\"[, \
+                 \"bounds\"]]} or {\"waypoints\", \"speed\", \"radius\"[, \"loop\"]}",
+            )),
+        }
+    }
+
+    /// An obstacle as written: a row at rest, else the dict `parse` reads back.
+    fn of(obstacle: &Obstacle, motion: &Motion) -> Self {
+        let [x, y] = obstacle.centre;
+        let radius = ("radius".to_string(), Value::Real(obstacle.radius));
+        let reals = |v: &[f64]| Value::Reals(v.to_vec());
+        match motion {
+            Motion::Static => ObstacleItem::Row(vec![x, y, obstacle.radius]),
+            Motion::Linear { velocity, bounds } => {
+                let mut d = vec![
+                    ("position".to_string(), reals(&obstacle.centre)),
+                    radius,
+                    ("velocity".to_string(), reals(velocity)),
+                ];
+                if let Some(b) = bounds {
+                    d.push(("bounds".to_string(), reals(b)));
+                }
+                ObstacleItem::Dict(d)
+            }
+            Motion::Patrol { waypoints, speed, looped } => ObstacleItem::Dict(vec![
+                (
+                    "waypoints".to_string(),
+                    Value::Rows(waypoints.iter().map(|p| p.to_vec()).collect()),
+                ),
+                ("speed".to_string(), Value::Real(*speed)),
+                radius,
+                ("loop".to_string(), Value::Bool(*looped)),
+            ]),
+        }
+    }
 }
 
 /// One component of a list-of-dicts keyword (`current`): its `kind` and its parameters by
@@ -119,7 +238,7 @@ impl Value {
         }
     }
 
-    fn bool(self, name: &str) -> Result<bool> {
+    pub(crate) fn bool(self, name: &str) -> Result<bool> {
         match self {
             Value::Bool(b) => Ok(b),
             other => Err(shape_error(name, "a bool", &other)),
@@ -137,7 +256,7 @@ impl Value {
         }
     }
 
-    fn reals(self, name: &str, len: usize) -> Result<Vec<f64>> {
+    pub(crate) fn reals(self, name: &str, len: usize) -> Result<Vec<f64>> {
         match self {
             Value::Reals(v) if v.len() == len => Ok(v),
             Value::Reals(v) => {
@@ -166,7 +285,7 @@ impl Value {
         }
     }
 
-    fn rows(self, name: &str, width: usize) -> Result<Vec<Vec<f64>>> {
+    pub(crate) fn rows(self, name: &str, width: usize) -> Result<Vec<Vec<f64>>> {
         match self {
             Value::Rows(rows) => {
                 if let Some(i) = rows.iter().position(|r| r.len() != width) {
@@ -479,6 +598,20 @@ pub static KEYWORDS: &[Keyword] = &[
         },
     },
     Keyword {
+        name: "obstacle_speed_range",
+        unit: "m/s",
+        doc: "(min, max) speeds of random obstacles, each crossing the track about when the \
+              reference passes; (0, 0): at rest",
+        kind: Kind::Pair { range: RandomObstacleConfig::SPEED, integer: false },
+        track_field: None,
+        get: |c| c.random_obstacles.as_ref().map(|r| Value::Reals(r.speed_range.to_vec())),
+        set: |c, value| {
+            let r = value.reals("obstacle_speed_range", 2)?;
+            random_obstacles(c).speed_range = [r[0], r[1]];
+            Ok(())
+        },
+    },
+    Keyword {
         name: "obstacle_radius_range",
         unit: "m",
         doc: "(min, max) radii of random obstacles, 0 < min <= max",
@@ -509,17 +642,59 @@ pub static KEYWORDS: &[Keyword] = &[
     ),
     Keyword {
         name: "obstacles",
-        unit: "m",
-        doc: "fixed circular obstacles as (x, y, radius), radius in [0, 100]",
-        kind: Kind::Rows { width: 3 },
+        unit: "m, m/s",
+        doc: "circular obstacles, radius in [0, 100]: (x, y, radius) at rest; {\"position\": \
+              [x, y], \"radius\", \"velocity\": [vx, vy], \"bounds\": [x_min, y_min, x_max, \
+              y_max]} at a constant velocity (bouncing inside bounds, if given); {\"waypoints\": \
+              [[x, y], ...], \"speed\", \"radius\", \"loop\": bool} patrolling the polyline \
+              from its first point (round a loop, else back and forth)",
+        kind: Kind::Obstacles,
         track_field: None,
-        get: |c| Some(rows_value(c.obstacles.iter().map(|o| [o.centre[0], o.centre[1], o.radius]))),
+        get: |c| {
+            let motion = |i: usize| c.obstacle_motions.get(i).unwrap_or(&Motion::Static);
+            let items = c.obstacles.iter().enumerate().map(|(i, o)| ObstacleItem::of(o, motion(i)));
+            Some(Value::Obstacles(items.collect()))
+        },
         set: |c, value| {
-            c.obstacles = value
-                .rows("obstacles", 3)?
+            let items = match value {
+                Value::Obstacles(items) => items,
+                // Rows from Rust callers: every obstacle at rest.
+                Value::Rows(rows) => rows.into_iter().map(ObstacleItem::Row).collect(),
+                other => return Err(shape_error("obstacles", "a list of obstacles", &other)),
+            };
+            let parsed = items
                 .into_iter()
-                .map(|r| Obstacle { centre: [r[0], r[1]], radius: r[2] })
-                .collect();
+                .enumerate()
+                .map(|(i, item)| item.parse(i))
+                .collect::<Result<Vec<_>>>()?;
+            let (obstacles, motions): (Vec<Obstacle>, Vec<Motion>) = parsed.into_iter().unzip();
+            c.obstacles = obstacles;
+            // All at rest: no motions at all, the config as it always was.
+            c.obstacle_motions =
+                if motions.iter().all(|m| *m == Motion::Static) { Vec::new() } else { motions };
+            Ok(())
+        },
+    },
+    field!(
+        OptionalReal,
+        "sensing_range",
+        "m",
+        ScenarioConfig::SENSING_RANGE,
+        "the fish senses (observes, and its agents know) only obstacles whose circle comes \
+         within this distance; None: every obstacle",
+        |c| c.sensing_range
+    ),
+    Keyword {
+        name: "observe_obstacle_velocities",
+        unit: "",
+        doc: "the observation gains 6 entries after the 29: the velocity of each observed \
+              obstacle slot in the fish's body frame (m/s, 0 for an empty slot, clipped to \
+              [-5, 5])",
+        kind: Kind::Bool,
+        track_field: None,
+        get: |c| Some(Value::Bool(c.observe_obstacle_velocities)),
+        set: |c, value| {
+            c.observe_obstacle_velocities = value.bool("observe_obstacle_velocities")?;
             Ok(())
         },
     },
@@ -953,6 +1128,20 @@ pub fn validate(config: &ScenarioConfig) -> Result<()> {
     }
     for (i, o) in config.obstacles.iter().enumerate() {
         o.validate(i)?;
+    }
+    let motions = &config.obstacle_motions;
+    if !motions.is_empty() && motions.len() != config.obstacles.len() {
+        return Err(Error::config(
+            "obstacles",
+            format!(
+                "needs no motions or one per obstacle ({}), got {}",
+                config.obstacles.len(),
+                motions.len()
+            ),
+        ));
+    }
+    for (i, (o, m)) in config.obstacles.iter().zip(motions).enumerate() {
+        m.validate(o.centre, i)?;
     }
     config.water.validate()?;
     match &config.path {

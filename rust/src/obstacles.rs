@@ -1,7 +1,13 @@
-//! Circular obstacles: distances from the fish and seeded random placement near a track.
+//! Circular obstacles: distances from the fish, how they move, and seeded random placement
+//! near a track.
+//!
+//! An obstacle's centre is a pure function of time ([`Motion::at`]): at rest, at a constant
+//! velocity (reflected inside a box if given), or patrolling a polyline. An env therefore
+//! keeps no motion state of its own, and a restored copy recomputes every centre from its
+//! clock.
 
 use crate::error::{Error, Range, Result};
-use crate::path::Path;
+use crate::path::{Path, Timing};
 use rand::{Rng, RngExt};
 use serde::{Deserialize, Serialize};
 
@@ -41,6 +47,204 @@ impl Obstacle {
     }
 }
 
+/// How an obstacle's centre moves (m, m/s); the centre at t = 0 is the obstacle's own
+/// (for a patrol, its first waypoint).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum Motion {
+    /// At rest.
+    Static,
+    /// A constant `velocity` (m/s); with `bounds` = [x_min, y_min, x_max, y_max] (m) the
+    /// centre bounces inside that box (an elastic reflection at each wall).
+    Linear {
+        /// ċ (m/s), |ċ_x|, |ċ_y| ≤ [`Motion::SPEED`].
+        velocity: [f64; 2],
+        /// The box the centre stays in; `None`: unbounded.
+        bounds: Option<[f64; 4]>,
+    },
+    /// Along the polyline `waypoints` at `speed` (m/s), starting at the first: round the
+    /// closed loop (the last point joined to the first) if `looped`, else back and forth.
+    Patrol {
+        /// At least two points (m), not all the same.
+        waypoints: Vec<[f64; 2]>,
+        /// Speed along the polyline (m/s), in [0, [`Motion::SPEED`]].
+        speed: f64,
+        /// Whether the polyline is a closed loop.
+        looped: bool,
+    },
+}
+
+impl Motion {
+    /// The largest obstacle speed (m/s): one that outruns a fish ten times over.
+    pub const SPEED: f64 = 100.0;
+    /// The largest |x|, |y| of a waypoint or a bound (m), as the path's waypoints.
+    pub const COORDINATE: f64 = 1e4;
+
+    /// Whether the centre never moves.
+    pub fn is_static(&self) -> bool {
+        match self {
+            Motion::Static => true,
+            Motion::Linear { velocity, .. } => *velocity == [0.0, 0.0],
+            Motion::Patrol { speed, .. } => *speed == 0.0,
+        }
+    }
+
+    /// (centre, velocity) at time `t` ≥ 0 (s) of an obstacle whose centre was `start` at 0.
+    pub fn at(&self, start: [f64; 2], t: f64) -> ([f64; 2], [f64; 2]) {
+        match self {
+            Motion::Static => (start, [0.0, 0.0]),
+            Motion::Linear { velocity, bounds: None } => {
+                ([start[0] + velocity[0] * t, start[1] + velocity[1] * t], *velocity)
+            }
+            Motion::Linear { velocity, bounds: Some(b) } => {
+                let (x, vx) = reflected(start[0], velocity[0], t, b[0], b[2]);
+                let (y, vy) = reflected(start[1], velocity[1], t, b[1], b[3]);
+                ([x, y], [vx, vy])
+            }
+            Motion::Patrol { waypoints, speed, looped } => patrol_at(waypoints, *speed, *looped, t),
+        }
+    }
+
+    /// Checks the motion of `obstacles[index]`, whose centre at t = 0 is `start`: finite
+    /// numbers in range, a start inside the bounds, a patrol starting at its first waypoint.
+    pub fn validate(&self, start: [f64; 2], index: usize) -> Result<()> {
+        let field = format!("obstacles[{index}]");
+        let coordinate = |p: &[f64]| p.iter().all(|x| x.is_finite() && x.abs() <= Self::COORDINATE);
+        match self {
+            Motion::Static => Ok(()),
+            Motion::Linear { velocity, bounds } => {
+                if !velocity.iter().all(|v| v.is_finite() && v.abs() <= Self::SPEED) {
+                    return Err(Error::config(
+                        field,
+                        format!(
+                            "velocity must be finite with |vx|, |vy| <= {} m/s, got {velocity:?}",
+                            Self::SPEED
+                        ),
+                    ));
+                }
+                let Some(b) = bounds else { return Ok(()) };
+                let inside =
+                    start[0] >= b[0] && start[0] <= b[2] && start[1] >= b[1] && start[1] <= b[3];
+                if !coordinate(b) || b[0] > b[2] || b[1] > b[3] || !inside {
+                    return Err(Error::config(
+                        field,
+                        format!(
+                            "bounds must be [x_min, y_min, x_max, y_max] with min <= max, \
+                             |x|, |y| <= {} m, containing the position {start:?}, got {b:?}",
+                            Self::COORDINATE
+                        ),
+                    ));
+                }
+                Ok(())
+            }
+            Motion::Patrol { waypoints, speed, .. } => {
+                if waypoints.len() < 2 || !waypoints.iter().all(|p| coordinate(p)) {
+                    return Err(Error::config(
+                        field,
+                        format!(
+                            "waypoints must be at least 2 points with finite |x|, |y| <= {} m, \
+                             got {waypoints:?}",
+                            Self::COORDINATE
+                        ),
+                    ));
+                }
+                if polyline_length(waypoints, true) == 0.0 {
+                    return Err(Error::config(field, "waypoints must not all be the same point"));
+                }
+                if waypoints[0] != start {
+                    return Err(Error::config(
+                        field,
+                        format!(
+                            "a patrol starts at its first waypoint {:?}, got {start:?}",
+                            waypoints[0]
+                        ),
+                    ));
+                }
+                if !speed.is_finite() || !(0.0..=Self::SPEED).contains(speed) {
+                    return Err(Error::config(
+                        field,
+                        format!("speed must be in [0, {}] m/s, got {speed}", Self::SPEED),
+                    ));
+                }
+                Ok(())
+            }
+        }
+    }
+}
+
+/// One axis of a motion reflected inside [low, high]: (position, velocity) at `t` from `x0`
+/// at speed `v`. The unfolded coordinate runs on a circle of length 2 (high − low).
+fn reflected(x0: f64, v: f64, t: f64, low: f64, high: f64) -> (f64, f64) {
+    let width = high - low;
+    if width <= 0.0 || v == 0.0 {
+        return (x0.clamp(low, high), if width <= 0.0 { 0.0 } else { v });
+    }
+    let unfolded = (x0 - low + v * t).rem_euclid(2.0 * width);
+    if unfolded <= width {
+        (low + unfolded, v)
+    } else {
+        (low + 2.0 * width - unfolded, -v)
+    }
+}
+
+/// Length of the polyline (m), closed by its last-to-first segment if `looped`.
+fn polyline_length(points: &[[f64; 2]], looped: bool) -> f64 {
+    let open: f64 = points.windows(2).map(|w| distance(w[0], w[1])).sum();
+    match (looped, points.first(), points.last()) {
+        (true, Some(first), Some(last)) => open + distance(*last, *first),
+        _ => open,
+    }
+}
+
+/// ‖b − a‖ (m), written as [`Obstacle::centre_distance`] is, so the placement's tests
+/// compare the same bits they always compared.
+fn distance(a: [f64; 2], b: [f64; 2]) -> f64 {
+    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+    (dx * dx + dy * dy).sqrt()
+}
+
+/// (position, velocity) of a patrol at time `t`: `speed · t` along the polyline, wrapped
+/// round a loop, folded back and forth along an open one. No allocation: the segments are
+/// walked in place (a patrol has a handful of waypoints).
+fn patrol_at(points: &[[f64; 2]], speed: f64, looped: bool, t: f64) -> ([f64; 2], [f64; 2]) {
+    let length = polyline_length(points, looped);
+    if length <= 0.0 || speed == 0.0 || !t.is_finite() {
+        return (points[0], [0.0, 0.0]);
+    }
+    let travelled = speed * t.max(0.0);
+    let (mut along, forward) = if looped {
+        (travelled.rem_euclid(length), true)
+    } else {
+        let folded = travelled.rem_euclid(2.0 * length);
+        if folded <= length {
+            (folded, true)
+        } else {
+            (2.0 * length - folded, false)
+        }
+    };
+    let n = points.len();
+    let segments = if looped { n } else { n - 1 };
+    for i in 0..segments {
+        let (a, b) = (points[i], points[(i + 1) % n]);
+        let l = distance(a, b);
+        if along <= l || i + 1 == segments {
+            if l == 0.0 {
+                continue;
+            }
+            let f = (along / l).min(1.0);
+            let direction = [(b[0] - a[0]) / l, (b[1] - a[1]) / l];
+            let sign = if forward { speed } else { -speed };
+            return (
+                [a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1])],
+                [sign * direction[0], sign * direction[1]],
+            );
+        }
+        along -= l;
+    }
+    // Only zero-length final segments remain: the polyline's end.
+    let end = if looped { points[0] } else { points[n - 1] };
+    (end, [0.0, 0.0])
+}
+
 /// Keeps `nearest` sorted by distance while offering it obstacle `index` at `distance`: the
 /// k nearest of a stream in a fixed array (k = `nearest.len()`), without allocating. Start
 /// from `[(f64::INFINITY, usize::MAX); k]`; unfilled slots keep `usize::MAX`.
@@ -75,6 +279,10 @@ pub struct RandomObstacleConfig {
     pub clear_start: f64,
     /// Minimum gap between two obstacles' circles (m). Default 1.0 m.
     pub min_gap: f64,
+    /// Speed range of the obstacles (m/s); [0, 0] (the default): at rest. A moving one
+    /// crosses the track at its drawn point, within [`RandomObstacleConfig::CROSSING_JITTER`]
+    /// of the time the reference passes there, at up to 45° off the path's normal.
+    pub speed_range: [f64; 2],
 }
 
 impl Default for RandomObstacleConfig {
@@ -86,6 +294,7 @@ impl Default for RandomObstacleConfig {
             max_offset: 0.3,
             clear_start: 1.5,
             min_gap: 1.0,
+            speed_range: [0.0, 0.0],
         }
     }
 }
@@ -95,6 +304,15 @@ impl RandomObstacleConfig {
     pub const COUNT: Range = Range::closed(0.0, 32.0);
     /// Allowed radii (m).
     pub const RADIUS: Range = Range::open_closed(0.0, 5.0);
+    /// Allowed speeds of random obstacles (m/s).
+    pub const SPEED: Range = Range::closed(0.0, 10.0);
+    /// A moving obstacle meets the track within this time of the reference (s).
+    pub const CROSSING_JITTER: f64 = 1.0;
+
+    /// Whether the drawn obstacles move.
+    pub fn moving(&self) -> bool {
+        self.speed_range[1] > 0.0
+    }
 
     /// Validates every field, naming it.
     pub fn validate(&self) -> Result<()> {
@@ -117,14 +335,30 @@ impl RandomObstacleConfig {
         crate::error::check_range("obstacle_max_offset", self.max_offset, 0.0, 10.0, "m")?;
         crate::error::check_range("obstacle_clear_start", self.clear_start, 0.0, 1e3, "m")?;
         crate::error::check_range("obstacle_min_gap", self.min_gap, 0.0, 10.0, "m")?;
+        let [lo, hi] = self.speed_range;
+        if !(Self::SPEED.contains(lo) && Self::SPEED.contains(hi) && lo <= hi) {
+            return Err(Error::config(
+                "obstacle_speed_range",
+                format!("must satisfy 0 <= min <= max <= 10 m/s, got ({lo}, {hi})"),
+            ));
+        }
         Ok(())
     }
 
-    /// Draws obstacles near `path`, away from its start and from each other. A draw that cannot
-    /// be placed after a bounded number of attempts is skipped, so fewer may come back.
-    pub fn sample<R: Rng + ?Sized>(&self, rng: &mut R, path: &Path) -> Vec<Obstacle> {
+    /// Draws obstacles near `path`, away from its start and from each other, each with its
+    /// motion (at rest unless `speed_range` says otherwise; `timing` times the crossings). A
+    /// draw that cannot be placed after a bounded number of attempts is skipped, so fewer may
+    /// come back. Obstacles at rest draw exactly what they always drew.
+    pub fn sample<R: Rng + ?Sized>(
+        &self,
+        rng: &mut R,
+        path: &Path,
+        timing: &Timing,
+    ) -> Vec<(Obstacle, Motion)> {
         let count = rng.random_range(self.min_count..=self.max_count);
-        let mut obstacles: Vec<Obstacle> = Vec::with_capacity(count);
+        let mut obstacles: Vec<(Obstacle, Motion)> = Vec::with_capacity(count);
+        // Where each obstacle meets the track (its centre for one at rest).
+        let mut crossings: Vec<[f64; 2]> = Vec::with_capacity(count);
         let usable = path.length() - self.clear_start;
         if usable <= 0.0 {
             return obstacles;
@@ -137,15 +371,34 @@ impl RandomObstacleConfig {
                     + rng.random::<f64>() * (self.radius_range[1] - self.radius_range[0]);
                 let p = path.at(s);
                 let (sin, cos) = p.heading.sin_cos();
-                let centre = [p.position[0] - sin * offset, p.position[1] + cos * offset];
+                let crossing = [p.position[0] - sin * offset, p.position[1] + cos * offset];
+                let (centre, motion) = if self.moving() {
+                    let [lo, hi] = self.speed_range;
+                    let speed = lo + rng.random::<f64>() * (hi - lo);
+                    // Across the path: its normal, turned up to 45° either way, from either side.
+                    let side = if rng.random::<bool>() { 1.0 } else { -1.0 };
+                    let angle = p.heading
+                        + side * std::f64::consts::FRAC_PI_2
+                        + (2.0 * rng.random::<f64>() - 1.0) * std::f64::consts::FRAC_PI_4;
+                    let jitter = (2.0 * rng.random::<f64>() - 1.0) * Self::CROSSING_JITTER;
+                    let meet = (timing.time_to_cover(s) + jitter).max(0.0);
+                    let velocity = [speed * angle.cos(), speed * angle.sin()];
+                    let start =
+                        [crossing[0] - velocity[0] * meet, crossing[1] - velocity[1] * meet];
+                    (start, Motion::Linear { velocity, bounds: None })
+                } else {
+                    (crossing, Motion::Static)
+                };
                 let candidate = Obstacle { centre, radius };
                 let start = path.start().position;
                 let clear_of_start = candidate.centre_distance(start) > self.clear_start + radius;
                 let clear_of_others = obstacles
                     .iter()
-                    .all(|o| o.centre_distance(centre) > o.radius + radius + self.min_gap);
+                    .zip(&crossings)
+                    .all(|((o, _), c)| distance(*c, crossing) > o.radius + radius + self.min_gap);
                 if clear_of_start && clear_of_others {
-                    obstacles.push(candidate);
+                    obstacles.push((candidate, motion));
+                    crossings.push(crossing);
                     break;
                 }
             }

@@ -22,6 +22,9 @@ pub struct Episode {
     pub infos: Vec<StepInfo>,
     /// Distances to every obstacle centre after reset and after each step (m), row-major.
     pub obstacle_distances: Vec<f64>,
+    /// With obstacles that can move, every slot's [`FishEnv::write_obstacle_info`] (distance,
+    /// x, y, vx, vy) after reset and after each step, row-major; empty otherwise.
+    pub obstacle_info: Vec<f64>,
     /// Wall-clock time of each `act` (s).
     pub act_times: Vec<f64>,
     /// Whether each action came from a fallback.
@@ -64,13 +67,22 @@ pub fn run_episode(
     let slots = env.obstacle_distances().len();
     let mut episode = Episode::default();
     episode.reserve(limit.min(INITIAL_STEPS) + 1, slots)?;
-    let record = |env: &FishEnv, e: &mut Episode| {
+    let moving = env.obstacle_info_width() > 1;
+    let info_width = slots * env.obstacle_info_width();
+    let record = |env: &FishEnv, e: &mut Episode| -> Result<()> {
         let s = env.state();
         e.states.push([s[0], s[1], s[2], s[3], s[4]]);
         e.times.push(env.time());
         e.obstacle_distances.extend_from_slice(env.obstacle_distances());
+        if moving {
+            try_reserve(&mut e.obstacle_info, info_width, "the episode record")?;
+            let start = e.obstacle_info.len();
+            e.obstacle_info.resize(start + info_width, 0.0);
+            env.write_obstacle_info(&mut e.obstacle_info[start..]);
+        }
+        Ok(())
     };
-    record(env, &mut episode);
+    record(env, &mut episode)?;
     let mut obs = [0.0f32; OBS_DIM];
     for _ in 0..limit {
         // A no-op while the first reservation lasts; then the usual doubling, but fallible.
@@ -84,7 +96,7 @@ pub fn run_episode(
         let info = env.step(action, &mut obs)?;
         episode.actions.push(action);
         episode.infos.push(info);
-        record(env, &mut episode);
+        record(env, &mut episode)?;
         if info.end_reason.is_some() {
             episode.end_reason = info.end_reason;
             break;

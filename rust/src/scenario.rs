@@ -7,7 +7,7 @@ use std::sync::Arc;
 
 use crate::error::{Error, Range, Result};
 use crate::model::{FishModel, Integrator, Plant, State};
-use crate::obstacles::{Obstacle, RandomObstacleConfig};
+use crate::obstacles::{Motion, Obstacle, RandomObstacleConfig};
 use crate::path::{Path, RandomTrackConfig, Timing};
 use crate::water::WaterConfig;
 
@@ -89,8 +89,17 @@ pub struct ScenarioConfig {
     pub dt: f64,
     /// Start state ζ₀ = [u, v, ψ, X, Y]; `None` starts at rest at the path's start, heading along it.
     pub start: Option<[f64; 5]>,
-    /// Fixed circular obstacles.
+    /// Circular obstacles, each with its centre at t = 0.
     pub obstacles: Vec<Obstacle>,
+    /// How each of `obstacles` moves: empty (the default) when every one is at rest, else
+    /// one [`Motion`] per obstacle.
+    pub obstacle_motions: Vec<Motion>,
+    /// The fish senses the obstacles whose circle comes within this distance of its centre
+    /// (m): only those are in the observation and an agent's situation. `None` (the
+    /// default): every obstacle, at any distance.
+    pub sensing_range: Option<f64>,
+    /// Appends each observed obstacle's velocity (body frame) to the observation. Default off.
+    pub observe_obstacle_velocities: bool,
     /// Random obstacles drawn near the track at every reset (random tracks only).
     pub random_obstacles: Option<RandomObstacleConfig>,
     /// Fish-centre-to-obstacle-centre distance below which a step is a safety violation (m). Default 0.3 m.
@@ -142,6 +151,9 @@ impl ScenarioConfig {
             dt,
             start: None,
             obstacles: Vec::new(),
+            obstacle_motions: Vec::new(),
+            sensing_range: None,
+            observe_obstacle_velocities: false,
             random_obstacles: None,
             safety_distance: 0.3,
             max_acceleration: 5.0,
@@ -187,6 +199,28 @@ impl ScenarioConfig {
         c
     }
 
+    /// The circle course with its three obstacles moving across the path
+    /// (`MovingObstacles-v0`): the one at (5, 8) swings ±1 m along the radius at 0.2 m/s
+    /// (bouncing in a box), the one at (2, 5) patrols 1 m either side of the path at
+    /// 0.25 m/s, the one at (5, 2) drifts diagonally at 0.21 m/s inside a 2 m box. Each
+    /// is on or near the path when the reference passes it. The fish observes their
+    /// velocities.
+    pub fn moving_obstacles() -> Self {
+        let mut c = Self::circle_obstacles();
+        c.name = "MovingObstacles".to_string();
+        c.obstacle_motions = vec![
+            Motion::Linear { velocity: [0.0, 0.2], bounds: Some([5.0, 7.0, 5.0, 9.0]) },
+            Motion::Patrol {
+                waypoints: vec![[2.0, 5.0], [1.0, 5.0], [3.0, 5.0]],
+                speed: 0.25,
+                looped: false,
+            },
+            Motion::Linear { velocity: [0.05, 0.2], bounds: Some([4.0, 1.0, 6.0, 3.0]) },
+        ];
+        c.observe_obstacle_velocities = true;
+        c
+    }
+
     /// A user's track through waypoints (`Track-v0`); the default waypoints are a gentle
     /// open curve, so that `make("fishenv/Track-v0")` alone works.
     pub fn track() -> Self {
@@ -204,6 +238,21 @@ impl ScenarioConfig {
     pub fn random_track() -> Self {
         let mut c = Self::base("RandomTrack", PathSpec::Random(RandomTrackConfig::default()), 0.05);
         c.random_obstacles = Some(RandomObstacleConfig::default());
+        c
+    }
+
+    /// `RandomTrack` with moving obstacles and limited sensing (`RandomTrackMoving-v0`):
+    /// each drawn obstacle crosses the track at 0.05–0.25 m/s (up to half the reference
+    /// speed) about when the reference passes; the fish senses obstacles within 2 m and
+    /// observes their velocities.
+    pub fn random_track_moving() -> Self {
+        let mut c = Self::random_track();
+        c.name = "RandomTrackMoving".to_string();
+        if let Some(r) = &mut c.random_obstacles {
+            r.speed_range = [0.05, 0.25];
+        }
+        c.sensing_range = Some(2.0);
+        c.observe_obstacle_velocities = true;
         c
     }
 
@@ -242,7 +291,7 @@ impl ScenarioConfig {
     }
 
     /// The preset of that name: "SCurve", "Cloverleaf", "CircleObstacles", "Track",
-    /// "RandomTrack", "RandomTrackCurrents".
+    /// "RandomTrack", "RandomTrackCurrents", "MovingObstacles", "RandomTrackMoving".
     pub fn preset(name: &str) -> Result<Self> {
         match name {
             "SCurve" => Ok(Self::s_curve()),
@@ -251,10 +300,12 @@ impl ScenarioConfig {
             "Track" => Ok(Self::track()),
             "RandomTrack" => Ok(Self::random_track()),
             "RandomTrackCurrents" => Ok(Self::random_track_currents()),
+            "MovingObstacles" => Ok(Self::moving_obstacles()),
+            "RandomTrackMoving" => Ok(Self::random_track_moving()),
             _ => Err(Error::config(
                 "preset",
                 format!(
-                    "unknown preset {name:?}; expected one of SCurve, Cloverleaf, CircleObstacles, Track, RandomTrack, RandomTrackCurrents"
+                    "unknown preset {name:?}; expected one of SCurve, Cloverleaf, CircleObstacles, Track, RandomTrack, RandomTrackCurrents, MovingObstacles, RandomTrackMoving"
                 ),
             )),
         }
@@ -276,6 +327,15 @@ impl ScenarioConfig {
     pub fn obstacle_slots(&self) -> usize {
         self.obstacles.len() + self.random_obstacles.as_ref().map_or(0, |r| r.max_count)
     }
+
+    /// Whether any obstacle can move (a moving fixed one, or random ones drawn moving).
+    pub fn has_moving_obstacles(&self) -> bool {
+        self.obstacle_motions.iter().any(|m| !m.is_static())
+            || self.random_obstacles.as_ref().is_some_and(|r| r.moving())
+    }
+
+    /// Allowed sensing ranges (m).
+    pub const SENSING_RANGE: Range = Range::open_closed(0.0, 1e4);
 
     /// Builds the fixed path (every spec but `Random`, which is drawn at reset).
     pub fn fixed_path(&self) -> Result<Option<Path>> {
@@ -304,8 +364,14 @@ pub struct Scenario {
     pub path: Arc<Path>,
     /// Reference timing s(t).
     pub timing: Timing,
-    /// Obstacles (fixed ones and, for random tracks, the ones drawn at this reset).
+    /// Obstacles (fixed ones and, for random tracks, the ones drawn at this reset), each
+    /// where it is at the env's time.
     pub obstacles: Vec<Obstacle>,
+    /// The obstacles that move: index into `obstacles`, centre at t = 0, motion. Empty when
+    /// every obstacle is at rest (then nothing of this is touched by a step).
+    pub moving: Vec<MovingObstacle>,
+    /// Velocity of each obstacle's centre (m/s) at the env's time; empty when none moves.
+    pub obstacle_velocities: Vec<[f64; 2]>,
     /// Start state.
     pub start: State,
     /// Steps after which an episode is truncated.
@@ -360,11 +426,12 @@ impl Scenario {
         ))
     }
 
-    /// Builds a scenario on `path` from a validated config (extra obstacles are appended).
+    /// Builds a scenario on `path` from a validated config (extra obstacles, with their
+    /// motions, are appended), its obstacles where they are at t = 0.
     pub fn on_path(
         config: &Arc<ScenarioConfig>,
         path: Arc<Path>,
-        extra: Vec<Obstacle>,
+        extra: Vec<(Obstacle, Motion)>,
     ) -> Result<Self> {
         let timing = Timing::new(config.speed, config.speed_ramp)?;
         let start = match config.start {
@@ -375,7 +442,25 @@ impl Scenario {
             }
         };
         let mut obstacles = config.obstacles.clone();
-        obstacles.extend(extra);
+        let mut moving = Vec::new();
+        for (index, motion) in config.obstacle_motions.iter().enumerate() {
+            if !motion.is_static() {
+                let start = config.obstacles[index].centre;
+                moving.push(MovingObstacle { index, start, motion: motion.clone() });
+            }
+        }
+        for (obstacle, motion) in extra {
+            if !motion.is_static() {
+                moving.push(MovingObstacle {
+                    index: obstacles.len(),
+                    start: obstacle.centre,
+                    motion,
+                });
+            }
+            obstacles.push(obstacle);
+        }
+        let obstacle_velocities =
+            if moving.is_empty() { Vec::new() } else { vec![[0.0, 0.0]; obstacles.len()] };
         let max_episode_steps = Self::episode_steps(config, &timing, path.length());
         Ok(Scenario {
             config: Arc::clone(config),
@@ -384,8 +469,35 @@ impl Scenario {
             path,
             timing,
             obstacles,
+            moving,
+            obstacle_velocities,
             start,
             max_episode_steps,
         })
+        .map(|mut scenario| {
+            scenario.move_obstacles(0.0);
+            scenario
+        })
     }
+
+    /// Puts every moving obstacle where its motion has it at time `t` (s), with its velocity.
+    #[inline]
+    pub fn move_obstacles(&mut self, t: f64) {
+        for m in &self.moving {
+            let (centre, velocity) = m.motion.at(m.start, t);
+            self.obstacles[m.index].centre = centre;
+            self.obstacle_velocities[m.index] = velocity;
+        }
+    }
+}
+
+/// One moving obstacle of a [`Scenario`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MovingObstacle {
+    /// Its index in the scenario's obstacles.
+    pub index: usize,
+    /// Its centre at t = 0 (m).
+    pub start: [f64; 2],
+    /// How it moves.
+    pub motion: Motion,
 }

@@ -23,8 +23,9 @@ pub struct InfoBuffers {
     pub bool_columns: Vec<bool>,
     /// The int64 columns ([`crate::env::info::INT_NAMES`]).
     pub int_columns: Vec<i64>,
-    /// Obstacle distances, `slots` per env, row-major (m; +inf for unused slots).
-    pub obstacle_distances: Vec<f64>,
+    /// Obstacle info, `slots` rows of [`FishEnv::obstacle_info_width`] per env, row-major:
+    /// the distance (m; +inf for unused slots), then with moving obstacles x, y, vx, vy.
+    pub obstacles: Vec<f64>,
     /// End reason code ([`EndReason::code`]: 0 running).
     pub end_reason: Vec<u8>,
     /// Whether this step reset the env (next-step autoreset): its info is the reset info.
@@ -50,7 +51,7 @@ impl InfoBuffers {
             f64_columns: vec![0.0; n * N_F64],
             bool_columns: vec![false; n * N_BOOL],
             int_columns: vec![0; n * N_INT],
-            obstacle_distances: vec![f64::INFINITY; n * slots],
+            obstacles: vec![f64::INFINITY; n * slots],
             end_reason: vec![0; n],
             reset: vec![false; n],
         }
@@ -85,7 +86,7 @@ impl Outputs {
             f64_columns: &mut info.f64_columns,
             bool_columns: &mut info.bool_columns,
             int_columns: &mut info.int_columns,
-            obstacle_distances: &mut info.obstacle_distances,
+            obstacles: &mut info.obstacles,
             end_reason: &mut info.end_reason,
             reset: &mut info.reset,
             final_obs: &mut [],
@@ -109,8 +110,8 @@ pub struct Buffers<'a> {
     pub bool_columns: &'a mut [bool],
     /// See [`InfoBuffers::int_columns`].
     pub int_columns: &'a mut [i64],
-    /// See [`InfoBuffers::obstacle_distances`].
-    pub obstacle_distances: &'a mut [f64],
+    /// See [`InfoBuffers::obstacles`].
+    pub obstacles: &'a mut [f64],
     /// See [`InfoBuffers::end_reason`].
     pub end_reason: &'a mut [u8],
     /// Next-step mode, this step reset the env (its info is the reset info); same-step mode,
@@ -140,7 +141,7 @@ impl<'a> Buffers<'a> {
             ("info", self.f64_columns.len(), n * N_F64),
             ("info", self.bool_columns.len(), n * N_BOOL),
             ("info", self.int_columns.len(), n * N_INT),
-            ("info", self.obstacle_distances.len(), n * slots),
+            ("info", self.obstacles.len(), n * slots),
             ("info", self.end_reason.len(), n),
             ("info", self.reset.len(), n),
         ];
@@ -176,7 +177,7 @@ impl<'a> Buffers<'a> {
             f64_columns * N_F64,
             bool_columns * N_BOOL,
             int_columns * N_INT,
-            obstacle_distances * slots,
+            obstacles * slots,
             end_reason * 1,
             reset * 1,
             final_obs * final_width
@@ -191,8 +192,7 @@ impl<'a> Buffers<'a> {
         self.f64_columns[i * N_F64..(i + 1) * N_F64].copy_from_slice(&info.f64_row());
         self.bool_columns[i * N_BOOL..(i + 1) * N_BOOL].copy_from_slice(&info.bool_row());
         self.int_columns[i * N_INT..(i + 1) * N_INT].copy_from_slice(&info.int_row());
-        self.obstacle_distances[i * slots..(i + 1) * slots]
-            .copy_from_slice(env.obstacle_distances());
+        env.write_obstacle_info(&mut self.obstacles[i * slots..(i + 1) * slots]);
         self.end_reason[i] = EndReason::code(info.end_reason);
         self.reset[i] = reset;
         // A reset step reports the reset: reward 0, neither flag.
@@ -223,6 +223,8 @@ pub struct VecEnv {
     /// Every env was reset by the last `reset`, which succeeded (steps refused otherwise).
     ready: bool,
     slots: usize,
+    /// Obstacle-info numbers per env: slots × [`FishEnv::obstacle_info_width`].
+    obstacle_info: usize,
     /// Observation entries per env.
     width: usize,
     pool: Option<rayon::ThreadPool>,
@@ -257,6 +259,7 @@ impl VecEnv {
         }
         let prototype = FishEnv::new(config)?;
         let slots = prototype.config().obstacle_slots();
+        let obstacle_info = slots * prototype.obstacle_info_width();
         let width = prototype.obs_dim();
         let pool = if threads > 1 {
             let pool =
@@ -274,6 +277,7 @@ impl VecEnv {
             pending_reset: try_filled(false, n, "the batch's envs")?,
             ready: false,
             slots,
+            obstacle_info,
             width,
             pool,
             threads,
@@ -296,9 +300,14 @@ impl VecEnv {
         self.envs.is_empty()
     }
 
-    /// Obstacle-distance entries per env.
+    /// Obstacle slots per env (the entries of `obstacle_distances`).
     pub fn slots(&self) -> usize {
         self.slots
+    }
+
+    /// Numbers per env in the obstacle info buffer ([`InfoBuffers::obstacles`]).
+    pub fn obstacle_info(&self) -> usize {
+        self.obstacle_info
     }
 
     /// Threads stepping the batch.
@@ -338,7 +347,7 @@ impl VecEnv {
             rewards: vec![0.0; n],
             terminated: vec![false; n],
             truncated: vec![false; n],
-            info: InfoBuffers::sized(n, self.slots),
+            info: InfoBuffers::sized(n, self.obstacle_info),
         }
     }
 
@@ -358,12 +367,12 @@ impl VecEnv {
         if seeds.len() != n {
             return Err(Error::argument("seed", format!("needs {n} seeds, got {}", seeds.len())));
         }
-        out.check(n, self.slots, self.width, self.autoreset)?;
+        out.check(n, self.obstacle_info, self.width, self.autoreset)?;
         self.ready = false;
         for (i, (env, seed)) in self.envs.iter_mut().zip(seeds).enumerate() {
             let before = env.heap_bytes();
             out.put_obs(i, self.width, &env.reset(*seed)?, env);
-            out.write(i, self.slots, env, true);
+            out.write(i, self.obstacle_info, env, true);
             out.reset[i] = false;
             if i == 0 {
                 // Sub-envs allocate their first episode's memory (a random track each) one by
@@ -398,7 +407,7 @@ impl VecEnv {
                 format!("must have {n} entries, got {}", mask.len()),
             ));
         }
-        out.check(n, self.slots, self.width, self.autoreset)?;
+        out.check(n, self.obstacle_info, self.width, self.autoreset)?;
         if !self.ready {
             return Err(Error::state("call reset() without a reset_mask before a masked reset"));
         }
@@ -407,7 +416,7 @@ impl VecEnv {
                 continue;
             }
             out.put_obs(i, self.width, &env.reset(seeds[i])?, env);
-            out.write(i, self.slots, env, true);
+            out.write(i, self.obstacle_info, env, true);
             out.reset[i] = false;
             self.pending_reset[i] = false;
         }
@@ -426,7 +435,7 @@ impl VecEnv {
                 format!("must have shape ({n}, 2), got {} values", actions.len()),
             ));
         }
-        out.check(n, self.slots, self.width, self.autoreset)?;
+        out.check(n, self.obstacle_info, self.width, self.autoreset)?;
         // One pass without an early exit (it vectorises); the position only on failure.
         if !actions.iter().fold(true, |finite, a| finite & a.is_finite()) {
             let bad = actions.iter().position(|a| !a.is_finite()).expect("a non-finite action");
@@ -447,7 +456,7 @@ impl VecEnv {
             }
         }
         let same_step = self.autoreset == Autoreset::SameStep;
-        let shape = Shape { slots: self.slots, width: self.width, same_step };
+        let shape = Shape { slots: self.obstacle_info, width: self.width, same_step };
         let chunk = n.div_ceil(self.threads).max(MIN_CHUNK);
         match &self.pool {
             Some(pool) if n > chunk => pool.install(|| {
@@ -470,6 +479,7 @@ fn ensure_available(bytes: usize, what: &str) -> Result<()> {
 /// What every chunk of a batch step needs to know besides its envs and buffers.
 #[derive(Clone, Copy)]
 struct Shape {
+    /// Obstacle-info numbers per env.
     slots: usize,
     /// Observation entries per env.
     width: usize,

@@ -111,6 +111,7 @@ pub fn run(config: &ScenarioConfig, agent: &mut dyn Agent, water: Water, seed: u
         body_radius: config.body_radius,
         dt: config.dt,
         max_speed: water.max_speed,
+        sensing_range: None,
     };
     let model = config.model();
     let plant = WaterPlant { model, water };

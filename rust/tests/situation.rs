@@ -74,6 +74,7 @@ fn a_hand_built_situation_gives_the_same_actions_as_the_env() {
         body_radius: config.body_radius,
         dt: config.dt,
         max_speed: None,
+        sensing_range: None,
     };
     let model = config.model();
     let integrator = config.integrator;

@@ -37,7 +37,7 @@ use super::estimator::{
     EstimatorConfig,
 };
 use super::report::{Report, Status};
-use super::situation::Situation;
+use super::situation::{predict_obstacles_keyword, Situation};
 use super::{normalised, Agent};
 use crate::error::{Error, Range, Result};
 use crate::keywords::{self, field, Keyword};
@@ -78,6 +78,9 @@ pub struct DwaConfig {
     /// estimate of [`crate::agents::estimator`] (current and bias, with its default noise
     /// model) or the true current at the fish (oracle).
     pub current_model: CurrentModel,
+    /// Rollouts meet each sensed obstacle where its current velocity takes it; false: where
+    /// it is now (the static assumption). Default true (obstacles at rest alike either way).
+    pub predict_obstacles: bool,
 }
 
 impl Default for DwaConfig {
@@ -97,6 +100,7 @@ impl Default for DwaConfig {
             escape_time: 3.0,
             escape_offset: 0.3,
             current_model: CurrentModel::None,
+            predict_obstacles: true,
         }
     }
 }
@@ -186,6 +190,7 @@ pub static KEYWORDS: &[Keyword<DwaConfig>] = &[
         |c| c.escape_offset
     ),
     current_model_keyword!(DwaConfig),
+    predict_obstacles_keyword!(DwaConfig),
 ];
 
 impl DwaConfig {
@@ -457,7 +462,9 @@ impl Agent for Dwa {
         self.history_len = 0;
         self.cursor = 0;
         self.escape_until = f64::NEG_INFINITY;
-        let n_obstacles = situation.obstacles.len();
+        // With limited sensing the count changes: room for as many as a random track draws.
+        let sensing = situation.limits.sensing_range.is_some();
+        let n_obstacles = situation.obstacles.len().max(if sensing { 32 } else { 0 });
         self.required_sq = Vec::with_capacity(n_obstacles);
         self.closest_sq = vec![f64::INFINITY; n_obstacles];
         self.estimator.reset();
@@ -527,7 +534,8 @@ impl Agent for Dwa {
                 let closest = &mut self.closest_sq[..n_obstacles];
                 closest.fill(f64::INFINITY);
                 let mut blocked = false;
-                for _ in 0..steps {
+                for step in 1..=steps {
+                    let lead = if c.predict_obstacles { step as f64 * c.rollout_dt } else { 0.0 };
                     // Positions drift by c·dt per step in a current (the model's own step
                     // in calm water).
                     x = disturbed_step(
@@ -538,10 +546,11 @@ impl Agent for Dwa {
                         &a,
                         c.rollout_dt,
                     );
-                    for ((o, req_sq), best) in
-                        obstacles.iter().zip(&self.required_sq).zip(closest.iter_mut())
+                    for (o, (req_sq, best)) in
+                        self.required_sq.iter().zip(closest.iter_mut()).enumerate()
                     {
-                        let d_sq = (x[X] - o.centre[0]).powi(2) + (x[Y] - o.centre[1]).powi(2);
+                        let centre = situation.predicted_centre(o, lead);
+                        let d_sq = (x[X] - centre[0]).powi(2) + (x[Y] - centre[1]).powi(2);
                         *best = best.min(d_sq);
                         blocked |= d_sq < *req_sq;
                     }

@@ -9,8 +9,8 @@
 //! ```text
 //! Situation = ( ζ, t,
 //!               reference: (path, s_ref(·), s_proj, s_travelled),
-//!               obstacles: { (c_o, r_o, ċ_o) },
-//!               limits: (a_max, d_safe, r_body, T, v_max),
+//!               obstacles: { (c_o, r_o, ċ_o) } within the sensing range,
+//!               limits: (a_max, d_safe, r_body, T, v_max, sensing range),
 //!               model: (F, integrator),
 //!               c: the current at the fish )
 //! ```
@@ -95,6 +95,10 @@ pub struct Limits {
     pub dt: f64,
     /// The largest speed through the water ‖(u, v)‖ the plant allows (m/s); `None`: no bound.
     pub max_speed: Option<f64>,
+    /// The fish senses only obstacles whose circle comes within this distance (m), so the
+    /// situation's obstacles may change in number from step to step; `None`: every obstacle
+    /// is always sensed (an agent may size itself by their number at reset).
+    pub sensing_range: Option<f64>,
 }
 
 impl Limits {
@@ -141,6 +145,7 @@ pub struct SensedObstacle {
 ///         body_radius: 0.0,
 ///         dt: 0.02,
 ///         max_speed: None,
+///         sensing_range: None,
 ///     },
 ///     current: [0.0, 0.0],
 ///     model: FishModel::default(),
@@ -159,11 +164,11 @@ pub struct Situation<'a> {
     pub time: f64,
     /// The reference and where the fish stands on it.
     pub reference: Reference<'a>,
-    /// The sensed obstacles (circles).
+    /// The sensed obstacles (circles, where they are now).
     pub obstacles: &'a [Obstacle],
     /// Velocities of the obstacle centres (m/s), one per obstacle, or empty when every
-    /// obstacle is at rest (all of today's scenarios). The place the moving-obstacles work
-    /// fills; read through [`Situation::obstacle_velocity`] or [`Situation::sensed_obstacles`].
+    /// obstacle is at rest; read through [`Situation::obstacle_velocity`] or
+    /// [`Situation::sensed_obstacles`].
     pub obstacle_velocities: &'a [[f64; 2]],
     /// The fish's limits and sampling time.
     pub limits: Limits,
@@ -206,6 +211,17 @@ impl Situation<'_> {
         self.obstacle_velocities.get(i).copied().unwrap_or([0.0; 2])
     }
 
+    /// Where obstacle `i`'s centre will be `ahead` seconds from now if it keeps its velocity
+    /// (m): c_o + ċ_o · ahead; the centre itself when velocities are not sensed.
+    #[inline]
+    pub fn predicted_centre(&self, i: usize, ahead: f64) -> [f64; 2] {
+        let c = self.obstacles[i].centre;
+        match self.obstacle_velocities.get(i) {
+            Some(v) => [c[0] + v[0] * ahead, c[1] + v[1] * ahead],
+            None => c,
+        }
+    }
+
     /// The sensed obstacles with their velocities.
     pub fn sensed_obstacles(&self) -> impl Iterator<Item = SensedObstacle> + '_ {
         self.obstacles.iter().enumerate().map(|(i, o)| SensedObstacle {
@@ -229,13 +245,15 @@ impl Situation<'_> {
 impl FishEnv {
     /// What an agent may know now: the env's measured state (the true one, plus the water's
     /// observation noise if it has any), the current at the fish, its time,
-    /// reference, obstacles, limits and model. Borrows the env; allocates nothing.
+    /// reference, the obstacles it senses (where they are now, with their velocities),
+    /// limits and model. Borrows the env; allocates nothing.
     /// An error before the first reset.
     pub fn situation(&self) -> Result<Situation<'_>> {
         let Some(scenario) = self.scenario() else {
             return Err(Error::state("call env.reset() before the agent's reset()/act()"));
         };
         let config = &scenario.config;
+        let (obstacles, obstacle_velocities) = self.sensed_obstacles();
         Ok(Situation {
             state: *self.measured_state(),
             time: self.time(),
@@ -245,14 +263,15 @@ impl FishEnv {
                 path_arc_length: self.path_arc_length(),
                 progress: self.progress(),
             },
-            obstacles: &scenario.obstacles,
-            obstacle_velocities: &[],
+            obstacles,
+            obstacle_velocities,
             limits: Limits {
                 max_acceleration: config.max_acceleration,
                 safety_distance: config.safety_distance,
                 body_radius: config.body_radius,
                 dt: config.dt,
                 max_speed: config.water.max_speed,
+                sensing_range: config.sensing_range,
             },
             model: scenario.model,
             integrator: config.integrator,
@@ -260,3 +279,25 @@ impl FishEnv {
         })
     }
 }
+
+/// The `predict_obstacles` keyword of an agent config `$config` with a `predict_obstacles`
+/// field (NMPC, DWA).
+macro_rules! predict_obstacles_keyword {
+    ($config:ty) => {
+        $crate::keywords::Keyword::<$config> {
+            name: "predict_obstacles",
+            unit: "",
+            doc: "predict each sensed obstacle at its current velocity over the horizon; false: \
+                  every obstacle stays where it is now (the static assumption)",
+            kind: $crate::keywords::Kind::Bool,
+            track_field: None,
+            get: |c| Some($crate::keywords::Value::Bool(c.predict_obstacles)),
+            set: |c, value| {
+                c.predict_obstacles = value.bool("predict_obstacles")?;
+                Ok(())
+            },
+        }
+    };
+}
+
+pub(crate) use predict_obstacles_keyword;

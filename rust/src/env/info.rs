@@ -93,6 +93,20 @@ pub enum Width {
     One,
     /// One per obstacle slot ([`crate::scenario::ScenarioConfig::obstacle_slots`]).
     PerObstacle,
+    /// Two (x, y) per obstacle slot, present only when obstacles can move
+    /// ([`crate::scenario::ScenarioConfig::has_moving_obstacles`]).
+    PerMovingObstacle,
+}
+
+impl Width {
+    /// Its name in `info_columns()`: "one", "per_obstacle", "per_moving_obstacle".
+    pub fn name(self) -> &'static str {
+        match self {
+            Width::One => "one",
+            Width::PerObstacle => "per_obstacle",
+            Width::PerMovingObstacle => "per_moving_obstacle",
+        }
+    }
 }
 
 /// One info column.
@@ -130,8 +144,8 @@ macro_rules! info_schema {
         /// Number of int64 columns.
         pub const N_INT: usize = INT_NAMES.len();
 
-        /// Every info column: the scalar ones by dtype, then the per-obstacle distances and
-        /// the end reason.
+        /// Every info column: the scalar ones by dtype, then the per-obstacle distances, the
+        /// moving obstacles' positions and velocities, and the end reason.
         pub const COLUMNS: &[Column] = &[
             $(Column { name: stringify!($f), dtype: Dtype::F64, width: Width::One, unit: $fu, doc: $fd },)*
             $(Column { name: stringify!($b), dtype: Dtype::Bool, width: Width::One, unit: $bu, doc: $bd },)*
@@ -143,6 +157,22 @@ macro_rules! info_schema {
                 unit: "m",
                 doc: "distance from the fish to each obstacle centre, one entry per obstacle \
                       slot (+inf for unused slots)",
+            },
+            Column {
+                name: "obstacle_positions",
+                dtype: Dtype::F64,
+                width: Width::PerMovingObstacle,
+                unit: "m",
+                doc: "where each obstacle's centre is (x, y), one row per obstacle slot (+inf \
+                      for unused slots); only when obstacles can move",
+            },
+            Column {
+                name: "obstacle_velocities",
+                dtype: Dtype::F64,
+                width: Width::PerMovingObstacle,
+                unit: "m/s",
+                doc: "each obstacle centre's velocity (vx, vy), one row per obstacle slot (0 \
+                      for unused slots); only when obstacles can move",
             },
             Column {
                 name: "end_reason",

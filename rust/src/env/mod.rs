@@ -19,7 +19,7 @@ use rand_chacha::ChaCha8Rng;
 use crate::error::{Error, Result};
 use crate::keywords::track_error;
 use crate::model::{self, wrap_angle, Control, Integrator, State, PSI, U, V, X, Y};
-use crate::obstacles::insert_nearest;
+use crate::obstacles::{insert_nearest, Obstacle};
 use crate::path::{Path, Projection, Timing};
 use crate::scenario::{PathSpec, Scenario, ScenarioConfig};
 use crate::snapshot;
@@ -37,9 +37,30 @@ pub use termination::EndReason;
 pub const FLOW_DIM: usize = 2;
 /// Bound of each flow-sensor entry (m/s), as the observation's speeds.
 pub const FLOW_BOUND: f64 = 5.0;
+/// The longest observation: the 29, the obstacle velocities and the flow sensor's entries.
+pub const MAX_OBS_DIM: usize = OBS_DIM + OBSTACLE_VELOCITY_DIM + FLOW_DIM;
+/// Numbers per obstacle slot in the info when obstacles can move: distance, x, y, vx, vy.
+pub const MOVING_OBSTACLE_INFO: usize = 5;
+/// Entries the obstacle velocities add (`observe_obstacle_velocities`): (ċx, ċy) of each
+/// observed obstacle slot, in the body frame.
+pub const OBSTACLE_VELOCITY_DIM: usize = 2 * observation::N_OBSTACLES;
 
 /// Positions kept for the rendered trail.
 const TRAIL_CAPACITY: usize = 4096;
+
+/// Whether an obstacle of `radius` whose centre is `distance` from the fish is within the
+/// sensing `range` (m): its circle comes that close. NaN is never sensed.
+#[inline]
+fn is_sensed(distance: f64, radius: f64, range: f64) -> bool {
+    distance - radius <= range
+}
+
+/// The obstacles within the sensing range and their velocities (empty when none moves).
+#[derive(Debug, Clone, Default)]
+struct Sensed {
+    obstacles: Vec<Obstacle>,
+    velocities: Vec<[f64; 2]>,
+}
 
 /// One robotic-fish environment. [`FishEnv::snapshot`] / [`FishEnv::from_snapshot`] copy it
 /// as bytes (pickle); the copy continues bit-identically.
@@ -68,6 +89,14 @@ pub struct FishEnv {
     /// (sin ψ, cos ψ) of `state`, set by every evaluate and used by the next Euler step.
     heading_trig: (f64, f64),
     obstacle_distances: Vec<f64>,
+    /// The observed obstacles, nearest first (index into the scenario's; `usize::MAX`: an
+    /// empty slot), as of the last reset/step.
+    nearest: [usize; observation::N_OBSTACLES],
+    /// With a `sensing_range`: the obstacles within it, as of the last reset/step (what an
+    /// agent's situation holds); boxed, as few envs sense, to keep the env small; rebuilt on
+    /// restore.
+    #[serde(skip)]
+    sensed: Option<Box<Sensed>>,
     /// The episode's water (drawn at reset; calm by default), with its turbulence and
     /// actuator state.
     water: Water,
@@ -115,6 +144,8 @@ impl FishEnv {
             safety_violations: 0,
             heading_trig: (0.0, 1.0),
             obstacle_distances: Vec::new(),
+            nearest: [usize::MAX; observation::N_OBSTACLES],
+            sensed: None,
             water: Water::calm(),
             measured: State::zeros(),
             current: [0.0, 0.0],
@@ -156,7 +187,13 @@ impl FishEnv {
             _ => 0,
         };
         let obstacles = self.scenario.as_ref().map_or(0, |sc| {
-            sc.obstacles.capacity() * std::mem::size_of::<crate::obstacles::Obstacle>()
+            sc.obstacles.capacity() * std::mem::size_of::<Obstacle>()
+                + sc.moving.capacity() * std::mem::size_of::<crate::scenario::MovingObstacle>()
+                + sc.obstacle_velocities.capacity() * 16
+        }) + self.sensed.as_ref().map_or(0, |s| {
+            std::mem::size_of::<Sensed>()
+                + s.obstacles.capacity() * std::mem::size_of::<Obstacle>()
+                + s.velocities.capacity() * 16
         });
         let trail = self.trail.as_ref().map_or(0, |t| t.capacity() * 16);
         let water = self.water.components.capacity() * std::mem::size_of::<crate::water::Current>();
@@ -188,22 +225,51 @@ impl FishEnv {
         self.current
     }
 
-    /// Observation entries: [`OBS_DIM`], plus 2 with `observe_current` (the flow sensor's,
-    /// [`FishEnv::write_extra_observation`]).
+    /// Observation entries: [`OBS_DIM`], plus 6 with `observe_obstacle_velocities` and 2
+    /// with `observe_current` ([`FishEnv::write_extra_observation`]).
     pub fn obs_dim(&self) -> usize {
-        OBS_DIM + if self.config.water.observe_current { FLOW_DIM } else { 0 }
+        let velocities = self.config.observe_obstacle_velocities;
+        OBS_DIM
+            + if velocities { OBSTACLE_VELOCITY_DIM } else { 0 }
+            + if self.config.water.observe_current { FLOW_DIM } else { 0 }
     }
 
-    /// Writes the entries after the observation into `extra` (`obs_dim() − OBS_DIM` of them):
-    /// with `observe_current`, the current at the fish in the body frame of the measured
-    /// heading (m/s, surge then sway, clipped to ±[`FLOW_BOUND`]), as float32. Nothing otherwise.
+    /// (low, high) of this env's observation: the 29 entries' [`observation::bounds`], then
+    /// ±5 m/s for each entry [`FishEnv::write_extra_observation`] adds.
+    pub fn observation_bounds(&self) -> (Vec<f32>, Vec<f32>) {
+        let (low, high) = observation::bounds();
+        let extra = self.obs_dim() - OBS_DIM;
+        // Every extra entry is a velocity bounded alike (FLOW_BOUND = SPEED_BOUND).
+        let bound = FLOW_BOUND as f32;
+        let low = low.iter().copied().chain(std::iter::repeat_n(-bound, extra)).collect();
+        let high = high.iter().copied().chain(std::iter::repeat_n(bound, extra)).collect();
+        (low, high)
+    }
+
+    /// Writes the entries after the observation into `extra` (`obs_dim() − OBS_DIM` of them),
+    /// in the body frame of the measured heading, as float32, each clipped to ±5 m/s: with
+    /// `observe_obstacle_velocities`, the velocity (ċx, ċy) of each observed obstacle slot,
+    /// nearest first (0 for an empty slot); then with `observe_current`, the current at the
+    /// fish (surge, sway). Nothing otherwise.
     #[inline]
     pub fn write_extra_observation(&self, extra: &mut [f32]) {
-        if let [surge, sway] = extra {
-            let (s, c) = self.measured_state()[PSI].sin_cos();
-            let [cx, cy] = self.current;
-            *surge = (cx * c + cy * s).clamp(-FLOW_BOUND, FLOW_BOUND) as f32;
-            *sway = (cy * c - cx * s).clamp(-FLOW_BOUND, FLOW_BOUND) as f32;
+        let (s, c) = self.measured_state()[PSI].sin_cos();
+        let body = |[x, y]: [f64; 2], bound: f64| {
+            let (bx, by) = observation::to_body(x, y, s, c);
+            [bx.clamp(-bound, bound) as f32, by.clamp(-bound, bound) as f32]
+        };
+        let mut rest = extra;
+        if self.config.observe_obstacle_velocities && rest.len() >= OBSTACLE_VELOCITY_DIM {
+            let (velocities, tail) = rest.split_at_mut(OBSTACLE_VELOCITY_DIM);
+            let scenario = self.scenario.as_ref();
+            for (slot, &i) in velocities.chunks_exact_mut(2).zip(&self.nearest) {
+                let v = scenario.and_then(|sc| sc.obstacle_velocities.get(i)).copied();
+                slot.copy_from_slice(&body(v.unwrap_or([0.0, 0.0]), observation::SPEED_BOUND));
+            }
+            rest = tail;
+        }
+        if let [surge, sway] = rest {
+            [*surge, *sway] = body(self.current, FLOW_BOUND);
         }
     }
 
@@ -272,13 +338,84 @@ impl FishEnv {
         Some((p.position, [speed * cos, speed * sin]))
     }
 
+    /// Numbers per obstacle slot in the info: its distance (m) and, when obstacles can move,
+    /// its centre (m) and velocity (m/s) after it: 1 or [`MOVING_OBSTACLE_INFO`].
+    pub fn obstacle_info_width(&self) -> usize {
+        if self.config.has_moving_obstacles() {
+            MOVING_OBSTACLE_INFO
+        } else {
+            1
+        }
+    }
+
+    /// Writes each slot's [`FishEnv::obstacle_info_width`] numbers into `out`: distance, then
+    /// (x, y, vx, vy) when obstacles can move; an unused slot is (+inf, +inf, +inf, 0, 0):
+    /// infinitely far and at rest, so equal infos compare equal (no NaN).
+    pub fn write_obstacle_info(&self, out: &mut [f64]) {
+        let width = self.obstacle_info_width();
+        let scenario = self.scenario.as_ref();
+        for (i, (row, d)) in out.chunks_exact_mut(width).zip(&self.obstacle_distances).enumerate() {
+            row[0] = *d;
+            if let [_, rest @ ..] = row {
+                if rest.is_empty() {
+                    continue;
+                }
+                let obstacle = scenario.and_then(|sc| sc.obstacles.get(i));
+                let velocity = scenario.and_then(|sc| sc.obstacle_velocities.get(i));
+                let centre = obstacle.map_or([f64::INFINITY; 2], |o| o.centre);
+                let velocity = velocity.copied().unwrap_or([0.0; 2]);
+                rest.copy_from_slice(&[centre[0], centre[1], velocity[0], velocity[1]]);
+            }
+        }
+    }
+
+    /// The obstacles an agent senses and their velocities: those within the sensing range
+    /// (all of them without one; velocities empty when none moves).
+    pub fn sensed_obstacles(&self) -> (&[Obstacle], &[[f64; 2]]) {
+        match (&self.scenario, &self.sensed) {
+            (Some(_), Some(sensed)) => (&sensed.obstacles, &sensed.velocities),
+            (Some(sc), None) => (&sc.obstacles, &sc.obstacle_velocities),
+            (None, _) => (&[], &[]),
+        }
+    }
+
+    /// Refills the sensed obstacles from the true position (with a sensing range only;
+    /// made at the first reset with room for every slot, so a step allocates nothing).
+    pub(crate) fn sense_obstacles(&mut self) {
+        let (Some(sc), Some(range)) = (&self.scenario, self.config.sensing_range) else {
+            return;
+        };
+        let slots = self.config.obstacle_slots();
+        let sensed = self.sensed.get_or_insert_with(|| {
+            Box::new(Sensed {
+                obstacles: Vec::with_capacity(slots),
+                velocities: Vec::with_capacity(slots),
+            })
+        });
+        let position = [self.state[X], self.state[Y]];
+        sensed.obstacles.clear();
+        sensed.velocities.clear();
+        for (i, o) in sc.obstacles.iter().enumerate() {
+            if is_sensed(o.centre_distance(position), o.radius, range) {
+                sensed.obstacles.push(*o);
+                if let Some(v) = sc.obstacle_velocities.get(i) {
+                    sensed.velocities.push(*v);
+                }
+            }
+        }
+    }
+
     /// Starts an episode. `Some(seed)` reseeds the env's generator; `None` continues its stream.
     /// A reset of a constructed env does not fail (random tracks fall back rather than give
     /// up, [`Path::random_track_or_fallback`]); were it to, the env would be as it was.
     pub fn reset(&mut self, seed: Option<u64>) -> Result<Observation> {
         let scenario = match (&self.fixed_path, &self.config.path) {
             // A fixed path's scenario never changes: reuse it (a reset then allocates nothing).
-            (Some(_), _) if self.scenario.is_some() => self.scenario.take().expect("checked"),
+            (Some(_), _) if self.scenario.is_some() => {
+                let mut scenario = self.scenario.take().expect("checked");
+                scenario.move_obstacles(0.0);
+                scenario
+            }
             (Some(path), _) => Scenario::on_path(&self.config, path.clone(), Vec::new())?,
             (None, PathSpec::Random(track)) => {
                 // Drawn from a copy of the generator, kept only once the reset succeeds.
@@ -286,7 +423,10 @@ impl FishEnv {
                 let path = Path::random_track_or_fallback(&mut rng, track).map_err(track_error)?;
                 let path = Arc::new(path);
                 let extra = match &self.config.random_obstacles {
-                    Some(r) => r.sample(&mut rng, &path),
+                    Some(r) => {
+                        let timing = Timing::new(self.config.speed, self.config.speed_ramp)?;
+                        r.sample(&mut rng, &path, &timing)
+                    }
                     None => Vec::new(),
                 };
                 let scenario = Scenario::on_path(&self.config, path, extra)?;
@@ -397,6 +537,11 @@ impl FishEnv {
         self.state = next;
         self.time += dt;
         self.steps += 1;
+        if !scenario.moving.is_empty() {
+            let time = self.time;
+            self.scenario.as_mut().expect("checked").move_obstacles(time);
+        }
+        let scenario = self.scenario.as_ref().expect("checked");
         if !self.water.calm {
             self.water.advance_turbulence(&mut self.rng);
             let sensed = (&mut self.rng, &mut self.measured, &mut self.current);
@@ -523,14 +668,19 @@ impl FishEnv {
         let mut collision = false;
         let mut obstacle_penalty = 0.0;
         let speed_sq = state[U] * state[U] + state[V] * state[V];
+        let range = config.sensing_range.unwrap_or(f64::INFINITY);
         for (i, o) in scenario.obstacles.iter().enumerate() {
             let d = o.centre_distance(position);
             self.obstacle_distances[i] = d;
             min_distance = min_distance.min(d);
             collision |= d < o.radius + config.body_radius;
             obstacle_penalty += RewardTerms::obstacle_penalty(&config.reward, speed_sq, d);
-            insert_nearest(&mut nearest, d, i);
+            // Only sensed obstacles are observed; every one counts for safety and reward.
+            if is_sensed(d, o.radius, range) {
+                insert_nearest(&mut nearest, d, i);
+            }
         }
+        self.nearest = nearest.map(|(_, i)| i);
         let seen_position = [seen[X], seen[Y]];
         observation::write_obstacles(
             &mut raw,
@@ -561,6 +711,7 @@ impl FishEnv {
         }
         .reason();
         let a_max = config.max_acceleration;
+        let sensing = config.sensing_range.is_some();
         let effort = (control[0] / a_max).powi(2) + (control[1] / a_max).powi(2);
         let reward = RewardTerms::new(
             &config.reward,
@@ -584,6 +735,9 @@ impl FishEnv {
             acceleration: [control[0], control[1]],
             current: self.current,
         });
+        if sensing {
+            self.sense_obstacles();
+        }
     }
 
     /// Draws the scene into an RGB canvas of `width` × `height` pixels.

@@ -10,6 +10,7 @@ use super::reference::ReferenceTable;
 use super::{FishEnv, TRAIL_CAPACITY};
 use crate::error::{Error, Result};
 use crate::model::PSI;
+use crate::obstacles::{Motion, Obstacle};
 use crate::scenario::{PathSpec, Scenario};
 use crate::snapshot::Restore;
 
@@ -19,15 +20,24 @@ fn within(outer: &str) -> impl Fn(&str) -> String + '_ {
 }
 
 /// Checks that `scenario` is one its config builds: a valid path; the config's obstacles,
-/// then at most as many drawn ones as its random obstacles allow, each valid; and every
-/// number `Scenario::on_path` derives (model, plant, timing, start, step limit) as it
-/// derives them on this path.
+/// then at most as many drawn ones as its random obstacles allow, each valid, with the
+/// motions the config gives (a drawn one's valid); and every number `Scenario::on_path`
+/// derives (model, plant, timing, start, step limit) as it derives them on this path. The
+/// centres and velocities of moving obstacles are not checked: restore recomputes them.
 fn validate_scenario(scenario: &Scenario) -> Result<()> {
     let config = &scenario.config;
     scenario.path.validate().map_err(|e| e.rename_fields(within("path")))?;
     let (fixed, slots) = (config.obstacles.len(), config.obstacle_slots());
     let obstacles = &scenario.obstacles;
-    if obstacles.len() > slots || obstacles.get(..fixed) != Some(&config.obstacles[..]) {
+    let moves = |i: usize| scenario.moving.iter().any(|m| m.index == i);
+    let as_configured = obstacles.len() >= fixed
+        && config
+            .obstacles
+            .iter()
+            .zip(obstacles)
+            .enumerate()
+            .all(|(i, (c, o))| c.radius == o.radius && (c.centre == o.centre || moves(i)));
+    if obstacles.len() > slots || !as_configured {
         return Err(Error::config(
             "obstacles",
             format!(
@@ -41,7 +51,23 @@ fn validate_scenario(scenario: &Scenario) -> Result<()> {
     for (i, obstacle) in obstacles.iter().enumerate() {
         obstacle.validate(i)?;
     }
-    let built = Scenario::on_path(config, Arc::clone(&scenario.path), obstacles[fixed..].to_vec())?;
+    let mut extra = Vec::with_capacity(obstacles.len() - fixed);
+    for (i, o) in obstacles.iter().enumerate().skip(fixed) {
+        match scenario.moving.iter().find(|m| m.index == i) {
+            Some(m) => {
+                m.motion.validate(m.start, i).map_err(|e| e.rename_fields(|_| "moving".into()))?;
+                extra.push((Obstacle { centre: m.start, radius: o.radius }, m.motion.clone()));
+            }
+            None => extra.push((*o, Motion::Static)),
+        }
+    }
+    let built = Scenario::on_path(config, Arc::clone(&scenario.path), extra)?;
+    if built.moving != scenario.moving {
+        return Err(Error::config(
+            "moving",
+            "must be the config's moving obstacles, then the drawn ones that move, in order",
+        ));
+    }
     let derived = [
         ("model", format!("{:?}", built.model), built.model == scenario.model),
         ("plant", format!("{:?}", built.plant), built.plant == scenario.plant),
@@ -162,6 +188,13 @@ impl FishEnv {
                 format!("must be at most the {} steps, got {}", self.steps, self.safety_violations),
             ));
         }
+        let count = scenario.obstacles.len();
+        if let Some(bad) = self.nearest.iter().find(|&&i| i >= count && i != usize::MAX) {
+            return Err(Error::config(
+                "nearest",
+                format!("must index the {count} obstacles or mark an empty slot, got {bad}"),
+            ));
+        }
         let slots = self.config.obstacle_slots();
         if self.obstacle_distances.len() != slots {
             return Err(Error::config(
@@ -183,7 +216,14 @@ impl Restore for FishEnv {
             // One config shared by the env and its scenario, as `new` shares it (a snapshot
             // holds two equal copies).
             scenario.config = Arc::clone(&self.config);
+            // Moving obstacles are where their motions have them at the env's time.
+            scenario.obstacle_velocities.clear();
+            if !scenario.moving.is_empty() {
+                scenario.obstacle_velocities.resize(scenario.obstacles.len(), [0.0, 0.0]);
+            }
+            scenario.move_obstacles(self.time);
         }
+        self.sense_obstacles();
         // A fixed path is taken from the restored scenario, or rebuilt from the config before
         // a first reset; its reference table is rebuilt from either.
         self.fixed_path = match &self.scenario {

@@ -8,7 +8,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyByteArray, PyBytes, PyDict, PyFloat, PyInt, PyList, PyString};
 
 use super::errors::type_name;
-use crate::keywords::{self, Component, Keyword, Kind, Value, KEYWORDS};
+use crate::keywords::{self, Component, Keyword, Kind, ObstacleItem, Value, KEYWORDS};
 use crate::scenario::ScenarioConfig;
 use crate::water::{CurrentSpec, Param};
 
@@ -83,6 +83,22 @@ pub(crate) fn value_to_py<'py, C>(
         Value::Params(ps) => {
             let items = ps.into_iter().map(|p| param_to_py(py, p)).collect::<PyResult<Vec<_>>>()?;
             PyList::new(py, items)?.into_any()
+        }
+        Value::Obstacles(items) => {
+            let list = PyList::empty(py);
+            for item in items {
+                match item {
+                    ObstacleItem::Row(row) => list.append(PyList::new(py, row)?)?,
+                    ObstacleItem::Dict(entries) => {
+                        let d = PyDict::new(py);
+                        for (name, v) in entries {
+                            d.set_item(name, value_to_py(py, keyword, v)?)?;
+                        }
+                        list.append(d)?;
+                    }
+                }
+            }
+            list.into_any()
         }
         Value::Components(components) => {
             let list = PyList::empty(py);
@@ -283,6 +299,43 @@ fn components(key: &str, value: &Bound<'_, PyAny>) -> PyResult<Vec<Component>> {
     Ok(out)
 }
 
+/// The `obstacles` list: each item a dict (its entries converted by shape, read by the
+/// core's [`ObstacleItem::parse`]) or a row of 3 numbers.
+fn obstacles(key: &str, value: &Bound<'_, PyAny>) -> PyResult<Vec<ObstacleItem>> {
+    let expected = "a list of (x, y, radius) rows or dicts";
+    if is_text_or_mapping(value) {
+        return Err(type_error(key, expected, value));
+    }
+    let mut out = Vec::new();
+    for (i, item) in value.try_iter().map_err(|_| type_error(key, expected, value))?.enumerate() {
+        let item = item?;
+        let field = format!("{key}[{i}]");
+        let Ok(dict) = item.cast::<PyDict>() else {
+            out.push(ObstacleItem::Row(vector(&field, &item, Some(3))?));
+            continue;
+        };
+        let mut entries = Vec::new();
+        for (name, v) in dict.iter() {
+            let name: String = name
+                .extract()
+                .map_err(|_| PyTypeError::new_err(format!("`{field}`'s keys must be strings")))?;
+            let at = format!("{field}.{name}");
+            let entry = if v.is_instance_of::<PyBool>() {
+                Value::Bool(boolean(&at, &v)?)
+            } else if is_real(&v) {
+                Value::Real(real(&at, &v)?)
+            } else if name == "waypoints" {
+                Value::Rows(rows(&at, &v, 2)?)
+            } else {
+                Value::Reals(vector(&at, &v, None)?)
+            };
+            entries.push((name, entry));
+        }
+        out.push(ObstacleItem::Dict(entries));
+    }
+    Ok(out)
+}
+
 fn boolean(key: &str, value: &Bound<'_, PyAny>) -> PyResult<bool> {
     if value.is_instance_of::<PyBool>() {
         return value.extract::<bool>();
@@ -315,6 +368,7 @@ pub(crate) fn value_of<C>(keyword: &Keyword<C>, value: &Bound<'_, PyAny>) -> PyR
         Kind::Param(_) => Value::Param(param(key, value)?),
         Kind::Params { len, .. } => Value::Params(params(key, value, Some(len))?),
         Kind::Components => Value::Components(components(key, value)?),
+        Kind::Obstacles => Value::Obstacles(obstacles(key, value)?),
     })
 }
 

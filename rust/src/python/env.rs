@@ -44,6 +44,23 @@ fn info_dict<'py>(py: Python<'py>, env: &FishEnv, info: &StepInfo) -> PyResult<B
         intern!(py, "obstacle_distances"),
         PyArray1::from_slice(py, env.obstacle_distances()),
     )?;
+    if env.obstacle_info_width() > 1 {
+        // Obstacles that move: where each slot's obstacle is and how fast (+inf, 0: unused).
+        let slots = env.obstacle_distances().len();
+        let mut block = vec![0.0; slots * env.obstacle_info_width()];
+        env.write_obstacle_info(&mut block);
+        let part = |from: usize| -> Vec<f64> {
+            block
+                .chunks_exact(env.obstacle_info_width())
+                .flat_map(|r| [r[from], r[from + 1]])
+                .collect()
+        };
+        for (key, from) in
+            [(intern!(py, "obstacle_positions"), 1), (intern!(py, "obstacle_velocities"), 3)]
+        {
+            d.set_item(key, PyArray1::from_vec(py, part(from)).reshape([slots, 2])?)?;
+        }
+    }
     d.set_item(
         intern!(py, "end_reason"),
         EndReason::NAMES[EndReason::code(info.end_reason) as usize],
@@ -105,10 +122,11 @@ fn observation_array<'py>(
     if env.obs_dim() == OBS_DIM {
         return PyArray1::from_slice(py, obs);
     }
-    let mut full = [0.0f32; OBS_DIM + crate::env::FLOW_DIM];
+    let mut full = [0.0f32; crate::env::MAX_OBS_DIM];
+    let full = &mut full[..env.obs_dim()];
     full[..OBS_DIM].copy_from_slice(obs);
     env.write_extra_observation(&mut full[OBS_DIM..]);
-    PyArray1::from_slice(py, &full)
+    PyArray1::from_slice(py, full)
 }
 
 /// The env's frame as a (height, width, 3) uint8 array; sizes checked.
@@ -253,7 +271,16 @@ impl PyFishEnv {
         })
     }
 
-    /// Observation entries (29, or 31 with `observe_current`).
+    /// (low, high) of the observation space (float32), [`FishEnv::observation_bounds`].
+    fn observation_bounds<'py>(&self, py: Python<'py>) -> PyResult<super::episode::Bounds<'py>> {
+        guard(|| {
+            let (low, high) = self.inner.observation_bounds();
+            Ok((PyArray1::from_vec(py, low), PyArray1::from_vec(py, high)))
+        })
+    }
+
+    /// Observation entries (29, plus 6 with `observe_obstacle_velocities` and 2 with
+    /// `observe_current`).
     #[getter]
     fn obs_dim(&self) -> PyResult<usize> {
         guard(|| Ok(self.inner.obs_dim()))

@@ -4,8 +4,8 @@ use numpy::{PyArray1, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use super::errors::guard;
-use crate::env::info::{Width, BOOL_NAMES, COLUMNS, F64_NAMES, INT_NAMES};
+use super::errors::{guard, to_py};
+use crate::env::info::{BOOL_NAMES, COLUMNS, F64_NAMES, INT_NAMES};
 use crate::env::EndReason;
 use crate::rollout::Episode;
 
@@ -19,7 +19,7 @@ pub(crate) fn info_columns<'py>(py: Python<'py>) -> PyResult<Vec<Bound<'py, PyDi
                 let d = PyDict::new(py);
                 d.set_item("name", c.name)?;
                 d.set_item("dtype", c.dtype.name())?;
-                d.set_item("width", if c.width == Width::One { "one" } else { "per_obstacle" })?;
+                d.set_item("width", c.width.name())?;
                 d.set_item("unit", c.unit)?;
                 d.set_item("doc", c.doc)?;
                 Ok(d)
@@ -29,21 +29,24 @@ pub(crate) fn info_columns<'py>(py: Python<'py>) -> PyResult<Vec<Bound<'py, PyDi
 }
 
 /// Two float32 arrays: (low, high).
-type Bounds<'py> = (Bound<'py, PyArray1<f32>>, Bound<'py, PyArray1<f32>>);
+pub(crate) type Bounds<'py> = (Bound<'py, PyArray1<f32>>, Bound<'py, PyArray1<f32>>);
 
-/// (low, high) of the observation space, float32; with `observe_current`, the flow
-/// sensor's two entries (±5 m/s) after the 29.
+/// (low, high) of the observation space, float32: the 29 entries, then (±5 m/s each) the
+/// 6 obstacle velocities with `observe_obstacle_velocities` and the flow sensor's 2 with
+/// `observe_current`, as [`crate::env::FishEnv::observation_bounds`].
 #[pyfunction]
-#[pyo3(signature = (observe_current = false))]
-pub(crate) fn observation_bounds(py: Python<'_>, observe_current: bool) -> PyResult<Bounds<'_>> {
+#[pyo3(signature = (observe_current = false, observe_obstacle_velocities = false))]
+pub(crate) fn observation_bounds(
+    py: Python<'_>,
+    observe_current: bool,
+    observe_obstacle_velocities: bool,
+) -> PyResult<Bounds<'_>> {
     guard(|| {
-        let (low, high) = crate::env::observation::bounds();
-        let (mut low, mut high) = (low.to_vec(), high.to_vec());
-        if observe_current {
-            let bound = crate::env::FLOW_BOUND as f32;
-            low.extend([-bound; crate::env::FLOW_DIM]);
-            high.extend([bound; crate::env::FLOW_DIM]);
-        }
+        let mut config = crate::scenario::ScenarioConfig::track();
+        config.water.observe_current = observe_current;
+        config.observe_obstacle_velocities = observe_obstacle_velocities;
+        let env = crate::env::FishEnv::new(config).map_err(|e| to_py(py, e))?;
+        let (low, high) = env.observation_bounds();
         Ok((PyArray1::from_vec(py, low), PyArray1::from_vec(py, high)))
     })
 }
@@ -99,6 +102,17 @@ pub(crate) fn episode_dict<'py>(
     let distances =
         PyArray1::from_slice(py, &e.obstacle_distances).reshape([e.states.len(), slots])?;
     d.set_item("obstacle_distances", distances)?;
+    if !e.obstacle_info.is_empty() {
+        // Moving obstacles: (rows, slots, 2) positions and velocities from the info block.
+        let rows = e.states.len();
+        let width = crate::env::MOVING_OBSTACLE_INFO;
+        let part = |from: usize| -> Vec<f64> {
+            e.obstacle_info.chunks_exact(width).flat_map(|r| [r[from], r[from + 1]]).collect()
+        };
+        for (key, from) in [("obstacle_positions", 1), ("obstacle_velocities", 3)] {
+            d.set_item(key, PyArray1::from_vec(py, part(from)).reshape([rows, slots, 2])?)?;
+        }
+    }
     d.set_item("act_times", PyArray1::from_slice(py, &e.act_times))?;
     d.set_item("fallbacks", PyArray1::from_slice(py, &e.fallbacks))?;
     d.set_item("end_reason", EndReason::NAMES[EndReason::code(e.end_reason) as usize])?;

@@ -3,14 +3,15 @@
 //! allocated once; each step writes into them with the GIL released, and hands out the same
 //! arrays (the wrapper copies them unless `copy=False`).
 
-use numpy::ndarray::{Dimension, Ix2};
+use numpy::ndarray::{Dimension, Ix2, Ix3};
 use numpy::{
-    Element, PyArray, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray2, PyUntypedArrayMethods,
+    Element, PyArray, PyArray1, PyArray2, PyArray3, PyArrayMethods, PyReadonlyArray2,
+    PyUntypedArrayMethods,
 };
 use pyo3::exceptions::PyValueError;
 use pyo3::intern;
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyDict, PySlice};
 
 use super::config::scenario_config;
 use super::env::{render_array, water_dict};
@@ -42,12 +43,16 @@ struct InfoArrays {
     f64_columns: Py<PyArray2<f64>>,
     bool_columns: Py<PyArray2<bool>>,
     int_columns: Py<PyArray2<i64>>,
-    /// (n, slots).
-    obstacle_distances: Py<PyArray2<f64>>,
+    /// (n, slots, k): per slot the distance, then with moving obstacles x, y, vx, vy
+    /// ([`FishEnv::write_obstacle_info`]).
+    obstacles: Py<PyArray3<f64>>,
     end_reason: Py<PyArray1<u8>>,
     reset: Py<PyArray1<bool>>,
     /// (name, column view) of every scalar column, in the schema's order.
     views: Vec<(&'static str, Py<PyAny>)>,
+    /// (name, view) of the obstacle block's parts: `obstacle_distances` (n, slots), and with
+    /// moving obstacles `obstacle_positions` and `obstacle_velocities` (n, slots, 2).
+    obstacle_views: Vec<(&'static str, Py<PyAny>)>,
 }
 
 /// A C-contiguous numpy array of `shape` filled with `fill`, made by numpy itself so that a
@@ -69,7 +74,7 @@ where
 }
 
 impl InfoArrays {
-    fn new(py: Python<'_>, n: usize, slots: usize) -> PyResult<Self> {
+    fn new(py: Python<'_>, n: usize, slots: usize, per_slot: usize) -> PyResult<Self> {
         let f64_columns = filled::<f64, Ix2>(py, &[n, N_F64], 0.0)?;
         let bool_columns = filled::<bool, Ix2>(py, &[n, N_BOOL], false)?;
         let int_columns = filled::<i64, Ix2>(py, &[n, N_INT], 0)?;
@@ -83,15 +88,27 @@ impl InfoArrays {
                 views.push((*name, block.get_item((py.Ellipsis(), k))?.unbind()));
             }
         }
+        // +inf (no obstacle) until the first reset, as the Rust batch's own buffers.
+        let obstacles = filled::<f64, Ix3>(py, &[n, slots, per_slot], f64::INFINITY)?;
+        let mut obstacle_views =
+            vec![("obstacle_distances", obstacles.get_item((py.Ellipsis(), 0))?.unbind())];
+        if per_slot > 1 {
+            let slice = |a: isize, b: isize| PySlice::new(py, a, b, 1);
+            for (name, part) in
+                [("obstacle_positions", slice(1, 3)), ("obstacle_velocities", slice(3, 5))]
+            {
+                obstacle_views.push((name, obstacles.get_item((py.Ellipsis(), part))?.unbind()));
+            }
+        }
         Ok(InfoArrays {
             f64_columns: f64_columns.unbind(),
             bool_columns: bool_columns.unbind(),
             int_columns: int_columns.unbind(),
-            // +inf (no obstacle) until the first reset, as the Rust batch's own buffers.
-            obstacle_distances: filled(py, &[n, slots], f64::INFINITY)?.unbind(),
+            obstacles: obstacles.unbind(),
             end_reason: filled(py, &[n], 0u8)?.unbind(),
             reset: filled(py, &[n], false)?.unbind(),
             views,
+            obstacle_views,
         })
     }
 }
@@ -133,7 +150,7 @@ impl PyVecEnv {
             f64_columns = i.f64_columns,
             bool_columns = i.bool_columns,
             int_columns = i.int_columns,
-            obstacle_distances = i.obstacle_distances,
+            obstacles = i.obstacles,
             end_reason = i.end_reason,
             reset = i.reset,
         );
@@ -186,7 +203,8 @@ impl PyVecEnv {
             if disabled {
                 inner.set_autoreset(Autoreset::Disabled).expect("a new batch has no pending reset");
             }
-            let info = InfoArrays::new(py, n, inner.slots())?;
+            let per_slot = inner.envs()[0].obstacle_info_width();
+            let info = InfoArrays::new(py, n, inner.slots(), per_slot)?;
             let width = inner.obs_width();
             Ok(PyVecEnv {
                 obs: filled(py, &[n, width], 0.0f32)?.unbind(),
@@ -220,7 +238,16 @@ impl PyVecEnv {
         guard(|| Ok(self.inner.threads()))
     }
 
-    /// Observation entries per sub-env (29, or 31 with `observe_current`).
+    /// (low, high) of the observation space (float32), [`FishEnv::observation_bounds`].
+    fn observation_bounds<'py>(&self, py: Python<'py>) -> PyResult<super::episode::Bounds<'py>> {
+        guard(|| {
+            let (low, high) = self.inner.envs()[0].observation_bounds();
+            Ok((PyArray1::from_vec(py, low), PyArray1::from_vec(py, high)))
+        })
+    }
+
+    /// Observation entries per sub-env (29, plus 6 with `observe_obstacle_velocities` and 2 with
+    /// `observe_current`).
     #[getter]
     fn obs_dim(&self) -> PyResult<usize> {
         guard(|| Ok(self.inner.obs_width()))
@@ -257,7 +284,8 @@ impl PyVecEnv {
 
     /// The current info of the sub-envs `indices` (after a same-step autoreset: their reset
     /// info), as the info blocks hold it: (f64 (k, width), bool (k, width), int64 (k, width),
-    /// obstacle distances (k, slots), end-reason codes (k,)).
+    /// obstacle info (k, slots, 1 or 5: distance, then with moving obstacles x, y, vx, vy),
+    /// end-reason codes (k,)).
     #[allow(clippy::type_complexity)]
     fn sub_infos<'py>(
         &self,
@@ -267,12 +295,12 @@ impl PyVecEnv {
         Bound<'py, PyArray2<f64>>,
         Bound<'py, PyArray2<bool>>,
         Bound<'py, PyArray2<i64>>,
-        Bound<'py, PyArray2<f64>>,
+        Bound<'py, PyArray3<f64>>,
         Bound<'py, PyArray1<u8>>,
     )> {
         guard(|| {
             let envs = self.inner.envs();
-            let slots = self.inner.slots();
+            let (slots, info_width) = (self.inner.slots(), self.inner.obstacle_info());
             let (mut f, mut b, mut k, mut d, mut c) = (vec![], vec![], vec![], vec![], vec![]);
             for &i in &indices {
                 let env = envs.get(i).ok_or_else(|| {
@@ -287,12 +315,15 @@ impl PyVecEnv {
                 f.extend_from_slice(&info.f64_row());
                 b.extend_from_slice(&info.bool_row());
                 k.extend_from_slice(&info.int_row());
-                d.extend_from_slice(env.obstacle_distances());
+                let start = d.len();
+                d.resize(start + info_width, 0.0);
+                env.write_obstacle_info(&mut d[start..]);
                 c.push(EndReason::code(info.end_reason));
             }
             let m = indices.len();
             let shaped = |e: numpy::ndarray::ShapeError| PyValueError::new_err(e.to_string());
-            use numpy::ndarray::Array2;
+            use numpy::ndarray::{Array2, Array3};
+            let per_slot = self.inner.envs()[0].obstacle_info_width();
             Ok((
                 PyArray2::from_owned_array(
                     py,
@@ -306,9 +337,9 @@ impl PyVecEnv {
                     py,
                     Array2::from_shape_vec((m, N_INT), k).map_err(shaped)?,
                 ),
-                PyArray2::from_owned_array(
+                PyArray3::from_owned_array(
                     py,
-                    Array2::from_shape_vec((m, slots), d).map_err(shaped)?,
+                    Array3::from_shape_vec((m, slots, per_slot), d).map_err(shaped)?,
                 ),
                 PyArray1::from_vec(py, c),
             ))
@@ -357,7 +388,8 @@ impl PyVecEnv {
     /// The info columns, keyed as the single env's info: the core's own arrays, the same
     /// objects every call, overwritten in place by every reset and step. The scalar columns
     /// are column views of one (num_envs, width) block per dtype; `obstacle_distances` is
-    /// (num_envs, slots); `end_reason_code` indexes `end_reasons()`; `autoreset` marks the
+    /// (num_envs, slots) and, with moving obstacles, `obstacle_positions` and
+    /// `obstacle_velocities` (num_envs, slots, 2), views of one obstacle block; `end_reason_code` indexes `end_reasons()`; `autoreset` marks the
     /// sub-envs this step reset.
     fn info<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let i = &self.info;
@@ -365,7 +397,9 @@ impl PyVecEnv {
         for (name, view) in &i.views {
             d.set_item(*name, view.bind(py))?;
         }
-        d.set_item("obstacle_distances", i.obstacle_distances.bind(py))?;
+        for (name, view) in &i.obstacle_views {
+            d.set_item(*name, view.bind(py))?;
+        }
         d.set_item("end_reason_code", i.end_reason.bind(py))?;
         d.set_item("autoreset", i.reset.bind(py))?;
         Ok(d)

@@ -151,8 +151,10 @@ pub(super) fn assemble(
         // Speed-weighted obstacle penalty (Eq. 19) as residuals √S (u, v) / √(d² + ζ).
         if c.obstacle_weight > 0.0 {
             let sq = c.obstacle_weight.sqrt();
-            for o in situation.obstacles {
-                let (dx, dy) = (x[X] - o.centre[0], x[Y] - o.centre[1]);
+            let lead = c.lead(k, d.dt);
+            for i in 0..situation.obstacles.len() {
+                let centre = situation.predicted_centre(i, lead);
+                let (dx, dy) = (x[X] - centre[0], x[Y] - centre[1]);
                 let den = dx * dx + dy * dy + c.obstacle_zeta;
                 let g = sq / den.sqrt();
                 let dg = -sq / (den * den.sqrt());
@@ -218,10 +220,21 @@ pub(super) fn assemble(
         qp.a_values[n + 1] = -1.0;
         n += 2;
         for (m, &o) in work.nearest.iter().enumerate() {
-            let ob = &situation.obstacles[o];
+            let Some(ob) = situation.obstacles.get(o) else {
+                // An empty slot: rows 0·z − σ_m ≤ 0, which its slack's cost keeps at σ_m = 0.
+                for k in 1..=d.np {
+                    qp.a_values[n] = 0.0;
+                    n += 1;
+                    if j == 0 {
+                        qp.b[clearance_row(m, k)] = 0.0;
+                    }
+                }
+                continue;
+            };
             for k in 1..=d.np {
                 let x = work.xs[k];
-                let (dx, dy) = (x[X] - ob.centre[0], x[Y] - ob.centre[1]);
+                let centre = situation.predicted_centre(o, c.lead(k, d.dt));
+                let (dx, dy) = (x[X] - centre[0], x[Y] - centre[1]);
                 let dist = dx.hypot(dy);
                 let (nx, ny) = if dist > 1e-9 { (dx / dist, dy / dist) } else { (1.0, 0.0) };
                 let sx = Workspace::sens_row(&work.sens, nu, k, X)[j];

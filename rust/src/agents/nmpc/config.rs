@@ -1,6 +1,7 @@
 //! NMPC settings: one documented field each, with units, defaults and `validate()`.
 
 use crate::agents::estimator::{current_model_keyword, CurrentModel, EstimatorConfig};
+use crate::agents::situation::predict_obstacles_keyword;
 use crate::error::{Error, Range, Result};
 use crate::keywords::{self, field, Keyword};
 use serde::{Deserialize, Serialize};
@@ -54,6 +55,10 @@ pub struct NmpcConfig {
     pub current_model: CurrentModel,
     /// The disturbance estimator's noise model (`current_model = estimated`).
     pub estimator: EstimatorConfig,
+    /// Predict each sensed obstacle at its current velocity over the horizon (the clearance
+    /// at stage k is to its centre at t + kT); false: every obstacle stays where it is now.
+    /// Default true (obstacles at rest are the same either way).
+    pub predict_obstacles: bool,
 }
 
 impl Default for NmpcConfig {
@@ -78,6 +83,7 @@ impl Default for NmpcConfig {
             qp_tolerance: 1e-7,
             current_model: CurrentModel::None,
             estimator: EstimatorConfig::default(),
+            predict_obstacles: true,
         }
     }
 }
@@ -222,6 +228,7 @@ pub static KEYWORDS: &[Keyword<NmpcConfig>] = &[
         |c| c.qp_tolerance
     ),
     current_model_keyword!(NmpcConfig),
+    predict_obstacles_keyword!(NmpcConfig),
     field!(
         Real,
         "estimator_current_noise",
@@ -276,6 +283,17 @@ impl NmpcConfig {
 
     /// (Np, Nc) of an episode with or without obstacles: the configured horizons, else the
     /// paper's; an error if a configured Nc exceeds that Np.
+    /// How far ahead (s) the obstacles are predicted at stage `k` of step `dt`: k·dt, or 0
+    /// with `predict_obstacles` off.
+    #[inline]
+    pub(super) fn lead(&self, k: usize, dt: f64) -> f64 {
+        if self.predict_obstacles {
+            k as f64 * dt
+        } else {
+            0.0
+        }
+    }
+
     pub(super) fn horizons(&self, with_obstacles: bool) -> Result<(usize, usize)> {
         let np = self.prediction_horizon.unwrap_or(Self::paper_prediction_horizon(with_obstacles));
         let nc = self.control_horizon.unwrap_or(Self::PAPER_CONTROL_HORIZON).min(np);

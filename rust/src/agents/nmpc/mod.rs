@@ -58,7 +58,7 @@ use super::situation::Situation;
 use super::{braking, normalised, Agent};
 use crate::error::{Error, Result};
 use crate::model::{Control, State, PSI, U, V, X, Y};
-use crate::obstacles::insert_nearest;
+use crate::obstacles::{insert_nearest, Obstacle};
 use crate::snapshot::Restore;
 use qp::Qp;
 use workspace::{Dims, Workspace};
@@ -214,14 +214,18 @@ impl Nmpc {
             cost += c.velocity_weight * ((vx - v_ref[0]).powi(2) + (vy - v_ref[1]).powi(2));
             cost += c.control_weight * (a[0] * a[0] + a[1] * a[1]);
             let speed_sq = x[U] * x[U] + x[V] * x[V];
-            for o in situation.obstacles {
-                let dist_sq = (x[X] - o.centre[0]).powi(2) + (x[Y] - o.centre[1]).powi(2);
+            let lead = c.lead(k, d.dt);
+            for i in 0..situation.obstacles.len() {
+                let centre = situation.predicted_centre(i, lead);
+                let dist_sq = (x[X] - centre[0]).powi(2) + (x[Y] - centre[1]).powi(2);
                 cost += c.obstacle_weight * speed_sq / (dist_sq + c.obstacle_zeta);
             }
-            for (m, &o) in self.work.nearest.iter().enumerate() {
+            // An empty slot (fewer obstacles sensed than constrained) has no violation.
+            for (m, &o) in self.work.nearest.iter().enumerate().filter(|(_, &o)| o != usize::MAX) {
                 let ob = &situation.obstacles[o];
                 let required = situation.required_clearance(ob, c.clearance_margin);
-                let gap = required - ob.centre_distance([x[X], x[Y]]);
+                let moved = Obstacle { centre: situation.predicted_centre(o, lead), ..*ob };
+                let gap = required - moved.centre_distance([x[X], x[Y]]);
                 violations[m] = violations[m].max(gap);
             }
             if d.speed > 0 {
@@ -236,7 +240,8 @@ impl Nmpc {
         (if cost.is_finite() { cost } else { f64::INFINITY }, worst)
     }
 
-    /// Picks the constrained obstacles: the `m` nearest to `position`.
+    /// Picks the constrained obstacles: the `m` nearest to `position` (by their circles, as
+    /// they are now); slots beyond the sensed obstacles are empty (`usize::MAX`).
     fn choose_obstacles(&mut self, situation: &Situation, position: [f64; 2]) {
         let m = self.work.nearest.len();
         let mut best: [(f64, usize); 32] = [(f64::INFINITY, usize::MAX); 32];
@@ -287,9 +292,17 @@ impl Restore for Nmpc {
 impl Agent for Nmpc {
     fn reset(&mut self, situation: &Situation) -> Result<()> {
         situation.checked_state()?;
-        let (np, nc) = self.config.horizons(!situation.obstacles.is_empty())?;
+        let (np, nc) = self.config.horizons(
+            !situation.obstacles.is_empty() || situation.limits.sensing_range.is_some(),
+        )?;
         let dt = self.config.dt.unwrap_or(situation.limits.dt);
-        let m = self.config.constrained_obstacles.min(situation.obstacles.len());
+        // With limited sensing the obstacles come and go: size for the most that may be
+        // constrained, and expect them (the paper's horizon with obstacles).
+        let sensing = situation.limits.sensing_range.is_some();
+        let m = match sensing {
+            true => self.config.constrained_obstacles,
+            false => self.config.constrained_obstacles.min(situation.obstacles.len()),
+        };
         let speed = usize::from(situation.limits.max_speed.is_some());
         let dims = Dims::new(np, nc, m, speed, dt);
         if self.dims != Some(dims) {
@@ -311,7 +324,7 @@ impl Agent for Nmpc {
             return Err(Error::state("call agent.reset(env) before act(env)"));
         };
         let speed_bound = usize::from(situation.limits.max_speed.is_some());
-        if situation.obstacles.len() < d.m || situation.limits.dt <= 0.0 || speed_bound != d.speed {
+        if situation.limits.dt <= 0.0 || speed_bound != d.speed {
             return Err(Error::state("the env changed since agent.reset(env); reset the agent"));
         }
         let a_max = situation.limits.max_acceleration;

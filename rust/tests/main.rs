@@ -7,6 +7,7 @@ mod env;
 mod fuzz;
 mod keywords;
 mod model;
+mod moving;
 mod nmpc;
 mod path;
 mod pure_pursuit;

@@ -747,6 +747,7 @@ impl FishEnv {
         };
         let reference = scenario.path.at(self.reference_arc_length(self.time)).position;
         let trail: Vec<[f64; 2]> = self.trail.iter().flatten().copied().collect();
-        Ok(render::draw(scenario, &self.water, &self.state, reference, &trail, width, height))
+        let (water, state) = (&self.water, &self.state);
+        Ok(render::draw(scenario, water, state, self.time, reference, &trail, width, height))
     }
 }

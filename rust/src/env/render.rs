@@ -27,6 +27,11 @@ const SAFETY: [u8; 3] = [240, 150, 40];
 const FISH: [u8; 3] = [220, 40, 40];
 const REFERENCE: [u8; 3] = [40, 170, 80];
 const CURRENT: [u8; 3] = [150, 195, 235];
+const OBSTACLE_TRAIL: [u8; 3] = [170, 170, 175];
+const SENSING: [u8; 3] = [215, 200, 235];
+/// A moving obstacle's drawn trail: where it was over the last 2 s, every 0.1 s.
+const OBSTACLE_TRAIL_STEP: f64 = 0.1;
+const OBSTACLE_TRAIL_POINTS: usize = 21;
 
 /// Arrows of the current field across the scene, on a grid of about `ARROWS` per side.
 const ARROWS: f64 = 14.0;
@@ -155,11 +160,15 @@ impl Canvas {
 }
 
 /// Draws the current field (arrows, when the water has a current), the path, obstacles with
-/// their safety circles, the trail, the reference point and the fish.
+/// their safety circles (a moving one with its last 2 s as a trail), the trail, the
+/// reference point, the fish and its sensing range (if limited), at time `time`. The view
+/// frames the path, the obstacles at rest and the fish, so it stays put while obstacles move.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn draw(
     scenario: &Scenario,
     water: &Water,
     state: &State,
+    time: f64,
     reference: [f64; 2],
     trail: &[[f64; 2]],
     width: usize,
@@ -177,8 +186,11 @@ pub(crate) fn draw(
         grow(p, 0.5);
     }
     let safety = scenario.config.safety_distance;
-    for o in &scenario.obstacles {
-        grow(o.centre, o.radius.max(safety) + 0.2);
+    let moves = |i: usize| scenario.moving.iter().any(|m| m.index == i);
+    for (i, o) in scenario.obstacles.iter().enumerate() {
+        if !moves(i) {
+            grow(o.centre, o.radius.max(safety) + 0.2);
+        }
     }
     let fish = [state[X], state[Y]];
     if fish.iter().all(|x| x.is_finite()) {
@@ -192,6 +204,17 @@ pub(crate) fn draw(
     let thinned: Vec<[f64; 2]> =
         path.iter().step_by(stride).copied().chain(path.last().copied()).collect();
     canvas.polyline(&thinned, 2.0, PATH);
+    for m in &scenario.moving {
+        let past = (0..OBSTACLE_TRAIL_POINTS)
+            .map(|j| time - j as f64 * OBSTACLE_TRAIL_STEP)
+            .take_while(|t| *t >= 0.0)
+            .map(|t| m.motion.at(m.start, t).0);
+        canvas.polyline(&past.collect::<Vec<_>>(), 2.0, OBSTACLE_TRAIL);
+    }
+    if let (Some(range), true) = (scenario.config.sensing_range, fish.iter().all(|x| x.is_finite()))
+    {
+        canvas.ring(fish, range * canvas.scale, 1.0, SENSING);
+    }
     for o in &scenario.obstacles {
         canvas.ring(o.centre, safety * canvas.scale, 1.5, SAFETY);
         canvas.disc(o.centre, o.radius * canvas.scale, OBSTACLE);

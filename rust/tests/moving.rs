@@ -194,7 +194,7 @@ fn obstacles_keyword_dicts_round_trip_and_bad_ones_name_the_key() {
     };
     let r = ("radius", Value::Real(0.2));
     let p = ("position", reals(&[1.0, 1.0]));
-    assert_eq!(bad(dict(&[p.clone()])), "obstacles[0].radius");
+    assert_eq!(bad(dict(std::slice::from_ref(&p))), "obstacles[0].radius");
     assert_eq!(
         bad(dict(&[r.clone(), p.clone(), ("colour", Value::Real(1.0))])),
         "obstacles[0].colour"

@@ -1,6 +1,8 @@
 //! Criterion benches of one control step of each reference agent on the paper's presets,
 //! from the states of a closed-loop run (the agent's own actions drive the env); each step
-//! builds the env's situation (a few borrowed fields) as the rollout does.
+//! builds the env's situation (a few borrowed fields) as the rollout does. NMPC and DWA also
+//! run on MovingObstacles (the circle course with its obstacles moving), beside
+//! CircleObstacles: the cost of predicting the motion.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use fishenv_core::agents::dwa::{Dwa, DwaConfig};
@@ -35,6 +37,10 @@ fn agents(c: &mut Criterion) {
         bench_agent(c, "pure_pursuit_act", scenario, Box::new(pp));
         bench_agent(c, "dwa_act", scenario, Box::new(Dwa::new(DwaConfig::default()).unwrap()));
     }
+    let nmpc = Nmpc::new(NmpcConfig::default()).unwrap();
+    bench_agent(c, "nmpc_act", "MovingObstacles", Box::new(nmpc));
+    let dwa = Dwa::new(DwaConfig::default()).unwrap();
+    bench_agent(c, "dwa_act", "MovingObstacles", Box::new(dwa));
 }
 
 criterion_group!(benches, agents);

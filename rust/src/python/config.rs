@@ -320,7 +320,7 @@ fn obstacles(key: &str, value: &Bound<'_, PyAny>) -> PyResult<Vec<ObstacleItem>>
                 .extract()
                 .map_err(|_| PyTypeError::new_err(format!("`{field}`'s keys must be strings")))?;
             let at = format!("{field}.{name}");
-            let entry = if v.is_instance_of::<PyBool>() {
+            let entry = if v.is_instance_of::<PyBool>() || name == "loop" {
                 Value::Bool(boolean(&at, &v)?)
             } else if is_real(&v) {
                 Value::Real(real(&at, &v)?)

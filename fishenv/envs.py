@@ -106,6 +106,11 @@ class FishEnv(gym.Env[np.ndarray, np.ndarray]):
     |       | flag; padding (10, 0, 0, 0)                               |      | [0, 1] (flag)  |
     | 28    | progress s_fish / path length                             | –    | [0, 1]         |
 
+    With `observe_obstacle_velocities=True` (`MovingObstacles-v0`, `RandomTrackMoving-v0`),
+    6 entries follow: each observed obstacle slot's velocity (vx, vy) in the body frame
+    (m/s, ±5; 0 for an empty slot), so the space is (35,); with `observe_current=True`, the 2
+    entries of the current at the fish come last.
+
     ## Rewards
 
     r = − w_track·e_ref² − w_effort·‖a/a_max‖² − w_obs·Σ_o S_obs (u² + v²)/(d_o² + ζ)
@@ -119,8 +124,9 @@ class FishEnv(gym.Env[np.ndarray, np.ndarray]):
     ## Starting State
 
     The preset's start state (the paper's: at rest, ψ = π/2), or `start`; for waypoint and
-    random tracks, at rest at the first point heading along the path. Only `RandomTrack-v0`
-    draws anything at reset (the track and its obstacles), from the env's own generator.
+    random tracks, at rest at the first point heading along the path. Only the random-track
+    ids draw anything at reset (the track, its obstacles and their motions, the water), from
+    the env's own generator. Moving obstacles start where their motion has them at t = 0.
 
     ## Episode End
 
@@ -156,6 +162,12 @@ class FishEnv(gym.Env[np.ndarray, np.ndarray]):
     `info["current_y"]` are the current at the fish (m/s); `observe_current=True` appends it
     to the observation in the body frame (2 entries, m/s: a (31,) observation space);
     `RandomTrackCurrents-v0` is `RandomTrack-v0` in randomised water.
+    Moving obstacles: an `obstacles` item may be a dict `{"position": [x, y], "radius": r,
+    "velocity": [vx, vy]}` (m, m/s; with `"bounds": [x_min, y_min, x_max, y_max]` it bounces
+    inside the box) or `{"waypoints": [[x, y], ...], "speed": s, "radius": r, "loop": bool}`
+    (a patrol); `obstacle_speed_range` (m/s) makes a random track's obstacles cross it;
+    `sensing_range` (m) limits the obstacles the fish senses (observation and agents) to those
+    within it. Their `info` adds `obstacle_positions` and `obstacle_velocities` (slots × 2).
     `config_keys()` gives each keyword's kind, unit, default and allowed range;
     `env.unwrapped.config` is the complete configuration of an env, and
     `gymnasium.make(env.spec.id, **env.unwrapped.config)` rebuilds it.
@@ -175,8 +187,10 @@ class FishEnv(gym.Env[np.ndarray, np.ndarray]):
     ## Version History
 
     * v0: initial release. Water keywords, `current_x`/`current_y` and
-      `RandomTrackCurrents-v0` were added later; in calm water (the default) every v0 id
-      steps exactly as before (golden hashes).
+      `RandomTrackCurrents-v0` were added later, then moving obstacles, `sensing_range`,
+      `observe_obstacle_velocities`, `MovingObstacles-v0` and `RandomTrackMoving-v0`; in calm
+      water with obstacles at rest (the defaults) every earlier v0 id steps and observes
+      exactly as before (golden hashes).
     """
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 20}

@@ -44,7 +44,11 @@ def _targets() -> tuple[list[bytes], list[tuple[bytes, bytes]]]:
             env.step(np.array([0.5, -0.3], dtype=np.float32))
         envs.append(_snapshot(env.core))
     agents = []
-    for env_id in ["fishenv/CircleObstacles-v0", "fishenv/RandomTrack-v0"]:
+    for env_id in [
+        "fishenv/CircleObstacles-v0",
+        "fishenv/RandomTrack-v0",
+        "fishenv/RandomTrackMoving-v0",
+    ]:
         for agent_cls in (NMPC, PurePursuit, DWA):
             env, agent = gym.make(env_id).unwrapped, agent_cls()
             env.reset(seed=4)

@@ -10,7 +10,7 @@
 
 use fishenv_core::env::{FishEnv, OBS_DIM};
 use fishenv_core::model::Integrator;
-use fishenv_core::obstacles::Obstacle;
+use fishenv_core::obstacles::{Motion, Obstacle};
 use fishenv_core::scenario::{PathSpec, ScenarioConfig};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -27,10 +27,18 @@ fn number(rng: &mut ChaCha8Rng) -> f64 {
 }
 
 fn arbitrary_config(rng: &mut ChaCha8Rng) -> ScenarioConfig {
-    let presets = ["SCurve", "Cloverleaf", "CircleObstacles", "Track", "RandomTrack"];
+    let presets = [
+        "SCurve",
+        "Cloverleaf",
+        "CircleObstacles",
+        "Track",
+        "RandomTrack",
+        "MovingObstacles",
+        "RandomTrackMoving",
+    ];
     let mut c = ScenarioConfig::preset(presets[rng.random_range(0..presets.len())]).unwrap();
     for _ in 0..rng.random_range(0..6) {
-        match rng.random_range(0..14) {
+        match rng.random_range(0..17) {
             0 => c.dt = number(rng),
             1 => c.speed = number(rng),
             2 => c.speed_ramp = number(rng),
@@ -54,6 +62,36 @@ fn arbitrary_config(rng: &mut ChaCha8Rng) -> ScenarioConfig {
                 c.path = PathSpec::Waypoints { points, closed: rng.random_range(0..2) == 1 };
                 c.start = None;
                 c.random_obstacles = None;
+            }
+            13 => {
+                // Arbitrary motions for the obstacles there are (or a wrong number of them).
+                let n = c.obstacles.len() + usize::from(rng.random_range(0..8) == 0);
+                c.obstacle_motions = (0..n)
+                    .map(|i| match rng.random_range(0..3) {
+                        0 => Motion::Static,
+                        1 => Motion::Linear {
+                            velocity: [number(rng), number(rng)],
+                            bounds: (rng.random_range(0..2) == 0)
+                                .then(|| [number(rng), number(rng), number(rng), number(rng)]),
+                        },
+                        _ => {
+                            let first = c.obstacles.get(i).map_or([0.0; 2], |o| o.centre);
+                            let more =
+                                (0..rng.random_range(0..4)).map(|_| [number(rng), number(rng)]);
+                            Motion::Patrol {
+                                waypoints: std::iter::once(first).chain(more).collect(),
+                                speed: number(rng),
+                                looped: rng.random_range(0..2) == 0,
+                            }
+                        }
+                    })
+                    .collect();
+            }
+            14 => c.sensing_range = Some(number(rng)),
+            15 => {
+                if let Some(r) = &mut c.random_obstacles {
+                    r.speed_range = [number(rng), number(rng)];
+                }
             }
             _ => c.integrator = [Integrator::Euler, Integrator::Rk4][rng.random_range(0..2)],
         }

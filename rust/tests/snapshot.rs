@@ -356,7 +356,12 @@ struct Targets {
 }
 
 fn agent_snapshots<A: Agent + Serialize>(kind: &'static str, mut agent: A, out: &mut Targets) {
-    for config in [ScenarioConfig::circle_obstacles(), ScenarioConfig::random_track()] {
+    let configs = [
+        ScenarioConfig::circle_obstacles(),
+        ScenarioConfig::random_track(),
+        ScenarioConfig::random_track_moving(),
+    ];
+    for config in configs {
         let mut env = FishEnv::new(config).unwrap();
         env.reset(Some(4)).unwrap();
         out.agents.push((kind, Target::new(snapshot::to_bytes(kind, &agent)), env.snapshot()));
@@ -374,7 +379,8 @@ fn agent_snapshots<A: Agent + Serialize>(kind: &'static str, mut agent: A, out: 
 fn targets() -> Targets {
     let mut out = Targets { envs: Vec::new(), agents: Vec::new() };
     let mut obs = [0.0f32; OBS_DIM];
-    for config in presets() {
+    let moving = [ScenarioConfig::moving_obstacles(), ScenarioConfig::random_track_moving()];
+    for config in presets().into_iter().chain(moving) {
         let mut env = FishEnv::new(config).unwrap();
         env.record_trail(true);
         out.envs.push(Target::new(env.snapshot()));

@@ -115,8 +115,9 @@ class EvaluationError(Exception):
 
 class Scenario:
     """A scenario to evaluate on: a registered fishenv id plus keyword overrides; a suite's
-    case also says what it varies (`case`) and, if the seed cannot change its episodes, runs
-    only the first seed (`first_seed_only`)."""
+    case also says what it varies (`case`), if the seed cannot change its episodes, runs
+    only the first seed (`first_seed_only`), and, if it is drawn per seed (an encounter),
+    the keywords each seed adds (`seed_kwargs`, seed → keywords)."""
 
     def __init__(
         self,
@@ -125,6 +126,7 @@ class Scenario:
         kwargs: dict[str, Any],
         case: dict[str, Any] | None = None,
         first_seed_only: bool = False,
+        seed_kwargs: dict[int, dict[str, Any]] | None = None,
     ):
         # Other ids build envs without fishenv's core, which the metrics read.
         if not isinstance(env_id, str) or env_id not in fishenv.ENV_IDS:
@@ -133,10 +135,16 @@ class Scenario:
             )
         self.label, self.env_id, self.kwargs = label, env_id, kwargs
         self.case, self.first_seed_only = case, first_seed_only
-        self.make()  # fail now, naming the problem, rather than per episode
+        self.seed_kwargs = seed_kwargs or {}
+        for seed in self.seed_kwargs or [None]:
+            self.make(seed)  # fail now, naming the problem, rather than per episode
 
-    def make(self) -> gym.Env:
-        return gym.make(self.env_id, **self.kwargs)
+    def make(self, seed: int | None = None) -> gym.Env:
+        """The env of `seed`'s episodes (of the first seed's, without one)."""
+        extra: dict[str, Any] = {}
+        if self.seed_kwargs:
+            extra = self.seed_kwargs[next(iter(self.seed_kwargs)) if seed is None else seed]
+        return gym.make(self.env_id, **self.kwargs, **extra)
 
 
 def resolve_scenario(spec: str) -> Scenario:
@@ -185,14 +193,28 @@ class Contestant:
         self.name, self.policy = name, policy
 
 
-#: Reference agents built with keywords (`--agents` names): name → (agent, keywords).
-AGENT_VARIANTS: dict[str, tuple[str, dict[str, Any]]] = {
+#: The agent variants of the currents suite: name → (agent, keywords).
+CURRENT_VARIANTS: dict[str, tuple[str, dict[str, Any]]] = {
     "nmpc-offset-free": ("nmpc", {"current_model": "estimated"}),
     "nmpc-oracle": ("nmpc", {"current_model": "oracle"}),
     "dwa-offset-free": ("dwa", {"current_model": "estimated"}),
 }
+#: The agent variants of the moving suite: the static assumption (obstacles stay where they
+#: are seen) instead of predicting each at its current velocity.
+MOVING_VARIANTS: dict[str, tuple[str, dict[str, Any]]] = {
+    "nmpc-static": ("nmpc", {"predict_obstacles": False}),
+    "dwa-static": ("dwa", {"predict_obstacles": False}),
+}
+#: Reference agents built with keywords (`--agents` names): name → (agent, keywords).
+AGENT_VARIANTS: dict[str, tuple[str, dict[str, Any]]] = {**CURRENT_VARIANTS, **MOVING_VARIANTS}
 #: Every `--agents` name.
 AGENT_NAMES = {**{name: (name, {}) for name in AGENTS}, **AGENT_VARIANTS}
+#: Each suite's agents when `--agents` is not given.
+SUITE_AGENTS = {
+    "paper": list(AGENTS),
+    "currents": [*AGENTS, *CURRENT_VARIANTS],
+    "moving": ["nmpc", "nmpc-static", "dwa", "dwa-static", "pp"],
+}
 
 
 def agent_contestant(name: str) -> Contestant:
@@ -250,6 +272,21 @@ def currents_scenarios(
         )
         for c in cases
     ]
+
+
+def moving_scenarios(seeds: list[int], names: list[str] | None = None) -> list[Scenario]:
+    """The moving suite's cases (`suites.moving_cases`, those of `names` or all): an encounter
+    drawn per seed runs every seed, and so does a registered id whose start depends on the
+    seed (a random track); one that does not (`MovingObstacles-v0`) runs the first only."""
+    scenarios = []
+    for c in suites.moving_cases(seeds, names):
+        scenario = Scenario(
+            c.label, c.env_id, dict(c.kwargs), case={**c.case, **c.extra},
+            seed_kwargs=c.seed_kwargs,
+        )  # fmt: skip
+        scenario.first_seed_only = not (c.seeded or _seed_matters(scenario, seeds))
+        scenarios.append(scenario)
+    return scenarios
 
 
 def policy_contestant(spec: str) -> Contestant:
@@ -443,6 +480,17 @@ def print_currents_table(summary: dict[str, dict[str, dict[str, Any]]], groups: 
             print(f"{agent:17s} " + " ".join(row))
 
 
+def print_moving_table(title: str, agents: dict[str, dict[str, Any]]) -> None:
+    """One case of the moving suite (`suites.moving_summary`'s): a row per agent."""
+    headers = ["agent", *(h for h, _, _ in suites.MOVING_COLUMNS)]
+    rows = suites.moving_rows(agents)
+    widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(headers)]
+    print(f"\n{title}")
+    for row in [headers, *rows]:
+        print(" ".join(c.ljust(w) if i == 0 else c.rjust(w) for i, (c, w) in
+                       enumerate(zip(row, widths, strict=True))))  # fmt: skip
+
+
 def _non_negative_speed(text: str) -> float:
     try:
         value = float(text)
@@ -459,17 +507,26 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument(
         "--agents", nargs="*", default=None, help=f"{', '.join(AGENT_NAMES)} (default: "
-        f"{', '.join(AGENTS)}; with --suite currents all of them)"
+        + "; ".join(f"{suite}: {' '.join(names)}" for suite, names in SUITE_AGENTS.items())
+        + ")",
     )  # fmt: skip
-    parser.add_argument("--scenarios", nargs="*", default=list(SCENARIOS))
+    parser.add_argument(
+        "--scenarios", nargs="*", default=None,
+        help=f"paper and currents suites (default: {' '.join(SCENARIOS)})",
+    )  # fmt: skip
     parser.add_argument("--seeds", nargs="*", type=_seed, default=[0])
     parser.add_argument("--policy", action="append", default=[], help="module:callable")
     parser.add_argument("--sb3", action="append", default=[], help="SB3 model .zip")
     parser.add_argument("--out", default="results", help="folder for metrics.json and figures")
     parser.add_argument("--no-plots", action="store_true")
     parser.add_argument(
-        "--suite", choices=("paper", "currents"), default="paper",
-        help="paper: the scenarios as they are; currents: under currents, a vortex, turbulence",
+        "--suite", choices=("paper", "currents", "moving"), default="paper",
+        help="paper: the scenarios as they are; currents: under currents, a vortex, turbulence; "
+        "moving: moving obstacles (its own cases)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--cases", nargs="+", choices=list(suites.MOVING_CASES), default=None,
+        help=f"moving suite: which cases (default: {' '.join(suites.MOVING_CASES)})",
     )  # fmt: skip
     parser.add_argument(
         "--directions", type=positive, default=None,
@@ -481,15 +538,20 @@ def main(argv: list[str] | None = None) -> int:
         f"{' '.join(f'{s:g}' for s in suites.CURRENT_SPEEDS)})",
     )  # fmt: skip
     args = parser.parse_args(argv)
-    currents = args.suite == "currents"
-    for flag, value in (
-        ("--directions", args.directions),
-        ("--current-speeds", args.current_speeds),
+    currents, moving = args.suite == "currents", args.suite == "moving"
+    for flag, value, suite in (
+        ("--directions", args.directions, "currents"),
+        ("--current-speeds", args.current_speeds, "currents"),
+        ("--cases", args.cases, "moving"),
     ):
-        if value is not None and not currents:
-            parser.error(f"{flag}: only with --suite currents")
+        if value is not None and args.suite != suite:
+            parser.error(f"{flag}: only with --suite {suite}")
+    if moving and args.scenarios is not None:
+        parser.error("--scenarios: not with --suite moving, which has its own cases (--cases)")
+    if args.scenarios is None:
+        args.scenarios = [] if moving else list(SCENARIOS)
     if args.agents is None:
-        args.agents = list(AGENT_NAMES if currents else AGENTS)
+        args.agents = list(SUITE_AGENTS[args.suite])
     speeds = sorted(set(args.current_speeds or suites.CURRENT_SPEEDS))
     n_directions = args.directions or suites.DIRECTIONS
     out = Path(args.out)
@@ -515,6 +577,11 @@ def main(argv: list[str] | None = None) -> int:
             except EvaluationError as exc:
                 fail(str(exc))
     scenarios: list[Scenario] = []
+    if moving:
+        try:
+            scenarios += moving_scenarios(args.seeds, args.cases)
+        except Exception as exc:  # noqa: BLE001 - an encounter this build's env refuses
+            fail(f"the moving suite's cases: {_cause(exc)}")
     for spec in args.scenarios:
         try:
             base = resolve_scenario(spec)
@@ -559,6 +626,7 @@ def main(argv: list[str] | None = None) -> int:
         cases = [{"label": s.label, **s.case} for s in scenarios if s.case is not None]
         shown = {label: {"records": {}} for label in suites.figure_cases(cases)}
 
+    titles: dict[str, str] = {}  # the moving suite's tables' titles, by label
     progress = _progress(sum(len(seeds_of(s)) for s in scenarios) * len(contestants))
     started = time.perf_counter()
     for scenario in scenarios if args.seeds else []:
@@ -576,13 +644,15 @@ def main(argv: list[str] | None = None) -> int:
         }
         if scenario.case is not None:
             entry["case"], entry["seeds"] = scenario.case, seeds
+        if scenario.seed_kwargs:  # each seed's own keywords (its encounter)
+            entry["seed_kwargs"] = {seed: scenario.seed_kwargs[seed] for seed in seeds}
         first_records: dict[str, dict] = {}
         tables: dict[str, dict] = {}
         for contestant in contestants:
             rows = []
             for seed in seeds:
                 try:
-                    env = scenario.make()
+                    env = scenario.make(seed)
                     record = run_episode(env, contestant.policy(), seed)
                     obstacles = env.unwrapped.core.obstacles()
                     m = episode_metrics(record, obstacles, core.max_acceleration, core.dt)
@@ -613,9 +683,33 @@ def main(argv: list[str] | None = None) -> int:
                 current=scenario.kwargs["current"],
                 title="trajectories over the current",
             )
-        if tables and not currents:  # the currents suite: one pivot per base, below
+        if tables and args.suite == "paper":  # the currents suite: one pivot per base, below
             print_table(scenario.label, scenario.env_id, tables)
-        if first_records and not args.no_plots and not currents:
+        if tables and moving:
+            titles[scenario.label] = f"{scenario.label} ({scenario.env_id}; seeds " + (
+                ", ".join(str(seed) for seed in seeds) + ")"
+            )
+            cases = suites.moving_summary({scenario.label: entry["agents"]})
+            print_moving_table(titles[scenario.label], cases[scenario.label])
+        if first_records and not args.no_plots and moving:
+            try:
+                from baselines.harness.plots import moving_figures
+
+                env = scenario.make(seeds[0])
+                env.reset(seed=seeds[0])
+                figures = moving_figures(
+                    out,
+                    scenario.label,
+                    env.unwrapped.core.path_positions(),
+                    env.unwrapped.core.obstacles(),
+                    core.safety_distance,
+                    entry["config"]["body_radius"],
+                    first_records,
+                )
+                entry["figures"] = [str(f) for f in figures]
+            except Exception as exc:  # noqa: BLE001 - no matplotlib, a file in the way
+                fail(f"figures of {scenario.label}: {_cause(exc)}")
+        if first_records and not args.no_plots and args.suite == "paper":
             try:
                 from baselines.harness.plots import scenario_figures
 
@@ -652,6 +746,12 @@ def main(argv: list[str] | None = None) -> int:
                 report["currents"]["figures"] = [str(f) for f in figures]
             except Exception as exc:  # noqa: BLE001 - no matplotlib, a file in the way
                 fail(f"figures of the currents suite: {_cause(exc)}")
+    if moving:
+        results = {label: e["agents"] for label, e in report["scenarios"].items()}
+        summary = suites.moving_summary(results)
+        report["moving"] = {"summary": summary}
+        if summary:  # the tables docs/results.md shows
+            (out / "moving.md").write_text(suites.moving_markdown(summary, titles))
     report["elapsed_s"] = time.perf_counter() - started
     (out / "metrics.json").write_text(json.dumps(_jsonable(report), indent=2, allow_nan=False))
     print(f"\nwrote {out / 'metrics.json'} ({report['elapsed_s']:.1f} s)")

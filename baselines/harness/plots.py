@@ -187,3 +187,83 @@ def currents_figures(
         fig.savefig(written[-1], dpi=120, bbox_inches="tight")
         plt.close(fig)
     return written
+
+
+def _obstacle_tracks(record: dict[str, Any], obstacles: np.ndarray) -> np.ndarray:
+    """Where each of `obstacles` was at each state of `record`, shape (states, n, 2): the
+    record's `obstacle_positions` where they move, else where they are."""
+    n = len(obstacles)
+    if "obstacle_positions" in record:
+        return record["obstacle_positions"][:, :n]
+    return np.broadcast_to(obstacles[:, :2], (len(record["states"]), n, 2))
+
+
+def moving_figures(
+    out: Path,
+    label: str,
+    path: np.ndarray,
+    obstacles: np.ndarray,
+    safety: float,
+    body_radius: float,
+    records: dict[str, dict[str, Any]],
+) -> list[Path]:
+    """The moving suite's figures of one case (`obstacles`: its (x, y, radius) rows at the
+    start of the records' episode): `<label>_moving_trajectories.png`, each agent's
+    trajectory with the obstacles' tracks (from the records' `obstacle_positions`) and, in the
+    agent's colour, the obstacle at the agent's closest approach to any obstacle (the fish
+    there marked); `<label>_obstacle_distance.png`, the distance to each obstacle's centre
+    over time, with the safety distance and the collision distance (radius + body radius)."""
+    plt = _pyplot()
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+    n = len(obstacles)
+
+    fig, ax = plt.subplots(figsize=(6.4, 6.0))
+    ax.plot(path[:, 0], path[:, 1], "r--", lw=1.2, label="reference")
+    if n:  # the tracks are the same for every agent: the longest episode's
+        longest = max(records.values(), key=lambda rec: len(rec["states"]))
+        tracks = _obstacle_tracks(longest, obstacles)
+        for i in range(n):
+            ax.plot(tracks[:, i, 0], tracks[:, i, 1], color="0.3", lw=2.4, alpha=0.35,
+                    zorder=1, label="obstacle tracks (o: start)" if i == 0 else None)  # fmt: skip
+            ax.plot(*tracks[0, i], "o", color="0.3", ms=4)
+    for name, rec in records.items():
+        (line,) = ax.plot(rec["states"][:, 3], rec["states"][:, 4], lw=1.4, label=name)
+        if not n:
+            continue
+        distances = rec["obstacle_distances"][:, :n]
+        k, i = np.unravel_index(int(np.argmin(distances)), distances.shape)
+        centre = _obstacle_tracks(rec, obstacles)[k, i]
+        ax.add_patch(plt.Circle(centre, obstacles[i, 2], color=line.get_color(), alpha=0.35))
+        ax.add_patch(plt.Circle(centre, max(safety, obstacles[i, 2]), fill=False, ls="--",
+                                lw=0.8, color=line.get_color()))  # fmt: skip
+        ax.plot(*rec["states"][k, 3:5], "x", color=line.get_color(), ms=7, mew=2)
+    start = next(iter(records.values()))["states"][0]
+    ax.plot(start[3], start[4], "k^", ms=7, label="start")
+    ax.set(xlabel="X (m)", ylabel="Y (m)",
+           title=f"{label}: trajectories; obstacle at each one's closest approach (×)")  # fmt: skip
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=4, fontsize=8)
+    written.append(out / f"{label}_moving_trajectories.png")
+    fig.savefig(written[-1], dpi=120, bbox_inches="tight")
+    plt.close(fig)
+
+    if n:
+        fig, axes = plt.subplots(n, 1, figsize=(7.0, 2.2 * n + 0.6), sharex=True, squeeze=False)
+        for i, ax in enumerate(axes[:, 0]):
+            for name, rec in records.items():
+                ax.plot(rec["times"], rec["obstacle_distances"][:, i], lw=1.0, label=name)
+            ax.axhline(safety, color="tab:orange", ls="--", lw=1, label="safety distance")
+            ax.axhline(obstacles[i, 2] + body_radius, color="0.25", ls=":", lw=1,
+                       label="collision distance")  # fmt: skip
+            ax.set_ylabel(f"d to obstacle {i + 1} (m)")
+            ax.set_ylim(0, max(2.0, 3 * safety))
+            ax.grid(alpha=0.3)
+        axes[0, 0].set_title(f"{label}: distance to each obstacle's centre")
+        axes[0, 0].legend(fontsize=8, ncol=3, loc="upper right")
+        axes[-1, 0].set_xlabel("time (s)")
+        written.append(out / f"{label}_obstacle_distance.png")
+        fig.savefig(written[-1], dpi=120, bbox_inches="tight")
+        plt.close(fig)
+    return written

@@ -441,8 +441,12 @@ MOVING_COLUMNS = (
 
 def moving_rows(agents: dict[str, dict[str, Any]]) -> list[list[str]]:
     """One case's summary as rows of text: the agent, then each of `MOVING_COLUMNS`."""
+
+    def text(value: float, spec: str) -> str:  # no obstacle at all: no distance
+        return format(value, spec) if math.isfinite(value) else "–"
+
     return [
-        [agent, *(format(cells[key], spec) for _, key, spec in MOVING_COLUMNS)]
+        [agent, *(text(cells[key], spec) for _, key, spec in MOVING_COLUMNS)]
         for agent, cells in agents.items()
     ]
 

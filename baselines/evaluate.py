@@ -3,15 +3,28 @@
     python -m baselines.evaluate [--agents nmpc pp dwa] [--scenarios scurve cloverleaf circle]
                                  [--seeds 0 1 ...] [--policy module:callable] [--sb3 PATH]
                                  [--out results] [--no-plots]
-                                 [--suite paper|currents] [--directions 4]
+                                 [--suite paper|currents|moving] [--directions 4]
                                  [--current-speeds 0 0.1 0.2 0.3]
+                                 [--cases circle-moving random-moving head-on crossing]
 
 `--suite paper` (the default) runs the scenarios as they are; `--suite currents` runs each
 of them under water disturbances (`baselines.harness.suites`: uniform currents of each
 `--current-speeds` from `--directions` directions, a vortex beside the path, turbulence with
 drag and actuator lag; the plant's speed limit at twice the reference speed), by default with
-every agent variant of `AGENT_VARIANTS` too, and prints one pivot per scenario (agent ×
-current → max cross-track error) instead of one table per case.
+its agent variants of `AGENT_VARIANTS` too (`CURRENT_VARIANTS`), and prints one pivot per
+scenario (agent × current → max cross-track error) instead of one table per case.
+`--suite moving` runs its own cases among moving obstacles instead of `--scenarios`
+(`suites.moving_cases`, a subset with `--cases`): `MovingObstacles-v0` as registered (seed 0
+only: the seed does not change it), `RandomTrackMoving-v0` over the seeds, and two
+encounters on the S-curve, each seed drawing its own (`suites.encounter`): a 0.2 m obstacle
+coming down the path (head-on) or crossing it at right angles, at 0.2-0.3 m/s, timed by the
+reference's ramp to meet the reference 40-60 % along the path. Its default agents are nmpc,
+nmpc-static, dwa, dwa-static and pp (the `-static` variants: `predict_obstacles=False`,
+`MOVING_VARIANTS`); it prints one table per case (episodes, goals, collisions, episodes
+with a safety violation, closest approach, mean RMS errors, peak speed) and writes them as
+Markdown, `moving.md`, with each case's trajectories over the obstacles' tracks and its
+distances to each obstacle over time. `--directions` and `--current-speeds` are refused
+there, `--cases` with the other suites.
 
 Every agent, `module:callable` and SB3 model becomes one kind of policy
 (`baselines.harness.policies`) and runs on the same seeded scenarios through the same env;
@@ -20,7 +33,8 @@ every episode becomes the same record (`baselines.harness.episodes`), so the met
 and learned policies alike. The Rust agents run their episodes in Rust (bit-identical to
 stepping them through `gymnasium.make`), each from a freshly built agent.
 Prints one table per scenario, writes `metrics.json` (config, seeds, package version) and
-PNG figures into `--out` (the currents suite: also its pivots as Markdown, `currents.md`).
+PNG figures into `--out` (the currents suite: also its pivots as Markdown, `currents.md`;
+the moving suite: its tables, `moving.md`).
 Exits 1 if any name, file, episode or figure failed (each error is one line on stderr and in
 `metrics.json`, naming the file, keyword, id, agent or policy); whatever finished is still
 written. Bad arguments, and an `--out` that cannot be written,
@@ -525,7 +539,7 @@ def main(argv: list[str] | None = None) -> int:
         "moving: moving obstacles (its own cases)",
     )  # fmt: skip
     parser.add_argument(
-        "--cases", nargs="+", choices=list(suites.MOVING_CASES), default=None,
+        "--cases", nargs="+", choices=list(suites.MOVING_CASES), default=None, metavar="CASE",
         help=f"moving suite: which cases (default: {' '.join(suites.MOVING_CASES)})",
     )  # fmt: skip
     parser.add_argument(

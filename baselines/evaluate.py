@@ -591,7 +591,7 @@ def main(argv: list[str] | None = None) -> int:
             except EvaluationError as exc:
                 fail(str(exc))
     scenarios: list[Scenario] = []
-    if moving:
+    if moving and args.seeds:
         try:
             scenarios += moving_scenarios(args.seeds, args.cases)
         except Exception as exc:  # noqa: BLE001 - an encounter this build's env refuses

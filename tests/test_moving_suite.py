@@ -15,6 +15,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
+import fishenv
 from baselines import evaluate
 from baselines.harness import suites
 
@@ -166,10 +167,16 @@ def test_each_encounter_meets_the_reference_on_time(kind):
 
 
 def test_time_to_cover_the_ramp_and_the_cruise():
-    assert suites.time_to_cover(0.0, 0.5, 0.5) == 0.0
-    assert suites.time_to_cover(0.16, 0.5, 0.5) == pytest.approx(0.8)  # sqrt(2 s / a)
-    assert suites.time_to_cover(0.25, 0.5, 0.5) == pytest.approx(1.0)  # the ramp's end
-    assert suites.time_to_cover(1.25, 0.5, 0.5) == pytest.approx(3.0)  # then 1 m at 0.5 m/s
+    # The S-curve's reference: from rest at 0.5 m/s² up to 0.5 m/s.
+    env = fishenv.FishEnv("SCurve")
+    env.reset(seed=0)
+    core = env.core
+    assert core.time_to_cover(0.0) == 0.0
+    assert core.time_to_cover(0.16) == pytest.approx(0.8)  # sqrt(2 s / a)
+    assert core.time_to_cover(0.25) == pytest.approx(1.0)  # the ramp's end
+    assert core.time_to_cover(1.25) == pytest.approx(3.0)  # then 1 m at 0.5 m/s
+    for t in (0.3, 2.0, 7.5):
+        assert core.time_to_cover(core.reference(t)[2]) == pytest.approx(t)
 
 
 @pytest.mark.parametrize(

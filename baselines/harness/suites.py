@@ -270,17 +270,11 @@ ENCOUNTER_RADIUS_M, ENCOUNTER_SPEED_MPS = 0.2, 0.25
 #: What the seed varies: where along the path the obstacle meets the reference (a fraction of
 #: the path's length, so also when) and its speed (the nominal one × 1 ± this).
 MEET_FRACTION, SPEED_SPREAD = (0.4, 0.6), 0.2
+#: The encounters' speed limit through the water (m/s): twice the reference speed, as the
+#: moving ids have it, so a plan steps aside rather than sprinting past.
+ENCOUNTER_MAX_SPEED_MPS = 1.0
 #: Spacing (m) of the path samples a head-on patrol follows.
 PATROL_SPACING_M = 0.1
-
-
-def time_to_cover(s: float, speed: float, ramp: float) -> float:
-    """When (s) the time-indexed reference reaches arc length `s` (m): it starts at rest and
-    accelerates at `ramp` (m/s²) up to `speed` (m/s), then holds it."""
-    ramp_length = speed**2 / (2 * ramp)
-    if s < ramp_length:
-        return math.sqrt(2 * s / ramp)
-    return speed / ramp + (s - ramp_length) / speed
 
 
 def _project(path: np.ndarray, point: np.ndarray) -> float:
@@ -308,7 +302,7 @@ def encounter(kind: str, seed: int, env_id: str = MOVING_CASES["head-on"]) -> di
 
     From `seed`: the arc length s_m where it meets the time-indexed reference (a fraction
     `MEET_FRACTION` of the path's length) and its speed (`ENCOUNTER_SPEED_MPS` ×
-    1 ± `SPEED_SPREAD`). The reference is at s_m at t_m = `time_to_cover(s_m)`; the obstacle
+    1 ± `SPEED_SPREAD`). The reference is at s_m at t_m = `core.time_to_cover(s_m)`; the obstacle
     starts the distance it covers in t_m away, so its centre is on the reference's point
     p_ref(t_m) at t_m. The head-on one starts on the path ahead and patrols the path's samples
     (back to its start, then back and forth); the crossing one starts on the side of the path
@@ -319,12 +313,12 @@ def encounter(kind: str, seed: int, env_id: str = MOVING_CASES["head-on"]) -> di
         raise ValueError(f"unknown encounter {kind!r}; use head-on or crossing")
     env = fishenv.FishEnv(fishenv.ENV_IDS[env_id])
     env.reset(seed=0)
-    core, config = env.core, env.core.config()
+    core = env.core
     length, _ = core.path_info()
     rng = np.random.default_rng([seed, 0 if kind == "head-on" else 1])
     s_meet = float(rng.uniform(*MEET_FRACTION)) * length
     speed = ENCOUNTER_SPEED_MPS * float(rng.uniform(1 - SPEED_SPREAD, 1 + SPEED_SPREAD))
-    t_meet = time_to_cover(s_meet, config["speed"], config["speed_ramp"])
+    t_meet = core.time_to_cover(s_meet)
     x, y, _ = core.reference(t_meet)
     meet, reach = np.array([x, y]), speed * t_meet
     path = core.path_positions()
@@ -384,7 +378,7 @@ def moving_cases(seeds: list[int], names: list[str] | None = None) -> list[Case]
             cases.append(
                 Case(
                     name,
-                    {},
+                    {"max_speed": ENCOUNTER_MAX_SPEED_MPS},
                     {**case, "radius_m": ENCOUNTER_RADIUS_M, "speed_mps": ENCOUNTER_SPEED_MPS},
                     seeded=True,
                     extra={"encounters": {s: {k: v for k, v in d.items() if k != "obstacle"}

@@ -204,7 +204,8 @@ impl ScenarioConfig {
     /// (bouncing in a box), the one at (2, 5) patrols 1 m either side of the path at
     /// 0.25 m/s, the one at (5, 2) drifts diagonally at 0.21 m/s inside a 2 m box. Each
     /// is on or near the path when the reference passes it. The fish observes their
-    /// velocities.
+    /// velocities, and its speed through the water is at most twice the reference speed
+    /// (so a plan cannot sprint past them).
     pub fn moving_obstacles() -> Self {
         let mut c = Self::circle_obstacles();
         c.name = "MovingObstacles".to_string();
@@ -218,6 +219,7 @@ impl ScenarioConfig {
             Motion::Linear { velocity: [0.05, 0.2], bounds: Some([4.0, 1.0, 6.0, 3.0]) },
         ];
         c.observe_obstacle_velocities = true;
+        c.water.max_speed = Some(2.0 * c.speed);
         c
     }
 
@@ -243,8 +245,8 @@ impl ScenarioConfig {
 
     /// `RandomTrack` with moving obstacles and limited sensing (`RandomTrackMoving-v0`):
     /// each drawn obstacle crosses the track at 0.05–0.25 m/s (up to half the reference
-    /// speed) about when the reference passes; the fish senses obstacles within 2 m and
-    /// observes their velocities.
+    /// speed) about when the reference passes; the fish senses obstacles within 2 m, observes
+    /// their velocities, and swims at most twice the reference speed through the water.
     pub fn random_track_moving() -> Self {
         let mut c = Self::random_track();
         c.name = "RandomTrackMoving".to_string();
@@ -253,6 +255,7 @@ impl ScenarioConfig {
         }
         c.sensing_range = Some(2.0);
         c.observe_obstacle_velocities = true;
+        c.water.max_speed = Some(2.0 * c.speed);
         c
     }
 

@@ -357,6 +357,12 @@ impl PyFishEnv {
         })
     }
 
+    /// When (s) the time-indexed reference reaches arc length `s` (m): the inverse of
+    /// s_ref(t) (its ramp from rest, then the cruise speed), as `Timing::time_to_cover`.
+    fn time_to_cover(&self, s: f64) -> PyResult<f64> {
+        guard(|| Ok(self.scenario()?.timing.time_to_cover(s)))
+    }
+
     /// The time-indexed reference point p_ref(t) (m) and its arc length s_ref(t) (m).
     fn reference(&self, t: f64) -> PyResult<(f64, f64, f64)> {
         guard(|| {

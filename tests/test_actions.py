@@ -44,8 +44,12 @@ def test_random_actions_stay_finite_and_in_space(env_id):
     assert np.isfinite(env.unwrapped.state).all()
     assert episodes > 10
     assert "diverged" not in ends
-    # Random actions explore: the speeds reach their bounds somewhere.
-    assert np.abs(observations[:, :2]).max() > 1.0
+    # Random actions explore: the speeds reach 1 m/s somewhere, or the plant's speed cap.
+    cap = env.unwrapped.config["max_speed"]
+    if cap is None:
+        assert np.abs(observations[:, :2]).max() > 1.0
+    else:
+        assert np.hypot(*observations[:, :2].T).max() >= 0.999 * cap
 
 
 # --------------------------------------------------------------------------- malformed actions

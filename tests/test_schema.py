@@ -217,7 +217,9 @@ def test_single_vector_and_episode_views_carry_the_schema(env_id):
     _, reset_info = env.reset(seed=0)
     *_, info = env.step(env.action_space.sample())
     # Disturbed water adds the numbers a reset drew (`water`) to the reset info only.
-    assert ("water" in reset_info) is (env_id == "fishenv/RandomTrackCurrents-v0")
+    # (The moving ids' water is not calm either: they cap the speed through it.)
+    disturbed = {"fishenv/RandomTrackCurrents-v0", *MOVING_IDS}
+    assert ("water" in reset_info) is (env_id in disturbed)
     reset_info.pop("water", None)
     names = NAMES if env_id in MOVING_IDS else [n for n in NAMES if n not in MOVING]
     for view in (reset_info, info):

@@ -705,38 +705,20 @@ def main(argv: list[str] | None = None) -> int:
             )
             cases = suites.moving_summary({scenario.label: entry["agents"]})
             print_moving_table(titles[scenario.label], cases[scenario.label])
-        if first_records and not args.no_plots and moving:
+        if first_records and not args.no_plots and args.suite in ("paper", "moving"):
             try:
-                from baselines.harness.plots import moving_figures
+                from baselines.harness import plots
 
+                # The first seed's env: a case drawn per seed shows that seed's obstacles.
                 env = scenario.make(seeds[0])
                 env.reset(seed=seeds[0])
-                figures = moving_figures(
-                    out,
-                    scenario.label,
-                    env.unwrapped.core.path_positions(),
-                    env.unwrapped.core.obstacles(),
-                    core.safety_distance,
-                    entry["config"]["body_radius"],
-                    first_records,
-                )
-                entry["figures"] = [str(f) for f in figures]
-            except Exception as exc:  # noqa: BLE001 - no matplotlib, a file in the way
-                fail(f"figures of {scenario.label}: {_cause(exc)}")
-        if first_records and not args.no_plots and args.suite == "paper":
-            try:
-                from baselines.harness.plots import scenario_figures
-
-                env = scenario.make()
-                env.reset(seed=args.seeds[0])
-                figures = scenario_figures(
-                    out,
-                    scenario.label,
-                    env.unwrapped.core.path_positions(),
-                    env.unwrapped.core.obstacles(),
-                    core.safety_distance,
-                    first_records,
-                )
+                scene = out, scenario.label, env.unwrapped.core.path_positions()
+                scene += (env.unwrapped.core.obstacles(), core.safety_distance)
+                if moving:
+                    body = entry["config"]["body_radius"]
+                    figures = plots.moving_figures(*scene, body, first_records)
+                else:
+                    figures = plots.scenario_figures(*scene, first_records)
                 entry["figures"] = [str(f) for f in figures]
             except Exception as exc:  # noqa: BLE001 - no matplotlib, a file in the way
                 fail(f"figures of {scenario.label}: {_cause(exc)}")

@@ -5,12 +5,12 @@ Kept small: the S-curve, currents 0 and 0.3 m/s from one direction, PP and NMPC.
 
 from __future__ import annotations
 
-import json
 import math
 
 import gymnasium as gym
 import numpy as np
 import pytest
+from _metrics import read_metrics
 
 from baselines import evaluate
 from baselines.harness import suites
@@ -23,21 +23,11 @@ SMALL = [
 LABELS = {"scurve/uniform-0", "scurve/uniform-0.3@0.00", "scurve/vortex", "scurve/turbulence"}
 
 
-def _no_duplicates(pairs):
-    keys = [k for k, _ in pairs]
-    assert len(keys) == len(set(keys)), f"duplicate keys in metrics.json: {keys}"
-    return dict(pairs)
-
-
-def _read(out):
-    return json.loads((out / "metrics.json").read_text(), object_pairs_hook=_no_duplicates)
-
-
 @pytest.fixture(scope="module")
 def small_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("currents")
     code = evaluate.main([*SMALL, "--out", str(out), "--no-plots"])
-    return code, _read(out)
+    return code, read_metrics(out)
 
 
 def test_every_case_is_one_unique_entry_with_its_water(small_run):
@@ -95,7 +85,7 @@ def test_figures_are_written(tmp_path):
         "scurve_vortex_currents.png",
     }
     assert all((tmp_path / n).stat().st_size > 10_000 for n in names)
-    assert len(_read(tmp_path)["currents"]["figures"]) == 3
+    assert len(read_metrics(tmp_path)["currents"]["figures"]) == 3
     table = (tmp_path / "currents.md").read_text()  # the docs' tables
     assert "| agent | uniform-0 | uniform-0.3 | vortex | turbulence |" in table
     assert table.count("| pp |") == 2
@@ -168,7 +158,7 @@ def test_an_agent_variant_this_build_lacks_is_one_named_error(tmp_path, capsys, 
     assert code == 1
     lines = [ln for ln in capsys.readouterr().err.splitlines() if ln.startswith("error: ")]
     assert len(lines) == 1 and lines[0].startswith("error: agent 'pp-bogus': ValueError")
-    assert set(_read(tmp_path)["scenarios"]["circle"]["agents"]) == {"pp"}
+    assert set(read_metrics(tmp_path)["scenarios"]["circle"]["agents"]) == {"pp"}
 
 
 def test_only_turbulence_repeats_over_seeds_unless_the_base_depends_on_them():
@@ -193,7 +183,7 @@ def test_learned_policies_run_the_suite_too(tmp_path, monkeypatch):
          "--no-plots"]
     )  # fmt: skip
     assert code == 0
-    report = _read(out)
+    report = read_metrics(out)
     coast = report["scenarios"]["circle/uniform-0.3@0.00"]["agents"]["coast"]["aggregate"]
     # A Python policy gets the same record: the current at the fish is in it.
     assert coast["max_current_mps"] == pytest.approx(0.3, abs=1e-12)
@@ -245,7 +235,7 @@ def test_the_agent_variants_run_the_suite(tmp_path):
          "--no-plots"]
     )  # fmt: skip
     assert code == 0
-    report = _read(out)
+    report = read_metrics(out)
     strong = report["scenarios"]["scurve/uniform-0.3@0.00"]["agents"]
     assert set(strong) == {"nmpc", *evaluate.AGENT_VARIANTS}
     for entry in report["scenarios"].values():

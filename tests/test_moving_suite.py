@@ -14,6 +14,7 @@ import json
 import gymnasium as gym
 import numpy as np
 import pytest
+from _metrics import read_metrics
 
 import fishenv
 from baselines import evaluate
@@ -21,16 +22,6 @@ from baselines.harness import suites
 
 SEEDS = ["0", "1", "2"]
 AGENTS = ["nmpc", "nmpc-static", "dwa", "dwa-static", "pp"]
-
-
-def _no_duplicates(pairs):
-    keys = [k for k, _ in pairs]
-    assert len(keys) == len(set(keys)), f"duplicate keys in metrics.json: {keys}"
-    return dict(pairs)
-
-
-def _read(out):
-    return json.loads((out / "metrics.json").read_text(), object_pairs_hook=_no_duplicates)
 
 
 @pytest.fixture(scope="module")
@@ -41,7 +32,7 @@ def suite_run(tmp_path_factory):
     code = evaluate.main(
         ["--suite", "moving", "--seeds", *SEEDS, "--agents", *AGENTS, "--out", str(out)]
     )
-    return code, out, _read(out)
+    return code, out, read_metrics(out)
 
 
 def test_every_case_is_one_unique_entry_with_its_keywords(suite_run):
@@ -222,7 +213,7 @@ def test_learned_policies_run_the_suite_too(tmp_path, monkeypatch):
          "--policy", "drift:coast", "--out", str(out), "--no-plots"]
     )  # fmt: skip
     assert code == 0
-    report = _read(out)
+    report = read_metrics(out)
     assert list(report["scenarios"]) == ["head-on"]
     episodes = report["scenarios"]["head-on"]["agents"]["coast"]["episodes"]
     # The fish drifts at rest at the start; each seed's patrol comes back along the path to

@@ -275,10 +275,7 @@ fn components(key: &str, value: &Bound<'_, PyAny>) -> PyResult<Vec<Component>> {
         let dict = item.cast::<PyDict>().map_err(|_| type_error(&field, "a dict", &item))?;
         let mut kind = None;
         let mut entries = Vec::new();
-        for (name, v) in dict.iter() {
-            let name: String = name
-                .extract()
-                .map_err(|_| PyTypeError::new_err(format!("`{field}`'s keys must be strings")))?;
+        for (name, v) in string_keyed(&field, dict)? {
             let at = format!("{field}.{name}");
             if name == "kind" {
                 kind = Some(v.extract::<String>().map_err(|_| type_error(&at, "a str", &v))?);
@@ -299,6 +296,21 @@ fn components(key: &str, value: &Bound<'_, PyAny>) -> PyResult<Vec<Component>> {
     Ok(out)
 }
 
+/// The items of the dict `field`, whose keys must be strings (else a `TypeError` naming it).
+fn string_keyed<'py>(
+    field: &str,
+    dict: &Bound<'py, PyDict>,
+) -> PyResult<Vec<(String, Bound<'py, PyAny>)>> {
+    dict.iter()
+        .map(|(name, v)| {
+            let name = name
+                .extract()
+                .map_err(|_| PyTypeError::new_err(format!("`{field}`'s keys must be strings")))?;
+            Ok((name, v))
+        })
+        .collect()
+}
+
 /// The `obstacles` list: each item a dict (its entries converted by shape, read by the
 /// core's [`ObstacleItem::parse`]) or a row of 3 numbers.
 fn obstacles(key: &str, value: &Bound<'_, PyAny>) -> PyResult<Vec<ObstacleItem>> {
@@ -315,10 +327,7 @@ fn obstacles(key: &str, value: &Bound<'_, PyAny>) -> PyResult<Vec<ObstacleItem>>
             continue;
         };
         let mut entries = Vec::new();
-        for (name, v) in dict.iter() {
-            let name: String = name
-                .extract()
-                .map_err(|_| PyTypeError::new_err(format!("`{field}`'s keys must be strings")))?;
+        for (name, v) in string_keyed(&field, dict)? {
             let at = format!("{field}.{name}");
             let entry = if v.is_instance_of::<PyBool>() || name == "loop" {
                 Value::Bool(boolean(&at, &v)?)

@@ -6,7 +6,9 @@
 //! ```
 //!
 //! `water` is `calm` (default), `uniform` (0.2 m/s), `turbulence` (Gauss–Markov, 0.1 m/s, 2 s)
-//! or `everything` (both, damping, a 50 ms lag, 1 mm noise, a 1 m/s speed limit).
+//! or `everything` (both, damping, a 50 ms lag, 1 mm noise, a 1 m/s speed limit); `moving`
+//! is calm water with the course's obstacles moving as `MovingObstacles-v0` moves them (and
+//! their velocities observed), without that id's speed cap.
 //!
 //! Timings on a shared machine vary; instruction and branch-mispredict counts do not. Per
 //! env-step, from the difference of two runs (the first only builds and resets the batch):
@@ -49,7 +51,14 @@ fn main() {
     };
     let (steps, threads, n) = (arg(1, 1000), arg(2, 1), arg(3, 8192));
     let mut config = ScenarioConfig::circle_obstacles();
-    config.water = water(&std::env::args().nth(4).unwrap_or_else(|| "calm".to_string()));
+    match std::env::args().nth(4).as_deref() {
+        Some("moving") => {
+            let moving = ScenarioConfig::moving_obstacles();
+            config.obstacle_motions = moving.obstacle_motions;
+            config.observe_obstacle_velocities = true;
+        }
+        name => config.water = water(name.unwrap_or("calm")),
+    }
     let mut batch = VecEnv::new(config, n, threads).unwrap();
     let mut outputs = batch.outputs();
     let seeds: Vec<Option<u64>> = (0..n as u64).map(Some).collect();

@@ -332,6 +332,7 @@ impl ScenarioConfig {
     }
 
     /// Whether any obstacle can move (a moving fixed one, or random ones drawn moving).
+    #[inline]
     pub fn has_moving_obstacles(&self) -> bool {
         self.obstacle_motions.iter().any(|m| !m.is_static())
             || self.random_obstacles.as_ref().is_some_and(|r| r.moving())

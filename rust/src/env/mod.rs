@@ -253,6 +253,10 @@ impl FishEnv {
     /// fish (surge, sway). Nothing otherwise.
     #[inline]
     pub fn write_extra_observation(&self, extra: &mut [f32]) {
+        if extra.is_empty() {
+            // The common case: no trigonometry for entries nobody observes.
+            return;
+        }
         let (s, c) = self.measured_state()[PSI].sin_cos();
         let body = |[x, y]: [f64; 2], bound: f64| {
             let (bx, by) = observation::to_body(x, y, s, c);
@@ -340,6 +344,7 @@ impl FishEnv {
 
     /// Numbers per obstacle slot in the info: its distance (m) and, when obstacles can move,
     /// its centre (m) and velocity (m/s) after it: 1 or [`MOVING_OBSTACLE_INFO`].
+    #[inline]
     pub fn obstacle_info_width(&self) -> usize {
         if self.config.has_moving_obstacles() {
             MOVING_OBSTACLE_INFO
@@ -351,21 +356,21 @@ impl FishEnv {
     /// Writes each slot's [`FishEnv::obstacle_info_width`] numbers into `out`: distance, then
     /// (x, y, vx, vy) when obstacles can move; an unused slot is (+inf, +inf, +inf, 0, 0):
     /// infinitely far and at rest, so equal infos compare equal (no NaN).
+    #[inline]
     pub fn write_obstacle_info(&self, out: &mut [f64]) {
         let width = self.obstacle_info_width();
+        if width == 1 {
+            // Obstacles at rest: the distances alone, one copy (the batch's hot path).
+            out.copy_from_slice(&self.obstacle_distances);
+            return;
+        }
         let scenario = self.scenario.as_ref();
         for (i, (row, d)) in out.chunks_exact_mut(width).zip(&self.obstacle_distances).enumerate() {
-            row[0] = *d;
-            if let [_, rest @ ..] = row {
-                if rest.is_empty() {
-                    continue;
-                }
-                let obstacle = scenario.and_then(|sc| sc.obstacles.get(i));
-                let velocity = scenario.and_then(|sc| sc.obstacle_velocities.get(i));
-                let centre = obstacle.map_or([f64::INFINITY; 2], |o| o.centre);
-                let velocity = velocity.copied().unwrap_or([0.0; 2]);
-                rest.copy_from_slice(&[centre[0], centre[1], velocity[0], velocity[1]]);
-            }
+            let obstacle = scenario.and_then(|sc| sc.obstacles.get(i));
+            let velocity = scenario.and_then(|sc| sc.obstacle_velocities.get(i));
+            let centre = obstacle.map_or([f64::INFINITY; 2], |o| o.centre);
+            let velocity = velocity.copied().unwrap_or([0.0; 2]);
+            row.copy_from_slice(&[*d, centre[0], centre[1], velocity[0], velocity[1]]);
         }
     }
 

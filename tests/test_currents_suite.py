@@ -10,7 +10,7 @@ import math
 import gymnasium as gym
 import numpy as np
 import pytest
-from _metrics import read_metrics
+from _harness import coasting_policy, read_metrics
 
 from baselines import evaluate
 from baselines.harness import suites
@@ -171,15 +171,11 @@ def test_only_turbulence_repeats_over_seeds_unless_the_base_depends_on_them():
 
 
 def test_learned_policies_run_the_suite_too(tmp_path, monkeypatch):
-    (tmp_path / "drift.py").write_text(
-        "import numpy as np\n"
-        "def coast(obs):\n    return np.zeros(2, dtype=np.float32)\n"
-    )  # fmt: skip
-    monkeypatch.syspath_prepend(str(tmp_path))
+    policy = coasting_policy(tmp_path, monkeypatch)
     out = tmp_path / "out"
     code = evaluate.main(
         ["--suite", "currents", "--scenarios", "circle", "--current-speeds", "0.3",
-         "--directions", "1", "--agents", "--policy", "drift:coast", "--out", str(out),
+         "--directions", "1", "--agents", "--policy", policy, "--out", str(out),
          "--no-plots"]
     )  # fmt: skip
     assert code == 0

@@ -14,7 +14,7 @@ import json
 import gymnasium as gym
 import numpy as np
 import pytest
-from _metrics import read_metrics
+from _harness import coasting_policy, read_metrics
 
 import fishenv
 from baselines import evaluate
@@ -202,15 +202,11 @@ def test_the_suites_agents_and_variants():
 
 
 def test_learned_policies_run_the_suite_too(tmp_path, monkeypatch):
-    (tmp_path / "drift.py").write_text(
-        "import numpy as np\n"
-        "def coast(obs):\n    return np.zeros(2, dtype=np.float32)\n"
-    )  # fmt: skip
-    monkeypatch.syspath_prepend(str(tmp_path))
+    policy = coasting_policy(tmp_path, monkeypatch)
     out = tmp_path / "out"
     code = evaluate.main(
         ["--suite", "moving", "--cases", "head-on", "--seeds", "0", "1", "--agents",
-         "--policy", "drift:coast", "--out", str(out), "--no-plots"]
+         "--policy", policy, "--out", str(out), "--no-plots"]
     )  # fmt: skip
     assert code == 0
     report = read_metrics(out)

@@ -122,6 +122,10 @@ def test_bad_use_raises_clear_errors():
         NMPC(position_weight=float("nan"))
     with pytest.raises(TypeError, match="`sqp_iterations`"):
         NMPC(sqp_iterations=1.5)
+    with pytest.raises(ValueError, match='`qp_solver`.*"clarabel" or "active_set"'):
+        NMPC(qp_solver="osqp")
+    with pytest.raises(TypeError, match="`qp_solver`"):
+        NMPC(qp_solver=1)
     with pytest.raises(TypeError, match="fishenv environment"):
         NMPC().reset(gym.make("CartPole-v1"))
     env = gym.make("fishenv/SCurve-v0")

@@ -97,13 +97,18 @@ def test_a_copy_continues_in_a_fresh_process():
     assert episodes_ended(ours) >= 2, "episodes ended and the fresh copy reset after them"
 
 
-@pytest.mark.parametrize("agent_cls", [NMPC, PurePursuit, DWA])
+def _active_set_nmpc() -> NMPC:
+    return NMPC(qp_solver="active_set", sqp_iterations=20)
+
+
+@pytest.mark.parametrize("agent_cls", [NMPC, _active_set_nmpc, PurePursuit, DWA])
 @pytest.mark.parametrize("how", list(COPIERS))
 @pytest.mark.parametrize("env_id", ["fishenv/CircleObstacles-v0", "fishenv/RandomTrack-v0"])
 def test_agent_copies_act_bit_identically(agent_cls, how, env_id):
     env = gym.make(env_id)
     env.reset(seed=2)
     agent = agent_cls()
+    agent_cls = type(agent)
     agent.reset(env)
     for _ in range(40):
         env.step(agent.act(env))

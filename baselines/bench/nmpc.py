@@ -1,13 +1,22 @@
-"""NMPC control-step time and accuracy on the paper's scenarios, beside CasADi + IPOPT.
+"""NMPC control-step time and accuracy on the paper's scenarios, beside CasADi + IPOPT and OpEn.
 
-    python -m baselines.bench.nmpc [--scenarios fishenv/SCurve-v0 ...] [--no-casadi]
+    python -m baselines.bench.nmpc [--scenarios fishenv/SCurve-v0 ...] [--no-casadi] [--no-open]
 
-For each scenario, one closed-loop episode (seed 0) of the Rust NMPC (run in Rust: every
-`act` is timed in Rust, solver included) and, if casadi is installed, of the same problem
-solved by IPOPT through CasADi (`baselines.peers.casadi_nmpc`, timed around the solver call only).
-Prints the control-step time distribution (median, p95, p99, µs), the ratio of medians,
-the largest cross-track and time-indexed tracking errors, and the smallest fish-to-obstacle
-centre distance.
+For each scenario, one closed-loop episode (seed 0) of each Rust NMPC solver (run in Rust:
+every `act` is timed in Rust, solver included):
+
+* `sqp-clarabel`: the default, at most 3 SQP iterations with clarabel's interior point;
+* `sqp-active-set`: the same SQP with the dense active-set QP (`qp_solver="active_set"`);
+* `sqp-active-set-20`: that QP with the SQP run to convergence (at most 20 iterations,
+  `sqp_tolerance=1e-3`);
+
+and of the same problem solved by IPOPT through CasADi (`baselines.peers.casadi_nmpc`, if
+casadi is installed, timed around the solver call only) and by OpEn's PANOC
+(`baselines.peers.open_panoc`, a Rust example run through cargo: the clearance as a penalty
+alone, and with OpEn's augmented Lagrangian). Prints the control-step time distribution
+(median, p95, p99, µs), the ratio of medians to the default's, the largest cross-track and
+time-indexed tracking errors, and the smallest fish-to-obstacle centre distance; then the
+issue's goals (median ≤ 10 µs tracking, ≤ 50 µs with obstacles, p99 ≤ 200 µs there).
 """
 
 from __future__ import annotations
@@ -41,8 +50,20 @@ def summarise(record: dict, times: np.ndarray) -> dict:
     }
 
 
-def rust_nmpc(env_id: str, seed: int) -> dict:
-    episode = NMPC().run_episode(gym.make(env_id), seed=seed)
+#: The Rust solvers: label and NMPC keywords.
+RUST_SOLVERS = {
+    "sqp-clarabel": {},
+    "sqp-active-set": {"qp_solver": "active_set"},
+    "sqp-active-set-20": {"qp_solver": "active_set", "sqp_iterations": 20, "sqp_tolerance": 1e-3},
+}
+
+#: The issue's goals for the fast solver: median µs without / with obstacles, p99 µs with them.
+GOAL_MEDIAN_US = {False: 10.0, True: 50.0}
+GOAL_P99_US = 200.0
+
+
+def rust_nmpc(env_id: str, seed: int, **config) -> dict:
+    episode = NMPC(**config).run_episode(gym.make(env_id), seed=seed)
     return {
         **summarise(episode, episode["act_times"]),
         "fallbacks": int(episode["fallbacks"].sum()),
@@ -75,32 +96,53 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--scenarios", nargs="*", default=PAPER_IDS)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--no-casadi", action="store_true", help="skip the CasADi/IPOPT peer")
+    parser.add_argument("--no-open", action="store_true", help="skip the OpEn PANOC peer")
     args = parser.parse_args(argv)
     print(
         f"fishenv {fishenv.__version__}, Python {platform.python_version()}, {platform.machine()}"
     )
     header = (
-        f"{'scenario':28s} {'solver':14s} {'median µs':>10s} {'p95 µs':>9s} {'p99 µs':>9s} "
+        f"{'scenario':28s} {'solver':17s} {'median µs':>7s} {'p95 µs':>9s} {'p99 µs':>9s} "
         f"{'max|e_ct| m':>11s} {'max e_ref m':>11s} {'min d_obs m':>11s} {'steps':>6s} "
         f"{'end':>6s} {'fails':>5s}"
     )
-    print(header)
+    print(header + f" {'× default':>9s}")
+    goals = []
     for env_id in args.scenarios:
-        rows = [("rust-nmpc", rust_nmpc(env_id, args.seed))]
+        rows = [(name, rust_nmpc(env_id, args.seed, **kw)) for name, kw in RUST_SOLVERS.items()]
         if not args.no_casadi:
             try:
                 rows.append(("casadi-ipopt", casadi_nmpc(env_id, args.seed)))
             except ImportError as exc:
                 print(f"  ({exc})")
+        if not args.no_open:
+            from baselines.peers import open_panoc
+
+            for mode in open_panoc.MODES:
+                result = open_panoc.run(env_id, mode, args.seed)
+                if result is not None:
+                    rows.append((f"open-{mode}", result))
+        default = rows[0][1]["median_us"]
         for name, r in rows:
             print(
-                f"{env_id:28s} {name:14s} {r['median_us']:10.1f} {r['p95_us']:9.1f} "
+                f"{env_id:28s} {name:17s} {r['median_us']:7.1f} {r['p95_us']:9.1f} "
                 f"{r['p99_us']:9.1f} {r['max_cross_track_m']:11.4f} {r['max_tracking_m']:11.4f} "
-                f"{r['min_obstacle_m']:11.4f} {r['steps']:6d} {r['end']:>6s} {r['fallbacks']:5d}"
+                f"{r['min_obstacle_m']:11.4f} {r['steps']:6d} {r['end']:>6s} {r['fallbacks']:5d} "
+                f"{r['median_us'] / default:9.3f}"
             )
-        if len(rows) == 2:
-            ratio = rows[1][1]["median_us"] / rows[0][1]["median_us"]
-            print(f"{'':28s} {'speed-up':14s} {ratio:10.1f}x (median CasADi/IPOPT ÷ median Rust)")
+        fast = dict(rows)["sqp-active-set-20"]
+        obstacles = bool(np.isfinite(fast["min_obstacle_m"]))
+        goals.append(
+            (
+                f"{env_id} median {fast['median_us']:.1f} µs",
+                fast["median_us"] <= GOAL_MEDIAN_US[obstacles],
+            )
+        )
+        if obstacles:
+            goals.append((f"{env_id} p99 {fast['p99_us']:.1f} µs", fast["p99_us"] <= GOAL_P99_US))
+    print("goals (sqp-active-set-20):")
+    for text, ok in goals:
+        print(f"  {'pass' if ok else 'FAIL'}  {text}")
 
 
 if __name__ == "__main__":

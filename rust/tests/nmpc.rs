@@ -1,7 +1,11 @@
 //! NMPC in closed loop on the paper's presets (accuracy, clearance, recovery), and under
-//! injected faults (only finite actions in the box, fallbacks reported).
+//! injected faults (only finite actions in the box, fallbacks reported), with each QP solver
+//! (clarabel's interior point and the dense active set); the two solve the same QPs alike,
+//! the active set allocates nothing, and with more SQP iterations it tracks the obstacle
+//! course as a converged solver does.
 
-use fishenv_core::agents::nmpc::{Nmpc, NmpcConfig, SolveStatus};
+use clarabel::solver::SolverStatus;
+use fishenv_core::agents::nmpc::{Nmpc, NmpcConfig, QpSolver, SolveStatus};
 use fishenv_core::agents::Agent;
 use fishenv_core::env::{EndReason, FishEnv, OBS_DIM};
 use fishenv_core::obstacles::Obstacle;
@@ -56,27 +60,44 @@ fn min_distances(e: &Episode, n: usize) -> Vec<f64> {
     mins
 }
 
+/// The default settings with `solver` for the QPs.
+fn with(solver: QpSolver) -> NmpcConfig {
+    NmpcConfig { qp_solver: solver, ..NmpcConfig::default() }
+}
+
+const SOLVERS: [QpSolver; 2] = [QpSolver::Clarabel, QpSolver::ActiveSet];
+
 #[test]
 fn s_curve_max_tracking_error_within_5_cm() {
-    let e = run(ScenarioConfig::s_curve(), NmpcConfig::default());
-    assert_eq!(e.end_reason, Some(EndReason::Goal));
-    let worst = max_cross_track(&e);
-    assert!(worst <= 0.05, "max cross-track {worst} m (the paper: < 0.1 m)");
-    assert!(e.fallbacks.iter().all(|f| !f));
+    for solver in SOLVERS {
+        let e = run(ScenarioConfig::s_curve(), with(solver));
+        assert_eq!(e.end_reason, Some(EndReason::Goal));
+        let worst = max_cross_track(&e);
+        assert!(worst <= 0.05, "{solver:?}: max cross-track {worst} m (the paper: < 0.1 m)");
+        assert!(e.fallbacks.iter().all(|f| !f));
+    }
 }
 
 #[test]
 fn cloverleaf_max_tracking_error_within_8_cm() {
-    let e = run(ScenarioConfig::cloverleaf(), NmpcConfig::default());
-    assert_eq!(e.end_reason, Some(EndReason::Goal));
-    let worst = max_cross_track(&e);
-    assert!(worst <= 0.08, "max cross-track {worst} m (the paper: 0.1088 m)");
+    for solver in SOLVERS {
+        let e = run(ScenarioConfig::cloverleaf(), with(solver));
+        assert_eq!(e.end_reason, Some(EndReason::Goal));
+        let worst = max_cross_track(&e);
+        assert!(worst <= 0.08, "{solver:?}: max cross-track {worst} m (the paper: 0.1088 m)");
+    }
 }
 
 #[test]
 fn circle_with_obstacles_keeps_clearance_and_returns_to_the_path() {
+    for solver in SOLVERS {
+        circle_keeps_clearance(with(solver));
+    }
+}
+
+fn circle_keeps_clearance(nmpc: NmpcConfig) {
     let config = ScenarioConfig::circle_obstacles();
-    let e = run(config.clone(), NmpcConfig::default());
+    let e = run(config.clone(), nmpc);
     assert_eq!(e.end_reason, Some(EndReason::Goal), "no collision, lap completed");
     for (i, d) in min_distances(&e, 3).into_iter().enumerate() {
         assert!((0.3..=0.4).contains(&d), "obstacle {i}: min centre distance {d} m");
@@ -108,6 +129,12 @@ fn act_checked(env: &mut FishEnv, agent: &mut Nmpc, steps: usize) -> Vec<SolveSt
 
 #[test]
 fn a_thousand_injected_faults_give_only_finite_actions_in_the_box() {
+    for solver in SOLVERS {
+        injected_faults(solver);
+    }
+}
+
+fn injected_faults(solver: QpSolver) {
     let mut rng = ChaCha8Rng::seed_from_u64(42);
     let mut fallbacks = 0;
     for case in 0..1000 {
@@ -116,10 +143,11 @@ fn a_thousand_injected_faults_give_only_finite_actions_in_the_box() {
         } else {
             ScenarioConfig::s_curve()
         };
-        let mut nmpc = NmpcConfig::default();
+        let mut nmpc = with(solver);
         let kind = case % 4;
         match kind {
-            // QP iteration limit 1: no QP can finish.
+            // QP iteration limit 1: no interior-point QP can finish (the active set's can,
+            // where one change of the active set is all a QP needs).
             0 => nmpc.qp_max_iterations = 1,
             // Absurd weights.
             1 => {
@@ -163,13 +191,20 @@ fn a_thousand_injected_faults_give_only_finite_actions_in_the_box() {
         let mut agent = Nmpc::new(nmpc).unwrap();
         agent.reset(&env.situation().unwrap()).unwrap();
         let statuses = act_checked(&mut env, &mut agent, 5);
-        if kind == 0 {
+        if kind == 0 && solver == QpSolver::Clarabel {
             assert_eq!(statuses[0], SolveStatus::SafeAction, "no plan yet: braking");
             assert!(statuses[1..].iter().all(|s| *s == SolveStatus::ShiftedPlan), "{statuses:?}");
         }
+        // A fallback is reported exactly when the QP failed.
+        let report = agent.last_solve();
+        let failed = !matches!(report.qp_status, SolverStatus::Solved | SolverStatus::AlmostSolved);
+        if report.sqp_iterations == 1 {
+            assert_eq!(report.fallback, failed, "{solver:?} case {case}: {report:?}");
+        }
         fallbacks += statuses.iter().filter(|s| **s != SolveStatus::Solved).count();
     }
-    assert!(fallbacks >= 250 * 5, "fallbacks reported: {fallbacks}");
+    eprintln!("{solver:?}: {fallbacks} fallbacks or partial solves");
+    assert!(fallbacks >= 250 * 5, "{solver:?}: fallbacks reported: {fallbacks}");
 }
 
 #[test]
@@ -202,4 +237,82 @@ fn identical_situations_give_identical_actions() {
         assert_eq!(x, y);
         env.step(x, &mut obs).unwrap();
     }
+}
+
+/// One SQP iteration from the same situations: the two QP solvers solve the same convex QP,
+/// so at a tolerance of 1e-10 their actions agree to 1e-6 (measured: 3e-7 on the obstacle
+/// course, 6e-12 on the S-curve; at clarabel's default 1e-7 gap they differ by 5e-4).
+#[test]
+fn the_two_qp_solvers_give_the_same_actions_on_the_same_qps() {
+    for config in [ScenarioConfig::circle_obstacles(), ScenarioConfig::s_curve()] {
+        let mut env = FishEnv::new(config).unwrap();
+        env.reset(Some(0)).unwrap();
+        let one = |solver| NmpcConfig { sqp_iterations: 1, qp_tolerance: 1e-10, ..with(solver) };
+        let mut ip = Nmpc::new(one(QpSolver::Clarabel)).unwrap();
+        let mut active = Nmpc::new(one(QpSolver::ActiveSet)).unwrap();
+        let mut steer = Nmpc::new(NmpcConfig::default()).unwrap();
+        let mut obs = [0.0f32; OBS_DIM];
+        let mut worst = 0.0f64;
+        for step in 0..400 {
+            let situation = env.situation().unwrap();
+            // Each acts from a fresh reset (a zero plan): the same QP for both.
+            for agent in [&mut ip, &mut active] {
+                agent.reset(&situation).unwrap();
+            }
+            if step == 0 {
+                steer.reset(&situation).unwrap();
+            }
+            let (x, y) = (ip.act(&situation).unwrap(), active.act(&situation).unwrap());
+            assert_eq!(active.last_solve().qp_status, SolverStatus::Solved, "step {step}");
+            worst = worst.max((x[0] - y[0]).abs()).max((x[1] - y[1]).abs());
+            let action = steer.act(&situation).unwrap();
+            if env.step(action, &mut obs).unwrap().end_reason.is_some() {
+                break;
+            }
+        }
+        eprintln!("largest action difference {worst}");
+        assert!(worst <= 1e-6, "largest action difference {worst}");
+    }
+}
+
+/// The active set's memory is sized at reset: acting allocates nothing at all (clarabel
+/// allocates once per QP, see currents.rs).
+#[test]
+fn active_set_acts_without_allocating() {
+    let config = ScenarioConfig::circle_obstacles();
+    let mut env = FishEnv::new(config).unwrap();
+    env.reset(Some(0)).unwrap();
+    let mut agent =
+        Nmpc::new(NmpcConfig { sqp_iterations: 20, ..with(QpSolver::ActiveSet) }).unwrap();
+    agent.reset(&env.situation().unwrap()).unwrap();
+    let mut obs = [0.0f32; OBS_DIM];
+    let action = agent.act(&env.situation().unwrap()).unwrap();
+    env.step(action, &mut obs).unwrap();
+    let mut qps = 0;
+    let count = crate::allocations_during(|| {
+        for _ in 0..300 {
+            let action = agent.act(&env.situation().unwrap()).unwrap();
+            qps += agent.last_solve().sqp_iterations;
+            env.step(action, &mut obs).unwrap();
+        }
+    });
+    assert!(qps > 300, "{qps} QPs");
+    assert_eq!(count, 0, "{count} allocations in {qps} QPs");
+}
+
+/// With the cheap QPs the SQP can run to convergence: at most 20 iterations per step track
+/// the obstacle course's time-indexed reference as closely as IPOPT's converged solution of the
+/// same problem (0.371 m, `python -m baselines.bench.nmpc`), within the 10 %, where
+/// the default 3 iterations lag 0.749 m; the clearance holds as before.
+#[test]
+fn converged_sqp_tracks_the_obstacle_course_like_a_converged_solver() {
+    let converged =
+        NmpcConfig { sqp_iterations: 20, sqp_tolerance: 1e-3, ..with(QpSolver::ActiveSet) };
+    let worst = |e: &Episode| e.infos.iter().map(|i| i.tracking_error).fold(0.0, f64::max);
+    let e = run(ScenarioConfig::circle_obstacles(), converged.clone());
+    let few = run(ScenarioConfig::circle_obstacles(), with(QpSolver::ActiveSet));
+    eprintln!("max tracking error: {} m converged, {} m in 3 iterations", worst(&e), worst(&few));
+    assert!(worst(&e) <= 1.1 * 0.371, "{} m", worst(&e));
+    assert!(worst(&few) > 0.6, "{} m", worst(&few));
+    circle_keeps_clearance(converged);
 }

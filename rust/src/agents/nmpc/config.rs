@@ -46,9 +46,14 @@ pub struct NmpcConfig {
     /// An SQP step whose largest normalised input change (Δa / a_max) is at most this ends
     /// the iterations, [0, 1]. Default 0.02.
     pub sqp_tolerance: f64,
-    /// Interior-point iteration limit of each clarabel QP, [1, 1000]. Default 50.
+    /// The QP solver of each SQP iteration: clarabel's interior point (default, the
+    /// original) or the dense dual active set (Goldfarb–Idnani), ~10× faster on these QPs.
+    pub qp_solver: QpSolver,
+    /// Iteration limit of each QP, [1, 1000]: clarabel's interior-point iterations, or the
+    /// active set's changes (additions and drops). Default 50.
     pub qp_max_iterations: u32,
-    /// Gap and feasibility tolerance of each QP. Default 1e-7.
+    /// Each QP's tolerance: clarabel's gap and feasibility tolerance, or the active set's
+    /// largest constraint violation over its row norm. Default 1e-7.
     pub qp_tolerance: f64,
     /// The disturbance in the prediction: none (calm water, the paper's; default), the
     /// estimated current and acceleration bias (offset-free) or the true current (oracle).
@@ -79,6 +84,7 @@ impl Default for NmpcConfig {
             step_damping: 1e-6,
             sqp_iterations: 3,
             sqp_tolerance: 0.02,
+            qp_solver: QpSolver::Clarabel,
             qp_max_iterations: 50,
             qp_tolerance: 1e-7,
             current_model: CurrentModel::None,
@@ -211,12 +217,30 @@ pub static KEYWORDS: &[Keyword<NmpcConfig>] = &[
         "largest normalised input change of a step that ends the SQP iterations",
         |c| c.sqp_tolerance
     ),
+    Keyword::<NmpcConfig> {
+        name: "qp_solver",
+        unit: "",
+        doc: "the QP solver of each SQP iteration: \"clarabel\" (sparse interior point, the \
+              default) or \"active_set\" (dense dual active set, Goldfarb–Idnani)",
+        kind: keywords::Kind::Choice(QpSolver::NAMES),
+        track_field: None,
+        get: |c| Some(keywords::Value::Str(c.qp_solver.name().to_string())),
+        set: |c, value| {
+            c.qp_solver = match value {
+                keywords::Value::Str(name) => QpSolver::parse(&name)?,
+                other => {
+                    return Err(Error::config("qp_solver", format!("must be a str, got {other:?}")))
+                }
+            };
+            Ok(())
+        },
+    },
     field!(
         Int,
         "qp_max_iterations",
         "",
         Range::closed(1.0, 1000.0),
-        "clarabel's interior-point iteration limit per QP",
+        "iteration limit per QP: clarabel's interior-point iterations or the active set's changes",
         |c| c.qp_max_iterations
     ),
     field!(
@@ -224,7 +248,7 @@ pub static KEYWORDS: &[Keyword<NmpcConfig>] = &[
         "qp_tolerance",
         "",
         Range::open_closed(0.0, 1e-1),
-        "clarabel's gap and feasibility tolerance",
+        "clarabel's gap and feasibility tolerance, or the active set's scaled violation",
         |c| c.qp_tolerance
     ),
     current_model_keyword!(NmpcConfig),
@@ -262,6 +286,38 @@ pub static KEYWORDS: &[Keyword<NmpcConfig>] = &[
         |c| c.estimator.speed_noise
     ),
 ];
+
+/// The QP solver of the SQP iterations (the `qp_solver` keyword).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum QpSolver {
+    /// clarabel's sparse interior point, built once per episode and updated (default).
+    #[default]
+    Clarabel,
+    /// The dense dual active-set method (`active_set.rs`): no allocation, a few µs per QP.
+    ActiveSet,
+}
+
+impl QpSolver {
+    /// The keyword's names.
+    pub const NAMES: &'static [&'static str] = &["clarabel", "active_set"];
+
+    /// Parses "clarabel" or "active_set" (case-insensitive).
+    pub fn parse(name: &str) -> Result<Self> {
+        match name.to_ascii_lowercase().as_str() {
+            "clarabel" => Ok(QpSolver::Clarabel),
+            "active_set" => Ok(QpSolver::ActiveSet),
+            _ => Err(Error::config(
+                "qp_solver",
+                format!("must be \"clarabel\" or \"active_set\", got {name:?}"),
+            )),
+        }
+    }
+
+    /// The keyword spelling.
+    pub fn name(self) -> &'static str {
+        Self::NAMES[self as usize]
+    }
+}
 
 /// Allowed cost weights.
 const WEIGHT: Range = Range::closed(0.0, 1e9);

@@ -38,13 +38,14 @@
 //! clarabel solver, built on the first QP and afterwards updated; `report.rs`: the status and
 //! report of a step. This file: the SQP loop (merit, line search, fallbacks, warm start).
 
+mod active_set;
 mod condensing;
 mod config;
 mod qp;
 mod report;
 mod workspace;
 
-pub use config::{NmpcConfig, KEYWORDS};
+pub use config::{NmpcConfig, QpSolver, KEYWORDS};
 pub use report::{SolveReport, SolveStatus};
 
 use serde::{Deserialize, Serialize};
@@ -311,6 +312,7 @@ impl Agent for Nmpc {
             self.dims = Some(dims);
         }
         self.work.restart(&dims);
+        self.qp.restart(&dims);
         self.estimator.reset();
         self.disturbance = Disturbance::default();
         self.last = SolveReport::default();

@@ -19,6 +19,8 @@ use clarabel::solver::{
 };
 use serde::{Deserialize, Serialize};
 
+use super::active_set::{ActiveSet, Outcome, Problem};
+use super::config::QpSolver;
 use super::workspace::Dims;
 use super::NmpcConfig;
 use crate::error::{Error, Result};
@@ -56,6 +58,18 @@ pub(super) struct Qp {
     #[serde(skip)]
     solver: Option<DefaultSolver<f64>>,
     first_qp: Option<FirstQp>,
+    /// The dense solver (`qp_solver = "active_set"`) and its row-major copy of A; both
+    /// scratch, sized on their first solve.
+    #[serde(skip)]
+    active_set: ActiveSet,
+    #[serde(skip)]
+    dense_a: Vec<f64>,
+    /// The active set's rows of the last solved QP, its guess for the next (cleared at each
+    /// reset; kept in snapshots, so a copy takes the same path).
+    active_rows: Vec<bool>,
+    /// Which solver holds the last solution (none before the first solve of a copy).
+    #[serde(skip)]
+    solved_by: Option<QpSolver>,
 }
 
 impl Qp {
@@ -72,13 +86,23 @@ impl Qp {
             row_buf: Vec::new(),
             solver: None,
             first_qp: None,
+            active_set: ActiveSet::default(),
+            dense_a: Vec::new(),
+            active_rows: Vec::new(),
+            solved_by: None,
         }
+    }
+
+    /// Starts an episode: no guess of the active rows.
+    pub(super) fn restart(&mut self, d: &Dims) {
+        self.active_rows = vec![false; d.rows];
     }
 
     /// Sizes the data and patterns for `d`, dropping the solver (rebuilt on the next QP).
     pub(super) fn size(&mut self, d: &Dims) {
         self.solver = None;
         self.first_qp = None;
+        self.solved_by = None;
         self.build_patterns(d);
         self.hessian = vec![0.0; d.nz * d.nz];
         self.gradient = vec![0.0; d.nz];
@@ -92,6 +116,7 @@ impl Qp {
     pub(super) fn validate(&self, d: &Dims) -> Result<()> {
         let mut sized = Qp::new();
         sized.size(d);
+        sized.restart(d);
         let bad = |field: &str, message: String| Err(Error::config(format!("qp.{field}"), message));
         for (name, pattern, expected) in [
             ("p_pattern", &self.p_pattern, &sized.p_pattern),
@@ -109,6 +134,7 @@ impl Qp {
                 ("a_values", qp.a_values.len()),
                 ("b", qp.b.len()),
                 ("row_buf", qp.row_buf.len()),
+                ("active_rows", qp.active_rows.len()),
             ]
         };
         let wrong = lengths(self).into_iter().zip(lengths(&sized)).find(|(a, b)| a.1 != b.1);
@@ -179,9 +205,11 @@ impl Qp {
             .expect("valid clarabel settings")
     }
 
-    /// Solves the current QP; returns clarabel's status and iterations. The solution stays in
-    /// the solver ([`Qp::solution`]).
+    /// Solves the current QP with the configured solver; returns its status (the active
+    /// set's outcome in clarabel's terms) and iterations. The solution stays in the solver
+    /// ([`Qp::solution`]).
     pub(super) fn solve(&mut self, d: &Dims, config: &NmpcConfig) -> (SolverStatus, u32) {
+        self.solved_by = None;
         let finite = self
             .p_values
             .iter()
@@ -192,6 +220,51 @@ impl Qp {
         if !finite {
             return (SolverStatus::NumericalError, 0);
         }
+        let solved = match config.qp_solver {
+            QpSolver::Clarabel => self.solve_clarabel(d, config),
+            QpSolver::ActiveSet => self.solve_active_set(d, config),
+        };
+        self.solved_by = Some(config.qp_solver);
+        solved
+    }
+
+    /// The dense dual active set on H (the condensing's dense Hessian, exactly symmetric)
+    /// and A scattered into rows.
+    fn solve_active_set(&mut self, d: &Dims, config: &NmpcConfig) -> (SolverStatus, u32) {
+        if !self.active_set.fits(d.nz, d.rows) || self.dense_a.len() != d.rows * d.nz {
+            self.active_set.size(d.nz, d.rows);
+            self.dense_a = vec![0.0; d.rows * d.nz];
+        }
+        let (colptr, rowval) = &self.a_pattern;
+        for col in 0..d.nz {
+            let entries = colptr[col]..colptr[col + 1];
+            for (&row, &value) in rowval[entries.clone()].iter().zip(&self.a_values[entries]) {
+                self.dense_a[row * d.nz + col] = value;
+            }
+        }
+        let problem = Problem {
+            hessian: &self.hessian,
+            gradient: &self.gradient,
+            c: &self.dense_a,
+            d: &self.b,
+        };
+        let (outcome, iterations) = self.active_set.solve(
+            &problem,
+            config.qp_tolerance,
+            config.qp_max_iterations,
+            &mut self.active_rows,
+        );
+        let status = match outcome {
+            Outcome::Solved => SolverStatus::Solved,
+            Outcome::MaxIterations => SolverStatus::MaxIterations,
+            Outcome::Infeasible => SolverStatus::PrimalInfeasible,
+            Outcome::NotPositiveDefinite => SolverStatus::NumericalError,
+        };
+        (status, iterations)
+    }
+
+    /// clarabel, built on the first QP and afterwards updated.
+    fn solve_clarabel(&mut self, d: &Dims, config: &NmpcConfig) -> (SolverStatus, u32) {
         if self.solver.is_none() {
             // A restored agent rebuilds from the first data and then takes the current ones.
             let restored = self.first_qp.is_some();
@@ -233,25 +306,31 @@ impl Qp {
         (solver.solution.status, solver.solution.iterations)
     }
 
-    /// The input corrections z[..nu] of the last solve (whatever its status), if a solver exists.
+    /// The whole solution z of the last solve (whatever its status), if one ran.
+    fn solved(&self) -> Option<&[f64]> {
+        match self.solved_by? {
+            QpSolver::Clarabel => self.solver.as_ref().map(|s| &s.solution.x[..]),
+            QpSolver::ActiveSet => Some(self.active_set.solution()),
+        }
+    }
+
+    /// The input corrections z[..nu] of the last solve (whatever its status), if one ran.
     pub(super) fn solution(&self, nu: usize) -> Option<&[f64]> {
-        self.solver.as_ref().map(|s| &s.solution.x[..nu])
+        self.solved().map(|x| &x[..nu])
     }
 
     /// The largest clearance slack of the last solve (m); 0 without constrained obstacles.
     pub(super) fn max_slack(&self, d: &Dims) -> f64 {
-        match &self.solver {
-            Some(s) if d.m > 0 => {
-                s.solution.x[d.nu..d.nu + d.m].iter().fold(0.0f64, |a, &b| a.max(b))
-            }
+        match self.solved() {
+            Some(x) if d.m > 0 => x[d.nu..d.nu + d.m].iter().fold(0.0f64, |a, &b| a.max(b)),
             _ => 0.0,
         }
     }
 
     /// The speed-bound slack of the last solve (m/s); 0 without a speed bound.
     pub(super) fn speed_slack(&self, d: &Dims) -> f64 {
-        match &self.solver {
-            Some(s) if d.speed > 0 => s.solution.x[d.nu + d.m].max(0.0),
+        match self.solved() {
+            Some(x) if d.speed > 0 => x[d.nu + d.m].max(0.0),
             _ => 0.0,
         }
     }
@@ -266,6 +345,7 @@ mod tests {
         let d = Dims::new(10, 3, 2, 0, 0.05);
         let mut good = Qp::new();
         good.size(&d);
+        good.restart(&d);
         good.first_qp = Some(FirstQp {
             p_values: good.p_values.clone(),
             gradient: good.gradient.clone(),
@@ -284,6 +364,7 @@ mod tests {
         assert_eq!(broken(&|q| q.p_pattern.1[2] = 9), "qp.p_pattern");
         assert_eq!(broken(&|q| q.a_pattern.0.push(0)), "qp.a_pattern");
         assert_eq!(broken(&|q| q.row_buf.clear()), "qp.row_buf");
+        assert_eq!(broken(&|q| q.active_rows.push(true)), "qp.active_rows");
         assert_eq!(broken(&|q| q.first_qp.as_mut().unwrap().b.clear()), "qp.first_qp");
         let inf = |q: &mut Qp| q.first_qp.as_mut().unwrap().gradient[0] = f64::INFINITY;
         assert_eq!(broken(&inf), "qp.first_qp");
@@ -305,6 +386,10 @@ mod tests {
                 row_buf: self.row_buf.clone(),
                 solver: None,
                 first_qp: self.first_qp.clone(),
+                active_set: ActiveSet::default(),
+                dense_a: Vec::new(),
+                active_rows: self.active_rows.clone(),
+                solved_by: None,
             }
         }
     }

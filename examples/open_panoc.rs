@@ -91,6 +91,8 @@ struct Settings {
     cold_multipliers: bool,
     /// Compare the adjoint gradients with central differences at every step (stderr).
     check_gradients: bool,
+    /// Print each step that did not converge or whose plan breaks the clearance (stderr).
+    trace: bool,
 }
 
 impl Default for Settings {
@@ -114,6 +116,7 @@ impl Default for Settings {
             penalty_weight: 1e6,
             cold_multipliers: false,
             check_gradients: false,
+            trace: false,
         }
     }
 }
@@ -122,9 +125,14 @@ fn parse_args() -> Result<Settings, String> {
     let mut s = Settings::default();
     let mut args = std::env::args().skip(1);
     while let Some(flag) = args.next() {
-        if flag == "--cold-multipliers" || flag == "--check-gradients" {
-            s.cold_multipliers |= flag == "--cold-multipliers";
-            s.check_gradients |= flag == "--check-gradients";
+        let switch = match flag.as_str() {
+            "--cold-multipliers" => Some(&mut s.cold_multipliers),
+            "--check-gradients" => Some(&mut s.check_gradients),
+            "--trace" => Some(&mut s.trace),
+            _ => None,
+        };
+        if let Some(on) = switch {
+            *on = true;
             continue;
         }
         let value = args.next().ok_or(format!("{flag} needs a value"))?;
@@ -405,6 +413,10 @@ struct Solve {
     converged: bool,
     inner: usize,
     outer: usize,
+    /// The last penalty parameter c (ALM/PM; 0 for PANOC).
+    penalty: f64,
+    /// ALM: ‖y⁺ − y‖/c at exit; PM: ‖F2‖.
+    infeasibility: f64,
 }
 
 /// The solver's state across control steps.
@@ -461,6 +473,8 @@ impl Solver {
                 converged: status.exit_status() == ExitStatus::Converged,
                 inner: status.iterations(),
                 outer: 1,
+                penalty: 0.0,
+                infeasibility: 0.0,
             });
         };
         let n1 = self.n1;
@@ -541,6 +555,11 @@ impl Solver {
             converged: status.exit_status() == ExitStatus::Converged,
             inner: status.num_inner_iterations(),
             outer: status.num_outer_iterations(),
+            penalty: status.penalty(),
+            infeasibility: match self.settings.mode {
+                Mode::Alm => status.delta_y_norm_over_c(),
+                _ => status.f2_norm(),
+            },
         })
     }
 
@@ -657,10 +676,24 @@ fn run(settings: Settings) -> Result<String, String> {
                 inner += solve.inner;
                 outer += solve.outer;
                 not_converged += usize::from(!solve.converged);
+                let mut worst = f64::NEG_INFINITY;
                 if m > 0 {
                     ocp.constraints(&z, &mut g);
-                    max_predicted_violation =
-                        g.iter().copied().fold(max_predicted_violation, f64::max);
+                    worst = g.iter().copied().fold(worst, f64::max);
+                    max_predicted_violation = max_predicted_violation.max(worst);
+                }
+                if settings.trace && (!solve.converged || worst > 1e-3) {
+                    eprintln!(
+                        "step {}: converged {}, outer {}, inner {}, c {:.3e}, infeasibility \
+                         {:.3e}, worst predicted g {worst:.4} m, fish-obstacle {:.4} m",
+                        times.len() - 1,
+                        solve.converged,
+                        solve.outer,
+                        solve.inner,
+                        solve.penalty,
+                        solve.infeasibility,
+                        env.obstacle_distances().iter().copied().fold(f64::INFINITY, f64::min),
+                    );
                 }
             }
             Err(_) => {

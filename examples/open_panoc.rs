@@ -28,8 +28,10 @@
 //! * `--mode alm`: OpEn's augmented Lagrangian (AlmFactory/AlmProblem/AlmOptimizer) with
 //!   F1(z) = (g_{o,k}) ∈ C = (−∞, 0]^{3Np}, multipliers in Y = [0, 1e12]^{3Np}; the inner
 //!   problems are PANOC on U. The clearance holds up to OpEn's `--delta-tolerance`
-//!   (‖F1 − Π_C(F1 + y/c)‖). The penalty restarts at `--initial-penalty` each step; the
-//!   multipliers start from the last step's, shifted one stage.
+//!   (‖F1 − Π_C(F1 + y/c)‖) where the solve converges. The penalty restarts at
+//!   `--initial-penalty` each step; the multipliers are what OpEn's cache keeps from the
+//!   last solve (`--multipliers kept`, OpEn's own behaviour when none are given; `shifted`:
+//!   the last solution's shifted one stage; `zero`).
 //! * `--mode pm`: the same constraints as OpEn's penalty method, F2(z) = max(0, g) = 0.
 //!
 //! Without obstacles (SCurve, Cloverleaf) every mode is plain PANOC on f over U. Each step is
@@ -68,6 +70,13 @@ enum Mode {
     Pm,
 }
 
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Multipliers {
+    Shifted,
+    Kept,
+    Zero,
+}
+
 #[derive(Debug, Clone)]
 struct Settings {
     scenario: String,
@@ -87,8 +96,9 @@ struct Settings {
     lbfgs: usize,
     /// Penalty mode: ρ on the squared clearance violations.
     penalty_weight: f64,
-    /// ALM: start each step's multipliers at zero instead of the last step's.
-    cold_multipliers: bool,
+    /// ALM: each step's first multipliers: what OpEn's cache keeps from the last solve
+    /// (default), the last solution's shifted one stage, or zero.
+    multipliers: Multipliers,
     /// Compare the adjoint gradients with central differences at every step (stderr).
     check_gradients: bool,
     /// Print each step that did not converge or whose plan breaks the clearance (stderr).
@@ -114,7 +124,7 @@ impl Default for Settings {
             max_inner: 500,
             lbfgs: 10,
             penalty_weight: 1e6,
-            cold_multipliers: false,
+            multipliers: Multipliers::Kept,
             check_gradients: false,
             trace: false,
         }
@@ -126,7 +136,6 @@ fn parse_args() -> Result<Settings, String> {
     let mut args = std::env::args().skip(1);
     while let Some(flag) = args.next() {
         let switch = match flag.as_str() {
-            "--cold-multipliers" => Some(&mut s.cold_multipliers),
             "--check-gradients" => Some(&mut s.check_gradients),
             "--trace" => Some(&mut s.trace),
             _ => None,
@@ -146,6 +155,14 @@ fn parse_args() -> Result<Settings, String> {
                     "alm" => Mode::Alm,
                     "pm" => Mode::Pm,
                     _ => return Err(format!("--mode must be penalty, alm or pm, got {value}")),
+                }
+            }
+            "--multipliers" => {
+                s.multipliers = match value.as_str() {
+                    "shifted" => Multipliers::Shifted,
+                    "kept" => Multipliers::Kept,
+                    "zero" => Multipliers::Zero,
+                    _ => return Err(format!("--multipliers: shifted, kept or zero, not {value}")),
                 }
             }
             "--seed" => s.seed = value.parse().map_err(|e| format!("--seed {value}: {e}"))?,
@@ -518,9 +535,12 @@ impl Solver {
                 n1,
                 0,
             );
-            let y0 = if s.cold_multipliers { &self.zeros } else { &self.y };
-            let mut optimizer = configure(AlmOptimizer::new(cache, problem), s)
-                .with_initial_lagrange_multipliers(y0);
+            let mut optimizer = configure(AlmOptimizer::new(cache, problem), s);
+            optimizer = match s.multipliers {
+                Multipliers::Kept => optimizer, // what the cache holds from the last solve
+                Multipliers::Shifted => optimizer.with_initial_lagrange_multipliers(&self.y),
+                Multipliers::Zero => optimizer.with_initial_lagrange_multipliers(&self.zeros),
+            };
             optimizer.solve(z).map_err(|e| format!("{e:?}"))?
         } else {
             let factory = AlmFactory::new(
@@ -709,7 +729,7 @@ fn run(settings: Settings) -> Result<String, String> {
             z[nz - 2] = a;
             z[nz - 1] = b;
         }
-        if m > 0 && np > 1 {
+        if m > 0 && np > 1 && settings.multipliers == Multipliers::Shifted {
             solver.shift_multipliers(np);
         }
         let info = env.step(action, &mut obs).map_err(|e| e.to_string())?;
@@ -740,7 +760,7 @@ fn run(settings: Settings) -> Result<String, String> {
             "\"end\": \"{}\", \"steps\": {}, \"failures\": {}, \"not_converged\": {}, ",
             "\"mean_inner_iterations\": {:.3}, \"mean_outer_iterations\": {:.3}, ",
             "\"tolerance\": {}, \"delta_tolerance\": {}, \"initial_penalty\": {}, ",
-            "\"penalty_weight\": {}}}"
+            "\"penalty_weight\": {}, \"multipliers\": \"{:?}\"}}"
         ),
         settings.scenario,
         mode,
@@ -769,6 +789,7 @@ fn run(settings: Settings) -> Result<String, String> {
         settings.delta_tolerance,
         settings.initial_penalty,
         settings.penalty_weight,
+        settings.multipliers,
     ))
 }
 

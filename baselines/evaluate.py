@@ -26,6 +26,9 @@ Markdown, `moving.md`, with each case's trajectories over the obstacles' tracks 
 distances to each obstacle over time. `--directions` and `--current-speeds` are refused
 there, `--cases` with the other suites.
 
+`--agents nmpc-active-set` adds NMPC with the dense active-set QP and its SQP run to
+convergence (`SOLVER_VARIANTS`), beside the default `nmpc` (clarabel, at most 3 iterations).
+
 Every agent, `module:callable` and SB3 model becomes one kind of policy
 (`baselines.harness.policies`) and runs on the same seeded scenarios through the same env;
 every episode becomes the same record (`baselines.harness.episodes`), so the metrics
@@ -219,8 +222,20 @@ MOVING_VARIANTS: dict[str, tuple[str, dict[str, Any]]] = {
     "nmpc-static": ("nmpc", {"predict_obstacles": False}),
     "dwa-static": ("dwa", {"predict_obstacles": False}),
 }
+#: NMPC with the dense active-set QP and the SQP run to convergence (at most 20 iterations
+#: to a step of 1e-3): the obstacle course tracked as IPOPT's converged solution tracks it.
+SOLVER_VARIANTS: dict[str, tuple[str, dict[str, Any]]] = {
+    "nmpc-active-set": (
+        "nmpc",
+        {"qp_solver": "active_set", "sqp_iterations": 20, "sqp_tolerance": 1e-3},
+    ),
+}
 #: Reference agents built with keywords (`--agents` names): name → (agent, keywords).
-AGENT_VARIANTS: dict[str, tuple[str, dict[str, Any]]] = {**CURRENT_VARIANTS, **MOVING_VARIANTS}
+AGENT_VARIANTS: dict[str, tuple[str, dict[str, Any]]] = {
+    **CURRENT_VARIANTS,
+    **MOVING_VARIANTS,
+    **SOLVER_VARIANTS,
+}
 #: Every `--agents` name.
 AGENT_NAMES = {**{name: (name, {}) for name in AGENTS}, **AGENT_VARIANTS}
 #: Each suite's agents when `--agents` is not given.
@@ -455,8 +470,9 @@ def _jsonable(value: Any) -> Any:
 
 def print_table(label: str, env_id: str, rows: dict[str, dict]) -> None:
     print(f"\n{label} ({env_id})")
+    width = max([10, *map(len, rows)])
     header = (
-        f"{'agent':10s} {'success':>7s} {'coll.':>5s} {'max e_ct':>8s} {'rms e_ct':>8s} "
+        f"{'agent':{width}s} {'success':>7s} {'coll.':>5s} {'max e_ct':>8s} {'rms e_ct':>8s} "
         f"{'max e_ref':>9s} {'rms e_ref':>9s} {'max dev':>7s} {'min d_obs m (× radius)':>30s} "
         f"{'viol.':>5s} {'effort':>7s} {'steps':>6s} {'t med µs':>8s} {'t p99 µs':>8s}"
     )
@@ -469,7 +485,7 @@ def print_table(label: str, env_id: str, rows: dict[str, dict]) -> None:
             )
         )
         print(
-            f"{name:10s} {a['success_rate']:7.2f} {a['collisions']:5d} "
+            f"{name:{width}s} {a['success_rate']:7.2f} {a['collisions']:5d} "
             f"{a['max_cross_track_m']:8.4f} {a['rms_cross_track_m']:8.4f} "
             f"{a['max_tracking_m']:9.4f} {a['rms_tracking_m']:9.4f} {a['max_deviation_m']:7.4f} "
             f"{obstacles or '-':>30s} {a['safety_violations']:5d} {a['control_effort']:7.2f} "

@@ -28,6 +28,7 @@ import gymnasium as gym
 import numpy as np
 
 import fishenv
+from baselines.evaluate import SOLVER_VARIANTS
 from baselines.harness.episodes import record_policy_episode
 from fishenv.agents import NMPC
 
@@ -54,7 +55,7 @@ def summarise(record: dict, times: np.ndarray) -> dict:
 RUST_SOLVERS = {
     "sqp-clarabel": {},
     "sqp-active-set": {"qp_solver": "active_set"},
-    "sqp-active-set-20": {"qp_solver": "active_set", "sqp_iterations": 20, "sqp_tolerance": 1e-3},
+    "sqp-active-set-20": SOLVER_VARIANTS["nmpc-active-set"][1],
 }
 
 #: The issue's goals for the fast solver: median µs without / with obstacles, p99 µs with them.

@@ -212,6 +212,37 @@ pub(super) fn assemble(
     }
     // Clearance rows: −n̂ᵀ J_p z − σ_m ≤ d̄ − d_req; slack rows: −σ ≤ 0.
     let clearance_row = |m: usize, k: usize| 2 * nu + m * d.np + (k - 1);
+    // Each row's linearisation point, once: the unit vector from the obstacle to p̄_k and
+    // the distance (clearance), the unit vector along w̄_k and the speed (speed bound).
+    for (m, &o) in work.nearest.iter().enumerate() {
+        let Some(ob) = situation.obstacles.get(o) else {
+            // An empty slot: rows 0·z − σ_m ≤ 0, which its slack's cost keeps at σ_m = 0.
+            for k in 1..=d.np {
+                qp.b[clearance_row(m, k)] = 0.0;
+            }
+            continue;
+        };
+        for k in 1..=d.np {
+            let x = work.xs[k];
+            let centre = situation.predicted_centre(o, c.lead(k, d.dt));
+            let (dx, dy) = (x[X] - centre[0], x[Y] - centre[1]);
+            let dist = dx.hypot(dy);
+            let (nx, ny) = if dist > 1e-9 { (dx / dist, dy / dist) } else { (1.0, 0.0) };
+            qp.geometry[m * d.np + k - 1] = [nx, ny, dist];
+            let required = situation.required_clearance(ob, c.clearance_margin);
+            qp.b[clearance_row(m, k)] = dist - required;
+        }
+    }
+    if d.speed > 0 {
+        let v_max = situation.limits.max_speed.unwrap_or(f64::INFINITY);
+        for k in 1..=d.np {
+            let x = work.xs[k];
+            let speed = x[U].hypot(x[V]);
+            let (nu_, nv) = if speed > 1e-9 { (x[U] / speed, x[V] / speed) } else { (1.0, 0.0) };
+            qp.geometry[(d.m * d.np) + k - 1] = [nu_, nv, speed];
+            qp.b[d.speed_row() + k - 1] = v_max - speed;
+        }
+    }
     // A values, column-major: for each input column the two box entries then the
     // clearance rows; for each slack column its Np clearance entries then its slack row.
     let mut n = 0;
@@ -220,48 +251,27 @@ pub(super) fn assemble(
         qp.a_values[n + 1] = -1.0;
         n += 2;
         for (m, &o) in work.nearest.iter().enumerate() {
-            let Some(ob) = situation.obstacles.get(o) else {
-                // An empty slot: rows 0·z − σ_m ≤ 0, which its slack's cost keeps at σ_m = 0.
-                for k in 1..=d.np {
-                    qp.a_values[n] = 0.0;
-                    n += 1;
-                    if j == 0 {
-                        qp.b[clearance_row(m, k)] = 0.0;
-                    }
-                }
-                continue;
-            };
+            let empty = o >= situation.obstacles.len();
             for k in 1..=d.np {
-                let x = work.xs[k];
-                let centre = situation.predicted_centre(o, c.lead(k, d.dt));
-                let (dx, dy) = (x[X] - centre[0], x[Y] - centre[1]);
-                let dist = dx.hypot(dy);
-                let (nx, ny) = if dist > 1e-9 { (dx / dist, dy / dist) } else { (1.0, 0.0) };
-                let sx = Workspace::sens_row(&work.sens, nu, k, X)[j];
-                let sy = Workspace::sens_row(&work.sens, nu, k, Y)[j];
-                qp.a_values[n] = -(nx * sx + ny * sy);
+                qp.a_values[n] = if empty {
+                    0.0
+                } else {
+                    let [nx, ny, _] = qp.geometry[m * d.np + k - 1];
+                    let sx = Workspace::sens_row(&work.sens, nu, k, X)[j];
+                    let sy = Workspace::sens_row(&work.sens, nu, k, Y)[j];
+                    -(nx * sx + ny * sy)
+                };
                 n += 1;
-                if j == 0 {
-                    let required = situation.required_clearance(ob, c.clearance_margin);
-                    qp.b[clearance_row(m, k)] = dist - required;
-                }
             }
         }
         // Speed rows: ŵᵀ J_w z − σ_v ≤ v_max − ‖w̄_k‖.
         if d.speed > 0 {
-            let v_max = situation.limits.max_speed.unwrap_or(f64::INFINITY);
             for k in 1..=d.np {
-                let x = work.xs[k];
-                let speed = x[U].hypot(x[V]);
-                let (nu_, nv) =
-                    if speed > 1e-9 { (x[U] / speed, x[V] / speed) } else { (1.0, 0.0) };
+                let [nu_, nv, _] = qp.geometry[(d.m * d.np) + k - 1];
                 let su = Workspace::sens_row(&work.sens, nu, k, U)[j];
                 let sv = Workspace::sens_row(&work.sens, nu, k, V)[j];
                 qp.a_values[n] = nu_ * su + nv * sv;
                 n += 1;
-                if j == 0 {
-                    qp.b[d.speed_row() + k - 1] = v_max - speed;
-                }
             }
         }
     }

@@ -23,19 +23,22 @@
 //!
 //! Each SQP iteration linearises the model along the current plan (analytic Jacobians),
 //! condenses the states out (the QP's variables are the Nc·2 normalised input corrections plus
-//! the slacks), and solves the QP with clarabel. The first plan of a control step is the
-//! previous solution shifted by one step (warm start). The clarabel solver is built once, on
-//! the first QP, and afterwards only its data are updated (clarabel keeps the first data's
-//! equilibration, so a restored copy rebuilds from those); the work memory is allocated at
-//! `reset`. A QP that is not solved, or a non-finite solution, never becomes the action: the
+//! the slacks), and solves the QP with the `qp_solver`: clarabel's interior point (default)
+//! or a dense dual active set (`active_set.rs`, ~10× faster on these QPs of a few variables
+//! and tens of rows, cheap enough to run the SQP to convergence). The first plan of a control
+//! step is the previous solution shifted by one step (warm start). The clarabel solver is
+//! built once, on the first QP, and afterwards only its data are updated (clarabel keeps the
+//! first data's equilibration, so a restored copy rebuilds from those); the active set takes
+//! the last QP's active rows as its guess. The work memory is allocated at `reset`. A QP that is not solved, or a non-finite solution, never becomes the action: the
 //! agent falls back to the shifted previous plan, then to braking (see [`super::braking`]),
 //! and says so in [`SolveReport`].
 //!
 //! ## Rooms
 //!
 //! `workspace.rs`: the work memory sized at `reset` (plan, linearisation, references);
-//! `condensing.rs`: the sensitivities S_k and the condensed QP's assembly; `qp.rs`: the
-//! clarabel solver, built on the first QP and afterwards updated; `report.rs`: the status and
+//! `condensing.rs`: the sensitivities S_k and the condensed QP's assembly; `qp.rs`: the QP's
+//! data and its solvers (clarabel, built on the first QP and afterwards updated, or the active
+//! set); `active_set.rs`: the dense Goldfarb–Idnani solver; `report.rs`: the status and
 //! report of a step. This file: the SQP loop (merit, line search, fallbacks, warm start).
 
 mod active_set;

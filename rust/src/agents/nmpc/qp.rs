@@ -55,6 +55,9 @@ pub(super) struct Qp {
     pub(super) b: Vec<f64>,
     /// Scratch: one residual's row of the condensing (nu).
     pub(super) row_buf: Vec<f64>,
+    /// Scratch: each constraint row's linearisation point, once per (obstacle slot, stage)
+    /// then per stage of the speed bound: the unit normal (2) and the distance or speed.
+    pub(super) geometry: Vec<[f64; 3]>,
     #[serde(skip)]
     solver: Option<DefaultSolver<f64>>,
     first_qp: Option<FirstQp>,
@@ -84,6 +87,7 @@ impl Qp {
             a_values: Vec::new(),
             b: Vec::new(),
             row_buf: Vec::new(),
+            geometry: Vec::new(),
             solver: None,
             first_qp: None,
             active_set: ActiveSet::default(),
@@ -108,6 +112,7 @@ impl Qp {
         self.gradient = vec![0.0; d.nz];
         self.b = vec![0.0; d.rows];
         self.row_buf = vec![0.0; d.nu];
+        self.geometry = vec![[0.0; 3]; (d.m + d.speed) * d.np];
     }
 
     /// Checks the patterns and buffer lengths are those `size` gives for `d`, and the first
@@ -134,6 +139,7 @@ impl Qp {
                 ("a_values", qp.a_values.len()),
                 ("b", qp.b.len()),
                 ("row_buf", qp.row_buf.len()),
+                ("geometry", qp.geometry.len()),
                 ("active_rows", qp.active_rows.len()),
             ]
         };
@@ -384,6 +390,7 @@ mod tests {
                 a_values: self.a_values.clone(),
                 b: self.b.clone(),
                 row_buf: self.row_buf.clone(),
+                geometry: self.geometry.clone(),
                 solver: None,
                 first_qp: self.first_qp.clone(),
                 active_set: ActiveSet::default(),

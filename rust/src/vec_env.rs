@@ -185,19 +185,41 @@ impl<'a> Buffers<'a> {
     }
 
     /// Writes env `i`'s outputs (local index within these buffers) from its last info; its
-    /// observation row is already written.
-    #[inline]
+    /// observation row is already written. Inlined into the step loop, whose ranges
+    /// [`Buffers::check_rows`] has checked, so the compiler drops most bounds checks.
+    #[inline(always)]
     fn write(&mut self, i: usize, slots: usize, env: &FishEnv, reset: bool) {
         let info = env.last_info().expect("reset or step sets info");
-        self.f64_columns[i * N_F64..(i + 1) * N_F64].copy_from_slice(&info.f64_row());
-        self.bool_columns[i * N_BOOL..(i + 1) * N_BOOL].copy_from_slice(&info.bool_row());
-        self.int_columns[i * N_INT..(i + 1) * N_INT].copy_from_slice(&info.int_row());
+        let (f64_rows, _) = self.f64_columns.as_chunks_mut::<N_F64>();
+        f64_rows[i] = info.f64_row();
+        let (bool_rows, _) = self.bool_columns.as_chunks_mut::<N_BOOL>();
+        bool_rows[i] = info.bool_row();
+        let (int_rows, _) = self.int_columns.as_chunks_mut::<N_INT>();
+        int_rows[i] = info.int_row();
         env.write_obstacle_info(&mut self.obstacles[i * slots..(i + 1) * slots]);
         self.end_reason[i] = EndReason::code(info.end_reason);
         self.reset[i] = reset;
         // A reset step reports the reset: reward 0, neither flag.
-        (self.terminated[i], self.truncated[i]) = if reset { (false, false) } else { info.flags() };
+        let (terminated, truncated) = info.flags();
+        self.terminated[i] = terminated & !reset;
+        self.truncated[i] = truncated & !reset;
         self.rewards[i] = if reset { 0.0 } else { info.reward.total };
+    }
+
+    /// Checks (once per range, not per env) that every per-env buffer holds `n` rows.
+    #[inline]
+    fn check_rows(&self, n: usize) {
+        assert!(
+            self.rewards.len() == n
+                && self.terminated.len() == n
+                && self.truncated.len() == n
+                && self.end_reason.len() == n
+                && self.reset.len() == n
+                && self.f64_columns.len() == n * N_F64
+                && self.bool_columns.len() == n * N_BOOL
+                && self.int_columns.len() == n * N_INT,
+            "buffers checked by Buffers::check"
+        );
     }
 
     /// Env `i`'s observation row of `width` entries: the observation, and the entries after
@@ -518,6 +540,7 @@ fn step_range(
     mut out: Buffers<'_>,
     shape: Shape,
 ) -> Result<()> {
+    out.check_rows(envs.len());
     for (i, (env, reset_now)) in envs.iter_mut().zip(pending.iter_mut()).enumerate() {
         let reset = *reset_now;
         let width = shape.width;

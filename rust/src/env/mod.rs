@@ -356,14 +356,21 @@ impl FishEnv {
     /// Writes each slot's [`FishEnv::obstacle_info_width`] numbers into `out`: distance, then
     /// (x, y, vx, vy) when obstacles can move; an unused slot is (+inf, +inf, +inf, 0, 0):
     /// infinitely far and at rest, so equal infos compare equal (no NaN).
-    #[inline]
+    #[inline(always)]
     pub fn write_obstacle_info(&self, out: &mut [f64]) {
         let width = self.obstacle_info_width();
         if width == 1 {
-            // Obstacles at rest: the distances alone, one copy (the batch's hot path).
+            // Obstacles at rest: the distances alone, one copy (the batch's hot path, inlined
+            // into it; the moving case is a call).
             out.copy_from_slice(&self.obstacle_distances);
-            return;
+        } else {
+            self.write_moving_obstacle_info(out, width);
         }
+    }
+
+    /// [`FishEnv::write_obstacle_info`] when obstacles can move (`width` numbers per slot).
+    #[inline(never)]
+    fn write_moving_obstacle_info(&self, out: &mut [f64], width: usize) {
         let scenario = self.scenario.as_ref();
         for (i, (row, d)) in out.chunks_exact_mut(width).zip(&self.obstacle_distances).enumerate() {
             let obstacle = scenario.and_then(|sc| sc.obstacles.get(i));
@@ -488,6 +495,7 @@ impl FishEnv {
     /// Checks a normalised action and returns the acceleration it commands (m/s²): finite
     /// values are clipped to [-1, 1] and scaled by the acceleration limit; a non-finite one is
     /// an error and nothing changes.
+    #[inline]
     pub fn acceleration_of(&self, action: [f64; 2]) -> Result<Control> {
         if !action.iter().all(|a| a.is_finite()) {
             return Err(Error::argument(
@@ -666,6 +674,7 @@ impl FishEnv {
             seen_along,
             &points.lookahead,
         );
+        observation::clip_range(&raw, obs, 0..observation::OBSTACLE_OFFSET);
 
         // Distances, collisions, safety, and the nearest obstacles (insertion into a fixed array).
         let mut nearest = [(f64::INFINITY, usize::MAX); observation::N_OBSTACLES];
@@ -674,10 +683,13 @@ impl FishEnv {
         let mut obstacle_penalty = 0.0;
         let speed_sq = state[U] * state[U] + state[V] * state[V];
         let range = config.sensing_range.unwrap_or(f64::INFINITY);
-        for (i, o) in scenario.obstacles.iter().enumerate() {
+        let distances = self.obstacle_distances.iter_mut();
+        for (i, (o, slot)) in scenario.obstacles.iter().zip(distances).enumerate() {
             let d = o.centre_distance(position);
-            self.obstacle_distances[i] = d;
-            min_distance = min_distance.min(d);
+            *slot = d;
+            // A select, not `f64::min`: the same result (a NaN distance is skipped, and none
+            // is -0), without the NaN handling's extra instructions.
+            min_distance = if d < min_distance { d } else { min_distance };
             collision |= d < o.radius + config.body_radius;
             obstacle_penalty += RewardTerms::obstacle_penalty(&config.reward, speed_sq, d);
             // Only sensed obstacles are observed; every one counts for safety and reward.
@@ -698,14 +710,15 @@ impl FishEnv {
             true => (self.s_travelled + (seen_along - along_track_error)) / path.length(),
             false => self.s_travelled / path.length(),
         };
-        observation::clip_into(&raw, obs);
+        observation::clip_range(&raw, obs, observation::OBSTACLE_OFFSET..OBS_DIM);
 
         let safety_violation = min_distance < config.safety_distance;
         if safety_violation {
             self.safety_violations += 1;
         }
         let end_reason = EndCheck {
-            finite: state.iter().all(|x| x.is_finite()),
+            // One sum instead of five tests: x·0 is NaN exactly when x is not finite.
+            finite: !state.iter().fold(0.0, |sum, x| sum + x * 0.0).is_nan(),
             collision,
             path_distance: projection.distance,
             lose_track_distance: config.lose_track_distance,

@@ -133,13 +133,19 @@ pub fn bounds() -> (Observation, Observation) {
     (BOUNDS.0.map(|b| b as f32), BOUNDS.1.map(|b| b as f32))
 }
 
-/// Writes every raw entry clipped to its [`BOUNDS`] as f32; NaN becomes 0 (inside every
-/// bound), so the bounds always hold. Written as plain selects over fixed-size arrays so the
-/// compiler turns the pass into packed min/max/convert instructions.
+/// Writes the raw entries in `range` clipped to their [`BOUNDS`] as f32; NaN becomes 0
+/// (inside every bound), so the bounds always hold. Written as plain selects over fixed-size
+/// arrays so the compiler turns the pass into packed min/max/convert instructions. A step
+/// clips each block as soon as it is written, so its raw entries need not stay in registers
+/// (or spill) while the next block is computed.
 #[inline]
-pub(crate) fn clip_into(raw: &[f64; OBS_DIM], obs: &mut Observation) {
+pub(crate) fn clip_range(
+    raw: &[f64; OBS_DIM],
+    obs: &mut Observation,
+    range: std::ops::Range<usize>,
+) {
     let (low, high) = &BOUNDS;
-    for k in 0..OBS_DIM {
+    for k in range {
         let v = raw[k];
         let v = if v < low[k] { low[k] } else { v };
         let v = if v > high[k] { high[k] } else { v };

@@ -26,6 +26,7 @@
 //! With a current c in the prediction (`current_model`), the world velocity of the velocity
 //! cost is over ground, R(ψ)(u, v) + c, as the reference's is; its derivatives are unchanged.
 
+use super::config::QpSolver;
 use super::qp::Qp;
 use super::workspace::{Dims, Workspace};
 use super::NmpcConfig;
@@ -78,16 +79,28 @@ pub(super) fn linearise<D: Dynamics>(
     }
 }
 
-/// Adds 2·w·JᵀJ to the Hessian and 2·w·r·J to the gradient for one residual row J.
-fn add_residual(hessian: &mut [f64], gradient: &mut [f64], nz: usize, row: &[f64], r: f64, w: f64) {
+/// The Hessian's accumulator: its row-major store and which part of it the QP solver reads
+/// (clarabel both triangles, averaged; the active set's Cholesky the lower one alone).
+struct Hessian<'a> {
+    values: &'a mut [f64],
+    nz: usize,
+    lower_only: bool,
+}
+
+/// Adds 2·w·JᵀJ to the Hessian and 2·w·r·J to the gradient for one residual row J. Each
+/// entry is the same product in the same order either way (`lower_only` skips the others).
+fn add_residual(h: &mut Hessian, gradient: &mut [f64], row: &[f64], r: f64, w: f64) {
+    let (w2, nz) = (2.0 * w, h.nz);
     for (i, &ji) in row.iter().enumerate() {
         if ji == 0.0 {
             continue;
         }
-        gradient[i] += 2.0 * w * r * ji;
-        let h = &mut hessian[i * nz..i * nz + row.len()];
-        for (hij, &jj) in h.iter_mut().zip(row) {
-            *hij += 2.0 * w * ji * jj;
+        gradient[i] += w2 * r * ji;
+        let a = w2 * ji;
+        let columns = if h.lower_only { i + 1 } else { row.len() };
+        let out = &mut h.values[i * nz..i * nz + columns];
+        for (hij, &jj) in out.iter_mut().zip(row) {
+            *hij += a * jj;
         }
     }
 }
@@ -106,6 +119,8 @@ pub(super) fn assemble(
     let (nu, nz) = (d.nu, d.nz);
     qp.hessian.fill(0.0);
     qp.gradient.fill(0.0);
+    let lower_only = c.qp_solver == QpSolver::ActiveSet;
+    let mut hessian = Hessian { values: &mut qp.hessian, nz, lower_only };
     let mut row = std::mem::take(&mut qp.row_buf);
     for k in 1..=d.np {
         let x = work.xs[k];
@@ -113,14 +128,7 @@ pub(super) fn assemble(
         // Position residuals (X, Y).
         for (axis, target) in [(X, p_ref[0]), (Y, p_ref[1])] {
             let j = Workspace::sens_row(&work.sens, nu, k, axis);
-            add_residual(
-                &mut qp.hessian,
-                &mut qp.gradient,
-                nz,
-                j,
-                x[axis] - target,
-                c.position_weight,
-            );
+            add_residual(&mut hessian, &mut qp.gradient, j, x[axis] - target, c.position_weight);
         }
         // World-velocity residuals.
         if c.velocity_weight > 0.0 {
@@ -138,14 +146,7 @@ pub(super) fn assemble(
                 for (j, out) in row[..nu].iter_mut().enumerate() {
                     *out = g[0] * su[j] + g[1] * sv[j] + g[2] * sp[j];
                 }
-                add_residual(
-                    &mut qp.hessian,
-                    &mut qp.gradient,
-                    nz,
-                    &row[..nu],
-                    r,
-                    c.velocity_weight,
-                );
+                add_residual(&mut hessian, &mut qp.gradient, &row[..nu], r, c.velocity_weight);
             }
         }
         // Speed-weighted obstacle penalty (Eq. 19) as residuals √S (u, v) / √(d² + ζ).
@@ -165,7 +166,7 @@ pub(super) fn assemble(
                     for (j, out) in row[..nu].iter_mut().enumerate() {
                         *out = g * sc[j] + speed * dg * (dx * sx[j] + dy * sy[j]);
                     }
-                    add_residual(&mut qp.hessian, &mut qp.gradient, nz, &row[..nu], g * speed, 1.0);
+                    add_residual(&mut hessian, &mut qp.gradient, &row[..nu], g * speed, 1.0);
                 }
             }
         }
@@ -188,18 +189,20 @@ pub(super) fn assemble(
         qp.hessian[i * nz + i] += 2.0 * c.slack_weight_quadratic;
         qp.gradient[i] += c.slack_weight;
     }
-    // P: upper triangle, column-major, in the pattern's order.
-    let mut n = 0;
-    for j in 0..nu {
-        for i in 0..=j {
-            qp.p_values[n] = 0.5 * (qp.hessian[i * nz + j] + qp.hessian[j * nz + i]);
+    // P (clarabel's): upper triangle, column-major, in the pattern's order.
+    if !lower_only {
+        let mut n = 0;
+        for j in 0..nu {
+            for i in 0..=j {
+                qp.p_values[n] = 0.5 * (qp.hessian[i * nz + j] + qp.hessian[j * nz + i]);
+                n += 1;
+            }
+        }
+        for m in 0..d.m + d.speed {
+            let i = nu + m;
+            qp.p_values[n] = qp.hessian[i * nz + i];
             n += 1;
         }
-    }
-    for m in 0..d.m + d.speed {
-        let i = nu + m;
-        qp.p_values[n] = qp.hessian[i * nz + i];
-        n += 1;
     }
     // Box rows: z ≤ 1 − ā/a_max, −z ≤ 1 + ā/a_max.
     for j in 0..d.nc {

@@ -234,8 +234,8 @@ impl Qp {
         solved
     }
 
-    /// The dense dual active set on H (the condensing's dense Hessian, exactly symmetric)
-    /// and A scattered into rows.
+    /// The dense dual active set on H (the condensing's dense Hessian, of which it fills and
+    /// the Cholesky factorisation reads only the lower triangle) and A scattered into rows.
     fn solve_active_set(&mut self, d: &Dims, config: &NmpcConfig) -> (SolverStatus, u32) {
         if !self.active_set.fits(d.nz, d.rows) || self.dense_a.len() != d.rows * d.nz {
             self.active_set.size(d.nz, d.rows);

@@ -41,7 +41,7 @@ use super::situation::{predict_obstacles_keyword, Situation};
 use super::{normalised, Agent};
 use crate::error::{Error, Range, Result};
 use crate::keywords::{self, field, Keyword};
-use crate::model::{Control, PSI, U, V, X, Y};
+use crate::model::{Control, FishModel, Integrator, State, PSI, U, V, X, Y};
 use crate::snapshot::Restore;
 
 /// Settings of [`Dwa`], each with its unit and default.
@@ -307,6 +307,323 @@ impl DwaReport {
     }
 }
 
+/// The rollout steps of `config`: T / rollout_dt rounded, at least one.
+fn rollout_steps(config: &DwaConfig) -> usize {
+    (config.horizon / config.rollout_dt).round().max(1.0) as usize
+}
+
+/// What every sample's rollout shares, computed once per `act`: the sampled accelerations
+/// (one list for both axes), the obstacles the rollouts check with their predicted centre
+/// at each rollout step and, for the calm Euler rollout, the speeds and their regularised
+/// inverses per axis: u̇ = a_x and v̇ = a_y, so sample (i, j)'s u follows row i of the surge
+/// table and its v row j of the sway table, bit for bit as its own Euler steps compute them.
+#[derive(Debug, Clone, Default)]
+struct Work {
+    /// a_max (2k / (n − 1) − 1), k < n (m/s²).
+    accelerations: Vec<f64>,
+    /// Row i: u before step k at `[i · (steps + 1) + k]`, k ≤ steps (the last: after them).
+    surge: Vec<f64>,
+    /// Row j: v likewise.
+    sway: Vec<f64>,
+    /// Row i: the regularised 1/u before step k at `[i · steps + k]`.
+    inv_surge: Vec<f64>,
+    /// Row j: the regularised 1/v before step k.
+    inv_sway: Vec<f64>,
+    /// Row i: Σ_k |u_k|·dt, a bound on how far the surge moves the fish (m); row j likewise.
+    surge_reach: Vec<f64>,
+    sway_reach: Vec<f64>,
+    /// The obstacles (indices into the situation's) by increasing `distance`.
+    near: Vec<usize>,
+    /// Each one's smallest distance from the fish's position to its predicted centres, less
+    /// its required clearance and the clearance cap (m); −∞ without the tables.
+    distance: Vec<f64>,
+    /// Their required clearance and its square (m, m²).
+    required: Vec<f64>,
+    required_sq: Vec<f64>,
+    /// Obstacle `near[m]`'s centre after step k + 1 at `centres[k · obstacles + m]` (m).
+    centres: Vec<[f64; 2]>,
+}
+
+impl Work {
+    /// Room for `n` samples per axis, `steps` steps and `obstacles` obstacles.
+    fn reserve(&mut self, n: usize, steps: usize, obstacles: usize) {
+        fn room<T>(v: &mut Vec<T>, len: usize) {
+            v.reserve(len.saturating_sub(v.len()));
+        }
+        room(&mut self.accelerations, n);
+        for table in [&mut self.surge, &mut self.sway] {
+            room(table, n * (steps + 1));
+        }
+        for table in [&mut self.inv_surge, &mut self.inv_sway] {
+            room(table, n * steps);
+        }
+        room(&mut self.surge_reach, n);
+        room(&mut self.sway_reach, n);
+        room(&mut self.near, obstacles);
+        room(&mut self.distance, obstacles);
+        room(&mut self.required, obstacles);
+        room(&mut self.required_sq, obstacles);
+        room(&mut self.centres, steps * obstacles);
+    }
+
+    /// The sampled accelerations and, for the calm Euler rollout (`tabulated`), the per-axis
+    /// tables and reach bounds; whether the rollouts may leave out far obstacles (with the
+    /// tables, the bounds finite).
+    fn tabulate(
+        &mut self,
+        c: &DwaConfig,
+        situation: &Situation,
+        state: &State,
+        steps: usize,
+        tabulated: bool,
+    ) -> bool {
+        let n = c.samples_per_axis;
+        let (dt, a_max) = (c.rollout_dt, situation.limits.max_acceleration);
+        let span = (n - 1) as f64;
+        self.accelerations.clear();
+        self.accelerations.extend((0..n).map(|k| a_max * (2.0 * k as f64 / span - 1.0)));
+        if !tabulated {
+            return false;
+        }
+        let tables = [
+            (state[U], &mut self.surge, &mut self.inv_surge, &mut self.surge_reach),
+            (state[V], &mut self.sway, &mut self.inv_sway, &mut self.sway_reach),
+        ];
+        let mut finite = true;
+        for (start, speeds, inverses, reach) in tables {
+            speeds.clear();
+            inverses.clear();
+            reach.clear();
+            for &a in &self.accelerations {
+                let mut speed = start;
+                // Each step moves the fish by (u cos ψ − v sin ψ, u sin ψ + v cos ψ)·dt, of
+                // length at most (|u| + |v|)·dt.
+                let mut moved = 0.0;
+                for _ in 0..steps {
+                    speeds.push(speed);
+                    inverses.push(situation.model.inverse_value(speed));
+                    moved += speed.abs() * dt;
+                    speed += a * dt;
+                }
+                speeds.push(speed);
+                reach.push(moved);
+                finite &= moved.is_finite();
+            }
+        }
+        finite
+    }
+
+    /// Orders the obstacles by how far outside the clearance cap they stay from the fish's
+    /// position (`cull`; otherwise as they come), with their required clearance (`required(o)`:
+    /// it and its square) and predicted centres.
+    fn select_obstacles(
+        &mut self,
+        c: &DwaConfig,
+        situation: &Situation,
+        state: &State,
+        steps: usize,
+        cull: bool,
+        required: impl Fn(usize) -> (f64, f64),
+    ) {
+        let lead = |step: usize| if c.predict_obstacles { step as f64 * c.rollout_dt } else { 0.0 };
+        let position = [state[X], state[Y]];
+        let n_obstacles = situation.obstacles.len();
+        self.near.clear();
+        self.distance.clear();
+        for o in 0..n_obstacles {
+            let distance = if cull {
+                let nearest = (1..=steps)
+                    .map(|step| {
+                        let centre = situation.predicted_centre(o, lead(step));
+                        (position[0] - centre[0]).hypot(position[1] - centre[1])
+                    })
+                    .fold(f64::INFINITY, f64::min);
+                let d = nearest - required(o).0 - c.clearance_cap;
+                if d.is_nan() {
+                    f64::NEG_INFINITY
+                } else {
+                    d
+                }
+            } else {
+                f64::NEG_INFINITY
+            };
+            // Insertion by increasing distance (a handful of obstacles).
+            let at = self.distance.iter().take_while(|&&e| e <= distance).count();
+            self.near.insert(at, o);
+            self.distance.insert(at, distance);
+        }
+        self.required.clear();
+        self.required_sq.clear();
+        for &o in &self.near {
+            let (r, r_sq) = required(o);
+            self.required.push(r);
+            self.required_sq.push(r_sq);
+        }
+        self.centres.clear();
+        for step in 1..=steps {
+            let ahead = lead(step);
+            self.centres.extend(self.near.iter().map(|&o| situation.predicted_centre(o, ahead)));
+        }
+    }
+}
+
+/// What every sample's rollout and score read: the disturbance the rollouts drift with, the
+/// goal p_goal, the reference direction at t + T and the reference speed there.
+#[derive(Clone, Copy)]
+struct Scoring {
+    disturbance: Disturbance,
+    goal: [f64; 2],
+    ref_dir: [f64; 2],
+    ref_speed: f64,
+}
+
+/// What a sweep over the samples found: the best admissible (cost, sample), the one with the
+/// largest clearance, how many were admissible, and whether any rollout left out obstacles.
+struct Sweep {
+    best: (f64, Control),
+    safest: (f64, Control),
+    admissible: usize,
+    culled: bool,
+}
+
+/// Folds the rollout position (x, y) into each checked obstacle's closest distance² (m²),
+/// with the centres at this step; whether it came within a required clearance.
+#[inline]
+fn check_obstacles(
+    x: f64,
+    y: f64,
+    centres: &[[f64; 2]],
+    required_sq: &[f64],
+    closest_sq: &mut [f64],
+) -> bool {
+    let mut blocked = false;
+    for ((centre, req_sq), best) in centres.iter().zip(required_sq).zip(closest_sq) {
+        let d_sq = (x - centre[0]).powi(2) + (y - centre[1]).powi(2);
+        // f64::min exactly (`best` starts at +∞ and is never NaN, d_sq is never −0), without
+        // its NaN test: one minsd.
+        *best = if d_sq < *best { d_sq } else { *best };
+        blocked |= d_sq < *req_sq;
+    }
+    blocked
+}
+
+/// Rolls out every sample (with the work's tables and obstacles) and scores it. With `cull`,
+/// each tabulated rollout checks only the obstacles its reach bound may bring within the
+/// clearance cap: beyond it an obstacle changes neither a sample's admissibility nor its
+/// score (min(c_min, c_cap) and c_min ≥ 0 are the same with or without it), only the
+/// clearance the fallback ranks by.
+#[allow(clippy::too_many_arguments)]
+fn sweep(
+    c: &DwaConfig,
+    situation: &Situation,
+    state: &State,
+    tabulated: bool,
+    cull: bool,
+    steps: usize,
+    work: &Work,
+    closest_sq: &mut [f64],
+    scoring: &Scoring,
+) -> Sweep {
+    let n = c.samples_per_axis;
+    let dt = c.rollout_dt;
+    let dist = scoring.disturbance;
+    let n_near = work.near.len();
+    let closest = &mut closest_sq[..n_near];
+    let required_sq = &work.required_sq[..];
+    let Scoring { goal, ref_dir, ref_speed, .. } = *scoring;
+    // Every calm rollout's first step starts from the measured heading.
+    let (sin0, cos0) = state[PSI].sin_cos();
+    let mut best = (f64::INFINITY, Control::zeros());
+    let mut safest = (f64::NEG_INFINITY, Control::zeros());
+    let mut admissible = 0;
+    let mut culled = false;
+    for i in 0..n {
+        for j in 0..n {
+            let a = Control::new(work.accelerations[i], work.accelerations[j]);
+            // The obstacles this rollout checks: those its reach (with a relative and an
+            // absolute slack for the rounding) does not keep outside the cap, a prefix.
+            let m = if cull {
+                let reach = (work.surge_reach[i] + work.sway_reach[j]) * (1.0 + 1e-9) + 1e-6;
+                work.distance.iter().take_while(|&&d| !(d >= reach)).count()
+            } else {
+                n_near
+            };
+            culled |= m < n_near;
+            let closest = &mut closest[..m];
+            let required_sq = &required_sq[..m];
+            // Squared distances in the loop; one square root per obstacle at the end.
+            closest.fill(f64::INFINITY);
+            let x = if tabulated {
+                // FishModel::derivative_with_heading's steps under Euler, ζ⁺ = ζ + f(ζ, a)·dt,
+                // with u, v and their regularised inverses from the tables.
+                let surge = &work.surge[i * (steps + 1)..][..steps + 1];
+                let sway = &work.sway[j * (steps + 1)..][..steps + 1];
+                let inv_surge = &work.inv_surge[i * steps..][..steps];
+                let inv_sway = &work.inv_sway[j * steps..][..steps];
+                let (mut psi, mut px, mut py) = (state[PSI], state[X], state[Y]);
+                let (mut s, mut co) = (sin0, cos0);
+                let mut done = steps;
+                for k in 0..steps {
+                    if k > 0 {
+                        (s, co) = psi.sin_cos();
+                    }
+                    let (u, v) = (surge[k], sway[k]);
+                    let yaw =
+                        FishModel::yaw_rate_with_inverses(inv_surge[k], inv_sway[k], a[0], a[1]);
+                    psi += yaw * dt;
+                    px += (u * co - v * s) * dt;
+                    py += (u * s + v * co) * dt;
+                    let centres = &work.centres[k * n_near..][..m];
+                    if check_obstacles(px, py, centres, required_sq, closest) {
+                        done = k + 1;
+                        break;
+                    }
+                }
+                State::new(surge[done], sway[done], psi, px, py)
+            } else {
+                let mut x = *state;
+                for k in 0..steps {
+                    // Positions drift by c·dt per step in a current.
+                    x = disturbed_step(&situation.model, &dist, situation.integrator, &x, &a, dt);
+                    let centres = &work.centres[k * n_near..][..n_near];
+                    if check_obstacles(x[X], x[Y], centres, required_sq, closest) {
+                        break;
+                    }
+                }
+                x
+            };
+            let min_clearance = closest
+                .iter()
+                .zip(&work.required)
+                .map(|(d_sq, r)| d_sq.sqrt() - r)
+                .fold(f64::INFINITY, f64::min);
+            if min_clearance > safest.0 {
+                safest = (min_clearance, a);
+            }
+            if min_clearance < 0.0 || !x.iter().all(|v| v.is_finite()) {
+                continue;
+            }
+            admissible += 1;
+            let (s, co) = x[PSI].sin_cos();
+            let (vx, vy) = ground_velocity(x[U], x[V], s, co, dist.current);
+            let speed = (vx * vx + vy * vy).sqrt();
+            // (1 − cos θ)/2 of the angle θ between motion and reference direction.
+            let alignment =
+                if speed > 1e-9 { (vx * ref_dir[0] + vy * ref_dir[1]) / speed } else { 1.0 };
+            let dx = x[X] - goal[0];
+            let dy = x[Y] - goal[1];
+            let cost = c.goal_weight * (dx * dx + dy * dy).sqrt()
+                + c.heading_weight * 0.5 * (1.0 - alignment)
+                + c.clearance_weight * (1.0 - min_clearance.min(c.clearance_cap) / c.clearance_cap)
+                + c.speed_weight * (speed - ref_speed).abs();
+            if cost < best.0 {
+                best = (cost, a);
+            }
+        }
+    }
+    Sweep { best, safest, admissible, culled }
+}
+
 /// Most entries of the progress history (steps of `stuck_time`).
 const MAX_HISTORY: usize = 1_000_000;
 
@@ -323,6 +640,9 @@ pub struct Dwa {
     /// Per-obstacle work memory of a rollout: required clearance² and closest distance² (m²).
     required_sq: Vec<f64>,
     closest_sq: Vec<f64>,
+    /// The tables every sample's rollout reads (sized at `reset` and `restore`; not saved).
+    #[serde(skip)]
+    work: Work,
     /// The disturbance estimator (`current_model = estimated`; idle otherwise).
     estimator: Estimator,
     /// The disturbance the last `act`'s rollouts drifted with.
@@ -343,6 +663,7 @@ impl Dwa {
             escape_side: 0.0,
             required_sq: Vec::new(),
             closest_sq: Vec::new(),
+            work: Work::default(),
             estimator: Estimator::default(),
             disturbance: Disturbance::default(),
             last: DwaReport::default(),
@@ -448,7 +769,10 @@ impl Restore for Dwa {
         self.validate()?;
         // The capacity `reset` gives, so that `act` allocates no more than the original's.
         let len = self.required_sq.len();
-        self.required_sq.reserve(self.closest_sq.len().saturating_sub(len));
+        let obstacles = self.closest_sq.len();
+        self.required_sq.reserve(obstacles.saturating_sub(len));
+        let c = &self.config;
+        self.work.reserve(c.samples_per_axis, rollout_steps(c), obstacles);
         Ok(())
     }
 }
@@ -467,6 +791,9 @@ impl Agent for Dwa {
         let n_obstacles = situation.obstacles.len().max(if sensing { 32 } else { 0 });
         self.required_sq = Vec::with_capacity(n_obstacles);
         self.closest_sq = vec![f64::INFINITY; n_obstacles];
+        let c = &self.config;
+        self.work = Work::default();
+        self.work.reserve(c.samples_per_axis, rollout_steps(c), n_obstacles);
         self.estimator.reset();
         self.disturbance = Disturbance::default();
         self.last = DwaReport::default();
@@ -516,78 +843,37 @@ impl Agent for Dwa {
                 goal = [goal[0] - s * offset, goal[1] + co * offset];
             }
         }
-        let steps = (c.horizon / c.rollout_dt).round().max(1.0) as usize;
+        let steps = rollout_steps(&c);
         let n = c.samples_per_axis;
-        let mut best = (f64::INFINITY, Control::zeros());
-        let mut safest = (f64::NEG_INFINITY, Control::zeros());
-        let mut admissible = 0;
-        let n_obstacles = obstacles.len();
-        for i in 0..n {
-            for j in 0..n {
-                let span = (n - 1) as f64;
-                let a = Control::new(
-                    a_max * (2.0 * i as f64 / span - 1.0),
-                    a_max * (2.0 * j as f64 / span - 1.0),
-                );
-                let mut x = state;
-                // Squared distances in the loop; one square root per obstacle at the end.
-                let closest = &mut self.closest_sq[..n_obstacles];
-                closest.fill(f64::INFINITY);
-                let mut blocked = false;
-                for step in 1..=steps {
-                    let lead = if c.predict_obstacles { step as f64 * c.rollout_dt } else { 0.0 };
-                    // Positions drift by c·dt per step in a current (the model's own step
-                    // in calm water).
-                    x = disturbed_step(
-                        &situation.model,
-                        &dist,
-                        situation.integrator,
-                        &x,
-                        &a,
-                        c.rollout_dt,
-                    );
-                    for (o, (req_sq, best)) in
-                        self.required_sq.iter().zip(closest.iter_mut()).enumerate()
-                    {
-                        let centre = situation.predicted_centre(o, lead);
-                        let d_sq = (x[X] - centre[0]).powi(2) + (x[Y] - centre[1]).powi(2);
-                        *best = best.min(d_sq);
-                        blocked |= d_sq < *req_sq;
-                    }
-                    if blocked {
-                        break;
-                    }
-                }
-                let min_clearance = closest
-                    .iter()
-                    .enumerate()
-                    .map(|(k, d_sq)| d_sq.sqrt() - required(k))
-                    .fold(f64::INFINITY, f64::min);
-                if min_clearance > safest.0 {
-                    safest = (min_clearance, a);
-                }
-                if min_clearance < 0.0 || !x.iter().all(|v| v.is_finite()) {
-                    continue;
-                }
-                admissible += 1;
-                let (s, co) = x[PSI].sin_cos();
-                let (vx, vy) = ground_velocity(x[U], x[V], s, co, dist.current);
-                let speed = (vx * vx + vy * vy).sqrt();
-                // (1 − cos θ)/2 of the angle θ between motion and reference direction.
-                let alignment =
-                    if speed > 1e-9 { (vx * ref_dir[0] + vy * ref_dir[1]) / speed } else { 1.0 };
-                let dx = x[X] - goal[0];
-                let dy = x[Y] - goal[1];
-                let cost = c.goal_weight * (dx * dx + dy * dy).sqrt()
-                    + c.heading_weight * 0.5 * (1.0 - alignment)
-                    + c.clearance_weight
-                        * (1.0 - min_clearance.min(c.clearance_cap) / c.clearance_cap)
-                    + c.speed_weight * (speed - ref_speed).abs();
-                if cost < best.0 {
-                    best = (cost, a);
-                }
+        // The calm Euler rollout, the textbook one, runs on the per-axis tables; any other (a
+        // disturbance, RK4) steps its model in full.
+        let tabulated = dist.is_zero() && situation.integrator == Integrator::Euler;
+        let cull = self.work.tabulate(&c, situation, &state, steps, tabulated);
+        let scoring = Scoring { disturbance: dist, goal, ref_dir, ref_speed };
+        // With the tables, each rollout leaves out the obstacles it cannot come within the
+        // clearance cap of; should no sample be admissible, the sweep runs again with every
+        // obstacle, for the safest sample's exact clearance.
+        self.work.select_obstacles(&c, situation, &state, steps, cull, |o| {
+            (required(o), self.required_sq[o])
+        });
+        let mut cull = cull;
+        let Sweep { best, safest, admissible, .. } = loop {
+            let found = sweep(
+                &c,
+                situation,
+                &state,
+                tabulated,
+                cull,
+                steps,
+                &self.work,
+                &mut self.closest_sq,
+                &scoring,
+            );
+            if found.admissible > 0 || !found.culled {
+                break found;
             }
-        }
+            cull = false;
+        };
         let fallback = admissible == 0;
         let control = if fallback { safest.1 } else { best.1 };
         self.last = DwaReport {
@@ -618,6 +904,209 @@ mod tests {
     use super::*;
     use crate::env::{FishEnv, OBS_DIM};
     use crate::scenario::ScenarioConfig;
+
+    impl Dwa {
+        /// `act` as it was before the per-axis tables (db51c66), verbatim: the reference the
+        /// tabulated rollouts must equal bit for bit.
+        fn act_reference(&mut self, situation: &Situation) -> Result<[f64; 2]> {
+            let start = Instant::now();
+            let state = situation.checked_state()?;
+            if self.history.is_empty() {
+                return Err(Error::state("call agent.reset(env) before act(env)"));
+            }
+            let c = self.config;
+            let a_max = situation.limits.max_acceleration;
+            self.disturbance = c.current_model.disturbance(
+                &mut self.estimator,
+                &EstimatorConfig::default(),
+                situation,
+                &state,
+            )?;
+            let dist = self.disturbance;
+            let (obstacles, reference) = (situation.obstacles, &situation.reference);
+            let required =
+                |i: usize| situation.required_clearance(&obstacles[i], c.clearance_margin);
+            let escaping = self.update_escape(situation, required);
+            self.required_sq.clear();
+            self.required_sq.extend((0..obstacles.len()).map(|i| required(i).powi(2)));
+            self.closest_sq.resize(obstacles.len(), f64::INFINITY);
+            let t_end = situation.time + c.horizon;
+            let (mut goal, v_ref) = reference.state_at(t_end);
+            let ref_heading = reference.point_at(reference.arc_length_at(t_end)).heading;
+            let ref_dir = [ref_heading.cos(), ref_heading.sin()];
+            let ref_speed = v_ref[0].hypot(v_ref[1]);
+            if escaping {
+                // Shift the goal sideways past the nearest obstacle.
+                let position = [state[X], state[Y]];
+                let nearest = (0..obstacles.len()).min_by(|&a, &b| {
+                    let da = obstacles[a].centre_distance(position);
+                    let db = obstacles[b].centre_distance(position);
+                    da.total_cmp(&db)
+                });
+                if let Some(i) = nearest {
+                    let p = reference
+                        .point_at(reference.path_arc_length + c.horizon * ref_speed.max(0.1));
+                    let (s, co) = p.heading.sin_cos();
+                    // The required clearance already includes the radius.
+                    let offset = self.escape_side * (required(i) + c.escape_offset);
+                    goal = [goal[0] - s * offset, goal[1] + co * offset];
+                }
+            }
+            let steps = (c.horizon / c.rollout_dt).round().max(1.0) as usize;
+            let n = c.samples_per_axis;
+            let mut best = (f64::INFINITY, Control::zeros());
+            let mut safest = (f64::NEG_INFINITY, Control::zeros());
+            let mut admissible = 0;
+            let n_obstacles = obstacles.len();
+            for i in 0..n {
+                for j in 0..n {
+                    let span = (n - 1) as f64;
+                    let a = Control::new(
+                        a_max * (2.0 * i as f64 / span - 1.0),
+                        a_max * (2.0 * j as f64 / span - 1.0),
+                    );
+                    let mut x = state;
+                    // Squared distances in the loop; one square root per obstacle at the end.
+                    let closest = &mut self.closest_sq[..n_obstacles];
+                    closest.fill(f64::INFINITY);
+                    let mut blocked = false;
+                    for step in 1..=steps {
+                        let lead =
+                            if c.predict_obstacles { step as f64 * c.rollout_dt } else { 0.0 };
+                        // Positions drift by c·dt per step in a current (the model's own step
+                        // in calm water).
+                        x = disturbed_step(
+                            &situation.model,
+                            &dist,
+                            situation.integrator,
+                            &x,
+                            &a,
+                            c.rollout_dt,
+                        );
+                        for (o, (req_sq, best)) in
+                            self.required_sq.iter().zip(closest.iter_mut()).enumerate()
+                        {
+                            let centre = situation.predicted_centre(o, lead);
+                            let d_sq = (x[X] - centre[0]).powi(2) + (x[Y] - centre[1]).powi(2);
+                            *best = best.min(d_sq);
+                            blocked |= d_sq < *req_sq;
+                        }
+                        if blocked {
+                            break;
+                        }
+                    }
+                    let min_clearance = closest
+                        .iter()
+                        .enumerate()
+                        .map(|(k, d_sq)| d_sq.sqrt() - required(k))
+                        .fold(f64::INFINITY, f64::min);
+                    if min_clearance > safest.0 {
+                        safest = (min_clearance, a);
+                    }
+                    if min_clearance < 0.0 || !x.iter().all(|v| v.is_finite()) {
+                        continue;
+                    }
+                    admissible += 1;
+                    let (s, co) = x[PSI].sin_cos();
+                    let (vx, vy) = ground_velocity(x[U], x[V], s, co, dist.current);
+                    let speed = (vx * vx + vy * vy).sqrt();
+                    // (1 − cos θ)/2 of the angle θ between motion and reference direction.
+                    let alignment = if speed > 1e-9 {
+                        (vx * ref_dir[0] + vy * ref_dir[1]) / speed
+                    } else {
+                        1.0
+                    };
+                    let dx = x[X] - goal[0];
+                    let dy = x[Y] - goal[1];
+                    let cost = c.goal_weight * (dx * dx + dy * dy).sqrt()
+                        + c.heading_weight * 0.5 * (1.0 - alignment)
+                        + c.clearance_weight
+                            * (1.0 - min_clearance.min(c.clearance_cap) / c.clearance_cap)
+                        + c.speed_weight * (speed - ref_speed).abs();
+                    if cost < best.0 {
+                        best = (cost, a);
+                    }
+                }
+            }
+            let fallback = admissible == 0;
+            let control = if fallback { safest.1 } else { best.1 };
+            self.last = DwaReport {
+                samples: n * n,
+                admissible,
+                escaping,
+                fallback,
+                cost: if fallback { f64::NAN } else { best.0 },
+                solve_time: start.elapsed().as_secs_f64(),
+            };
+            let action = normalised(&control, a_max);
+            self.estimator.applied(crate::agents::estimator::applied_control(action, a_max));
+            Ok(action)
+        }
+    }
+
+    /// The tabulated rollouts (calm water, Euler) and the stepped ones (a disturbance, RK4)
+    /// choose what the straightforward loop chose, bit for bit, and report the same, on every
+    /// preset, in currents, with RK4, without obstacle prediction and with other windows.
+    #[test]
+    fn act_equals_the_straightforward_rollouts_bit_for_bit() {
+        let configs = [
+            DwaConfig::default(),
+            DwaConfig { predict_obstacles: false, ..DwaConfig::default() },
+            DwaConfig { samples_per_axis: 2, horizon: 0.35, ..DwaConfig::default() },
+            DwaConfig {
+                samples_per_axis: 6,
+                horizon: 2.0,
+                rollout_dt: 0.3,
+                ..DwaConfig::default()
+            },
+            DwaConfig { current_model: CurrentModel::Oracle, ..DwaConfig::default() },
+            DwaConfig { current_model: CurrentModel::Estimated, ..DwaConfig::default() },
+        ];
+        let presets = [
+            "SCurve",
+            "Cloverleaf",
+            "CircleObstacles",
+            "Track",
+            "RandomTrack",
+            "RandomTrackCurrents",
+            "MovingObstacles",
+            "RandomTrackMoving",
+        ];
+        let mut compared = 0;
+        for (k, config) in configs.iter().enumerate() {
+            for (p, name) in presets.iter().enumerate() {
+                let mut scenario = ScenarioConfig::preset(name).unwrap();
+                if (k + p) % 3 == 0 {
+                    scenario.integrator = Integrator::Rk4;
+                }
+                let mut env = FishEnv::new(scenario).unwrap();
+                env.reset(Some(k as u64 + 11)).unwrap();
+                let mut fast = Dwa::new(*config).unwrap();
+                fast.reset(&env.situation().unwrap()).unwrap();
+                let mut reference = fast.clone();
+                let mut obs = [0.0f32; OBS_DIM];
+                for step in 0..120 {
+                    let situation = env.situation().unwrap();
+                    let a = fast.act(&situation).unwrap();
+                    let b = reference.act_reference(&situation).unwrap();
+                    let what = format!("{name}, config {k}, step {step}");
+                    assert_eq!(a.map(f64::to_bits), b.map(f64::to_bits), "{what}");
+                    let (mut x, mut y) = (fast.last, reference.last);
+                    (x.solve_time, y.solve_time) = (0.0, 0.0);
+                    assert_eq!(x.cost.to_bits(), y.cost.to_bits(), "{what}");
+                    if !x.cost.is_nan() {
+                        assert_eq!(x, y, "{what}");
+                    }
+                    assert_eq!(fast.disturbance, reference.disturbance, "{what}");
+                    compared += 1;
+                    if env.step(a, &mut obs).unwrap().end_reason.is_some() {
+                        break;
+                    }
+                }
+            }
+        }
+        assert!(compared > 3000, "{compared} steps compared");
+    }
 
     /// A DWA that has acted `steps` times on CircleObstacles.
     fn acted(steps: usize) -> Dwa {

@@ -51,9 +51,10 @@ impl FishModel {
         (b / d, (e2 - b * b) / (d * d))
     }
 
-    /// The regularised 1/b alone (the hot path of every rollout).
+    /// The regularised 1/b alone, b / (b² + ε²) (the hot path of every rollout; DWA tabulates
+    /// it per sampled acceleration, since u and v depend on one axis of the sample each).
     #[inline]
-    fn inverse_value(&self, b: f64) -> f64 {
+    pub fn inverse_value(&self, b: f64) -> f64 {
         b / (b * b + self.yaw_regularisation * self.yaw_regularisation)
     }
 
@@ -75,7 +76,14 @@ impl FishModel {
     /// The yaw rate ψ̇ (rad/s) at body speeds (u, v) under accelerations (a_x, a_y).
     #[inline]
     pub fn yaw_rate(&self, u: f64, v: f64, a_x: f64, a_y: f64) -> f64 {
-        a_y * self.inverse_value(u) - a_x * self.inverse_value(v)
+        Self::yaw_rate_with_inverses(self.inverse_value(u), self.inverse_value(v), a_x, a_y)
+    }
+
+    /// [`Self::yaw_rate`] from the regularised inverses of u and v ([`Self::inverse_value`]),
+    /// bit for bit.
+    #[inline]
+    pub fn yaw_rate_with_inverses(inv_u: f64, inv_v: f64, a_x: f64, a_y: f64) -> f64 {
+        a_y * inv_u - a_x * inv_v
     }
 }
 

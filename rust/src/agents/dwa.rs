@@ -604,17 +604,28 @@ fn sweep(
                 continue;
             }
             admissible += 1;
+            let dx = x[X] - goal[0];
+            let dy = x[Y] - goal[1];
+            let goal_term = c.goal_weight * (dx * dx + dy * dy).sqrt();
+            let clearance_term =
+                c.clearance_weight * (1.0 - min_clearance.min(c.clearance_cap) / c.clearance_cap);
+            // The cost below is ((goal + heading) + clearance) + speed, each sum rounded; the
+            // speed term is ≥ 0 and the heading term ≥ −w_heading·1e-9 (the alignment is a
+            // cosine, at most 1 plus a few roundings), and rounded sums grow with their terms:
+            // a sample whose bound is not below the best cannot be chosen (`cost < best`), and
+            // needs no sine and cosine.
+            if (goal_term - c.heading_weight * 1e-9) + clearance_term >= best.0 {
+                continue;
+            }
             let (s, co) = x[PSI].sin_cos();
             let (vx, vy) = ground_velocity(x[U], x[V], s, co, dist.current);
             let speed = (vx * vx + vy * vy).sqrt();
             // (1 − cos θ)/2 of the angle θ between motion and reference direction.
             let alignment =
                 if speed > 1e-9 { (vx * ref_dir[0] + vy * ref_dir[1]) / speed } else { 1.0 };
-            let dx = x[X] - goal[0];
-            let dy = x[Y] - goal[1];
-            let cost = c.goal_weight * (dx * dx + dy * dy).sqrt()
+            let cost = goal_term
                 + c.heading_weight * 0.5 * (1.0 - alignment)
-                + c.clearance_weight * (1.0 - min_clearance.min(c.clearance_cap) / c.clearance_cap)
+                + clearance_term
                 + c.speed_weight * (speed - ref_speed).abs();
             if cost < best.0 {
                 best = (cost, a);

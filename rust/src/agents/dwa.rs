@@ -544,7 +544,7 @@ fn sweep(
             // absolute slack for the rounding) does not keep outside the cap, a prefix.
             let m = if cull {
                 let reach = (work.surge_reach[i] + work.sway_reach[j]) * (1.0 + 1e-9) + 1e-6;
-                work.distance.iter().take_while(|&&d| !(d >= reach)).count()
+                work.distance.iter().position(|&d| d >= reach).unwrap_or(n_near)
             } else {
                 n_near
             };

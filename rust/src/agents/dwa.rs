@@ -28,6 +28,20 @@
 //! default noise model), each rollout step is that of the disturbed model: positions drift by
 //! c·dt per step, and the heading and speed terms score the velocity over ground. "none" (the
 //! default) is the textbook DWA above, bit for bit.
+//!
+//! **Cost of a step.** The sweep computes what the straightforward loop (every sample's model
+//! stepped in full, every obstacle checked at every step) computes, bit for bit, with less
+//! work per sample: in calm water under Euler, u̇ = a_x and v̇ = a_y, so sample (i, j)'s u
+//! and v, and their regularised inverses in the yaw law, come from per-axis tables built
+//! once per `act` (no division in a rollout step); every rollout's first step shares the
+//! measured heading's sine and cosine; an obstacle that a rollout's reach (Σ (|u| + |v|)·dt,
+//! from the tables) cannot bring within the clearance cap is left out of that rollout (it
+//! changes neither admissibility nor the score, min(c_min, c_cap); should no sample be
+//! admissible, the sweep runs again with every obstacle for the fallback's exact clearance);
+//! and a sample whose goal and clearance terms already reach the best cost skips the
+//! heading and speed terms and their sine and cosine. What remains is one libm `sincos` per
+//! rollout step beyond the first (9 × 441 per `act` at the defaults), about half the time.
+//! Disturbed (or RK4) rollouts step their model in full.
 
 use serde::{Deserialize, Serialize};
 use std::time::Instant;

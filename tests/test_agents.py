@@ -30,10 +30,11 @@ def python_episode(env_id: str, agent: NMPC, seed: int) -> dict[str, np.ndarray]
     return record_policy_episode(env, act, seed)
 
 
+@pytest.mark.parametrize("qp_solver", ["clarabel", "active_set"])
 @pytest.mark.parametrize("env_id", PAPER_IDS)
-def test_rust_episode_equals_the_gymnasium_loop_bit_for_bit(env_id):
-    rust = NMPC().run_episode(gym.make(env_id), seed=0)
-    python = python_episode(env_id, NMPC(), seed=0)
+def test_rust_episode_equals_the_gymnasium_loop_bit_for_bit(env_id, qp_solver):
+    rust = NMPC(qp_solver=qp_solver).run_episode(gym.make(env_id), seed=0)
+    python = python_episode(env_id, NMPC(qp_solver=qp_solver), seed=0)
     np.testing.assert_array_equal(rust["states"], python["states"])
     np.testing.assert_array_equal(rust["rewards"], python["rewards"])
     assert rust["end_reason"] == python["end_reason"] == "goal"

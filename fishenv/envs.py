@@ -27,6 +27,7 @@ ENV_IDS: dict[str, str] = {
     "fishenv/RandomTrackCurrents-v0": "RandomTrackCurrents",
     "fishenv/MovingObstacles-v0": "MovingObstacles",
     "fishenv/RandomTrackMoving-v0": "RandomTrackMoving",
+    "fishenv/RandomTrackPool-v0": "RandomTrackPool",
 }
 
 

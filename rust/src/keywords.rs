@@ -464,6 +464,14 @@ fn read_waypoint_count(value: Value, name: &str) -> Result<usize> {
     value.count(name, RandomTrackConfig::N_WAYPOINTS)
 }
 
+fn read_num_tracks(value: Value, name: &str) -> Result<Option<usize>> {
+    Field::from_value(value, name, RandomTrackConfig::NUM_TRACKS)
+}
+
+fn read_track_seed(value: Value, name: &str) -> Result<u64> {
+    Ok(value.count(name, RandomTrackConfig::TRACK_SEED)? as u64)
+}
+
 /// The random-track settings of `config`, or an error naming `name` on a fixed path.
 fn random_track<'c>(
     config: &'c mut ScenarioConfig,
@@ -570,6 +578,28 @@ pub static KEYWORDS: &[Keyword] = &[
         "largest heading change between legs of an open random track",
         read_real,
         Value::Real
+    ),
+    track!(
+        "num_tracks",
+        num_tracks,
+        "",
+        Kind::OptionalInt(RandomTrackConfig::NUM_TRACKS),
+        "a seeded pool of this many random tracks (procgen's num_levels): each reset picks one \
+         with the env's generator (its obstacles are still drawn per reset); track i is a pure \
+         function of the settings, track_seed and i; None: a new track at every reset",
+        read_num_tracks,
+        |n: Option<usize>| n.map_or(Value::None, |n| Value::Int(n as i64))
+    ),
+    track!(
+        "track_seed",
+        track_seed,
+        "",
+        Kind::Int(RandomTrackConfig::TRACK_SEED),
+        "seed of the num_tracks pool (procgen's start_level): track i is the track RandomTrack \
+         draws from ChaCha8 seeded with it on stream i (track 0 = RandomTrack's at \
+         reset(seed=track_seed)); only with num_tracks",
+        read_track_seed,
+        |s: u64| Value::Int(s as i64)
     ),
     Keyword {
         name: "obstacle_count",

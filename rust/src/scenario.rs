@@ -243,6 +243,22 @@ impl ScenarioConfig {
         c
     }
 
+    /// `RandomTrack` on a seeded pool of 200 tracks (`RandomTrackPool-v0`; procgen's usual
+    /// 200 training levels): each reset picks one of them with the env's generator and draws
+    /// its obstacles as `RandomTrack` does; `track_seed` 0. The tracks are shared by every env
+    /// of the config and built once each, so a reset costs what a fixed track's does.
+    pub fn random_track_pool() -> Self {
+        let mut c = Self::random_track();
+        c.name = "RandomTrackPool".to_string();
+        if let PathSpec::Random(track) = &mut c.path {
+            track.num_tracks = Some(Self::POOL_TRACKS);
+        }
+        c
+    }
+
+    /// Tracks of the `RandomTrackPool` preset.
+    pub const POOL_TRACKS: usize = 200;
+
     /// `RandomTrack` with moving obstacles and limited sensing (`RandomTrackMoving-v0`):
     /// each drawn obstacle crosses the track at 0.05–0.25 m/s (up to half the reference
     /// speed) about when the reference passes; the fish senses obstacles within 2 m, observes
@@ -294,7 +310,8 @@ impl ScenarioConfig {
     }
 
     /// The preset of that name: "SCurve", "Cloverleaf", "CircleObstacles", "Track",
-    /// "RandomTrack", "RandomTrackCurrents", "MovingObstacles", "RandomTrackMoving".
+    /// "RandomTrack", "RandomTrackCurrents", "MovingObstacles", "RandomTrackMoving",
+    /// "RandomTrackPool".
     pub fn preset(name: &str) -> Result<Self> {
         match name {
             "SCurve" => Ok(Self::s_curve()),
@@ -305,10 +322,11 @@ impl ScenarioConfig {
             "RandomTrackCurrents" => Ok(Self::random_track_currents()),
             "MovingObstacles" => Ok(Self::moving_obstacles()),
             "RandomTrackMoving" => Ok(Self::random_track_moving()),
+            "RandomTrackPool" => Ok(Self::random_track_pool()),
             _ => Err(Error::config(
                 "preset",
                 format!(
-                    "unknown preset {name:?}; expected one of SCurve, Cloverleaf, CircleObstacles, Track, RandomTrack, RandomTrackCurrents, MovingObstacles, RandomTrackMoving"
+                    "unknown preset {name:?}; expected one of SCurve, Cloverleaf, CircleObstacles, Track, RandomTrack, RandomTrackCurrents, MovingObstacles, RandomTrackMoving, RandomTrackPool"
                 ),
             )),
         }
@@ -380,6 +398,8 @@ pub struct Scenario {
     pub start: State,
     /// Steps after which an episode is truncated.
     pub max_episode_steps: usize,
+    /// With `num_tracks`: which of the pool's tracks `path` is (`None` otherwise).
+    pub track: Option<usize>,
 }
 
 impl Scenario {
@@ -477,6 +497,7 @@ impl Scenario {
             obstacle_velocities,
             start,
             max_episode_steps,
+            track: None,
         })
         .map(|mut scenario| {
             scenario.move_obstacles(0.0);

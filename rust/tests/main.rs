@@ -10,6 +10,7 @@ mod model;
 mod moving;
 mod nmpc;
 mod path;
+mod pool;
 mod pure_pursuit;
 mod reward;
 mod rollout;

@@ -69,7 +69,7 @@ fn equal_to_single_envs(name: &str, n: usize, threads: usize, steps: usize) {
 
 #[test]
 fn one_env_and_64_envs_equal_single_envs_through_resets() {
-    for name in ["CircleObstacles", "RandomTrack"] {
+    for name in ["CircleObstacles", "RandomTrack", "RandomTrackPool"] {
         equal_to_single_envs(name, 1, 1, 400);
         equal_to_single_envs(name, 64, 1, 300);
         equal_to_single_envs(name, 200, 2, 300);

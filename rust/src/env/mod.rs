@@ -4,6 +4,7 @@
 use serde::{Deserialize, Serialize};
 pub mod info;
 pub mod observation;
+mod pool;
 mod reference;
 mod render;
 mod restore;
@@ -13,7 +14,7 @@ pub mod termination;
 use std::collections::VecDeque;
 use std::sync::Arc;
 
-use rand::SeedableRng;
+use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use crate::error::{Error, Result};
@@ -24,6 +25,7 @@ use crate::path::{Path, Projection, Timing};
 use crate::scenario::{PathSpec, Scenario, ScenarioConfig};
 use crate::snapshot;
 use crate::water::{normal, Water};
+use pool::TrackPool;
 use reference::{reference_arc_length, ReferencePoints, ReferenceTable};
 
 pub use info::StepInfo;
@@ -72,9 +74,14 @@ pub struct FishEnv {
     /// Rebuilt from the config on restore rather than stored twice.
     #[serde(skip)]
     fixed_path: Option<Arc<Path>>,
-    /// The reference at every step on a fixed path (shared by clones; rebuilt on restore).
+    /// The reference at every step on a fixed path, or on the pool track of this episode
+    /// (shared by clones; rebuilt on restore).
     #[serde(skip)]
     reference_table: Option<Arc<ReferenceTable>>,
+    /// With `num_tracks`: the tracks a reset picks from (shared by every env of the config;
+    /// rebuilt on restore).
+    #[serde(skip)]
+    pool: Option<Arc<TrackPool>>,
     rng: ChaCha8Rng,
     state: State,
     time: f64,
@@ -129,11 +136,13 @@ impl FishEnv {
             }
             (None, _) => {}
         }
+        let pool = TrackPool::of(&config);
         Ok(FishEnv {
             config,
             scenario: None,
             fixed_path,
             reference_table,
+            pool,
             rng: ChaCha8Rng::seed_from_u64(0),
             state: State::zeros(),
             time: 0.0,
@@ -180,10 +189,11 @@ impl FishEnv {
         }
     }
 
-    /// Heap memory this env holds of its own (bytes; a fixed path is shared, not counted).
+    /// Heap memory this env holds of its own (bytes; a fixed path and a pool's tracks are
+    /// shared, not counted: [`FishEnv::pool_heap_bytes`]).
     pub fn heap_bytes(&self) -> usize {
-        let own_path = match (&self.scenario, &self.fixed_path) {
-            (Some(sc), None) => sc.path.heap_bytes(),
+        let own_path = match (&self.scenario, &self.fixed_path, &self.pool) {
+            (Some(sc), None, None) => sc.path.heap_bytes(),
             _ => 0,
         };
         let obstacles = self.scenario.as_ref().map_or(0, |sc| {
@@ -198,6 +208,21 @@ impl FishEnv {
         let trail = self.trail.as_ref().map_or(0, |t| t.capacity() * 16);
         let water = self.water.components.capacity() * std::mem::size_of::<crate::water::Current>();
         own_path + obstacles + self.obstacle_distances.capacity() * 8 + trail + water
+    }
+
+    /// With `num_tracks`: (tracks in the pool, tracks built so far, heap bytes of those),
+    /// shared by every env of this config.
+    pub fn pool_heap_bytes(&self) -> Option<(usize, usize, usize)> {
+        self.pool.as_ref().map(|p| (p.len(), p.built(), p.heap_bytes()))
+    }
+
+    /// Whether this env's track is `other`'s very one (the same shared allocation), as a pool's
+    /// or a fixed path's is for every env of one config.
+    pub fn shares_track_with(&self, other: &FishEnv) -> bool {
+        match (&self.scenario, &other.scenario) {
+            (Some(a), Some(b)) => Arc::ptr_eq(&a.path, &b.path),
+            _ => false,
+        }
     }
 
     /// Keeps the last positions for rendering (off by default: it costs a copy per step).
@@ -414,6 +439,8 @@ impl FishEnv {
     /// A reset of a constructed env does not fail (random tracks fall back rather than give
     /// up, [`Path::random_track_or_fallback`]); were it to, the env would be as it was.
     pub fn reset(&mut self, seed: Option<u64>) -> Result<Observation> {
+        // A pool track's start projection, computed once per track.
+        let mut pooled_start = None;
         let scenario = match (&self.fixed_path, &self.config.path) {
             // A fixed path's scenario never changes: reuse it (a reset then allocates nothing).
             (Some(_), _) if self.scenario.is_some() => {
@@ -425,8 +452,19 @@ impl FishEnv {
             (None, PathSpec::Random(track)) => {
                 // Drawn from a copy of the generator, kept only once the reset succeeds.
                 let mut rng = seed.map_or_else(|| self.rng.clone(), ChaCha8Rng::seed_from_u64);
-                let path = Path::random_track_or_fallback(&mut rng, track).map_err(track_error)?;
-                let path = Arc::new(path);
+                let (path, pick) = match &self.pool {
+                    // A pool's track is the reset's first draw, its obstacles drawn after it
+                    // as on a fresh track.
+                    Some(pool) => {
+                        let index = rng.random_range(0..pool.len() as u32) as usize;
+                        let built = pool.track(index)?;
+                        (Arc::clone(&built.path), Some((index, built)))
+                    }
+                    None => {
+                        let path = Path::random_track_or_fallback(&mut rng, track);
+                        (Arc::new(path.map_err(track_error)?), None)
+                    }
+                };
                 let extra = match &self.config.random_obstacles {
                     Some(r) => {
                         let timing = Timing::new(self.config.speed, self.config.speed_ramp)?;
@@ -434,8 +472,13 @@ impl FishEnv {
                     }
                     None => Vec::new(),
                 };
-                let scenario = Scenario::on_path(&self.config, path, extra)?;
+                let mut scenario = Scenario::on_path(&self.config, path, extra)?;
                 self.rng = rng;
+                if let Some((index, built)) = pick {
+                    scenario.track = Some(index);
+                    self.reference_table = Some(Arc::clone(&built.table));
+                    pooled_start = Some(built.start_projection);
+                }
                 scenario
             }
             (None, _) => return Err(Error::state("scenario has no path")),
@@ -453,8 +496,9 @@ impl FishEnv {
         let position = [self.state[X], self.state[Y]];
         // A fixed path and start give the same start projection every episode: the global
         // projection (a scan of the whole path) then runs once, not at every reset.
-        self.s_projected = match self.start_projection {
-            Some(s) if self.fixed_path.is_some() => s,
+        self.s_projected = match (self.start_projection, pooled_start) {
+            (Some(s), _) if self.fixed_path.is_some() => s,
+            (_, Some(s)) => s,
             _ => scenario.path.project(position).s,
         };
         if self.fixed_path.is_some() {

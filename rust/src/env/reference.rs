@@ -76,6 +76,11 @@ impl ReferenceTable {
         ReferenceTable { rows }
     }
 
+    /// Heap bytes of the rows.
+    pub(crate) fn heap_bytes(&self) -> usize {
+        self.rows.capacity() * std::mem::size_of::<(f64, ReferencePoints)>()
+    }
+
     /// The row of step `steps` if it was computed for this exact `time` (else `None`: compute).
     #[inline]
     pub(crate) fn get(&self, steps: usize, time: f64) -> Option<&ReferencePoints> {

@@ -6,6 +6,7 @@
 
 use std::sync::Arc;
 
+use super::pool::TrackPool;
 use super::reference::ReferenceTable;
 use super::{FishEnv, TRAIL_CAPACITY};
 use crate::error::{Error, Result};
@@ -146,6 +147,26 @@ impl FishEnv {
         if *scenario.config != *self.config {
             return Err(Error::config("scenario.config", "must be the env's config"));
         }
+        let pool = match &self.config.path {
+            PathSpec::Random(track) => track.num_tracks,
+            _ => None,
+        };
+        match (pool, scenario.track) {
+            (None, None) => {}
+            (Some(n), Some(i)) if i < n => {}
+            (Some(n), track) => {
+                return Err(Error::config(
+                    "scenario.track",
+                    format!("must be one of the pool's {n} tracks, 0 to {}, got {track:?}", n - 1),
+                ))
+            }
+            (None, Some(i)) => {
+                return Err(Error::config(
+                    "scenario.track",
+                    format!("must be unset without a track pool (num_tracks), got {i}"),
+                ))
+            }
+        }
         validate_scenario(scenario).map_err(|e| e.rename_fields(within("scenario")))?;
         let (length, closed) = (scenario.path.length(), scenario.path.is_closed());
         // A projection lies in [0, length]; a closed path's end is its start, s = 0.
@@ -212,6 +233,21 @@ impl FishEnv {
 impl Restore for FishEnv {
     fn restore(&mut self) -> Result<()> {
         self.validate()?;
+        // The pool is rebuilt from the config (or found alive for it); the episode's track is
+        // its slot's, shared again, once the snapshot's copy is found to be that very track.
+        self.pool = TrackPool::of(&self.config);
+        if let (Some(pool), Some(scenario)) = (&self.pool, &mut self.scenario) {
+            let index = scenario.track.expect("validate: a pool env's scenario names its track");
+            let built = pool.track(index)?;
+            if *built.path != *scenario.path {
+                return Err(Error::config(
+                    "scenario.path",
+                    format!("must be track {index} of the pool (num_tracks, track_seed)"),
+                ));
+            }
+            scenario.path = Arc::clone(&built.path);
+            self.reference_table = Some(Arc::clone(&built.table));
+        }
         if let Some(scenario) = &mut self.scenario {
             // One config shared by the env and its scenario, as `new` shares it (a snapshot
             // holds two equal copies).
@@ -334,5 +370,39 @@ mod tests {
         env.validate().unwrap();
         env.scenario.as_mut().unwrap().obstacles[0].radius = f64::NAN;
         assert_eq!(field_of(env.validate()), "scenario.obstacles[0]");
+    }
+
+    #[test]
+    fn a_pool_env_restores_onto_its_own_track_of_the_pool_only() {
+        let mut config = ScenarioConfig::random_track();
+        if let PathSpec::Random(track) = &mut config.path {
+            track.num_tracks = Some(6);
+        }
+        let mut env = FishEnv::new(config).unwrap();
+        env.reset(Some(1)).unwrap();
+        let track = env.scenario().unwrap().track.unwrap();
+        let restored = FishEnv::from_snapshot(&env.snapshot()).unwrap();
+        assert!(restored.shares_track_with(&env));
+        assert!(Arc::ptr_eq(
+            restored.reference_table.as_ref().unwrap(),
+            env.reference_table.as_ref().unwrap()
+        ));
+        let damaged = |change: &dyn Fn(&mut Scenario)| {
+            let mut copy = env.clone();
+            change(copy.scenario.as_mut().unwrap());
+            FishEnv::from_snapshot(&copy.snapshot()).unwrap_err().to_string()
+        };
+        // Another slot's index with this track: not that slot's track.
+        let other = damaged(&|s| s.track = Some((track + 1) % 6));
+        assert!(other.contains("`scenario.path`") && other.contains("of the pool"), "{other}");
+        for bad in [Some(6), None] {
+            let text = damaged(&|s| s.track = bad);
+            assert!(text.contains("`scenario.track`") && text.contains("6 tracks"), "{text}");
+        }
+        // A scenario of an env without a pool names no track.
+        let mut plain = FishEnv::new(ScenarioConfig::random_track()).unwrap();
+        plain.reset(Some(1)).unwrap();
+        plain.scenario.as_mut().unwrap().track = Some(0);
+        assert_eq!(field_of(plain.validate()), "scenario.track");
     }
 }

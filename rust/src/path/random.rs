@@ -75,6 +75,12 @@ pub struct RandomTrackConfig {
     pub max_attempts: usize,
     /// Arc-length spacing of the path's samples (m), (0, 1]. Default: 0.02.
     pub spacing: f64,
+    /// A pool of this many tracks, [1, 10000], instead of a new track at every reset (see
+    /// [`RandomTrackConfig::pool_track`]): procgen's `num_levels`. Default: None (no pool).
+    pub num_tracks: Option<usize>,
+    /// Seed of the pool's tracks, [0, 2^32 - 1] (procgen's `start_level`); only with
+    /// `num_tracks` (0 otherwise). Default: 0.
+    pub track_seed: u64,
 }
 
 impl Default for RandomTrackConfig {
@@ -94,6 +100,8 @@ impl Default for RandomTrackConfig {
             max_curvature: 1.5,
             max_attempts: 200,
             spacing: DEFAULT_SPACING,
+            num_tracks: None,
+            track_seed: 0,
         }
     }
 }
@@ -107,6 +115,11 @@ impl RandomTrackConfig {
     pub const SEGMENT_LENGTH: Range = Range::closed(0.1, 1e4);
     /// Allowed `max_turn` (rad).
     pub const MAX_TURN: Range = Range::closed(0.0, PI);
+    /// Allowed `num_tracks`: a pool of every track visited holds about 150 kB per track (its
+    /// samples and its per-step reference table, `FishEnv`'s), 1.5 GB at the most.
+    pub const NUM_TRACKS: Range = Range::closed(1.0, 10_000.0);
+    /// Allowed `track_seed`.
+    pub const TRACK_SEED: Range = Range::closed(0.0, 4_294_967_295.0);
 
     /// Checks every field, naming the first one at fault.
     pub fn validate(&self) -> Result<()> {
@@ -145,6 +158,26 @@ impl RandomTrackConfig {
         check_positive("max_curvature", self.max_curvature, 1e3, "1/m")?;
         Range::closed(1.0, 100_000.0).check_integer("max_attempts", self.max_attempts)?;
         check_positive("spacing", self.spacing, 1.0, "m")?;
+        if let Some(n) = self.num_tracks {
+            Self::NUM_TRACKS.check_integer("num_tracks", n)?;
+        }
+        if !Self::TRACK_SEED.contains(self.track_seed as f64) {
+            return Err(Error::config(
+                "track_seed",
+                format!("must be an integer in {}, got {}", Self::TRACK_SEED, self.track_seed),
+            ));
+        }
+        if self.track_seed != 0 && self.num_tracks.is_none() {
+            return Err(Error::config_with(
+                "track_seed",
+                format!(
+                    "seeds a pool of tracks, and there is none: set `num_tracks` too (got \
+                     track_seed = {} without it)",
+                    self.track_seed
+                ),
+                &["num_tracks"],
+            ));
+        }
         let room = self.extent - self.margin;
         if self.closed {
             if self.radius * (1.0 + self.radius_variation) > room {
@@ -406,6 +439,18 @@ impl RandomTrackConfig {
             v.push((self.clone(), verdict.clone()));
         }
         verdict
+    }
+
+    /// Track `index` of the pool seeded by `track_seed`: the track [`Path::random_track_or_fallback`]
+    /// draws from a `ChaCha8Rng` seeded with `seed_from_u64(track_seed)` on stream `index`
+    /// (`set_stream`). A pure function of the generator settings, `track_seed` and `index`
+    /// (not of `num_tracks`: a larger pool keeps the smaller one's tracks); track 0 is the
+    /// one `RandomTrack` draws at `reset(seed = track_seed)`. Errors only for settings
+    /// [`RandomTrackConfig::check_drawable`] refuses.
+    pub fn pool_track(&self, index: usize) -> Result<Path> {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(self.track_seed);
+        rng.set_stream(index as u64);
+        Path::random_track_or_fallback(&mut rng, self)
     }
 
     /// [`RandomTrackConfig::check_drawable`] without the kept verdicts.

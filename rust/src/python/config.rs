@@ -8,6 +8,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyByteArray, PyBytes, PyDict, PyFloat, PyInt, PyList, PyString};
 
 use super::errors::type_name;
+use crate::error::Range;
 use crate::keywords::{self, Component, Keyword, Kind, ObstacleItem, Value, KEYWORDS};
 use crate::scenario::ScenarioConfig;
 use crate::water::{CurrentSpec, Param};
@@ -175,15 +176,18 @@ fn real(key: &str, value: &Bound<'_, PyAny>) -> PyResult<f64> {
     value.extract::<f64>().map_err(|_| type_error(key, "a real number", value))
 }
 
-/// A Python int or a numpy integer (not bool).
-fn integer(key: &str, value: &Bound<'_, PyAny>) -> PyResult<i64> {
+/// A Python int or a numpy integer (not bool); one beyond i64 is out of `range`.
+fn integer(key: &str, value: &Bound<'_, PyAny>, range: Range) -> PyResult<i64> {
     let int = value.is_instance_of::<PyInt>() || matches!(numpy_kind(value), Some('i' | 'u'));
     if value.is_instance_of::<PyBool>() || !int {
         return Err(type_error(key, "an int", value));
     }
-    value
-        .extract::<i64>()
-        .map_err(|_| PyValueError::new_err(format!("invalid `{key}`: integer out of range")))
+    value.extract::<i64>().map_err(|_| {
+        PyValueError::new_err(format!(
+            "invalid `{key}`: must be an integer in {range}, got {}",
+            value.str().map_or_else(|_| "an integer out of range".into(), |s| s.to_string())
+        ))
+    })
 }
 
 /// Iterable but no sequence of numbers: text, bytes (iterated as small ints) and mappings.
@@ -366,7 +370,7 @@ pub(crate) fn value_of<C>(keyword: &Keyword<C>, value: &Bound<'_, PyAny>) -> PyR
             Value::None
         }
         Kind::Real(_) | Kind::OptionalReal(_) => Value::Real(real(key, value)?),
-        Kind::Int(_) | Kind::OptionalInt(_) => Value::Int(integer(key, value)?),
+        Kind::Int(range) | Kind::OptionalInt(range) => Value::Int(integer(key, value, range)?),
         Kind::Bool => Value::Bool(boolean(key, value)?),
         Kind::Choice(_) => {
             Value::Str(value.extract().map_err(|_| type_error(key, "a str", value))?)

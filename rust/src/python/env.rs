@@ -316,6 +316,19 @@ impl PyFishEnv {
         guard(|| Ok(matches!(self.inner.config().path, PathSpec::Random(_))))
     }
 
+    /// With `num_tracks`: which of the pool's tracks this episode runs on (after reset);
+    /// `None` without a pool.
+    #[getter]
+    fn track_index(&self) -> PyResult<Option<usize>> {
+        guard(|| Ok(self.scenario()?.track))
+    }
+
+    /// With `num_tracks`: (tracks in the pool, tracks built so far, their heap bytes), shared
+    /// by every env of this config in the process; `None` without a pool.
+    fn pool_info(&self) -> PyResult<Option<(usize, usize, usize)>> {
+        guard(|| Ok(self.inner.pool_heap_bytes()))
+    }
+
     /// Steps after which the current episode truncates (after reset).
     #[getter]
     fn max_episode_steps(&self) -> PyResult<usize> {

@@ -1,6 +1,8 @@
 """Env-steps per second of fishenv's native vector env beside Gymnasium's and a NumPy peer.
 
     python -m baselines.bench.vector [--env fishenv/CircleObstacles-v0] [--seconds 2]
+    python -m baselines.bench.vector --compare fishenv/RandomTrackPool-v0 fishenv/RandomTrack-v0 \
+        --fixed fishenv/CircleObstacles-v0 --action-scale 1 [--compare-n 8192]
 
 One table, one machine, the same observation content everywhere (the NumPy peer,
 `baselines.peers.numpy_fish`, matches the Rust observation to 1e-3; see tests/test_numpy_peer.py):
@@ -18,6 +20,13 @@ float32, a pool of 64 action arrays cycled. Each row runs `--seconds` of wall ti
 N × calls/s. Memory per env: peak-RSS growth (VmHWM, reset to VmRSS first via
 /proc/self/clear_refs) over creating + resetting the env, and over 10 steps after it, in a
 fresh subprocess per env at `--memory-n` envs.
+
+`--compare ID ...` instead times the native vector env (`--compare-n` envs, 1 and 2 threads) on
+each ID beside the `--fixed` id, the runs of a repeat interleaved (so a busy spell of this shared
+machine slows all of them), and reports each as a ratio of the fixed id's throughput in the same
+run; then one env through `gymnasium.make` on each ID beside the NumPy single env on the fixed id
+(the NumPy peer needs a fixed path), and the memory per env of each ID. An ID may carry keywords:
+`fishenv/RandomTrackPool-v0:num_tracks=1` (ints, floats, None).
 """
 
 from __future__ import annotations
@@ -62,8 +71,20 @@ def timed(step: Callable[[np.ndarray], object], actions: np.ndarray, seconds: fl
             return calls / (now - start)
 
 
+def parse_id(spec: str) -> tuple[str, dict]:
+    """`ID[:key=value,...]` as (id, keywords); values are ints, floats or None."""
+    env_id, _, rest = spec.partition(":")
+    config: dict = {}
+    for item in filter(None, rest.split(",")):
+        key, _, text = item.partition("=")
+        value: object = None if text == "None" else float(text) if "." in text else int(text)
+        config[key] = value
+    return env_id, config
+
+
 def gym_single(env_id: str, scale: float, seconds: float) -> float:
-    env = gym.make(env_id)
+    env_id, config = parse_id(env_id)
+    env = gym.make(env_id, **config)
     env.reset(seed=0)
 
     def step(action: np.ndarray) -> None:
@@ -77,7 +98,8 @@ def gym_single(env_id: str, scale: float, seconds: float) -> float:
 
 
 def gym_vector(env_id: str, n: int, scale: float, seconds: float, **kwargs) -> float:
-    envs = gym.make_vec(env_id, num_envs=n, **kwargs)
+    env_id, config = parse_id(env_id)
+    envs = gym.make_vec(env_id, num_envs=n, **kwargs, **config)
     envs.reset(seed=0)
     rate = timed(envs.step, draw_actions(n, scale), seconds)
     envs.close()
@@ -127,6 +149,7 @@ def _memory_child(kind: str, env_id: str, n: int, threads: int) -> None:
     actions = draw_actions(n, 0.3)[:10].copy()
     peak = "VmHWM" if _reset_peak() else "VmRSS"
     base = _status_kib("VmRSS")
+    env_id, config = parse_id(env_id)
     if kind == "vector":
         env = gym.make_vec(
             env_id,
@@ -134,6 +157,7 @@ def _memory_child(kind: str, env_id: str, n: int, threads: int) -> None:
             vectorization_mode="vector_entry_point",
             num_threads=threads,
             copy=False,
+            **config,
         )
     else:
         env = NumpyFishBatch(env_id, n)
@@ -164,6 +188,72 @@ def verdict(ok: bool) -> str:
     return "PASS" if ok else "MISS"
 
 
+def compare(args: argparse.Namespace) -> None:
+    """The `--compare` mode: each id's vector throughput as a ratio of the fixed id's."""
+    ids, fixed, n, scale, sec = (
+        args.compare,
+        args.fixed,
+        args.compare_n,
+        args.action_scale,
+        args.seconds,
+    )
+    print(
+        f"fishenv {fishenv.__version__}, Python {platform.python_version()}, {os.cpu_count()} "
+        f"CPUs; actions U(-{scale}, {scale}); {sec:g} s per run, best of {args.repeats}, "
+        "interleaved"
+    )
+    everything = [fixed, *ids]
+    best: dict[tuple[str, int], float] = {}
+    for _ in range(args.repeats):
+        for threads in (1, 2):
+            for env_id in everything:
+                rate = gym_vector(
+                    env_id,
+                    n,
+                    scale,
+                    sec,
+                    vectorization_mode="vector_entry_point",
+                    num_threads=threads,
+                    copy=False,
+                )
+                best[env_id, threads] = max(best.get((env_id, threads), 0.0), rate)
+    print()
+    print(f"FishVectorEnv, N = {n}:")
+    print(f"{'env':48s} {'threads':>7s} {'env-steps/s':>13s} {'× fixed':>8s}")
+    for threads in (1, 2):
+        for env_id in everything:
+            rate = best[env_id, threads]
+            ratio = rate / best[fixed, threads]
+            print(f"{env_id:48s} {threads:7d} {rate:13,.0f} {ratio:8.2f}")
+    singles = {}
+    for _ in range(args.repeats):
+        for env_id in everything:
+            singles[env_id] = max(singles.get(env_id, 0.0), gym_single(env_id, scale, sec))
+    np_single = max(numpy_single(parse_id(fixed)[0], scale, sec) for _ in range(args.repeats))
+    print()
+    print("one env through gymnasium.make (NumPy single env on the fixed id):")
+    print(f"{'env':48s} {'steps/s':>13s} {'× NumPy':>8s}")
+    for env_id in everything:
+        print(f"{env_id:48s} {singles[env_id]:13,.0f} {singles[env_id] / np_single:8.2f}")
+    print(f"{'NumPy single env (' + parse_id(fixed)[0] + ')':48s} {np_single:13,.0f}")
+    memory = {env_id: memory_per_env("vector", env_id, args.memory_n) for env_id in ids}
+    print()
+    print(f"RSS growth per env at N = {args.memory_n:,} (2 threads, fresh subprocess each):")
+    for env_id, (reset, steps, peak) in memory.items():
+        print(f"{env_id:48s} create+reset {reset:9,.0f} B  +10 steps {steps:9,.0f} B  ({peak})")
+    print()
+    print("goals:")
+    for env_id in ids:
+        ratio = best[env_id, 2] / best[fixed, 2]
+        print(
+            f"  {env_id}: N={n}, 2 threads >= 0.5x {fixed}: {ratio:.2f}x  {verdict(ratio >= 0.5)}"
+        )
+        single = singles[env_id] / np_single
+        print(f"  {env_id}: one env >= 2x NumPy single env: {single:.1f}x  {verdict(single >= 2)}")
+        worst = max(memory[env_id][:2])
+        print(f"  {env_id}: <= 4 KiB per env: {worst:,.0f} B  {verdict(worst <= 4096)}")
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(
         prog="python -m baselines.bench.vector", description=__doc__.splitlines()[0]
@@ -173,9 +263,19 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--repeats", type=int, default=3, help="best of this many runs per row")
     parser.add_argument("--action-scale", type=float, default=0.3, help="actions ~ U(-s, s)")
     parser.add_argument("--memory-n", type=int, default=MEMORY_N, help="envs for the RSS rows")
+    parser.add_argument(
+        "--compare", nargs="+", metavar="ID", help="time these ids beside --fixed instead"
+    )
+    parser.add_argument(
+        "--fixed", default="fishenv/CircleObstacles-v0", help="the fixed-track id of --compare"
+    )
+    parser.add_argument("--compare-n", type=int, default=8192, help="envs of --compare")
     args = parser.parse_args(argv)
-    if args.seconds <= 0 or args.repeats <= 0 or args.memory_n <= 0:
-        parser.error("--seconds, --repeats and --memory-n must be positive")
+    if args.seconds <= 0 or args.repeats <= 0 or args.memory_n <= 0 or args.compare_n <= 0:
+        parser.error("--seconds, --repeats, --memory-n and --compare-n must be positive")
+    if args.compare:
+        compare(args)
+        return
     env_id, scale, sec = args.env, args.action_scale, args.seconds
 
     def best(fn: Callable[[], float]) -> float:

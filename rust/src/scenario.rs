@@ -398,8 +398,6 @@ pub struct Scenario {
     pub start: State,
     /// Steps after which an episode is truncated.
     pub max_episode_steps: usize,
-    /// With `num_tracks`: which of the pool's tracks `path` is (`None` otherwise).
-    pub track: Option<usize>,
 }
 
 impl Scenario {
@@ -497,7 +495,6 @@ impl Scenario {
             obstacle_velocities,
             start,
             max_episode_steps,
-            track: None,
         })
         .map(|mut scenario| {
             scenario.move_obstacles(0.0);

@@ -84,9 +84,10 @@ fn a_reset_picks_its_track_from_its_seed_and_draws_its_obstacles() {
     for seed in 0..64u64 {
         env.reset(Some(seed)).unwrap();
         let scenario = env.scenario().unwrap();
+        let track = env.track();
         // The pick is the reset's first draw from the seeded generator.
         let expected = ChaCha8Rng::seed_from_u64(seed).random_range(0..n as u32) as usize;
-        assert_eq!(scenario.track, Some(expected), "seed {seed}");
+        assert_eq!(track, Some(expected), "seed {seed}");
         assert_eq!(*scenario.path, generator(env.config()).pool_track(expected).unwrap());
         let centres: Vec<[u64; 2]> = scenario
             .obstacles
@@ -109,7 +110,7 @@ fn resets_visit_every_one_of_the_k_distinct_tracks_and_no_other() {
         env.reset(Some(11)).unwrap();
         for _ in 0..resets {
             env.reset(None).unwrap();
-            picks.insert(env.scenario().unwrap().track.unwrap());
+            picks.insert(env.track().unwrap());
             lengths.insert(length_bits(&env));
         }
         assert_eq!(picks, (0..n).collect::<BTreeSet<_>>(), "pool of {n}");
@@ -130,7 +131,7 @@ fn envs_of_one_config_share_each_track_and_none_is_counted_as_their_own() {
     let seed = (0..100).find(|&s| {
         a.reset(Some(0)).unwrap();
         b.reset(Some(s)).unwrap();
-        s != 0 && a.scenario().unwrap().track == b.scenario().unwrap().track
+        s != 0 && a.track() == b.track()
     });
     assert!(seed.is_some());
     c.reset(Some(0)).unwrap();
@@ -147,9 +148,9 @@ fn envs_of_one_config_share_each_track_and_none_is_counted_as_their_own() {
     v.reset(&seeds, out.buffers()).unwrap();
     let envs = v.envs();
     for (i, e) in envs.iter().enumerate() {
-        let track = e.scenario().unwrap().track;
+        let track = e.track();
         for other in &envs[..i] {
-            assert_eq!(other.scenario().unwrap().track == track, e.shares_track_with(other));
+            assert_eq!(other.track() == track, e.shares_track_with(other));
         }
     }
     assert_eq!(envs[0].pool_heap_bytes().map(|p| p.1), Some(4));
@@ -167,7 +168,7 @@ fn same_seed_same_rollout_in_fresh_envs_and_after_a_snapshot() {
             trace.push((obs.map(f32::to_bits), info.reward.total.to_bits()));
             if info.end_reason.is_some() {
                 let obs = env.reset(None).unwrap();
-                trace.push((obs.map(f32::to_bits), env.scenario().unwrap().track.unwrap() as u64));
+                trace.push((obs.map(f32::to_bits), env.track().unwrap() as u64));
             }
         }
         trace
@@ -192,7 +193,7 @@ fn same_seed_same_rollout_in_fresh_envs_and_after_a_snapshot() {
     let fresh = FishEnv::new(pooled(10, 42)).unwrap();
     let mut restored = FishEnv::from_snapshot(&fresh.snapshot()).unwrap();
     restored.reset(Some(5)).unwrap();
-    assert_eq!(restored.scenario().unwrap().track, Some(first_track(5, 10)));
+    assert_eq!(restored.track(), Some(first_track(5, 10)));
 }
 
 fn first_track(seed: u64, n: usize) -> usize {

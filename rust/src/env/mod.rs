@@ -93,6 +93,9 @@ pub struct FishEnv {
     /// Projection of the start on a fixed path, computed at the first reset.
     start_projection: Option<f64>,
     safety_violations: u32,
+    /// With `num_tracks`: which of the pool's tracks the episode runs on (16 bits hold every
+    /// index `num_tracks` allows, in what would be padding).
+    track: Option<u16>,
     /// (sin ψ, cos ψ) of `state`, set by every evaluate and used by the next Euler step.
     heading_trig: (f64, f64),
     obstacle_distances: Vec<f64>,
@@ -151,6 +154,7 @@ impl FishEnv {
             s_travelled: 0.0,
             start_projection: None,
             safety_violations: 0,
+            track: None,
             heading_trig: (0.0, 1.0),
             obstacle_distances: Vec::new(),
             nearest: [usize::MAX; observation::N_OBSTACLES],
@@ -214,6 +218,12 @@ impl FishEnv {
     /// shared by every env of this config.
     pub fn pool_heap_bytes(&self) -> Option<(usize, usize, usize)> {
         self.pool.as_ref().map(|p| (p.len(), p.built(), p.heap_bytes()))
+    }
+
+    /// With `num_tracks`: which of the pool's tracks this episode runs on (`None` before the
+    /// first reset and without a pool).
+    pub fn track(&self) -> Option<usize> {
+        self.track.map(usize::from)
     }
 
     /// Whether this env's track is `other`'s very one (the same shared allocation), as a pool's
@@ -472,10 +482,10 @@ impl FishEnv {
                     }
                     None => Vec::new(),
                 };
-                let mut scenario = Scenario::on_path(&self.config, path, extra)?;
+                let scenario = Scenario::on_path(&self.config, path, extra)?;
                 self.rng = rng;
                 if let Some((index, built)) = pick {
-                    scenario.track = Some(index);
+                    self.track = u16::try_from(index).ok();
                     self.reference_table = Some(Arc::clone(&built.table));
                     pooled_start = Some(built.start_projection);
                 }

@@ -7,7 +7,7 @@
 //! reference depends on the path and time alone, as on a fixed path) and the global projection
 //! of the start, which a reset would otherwise scan the whole path for. Lazily rather than at
 //! make: a pool of 10,000 tracks would take about 2 s and 1.5 GB to build up front, most of it
-//! for tracks a short run never visits; a make then costs one empty slot per track (16 bytes).
+//! for tracks a short run never visits; a make then costs one empty slot per track (32 bytes).
 //!
 //! Envs made from one config share one pool: the clones of a vector env through the `Arc`, and
 //! envs made apart (`gymnasium.make` twice, a `SyncVectorEnv`, an unpickled copy) through a
@@ -109,5 +109,48 @@ impl TrackPool {
             .map(|t| t.path.heap_bytes() + t.table.heap_bytes())
             .sum();
         slots + tracks
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::env::FishEnv;
+
+    fn pooled(n: usize, seed: u64) -> ScenarioConfig {
+        let mut config = ScenarioConfig::random_track();
+        if let PathSpec::Random(track) = &mut config.path {
+            (track.num_tracks, track.track_seed) = (Some(n), seed);
+        }
+        config
+    }
+
+    #[test]
+    fn an_empty_slot_is_32_bytes() {
+        assert_eq!(std::mem::size_of::<OnceLock<PoolTrack>>(), 32);
+        let pool = TrackPool::of(&Arc::new(pooled(1000, 77))).unwrap();
+        assert_eq!((pool.len(), pool.built(), pool.heap_bytes()), (1000, 0, 32_000));
+    }
+
+    #[test]
+    fn a_pool_lives_while_an_env_holds_it() {
+        let config = pooled(3, 12_345);
+        let mut env = FishEnv::new(config.clone()).unwrap();
+        env.reset(Some(0)).unwrap();
+        let alive = FishEnv::new(config.clone()).unwrap();
+        assert_eq!(alive.pool_heap_bytes().unwrap().1, 1, "found alive, built track included");
+        drop((env, alive));
+        let again = FishEnv::new(config).unwrap();
+        assert_eq!(again.pool_heap_bytes().unwrap().1, 0, "a new pool once none held it");
+    }
+
+    #[test]
+    fn no_pool_without_num_tracks_and_no_track_beyond_it() {
+        assert!(TrackPool::of(&Arc::new(ScenarioConfig::random_track())).is_none());
+        assert!(TrackPool::of(&Arc::new(ScenarioConfig::s_curve())).is_none());
+        let pool = TrackPool::of(&Arc::new(pooled(2, 0))).unwrap();
+        assert!(pool.track(1).is_ok());
+        let error = pool.track(2).unwrap_err().to_string();
+        assert!(error.contains("2 tracks"), "{error}");
     }
 }

@@ -136,10 +136,11 @@ impl FishEnv {
         }
         let Some(scenario) = &self.scenario else {
             // Before the first reset, which sets everything else.
-            if self.last_info.is_some() || self.start_projection.is_some() {
+            if self.last_info.is_some() || self.start_projection.is_some() || self.track.is_some() {
                 return Err(Error::config(
                     "last_info",
-                    "an env before its first reset has no step info and no start projection",
+                    "an env before its first reset has no step info, no start projection and no \
+                     pool track",
                 ));
             }
             return Ok(());
@@ -151,18 +152,18 @@ impl FishEnv {
             PathSpec::Random(track) => track.num_tracks,
             _ => None,
         };
-        match (pool, scenario.track) {
+        match (pool, self.track()) {
             (None, None) => {}
             (Some(n), Some(i)) if i < n => {}
             (Some(n), track) => {
                 return Err(Error::config(
-                    "scenario.track",
+                    "track",
                     format!("must be one of the pool's {n} tracks, 0 to {}, got {track:?}", n - 1),
                 ))
             }
             (None, Some(i)) => {
                 return Err(Error::config(
-                    "scenario.track",
+                    "track",
                     format!("must be unset without a track pool (num_tracks), got {i}"),
                 ))
             }
@@ -237,7 +238,7 @@ impl Restore for FishEnv {
         // its slot's, shared again, once the snapshot's copy is found to be that very track.
         self.pool = TrackPool::of(&self.config);
         if let (Some(pool), Some(scenario)) = (&self.pool, &mut self.scenario) {
-            let index = scenario.track.expect("validate: a pool env's scenario names its track");
+            let index = self.track.map(usize::from).expect("validate: a pool env names its track");
             let built = pool.track(index)?;
             if *built.path != *scenario.path {
                 return Err(Error::config(
@@ -380,29 +381,29 @@ mod tests {
         }
         let mut env = FishEnv::new(config).unwrap();
         env.reset(Some(1)).unwrap();
-        let track = env.scenario().unwrap().track.unwrap();
+        let track = env.track.unwrap();
         let restored = FishEnv::from_snapshot(&env.snapshot()).unwrap();
         assert!(restored.shares_track_with(&env));
         assert!(Arc::ptr_eq(
             restored.reference_table.as_ref().unwrap(),
             env.reference_table.as_ref().unwrap()
         ));
-        let damaged = |change: &dyn Fn(&mut Scenario)| {
+        let damaged = |change: &dyn Fn(&mut FishEnv)| {
             let mut copy = env.clone();
-            change(copy.scenario.as_mut().unwrap());
+            change(&mut copy);
             FishEnv::from_snapshot(&copy.snapshot()).unwrap_err().to_string()
         };
         // Another slot's index with this track: not that slot's track.
-        let other = damaged(&|s| s.track = Some((track + 1) % 6));
+        let other = damaged(&|e| e.track = Some((track + 1) % 6));
         assert!(other.contains("`scenario.path`") && other.contains("of the pool"), "{other}");
         for bad in [Some(6), None] {
-            let text = damaged(&|s| s.track = bad);
-            assert!(text.contains("`scenario.track`") && text.contains("6 tracks"), "{text}");
+            let text = damaged(&|e| e.track = bad);
+            assert!(text.contains("`track`") && text.contains("6 tracks"), "{text}");
         }
         // A scenario of an env without a pool names no track.
         let mut plain = FishEnv::new(ScenarioConfig::random_track()).unwrap();
         plain.reset(Some(1)).unwrap();
-        plain.scenario.as_mut().unwrap().track = Some(0);
-        assert_eq!(field_of(plain.validate()), "scenario.track");
+        plain.track = Some(0);
+        assert_eq!(field_of(plain.validate()), "track");
     }
 }

@@ -205,6 +205,24 @@ impl Path {
         closed: bool,
         spacing: f64,
     ) -> Result<Path> {
+        let speed = |t: f64| norm2(curve(t).1);
+        Self::from_parametric_pieces_with_speed(&curve, speed, breaks, closed, spacing)
+    }
+
+    /// [`Path::from_parametric_pieces`] given the parametric speed `|c'(t)|` too, which must be
+    /// `norm2(curve(t).1)` bit for bit (a curve that computes it alone saves the position and
+    /// second derivative at each of the quadrature's nodes).
+    pub(crate) fn from_parametric_pieces_with_speed<F, S>(
+        curve: F,
+        speed: S,
+        breaks: &[f64],
+        closed: bool,
+        spacing: f64,
+    ) -> Result<Path>
+    where
+        F: Fn(f64) -> ([f64; 2], [f64; 2], [f64; 2]),
+        S: Fn(f64) -> f64,
+    {
         check_positive("spacing", spacing, MAX_SPACING, "m")?;
         let (t0, t1) = match (breaks.first(), breaks.last()) {
             (Some(&a), Some(&b))
@@ -214,7 +232,6 @@ impl Path {
             }
             _ => return Err(Error::config("t1", "the parameter range is empty")),
         };
-        let speed = |t: f64| norm2(curve(t).1);
         let gl = |a: f64, b: f64| -> f64 {
             let m = 0.5 * (a + b);
             let h = 0.5 * (b - a);

@@ -425,8 +425,10 @@ impl RandomTrackConfig {
         // last verdicts are kept, as the probes cost about as much as 16 resets.
         static VERDICTS: Mutex<Vec<(RandomTrackConfig, Result<f64>)>> = Mutex::new(Vec::new());
         const KEPT: usize = 8;
+        // A pool's settings do not change how tracks are drawn: one verdict for every pool.
+        let key = RandomTrackConfig { num_tracks: None, track_seed: 0, ..self.clone() };
         let known = |v: &Vec<(RandomTrackConfig, Result<f64>)>| {
-            v.iter().find(|(c, _)| c == self).map(|(_, r)| r.clone())
+            v.iter().find(|(c, _)| *c == key).map(|(_, r)| r.clone())
         };
         if let Some(verdict) = VERDICTS.lock().ok().and_then(|v| known(&v)) {
             return verdict;
@@ -436,7 +438,7 @@ impl RandomTrackConfig {
             if v.len() == KEPT {
                 drop(v.remove(0));
             }
-            v.push((self.clone(), verdict.clone()));
+            v.push((key, verdict.clone()));
         }
         verdict
     }

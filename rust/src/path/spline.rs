@@ -208,6 +208,27 @@ impl CubicSpline {
         (pos, d1, d2)
     }
 
+    /// The parametric speed |c'(t)|: the norm of [`CubicSpline::eval`]'s first derivative,
+    /// computed by the same operations (so bit for bit the same) without the position and
+    /// second derivative, which the arc-length quadrature does not need.
+    pub(crate) fn speed(&self, t: f64) -> f64 {
+        let n_seg = self.knots.len() - 1;
+        let t = t.clamp(0.0, self.t_max());
+        let i = self.knots.partition_point(|&k| k <= t).saturating_sub(1).min(n_seg - 1);
+        let (t0, t1) = (self.knots[i], self.knots[i + 1]);
+        let h = t1 - t0;
+        let a = (t1 - t) / h;
+        let b = (t - t0) / h;
+        let (p0, p1) = (self.points[i], self.points[i + 1]);
+        let (m0, m1) = (self.m[i], self.m[i + 1]);
+        let mut d1 = [0.0; 2];
+        for k in 0..2 {
+            d1[k] = (p1[k] - p0[k]) / h - (3.0 * a * a - 1.0) / 6.0 * h * m0[k]
+                + (3.0 * b * b - 1.0) / 6.0 * h * m1[k];
+        }
+        norm2(d1)
+    }
+
     /// Samples the spline's curvature and position at `per_segment` points per knot
     /// interval: returns (largest |curvature|, bounding box [xmin, ymin, xmax, ymax]).
     pub(crate) fn scan(&self, per_segment: usize) -> (f64, [f64; 4]) {
@@ -233,7 +254,8 @@ impl CubicSpline {
 
     /// The arc-length resampled path.
     pub(crate) fn to_path(&self, closed: bool, spacing: f64) -> Result<Path> {
-        Path::from_parametric_pieces(|t| self.eval(t), &self.knots, closed, spacing)
+        let (curve, speed) = (|t| self.eval(t), |t| self.speed(t));
+        Path::from_parametric_pieces_with_speed(curve, speed, &self.knots, closed, spacing)
     }
 }
 
@@ -275,6 +297,25 @@ mod tests {
         for i in 0..n {
             let lhs = a[i] * x[(i + n - 1) % n] + b[i] * x[i] + c[i] * x[(i + 1) % n];
             assert!((lhs - r[i]).abs() < 1e-12, "row {i}: {lhs} vs {}", r[i]);
+        }
+    }
+
+    /// The arc-length resampling through `speed` is the generic one through `eval`, bit for
+    /// bit (random tracks' golden rollouts depend on it).
+    #[test]
+    fn the_speed_shortcut_resamples_bit_for_bit_as_eval_does() {
+        let tracks = [
+            (vec![[0.0, 0.0], [3.0, 1.0], [6.0, 0.0], [9.0, 1.0]], false),
+            (vec![[1.0, 1.0], [4.0, 0.5], [6.0, 3.0], [3.0, 5.0], [0.5, 3.0]], true),
+            (vec![[0.2, 9.1], [2.4, 7.7], [1.1, 5.0], [3.9, 4.2], [6.0, 6.6], [8.8, 5.1]], false),
+        ];
+        for (w, closed) in tracks {
+            let s = CubicSpline::new(&w, closed).unwrap();
+            for t in [0.0, 0.37, s.knots[1], 0.5 * s.t_max(), s.t_max()] {
+                assert_eq!(s.speed(t).to_bits(), norm2(s.eval(t).1).to_bits());
+            }
+            let generic = Path::from_parametric_pieces(|t| s.eval(t), &s.knots, closed, 0.02);
+            assert_eq!(s.to_path(closed, 0.02).unwrap(), generic.unwrap());
         }
     }
 

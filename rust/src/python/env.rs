@@ -320,7 +320,10 @@ impl PyFishEnv {
     /// `None` without a pool.
     #[getter]
     fn track_index(&self) -> PyResult<Option<usize>> {
-        guard(|| Ok(self.scenario()?.track))
+        guard(|| {
+            self.scenario()?;
+            Ok(self.inner.track())
+        })
     }
 
     /// With `num_tracks`: (tracks in the pool, tracks built so far, their heap bytes), shared

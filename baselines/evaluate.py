@@ -222,12 +222,12 @@ MOVING_VARIANTS: dict[str, tuple[str, dict[str, Any]]] = {
     "nmpc-static": ("nmpc", {"predict_obstacles": False}),
     "dwa-static": ("dwa", {"predict_obstacles": False}),
 }
-#: NMPC with the dense active-set QP and the SQP run to convergence (at most 20 iterations
+#: NMPC with the dense active-set QP and the SQP run to convergence (at most 15 iterations
 #: to a step of 1e-3): the obstacle course tracked as IPOPT's converged solution tracks it.
 SOLVER_VARIANTS: dict[str, tuple[str, dict[str, Any]]] = {
     "nmpc-active-set": (
         "nmpc",
-        {"qp_solver": "active_set", "sqp_iterations": 20, "sqp_tolerance": 1e-3},
+        {"qp_solver": "active_set", "sqp_iterations": 15, "sqp_tolerance": 1e-3},
     ),
 }
 #: Reference agents built with keywords (`--agents` names): name → (agent, keywords).

@@ -2,7 +2,7 @@
 //! iterations and tracking, for profilers and instruction counts.
 //!
 //! ```text
-//! cargo run --release --example nmpc_episode -- [preset=CircleObstacles] [qp_solver=active_set] [sqp_iterations=20] [sqp_tolerance=1e-3]
+//! cargo run --release --example nmpc_episode -- [preset=CircleObstacles] [qp_solver=active_set] [sqp_iterations=15] [sqp_tolerance=1e-3]
 //! ```
 //!
 //! Timings on a shared machine vary; instruction counts do not. Per control step, from
@@ -20,7 +20,7 @@ fn main() {
     let preset = arg(0, "CircleObstacles");
     let config = NmpcConfig {
         qp_solver: QpSolver::parse(&arg(1, "active_set")).expect("qp_solver"),
-        sqp_iterations: arg(2, "20").parse().expect("sqp_iterations"),
+        sqp_iterations: arg(2, "15").parse().expect("sqp_iterations"),
         sqp_tolerance: arg(3, "1e-3").parse().expect("sqp_tolerance"),
         ..NmpcConfig::default()
     };

@@ -7,7 +7,7 @@ every `act` is timed in Rust, solver included):
 
 * `sqp-clarabel`: the default, at most 3 SQP iterations with clarabel's interior point;
 * `sqp-active-set`: the same SQP with the dense active-set QP (`qp_solver="active_set"`);
-* `sqp-active-set-20`: that QP with the SQP run to convergence (at most 20 iterations,
+* `sqp-active-set-15`: that QP with the SQP run to convergence (at most 15 iterations,
   `sqp_tolerance=1e-3`);
 
 and of the same problem solved by IPOPT through CasADi (`baselines.peers.casadi_nmpc`, if
@@ -55,7 +55,7 @@ def summarise(record: dict, times: np.ndarray) -> dict:
 RUST_SOLVERS = {
     "sqp-clarabel": {},
     "sqp-active-set": {"qp_solver": "active_set"},
-    "sqp-active-set-20": SOLVER_VARIANTS["nmpc-active-set"][1],
+    "sqp-active-set-15": SOLVER_VARIANTS["nmpc-active-set"][1],
 }
 
 #: The issue's goals for the fast solver: median µs without / with obstacles, p99 µs with them.
@@ -131,7 +131,7 @@ def main(argv: list[str] | None = None) -> None:
                 f"{r['min_obstacle_m']:11.4f} {r['steps']:6d} {r['end']:>6s} {r['fallbacks']:5d} "
                 f"{r['median_us'] / default:9.3f}"
             )
-        fast = dict(rows)["sqp-active-set-20"]
+        fast = dict(rows)["sqp-active-set-15"]
         obstacles = bool(np.isfinite(fast["min_obstacle_m"]))
         goals.append(
             (
@@ -141,7 +141,7 @@ def main(argv: list[str] | None = None) -> None:
         )
         if obstacles:
             goals.append((f"{env_id} p99 {fast['p99_us']:.1f} µs", fast["p99_us"] <= GOAL_P99_US))
-    print("goals (sqp-active-set-20):")
+    print("goals (sqp-active-set-15):")
     for text, ok in goals:
         print(f"  {'pass' if ok else 'FAIL'}  {text}")
 

@@ -34,10 +34,10 @@ fn bench_agent(c: &mut Criterion, label: &str, scenario: &str, mut agent: Box<dy
 fn agents(c: &mut Criterion) {
     for scenario in ["SCurve", "Cloverleaf", "CircleObstacles"] {
         bench_agent(c, "nmpc_act", scenario, Box::new(Nmpc::new(NmpcConfig::default()).unwrap()));
-        // The dense active-set QP with the SQP run to convergence (at most 20 iterations).
+        // The dense active-set QP with the SQP run to convergence (at most 15 iterations).
         let converged = NmpcConfig {
             qp_solver: QpSolver::ActiveSet,
-            sqp_iterations: 20,
+            sqp_iterations: 15,
             sqp_tolerance: 1e-3,
             ..NmpcConfig::default()
         };

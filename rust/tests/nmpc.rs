@@ -300,14 +300,14 @@ fn active_set_acts_without_allocating() {
     assert_eq!(count, 0, "{count} allocations in {qps} QPs");
 }
 
-/// With the cheap QPs the SQP can run to convergence: at most 20 iterations per step track
+/// With the cheap QPs the SQP can run to convergence: at most 15 iterations per step track
 /// the obstacle course's time-indexed reference as closely as IPOPT's converged solution of the
 /// same problem (0.371 m, `python -m baselines.bench.nmpc`), within the 10 %, where
 /// the default 3 iterations lag 0.749 m; the clearance holds as before.
 #[test]
 fn converged_sqp_tracks_the_obstacle_course_like_a_converged_solver() {
     let converged =
-        NmpcConfig { sqp_iterations: 20, sqp_tolerance: 1e-3, ..with(QpSolver::ActiveSet) };
+        NmpcConfig { sqp_iterations: 15, sqp_tolerance: 1e-3, ..with(QpSolver::ActiveSet) };
     let worst = |e: &Episode| e.infos.iter().map(|i| i.tracking_error).fold(0.0, f64::max);
     let e = run(ScenarioConfig::circle_obstacles(), converged.clone());
     let few = run(ScenarioConfig::circle_obstacles(), with(QpSolver::ActiveSet));
@@ -315,4 +315,31 @@ fn converged_sqp_tracks_the_obstacle_course_like_a_converged_solver() {
     assert!(worst(&e) <= 1.1 * 0.371, "{} m", worst(&e));
     assert!(worst(&few) > 0.6, "{} m", worst(&few));
     circle_keeps_clearance(converged);
+}
+
+/// Not tuned to the course: on random tracks with 3–6 obstacles the converged active-set SQP
+/// reaches every goal without a safety violation, and tracks the time-indexed reference at
+/// least as closely on average as the default (measured on seeds 0–29 with
+/// `obstacle_count=[3, 6]`: 0.265 m against 0.280 m, worst 0.344 m against 0.405 m).
+#[test]
+fn converged_sqp_holds_on_random_tracks_with_obstacles() {
+    let mut config = ScenarioConfig::random_track();
+    if let Some(r) = &mut config.random_obstacles {
+        (r.min_count, r.max_count) = (3, 6);
+    }
+    let converged =
+        NmpcConfig { sqp_iterations: 15, sqp_tolerance: 1e-3, ..with(QpSolver::ActiveSet) };
+    let mut sums = [0.0f64; 2];
+    for seed in 0..8 {
+        for (sum, nmpc) in sums.iter_mut().zip([NmpcConfig::default(), converged.clone()]) {
+            let mut env = FishEnv::new(config.clone()).unwrap();
+            let mut agent = Nmpc::new(nmpc).unwrap();
+            let e = run_episode(&mut env, &mut agent, Some(seed), None, true).unwrap();
+            assert_eq!(e.end_reason, Some(EndReason::Goal), "seed {seed}");
+            assert!(e.infos.iter().all(|i| !i.safety_violation), "seed {seed}");
+            *sum += e.infos.iter().map(|i| i.tracking_error).fold(0.0, f64::max);
+        }
+    }
+    eprintln!("mean max tracking error: default {}, converged {}", sums[0] / 8.0, sums[1] / 8.0);
+    assert!(sums[1] <= sums[0], "{sums:?}");
 }

@@ -183,15 +183,20 @@ impl CubicSpline {
         self.knots.last().copied().unwrap_or(0.0)
     }
 
-    /// Position, first and second derivative at parameter `t` (clamped to the knot range).
-    pub(crate) fn eval(&self, t: f64) -> ([f64; 2], [f64; 2], [f64; 2]) {
+    /// The segment i of parameter `t` (clamped to the knot range), its length h and the
+    /// weights a = (t_{i+1} − t)/h, b = (t − t_i)/h.
+    fn segment(&self, t: f64) -> (usize, f64, f64, f64) {
         let n_seg = self.knots.len() - 1;
         let t = t.clamp(0.0, self.t_max());
         let i = self.knots.partition_point(|&k| k <= t).saturating_sub(1).min(n_seg - 1);
         let (t0, t1) = (self.knots[i], self.knots[i + 1]);
         let h = t1 - t0;
-        let a = (t1 - t) / h;
-        let b = (t - t0) / h;
+        (i, h, (t1 - t) / h, (t - t0) / h)
+    }
+
+    /// Position, first and second derivative at parameter `t` (clamped to the knot range).
+    pub(crate) fn eval(&self, t: f64) -> ([f64; 2], [f64; 2], [f64; 2]) {
+        let (i, h, a, b) = self.segment(t);
         let (p0, p1) = (self.points[i], self.points[i + 1]);
         let (m0, m1) = (self.m[i], self.m[i + 1]);
         let mut pos = [0.0; 2];
@@ -212,13 +217,7 @@ impl CubicSpline {
     /// computed by the same operations (so bit for bit the same) without the position and
     /// second derivative, which the arc-length quadrature does not need.
     pub(crate) fn speed(&self, t: f64) -> f64 {
-        let n_seg = self.knots.len() - 1;
-        let t = t.clamp(0.0, self.t_max());
-        let i = self.knots.partition_point(|&k| k <= t).saturating_sub(1).min(n_seg - 1);
-        let (t0, t1) = (self.knots[i], self.knots[i + 1]);
-        let h = t1 - t0;
-        let a = (t1 - t) / h;
-        let b = (t - t0) / h;
+        let (i, h, a, b) = self.segment(t);
         let (p0, p1) = (self.points[i], self.points[i + 1]);
         let (m0, m1) = (self.m[i], self.m[i + 1]);
         let mut d1 = [0.0; 2];

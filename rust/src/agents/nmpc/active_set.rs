@@ -182,7 +182,9 @@ impl ActiveSet {
                 // Primal step: the t that makes constraint p hold with equality.
                 let curvature = dot(&self.dir, row);
                 let violation = dot(row, &self.z) - d[p];
-                let primal = if -curvature > 1e-14 * self.norms[p] * self.norms[p] {
+                // With n active rows n_p lies in their span whatever round-off says (and
+                // there is no room for another column).
+                let primal = if k < n && -curvature > 1e-14 * self.norms[p] * self.norms[p] {
                     violation / -curvature
                 } else {
                     f64::INFINITY // n_p lies in the span of the active normals
@@ -377,6 +379,15 @@ mod tests {
             solve(&[1.0, 0.0, 0.0, 1.0], &[-1.0, -1.0], &[1.0, 0.0, 1.0, 1.0], &[0.5, -1.0]);
         assert_eq!(o, Outcome::Solved);
         assert!((z[0] + 0.5).abs() < 1e-12 && (z[1] + 0.5).abs() < 1e-12, "{z:?}");
+    }
+
+    /// Degenerate rows: a repeated row and more rows through the solution than variables.
+    #[test]
+    fn solves_degenerate_qps() {
+        let rows = [1.0, 0.0, 1.0, 0.0, 0.0, 1.0, 1.0, 1.0, -1.0, 2.0];
+        let (o, z) = solve(&[1.0, 0.0, 0.0, 1.0], &[-1.0, -1.0], &rows, &[0.0; 5]);
+        assert_eq!(o, Outcome::Solved);
+        assert!(z[0].abs() < 1e-12 && z[1].abs() < 1e-12, "{z:?}");
     }
 
     #[test]

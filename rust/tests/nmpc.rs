@@ -319,8 +319,9 @@ fn converged_sqp_tracks_the_obstacle_course_like_a_converged_solver() {
 
 /// Not tuned to the course: on random tracks with 3–6 obstacles the converged active-set SQP
 /// reaches every goal without a safety violation, and tracks the time-indexed reference at
-/// least as closely on average as the default (measured on seeds 0–29 with
-/// `obstacle_count=[3, 6]`: 0.265 m against 0.280 m, worst 0.344 m against 0.405 m).
+/// least as closely on average as the default (this test prints the means of its 8 seeds:
+/// 0.229 m against 0.237 m; seeds 0–29 through `NMPC(...).run_episode` on
+/// `RandomTrack-v0` with `obstacle_count=[3, 6]` gave 0.265 m against 0.280 m).
 #[test]
 fn converged_sqp_holds_on_random_tracks_with_obstacles() {
     let mut config = ScenarioConfig::random_track();

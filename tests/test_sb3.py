@@ -318,12 +318,40 @@ def test_short_training_writes_model_config_curve_and_logs(trained):
     assert zipfile.is_zipfile(trained / "model.zip")
 
 
+def test_ppo_default_env_kwargs_are_recorded_and_can_be_overridden(trained, tmp_path):
+    config = json.loads((trained / "config.json").read_text())
+    defaults = train.ENV_KWARGS["ppo"]
+    assert config["env_kwargs"] == defaults and config["env_kwargs_given"] == {}
+    # Reward-only keywords, and the training tracks' obstacle count: the held-out curve keeps
+    # the env's own tracks, the ones `evaluate --sb3` draws.
+    reward = {"collision_penalty", "lost_track_penalty", "goal_bonus", "obstacle_gain"}
+    reward |= {"obstacle_zeta"} | {k for k in fishenv.config_keys() if k.startswith("reward_")}
+    assert set(defaults) <= reward | set(train.TRACK_DISTRIBUTION)
+    assert config["eval_env_kwargs"] == {
+        k: v for k, v in defaults.items() if k not in train.TRACK_DISTRIBUTION
+    }
+    out = tmp_path / "override"
+    given = {"collision_penalty": 10.0, "obstacle_count": [0, 2]}
+    args = [
+        "--num-envs", "2", "--timesteps", "64", "--eval-freq", "64", "--eval-seeds", "100",
+        "--hp", "n_steps=32", "--hp", "batch_size=64", "--hp", "n_epochs=1",
+        "--env-kwargs", json.dumps(given), "--out", str(out), "--no-progress",
+    ]  # fmt: skip
+    assert train.main(args) == 0
+    config = json.loads((out / "config.json").read_text())
+    assert config["env_kwargs"] == config["eval_env_kwargs"] == {**defaults, **given}
+    assert config["env_kwargs_given"] == given
+    sac = train.parse_args(["--algo", "sac"])
+    assert sac.env_kwargs == sac.eval_env_kwargs == train.ENV_KWARGS["sac"] == {}
+
+
 def test_reloaded_model_acts_identically(trained):
     """The final held-out evaluation ran with the in-memory model at the end of training;
     the reloaded model replays it bit for bit (every deterministic action the same)."""
     config = json.loads((trained / "config.json").read_text())
     model = sb3.PPO.load(trained / "model.zip", device="cpu")
-    again = train.evaluate_held_out(model, config["env_id"], {}, config["eval_seeds"])
+    env_kwargs = config["eval_env_kwargs"]  # the curve's returns are in the training's rewards
+    again = train.evaluate_held_out(model, config["env_id"], env_kwargs, config["eval_seeds"])
     final = {k: v for k, v in config["final_eval"].items() if k not in ("timesteps", "wall_s")}
     assert again == final
     obs = FishSB3VecEnv(config["env_id"], 8).reset()

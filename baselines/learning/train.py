@@ -8,11 +8,14 @@
 
 The sub-envs step through `fishenv.sb3.FishSB3VecEnv` (sub-env i reset first with seed
 `--seed` + i, then continuing its own generator: on RandomTrack-v0 every episode is a new
-track). Every `--eval-freq` env-steps (and before and after training) the deterministic
-policy plays one episode on each held-out `--eval-seeds` track, distinct from the training
-seeds. Writes into `--out`: `model.zip`, `config.json` (hyper-parameters, env id and
-keywords, seeds, versions, wall time), the evaluation curve `eval.csv`/`eval.json`, and
-TensorBoard logs under `tb/` (`tensorboard --logdir DIR/tb`).
+track). PPO trains by default on shaped rewards and 1-4 obstacles per track (`ENV_KWARGS`,
+which `--env-kwargs` overrides key by key). Every `--eval-freq` env-steps (and before and
+after training) the deterministic policy plays one episode on each held-out `--eval-seeds`
+track, distinct from the training seeds, with the training's keywords except the
+`TRACK_DISTRIBUTION` defaults (so on the env's own tracks). Writes into `--out`:
+`model.zip`, `config.json` (hyper-parameters, env id and keywords, seeds, versions, wall
+time), the evaluation curve `eval.csv`/`eval.json`, and TensorBoard logs under `tb/`
+(`tensorboard --logdir DIR/tb`).
 
 Needs the optional extra: pip install "fishenv[sb3]".
 """
@@ -65,9 +68,37 @@ HYPERPARAMETERS: dict[str, dict[str, Any]] = {
     },
 }
 
+#: Default scenario keywords per algorithm; `--env-kwargs` entries override them key by key.
+#: With the env's own rewards colliding is cheaper than the detour (a collision's -10 also
+#: ends the squared tracking costs; the Eq. 19 term at weight 0.1 is small next to them), and
+#: PPO learned to track but not to avoid: success 0.34, 33 collisions on the 50 held-out
+#: tracks, as Pure Pursuit. PPO's defaults make every failure cost 100 and the goal 50 (so a
+#: fish parked short of the end, or leaving the track, no longer pays), weigh the Eq. 19
+#: clearance term 10 times more, and train on tracks with 1-4 obstacles instead of 0-3 (more
+#: encounters per episode). The reward keywords change neither the dynamics, the observation
+#: nor how an episode ends, and `obstacle_count` only which tracks are drawn: the held-out
+#: evaluation here (TRACK_DISTRIBUTION) and `baselines.evaluate --sb3` use the env's own
+#: tracks. After 8 M env-steps: success 0.94, 2 collisions on those 50 tracks (0.85, 11 on
+#: 100 others); each lever's measured effect: docs/learned-policies.md, Stable-Baselines3.
+ENV_KWARGS: dict[str, dict[str, Any]] = {
+    "ppo": {
+        "collision_penalty": 100.0,
+        "lost_track_penalty": 100.0,
+        "goal_bonus": 50.0,
+        "reward_obstacle": 1.0,
+        "obstacle_count": [1, 4],
+    },
+    "sac": {},
+}
+
+#: Keywords that set only which tracks are drawn: an `ENV_KWARGS` default among them shapes
+#: the training tracks alone, and the held-out evaluation keeps the env's own (the tracks
+#: `baselines.evaluate` draws); one given with `--env-kwargs` applies to both.
+TRACK_DISTRIBUTION = ("obstacle_count", "obstacle_radius_range", "obstacle_speed_range")
+
 #: Defaults of the arguments whose best value depends on the algorithm.
 ALGO_DEFAULTS: dict[str, dict[str, int]] = {
-    "ppo": {"num_envs": 16, "timesteps": 4_000_000, "eval_freq": 200_000},
+    "ppo": {"num_envs": 16, "timesteps": 8_000_000, "eval_freq": 200_000},
     "sac": {"num_envs": 4, "timesteps": 150_000, "eval_freq": 10_000},
 }
 
@@ -145,7 +176,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--env-id", default="fishenv/RandomTrack-v0")
     parser.add_argument("--num-envs", type=_positive_int("--num-envs"), help="ppo 16, sac 4")
     parser.add_argument(
-        "--timesteps", type=_positive_int("--timesteps"), help="env-steps; ppo 4e6, sac 1.5e5"
+        "--timesteps", type=_positive_int("--timesteps"), help="env-steps; ppo 8e6, sac 1.5e5"
     )
     parser.add_argument("--seed", type=_seed, default=0)
     parser.add_argument("--eval-seeds", nargs="+", type=_seed, default=DEFAULT_EVAL_SEEDS)
@@ -156,7 +187,10 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--device", default="cpu", help="torch device (cpu, cuda, auto)")
     parser.add_argument("--threads", type=_positive_int("--threads"), default=1)
     parser.add_argument(
-        "--env-kwargs", type=json_object, default={}, help="JSON object of scenario keywords"
+        "--env-kwargs",
+        type=json_object,
+        default={},
+        help="JSON object of scenario keywords, over the algorithm's defaults (ENV_KWARGS)",
     )
     parser.add_argument(
         "--hp", type=_hp, action="append", default=[], metavar="KEY=VALUE", help="SB3 keyword"
@@ -168,6 +202,12 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     for name, value in ALGO_DEFAULTS[args.algo].items():
         if getattr(args, name) is None:
             setattr(args, name, value)
+    given = args.env_kwargs
+    args.env_kwargs = {**ENV_KWARGS[args.algo], **given}
+    args.eval_env_kwargs = {
+        k: v for k, v in args.env_kwargs.items() if k not in TRACK_DISTRIBUTION or k in given
+    }
+    args.env_kwargs_given = given
     training = set(range(args.seed, args.seed + args.num_envs))
     overlap = sorted(training.intersection(args.eval_seeds))
     if overlap:
@@ -274,7 +314,7 @@ def _eval_callback(args: argparse.Namespace, out: Path, started: float) -> Any:
             row = {
                 "timesteps": int(self.num_timesteps),
                 "wall_s": round(time.perf_counter() - started, 2),
-                **evaluate_held_out(self.model, args.env_id, args.env_kwargs, args.eval_seeds),
+                **evaluate_held_out(self.model, args.env_id, args.eval_env_kwargs, args.eval_seeds),
             }
             self.curve.append(row)
             for key in ("mean_return", "success_rate", "collision_rate", "rms_tracking_m"):
@@ -362,7 +402,9 @@ def train(args: argparse.Namespace) -> tuple[Any, Path]:
         "hyperparameters": hp,
         "reward_normalisation": "VecNormalize(norm_obs=False, norm_reward=True), training only",
         "env_id": args.env_id,
-        "env_kwargs": args.env_kwargs,
+        "env_kwargs": args.env_kwargs,  # the algorithm's defaults with --env-kwargs over them
+        "env_kwargs_given": args.env_kwargs_given,
+        "eval_env_kwargs": args.eval_env_kwargs,  # of the held-out curve
         "num_envs": args.num_envs,
         "timesteps_requested": args.timesteps,
         "timesteps": int(model.num_timesteps),

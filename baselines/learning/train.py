@@ -78,8 +78,9 @@ HYPERPARAMETERS: dict[str, dict[str, Any]] = {
 #: encounters per episode). The reward keywords change neither the dynamics, the observation
 #: nor how an episode ends, and `obstacle_count` only which tracks are drawn: the held-out
 #: evaluation here (TRACK_DISTRIBUTION) and `baselines.evaluate --sb3` use the env's own
-#: tracks. After 8 M env-steps: success 0.94, 2 collisions on those 50 tracks (0.85, 11 on
-#: 100 others); each lever's measured effect: docs/learned-policies.md, Stable-Baselines3.
+#: tracks. After 8 M env-steps, seed 0: success 0.94, 2 collisions on those 50 tracks (0.85,
+#: 11 on 100 others); seed 1: 0.86, 7 (0.90, 9). Not yet the 0.9 / 5 % target on every set;
+#: each lever's measured effect: docs/learned-policies.md, Stable-Baselines3.
 ENV_KWARGS: dict[str, dict[str, Any]] = {
     "ppo": {
         "collision_penalty": 100.0,

@@ -87,10 +87,36 @@ class FishEnvCore:
     def render(self, width: int = 480, height: int = 480) -> npt.NDArray[np.uint8]: ...
 
 def agent_keys(kind: str) -> dict[str, dict[str, Any]]: ...
+def mlp_feature_names() -> list[str]: ...
+def imitation_rollouts(
+    envs: list[FishEnvCore],
+    seeds: list[int],
+    learner: AgentCore | None = None,
+    expert: dict[str, Any] | None = None,
+    beta: float = 1.0,
+    mix_seed: int = 0,
+    max_steps: int | None = None,
+    threads: int = 1,
+    current_model: str = "estimated",
+    cold_start: bool = False,
+    beta_near: float | None = None,
+    near_gap: float = 0.0,
+) -> dict[str, Any]: ...
 
 @final
 class AgentCore:
-    def __new__(cls, kind: str, config: dict[str, Any] | None = None) -> Self: ...
+    def __new__(
+        cls,
+        kind: str,
+        config: dict[str, Any] | None = None,
+        weights: tuple[
+            list[tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]]],
+            npt.NDArray[np.float32],
+            npt.NDArray[np.float32],
+            str,
+        ]
+        | None = None,
+    ) -> Self: ...
     @property
     def kind(self) -> str: ...
     def reset(self, env: FishEnvCore) -> None: ...

@@ -12,7 +12,11 @@ Every agent has the same API, so the evaluation harness treats it like a learned
 
 from __future__ import annotations
 
+import json
 import operator
+import os
+from collections.abc import Mapping
+from importlib import resources
 from typing import Any
 
 import numpy as np
@@ -46,6 +50,11 @@ def pure_pursuit_keys() -> dict[str, dict[str, Any]]:
 def dwa_keys() -> dict[str, dict[str, Any]]:
     """Every DWA keyword, described as `nmpc_keys()` describes NMPC's."""
     return _core.agent_keys("dwa")
+
+
+def mlp_keys() -> dict[str, dict[str, Any]]:
+    """Every MLP keyword, described as `nmpc_keys()` describes NMPC's."""
+    return _core.agent_keys("mlp")
 
 
 class _RustAgent:
@@ -196,5 +205,101 @@ class DWA(_RustAgent):
         return self._core.current_estimate
 
 
+#: The shipped learned policy: DAgger from NMPC (`python -m baselines.learning.dagger --ship`).
+DEFAULT_POLICY = "dagger_nmpc.npz"
+
+
+def load_weights(
+    source: str | os.PathLike[str] | Mapping[str, Any] | None = None,
+) -> tuple[tuple[list[tuple[np.ndarray, np.ndarray]], np.ndarray, np.ndarray, str], dict[str, Any]]:
+    """((layers, feature_mean, feature_scale, output_frame), metadata) of an MLP policy file.
+
+    `source`: a `.npz` path, the mapping `numpy.load` returns, or None for the shipped
+    policy. The file holds `layer_{i}_weight` (out, in), `layer_{i}_bias` (out,) for
+    i = 0, 1, …, `feature_mean`, `feature_scale` (float32), `output_frame` ("body": the
+    outputs are the normalised body accelerations; "path": √2 × the outputs are the
+    normalised acceleration in the path frame, turned into the body frame by the agent) and
+    `metadata` (a JSON string: how it was made). Loaded with `allow_pickle=False`: no code
+    runs."""
+    if source is None:
+        with resources.as_file(resources.files("fishenv.policies") / DEFAULT_POLICY) as path:
+            with np.load(path, allow_pickle=False) as data:
+                return load_weights(dict(data))
+    if not isinstance(source, Mapping):
+        path = os.fspath(source)
+        if not os.path.exists(path):
+            raise FileNotFoundError(f"no MLP policy at {path!r} (`weights` must be a .npz file)")
+        with np.load(path, allow_pickle=False) as data:
+            return load_weights(dict(data))
+    layers = []
+    while f"layer_{len(layers)}_weight" in source:
+        i = len(layers)
+        if f"layer_{i}_bias" not in source:
+            raise ValueError(f"invalid `weights`: layer_{i}_weight has no layer_{i}_bias")
+        layers.append(
+            (
+                np.ascontiguousarray(source[f"layer_{i}_weight"], dtype=np.float32),
+                np.ascontiguousarray(source[f"layer_{i}_bias"], dtype=np.float32),
+            )
+        )
+    for key in ("feature_mean", "feature_scale"):
+        if key not in source:
+            raise ValueError(f"invalid `weights`: no `{key}` array")
+    if not layers:
+        raise ValueError("invalid `weights`: no `layer_0_weight` array")
+    metadata = json.loads(str(source["metadata"])) if "metadata" in source else {}
+    frame = str(source["output_frame"]) if "output_frame" in source else "body"
+    arrays = (
+        layers,
+        np.asarray(source["feature_mean"], dtype=np.float32),
+        np.asarray(source["feature_scale"], dtype=np.float32),
+        frame,
+    )
+    return arrays, metadata
+
+
+class MLP(_RustAgent):
+    """A learned policy: a small tanh MLP, evaluated in Rust (no torch), on features built
+    from the env's situation; by default the shipped DAgger-from-NMPC policy.
+
+    The features (`feature_names()`, 60) are the env's 29-entry observation; the current and
+    body-acceleration bias the agent predicts with in its body frame (m/s, m/s²; from the
+    offset-free NMPC's estimator with `current_model="estimated"`, the default; "oracle": the
+    true current; "none": zeros); the sampling time T (s); each observed obstacle's gap to
+    its required clearance (m) and closing speed (m/s); and the ground velocity, reference
+    points, obstacle centres and current in the path frame (`fishenv/_core`'s Rust docs,
+    `agents::mlp`, give the table). Each hidden layer is tanh, the output tanh; with
+    `output_frame="path"` the agent turns the output from the path frame into the body
+    frame. `weights`: a `.npz` file written by
+    `baselines.learning.dagger` (see `load_weights`), or None for the shipped one;
+    `metadata` says how it was trained.
+
+    >>> import gymnasium as gym
+    >>> import fishenv
+    >>> from fishenv.agents import MLP
+    >>> episode = MLP().run_episode(gym.make("fishenv/SCurve-v0"), seed=0)
+    >>> episode["end_reason"]
+    'goal'
+    """
+
+    _kind = "mlp"
+
+    def __init__(
+        self, weights: str | os.PathLike[str] | Mapping[str, Any] | None = None, **config: Any
+    ):
+        arrays, self.metadata = load_weights(weights)
+        self._core = _core.AgentCore(self._kind, config, arrays)
+
+    @staticmethod
+    def feature_names() -> list[str]:
+        """The features' names, in index order."""
+        return _core.mlp_feature_names()
+
+    @property
+    def current_estimate(self) -> tuple[float, float]:
+        """The world-frame current (m/s) the last `act`'s features held (see NMPC's)."""
+        return self._core.current_estimate
+
+
 #: Agent names accepted by the evaluation harness.
-AGENTS: dict[str, type[_RustAgent]] = {"nmpc": NMPC, "pp": PurePursuit, "dwa": DWA}
+AGENTS: dict[str, type[_RustAgent]] = {"nmpc": NMPC, "pp": PurePursuit, "dwa": DWA, "mlp": MLP}

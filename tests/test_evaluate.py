@@ -34,7 +34,7 @@ def test_default_evaluation_succeeds_and_records_its_context(default_run):
     assert report["seeds"] == [0] and report["fishenv_version"]
     assert report["suite"] == "paper"
     for entry in report["scenarios"].values():
-        assert set(entry["agents"]) == {"nmpc", "pp", "dwa"}
+        assert set(entry["agents"]) == {"nmpc", "pp", "dwa", "mlp"}
         assert entry["config"]["dt"] in (0.02, 0.05)
         assert "case" not in entry and entry["kwargs"] == {}
         for agent in entry["agents"].values():

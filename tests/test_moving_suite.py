@@ -195,7 +195,7 @@ def test_flags_of_other_suites_exit_2_with_one_line(tmp_path, capsys, args, mess
 def test_the_suites_agents_and_variants():
     assert evaluate.SUITE_AGENTS["moving"] == AGENTS
     assert evaluate.SUITE_AGENTS["currents"] == [
-        "nmpc", "pp", "dwa", "nmpc-offset-free", "nmpc-oracle", "dwa-offset-free"
+        "nmpc", "pp", "dwa", "mlp", "nmpc-offset-free", "nmpc-oracle", "dwa-offset-free"
     ]  # fmt: skip
     assert evaluate.AGENT_NAMES["nmpc-static"] == ("nmpc", {"predict_obstacles": False})
     assert evaluate.AGENT_NAMES["dwa-static"] == ("dwa", {"predict_obstacles": False})

@@ -1,4 +1,4 @@
-"""Control-step time of Pure Pursuit and DWA (Rust) beside a plain-Python DWA, per scenario.
+"""Control-step time of Pure Pursuit, DWA and the learned MLP (Rust) beside a plain-Python DWA.
 
     python -m baselines.bench.agents [--scenarios fishenv/SCurve-v0 ...] [--steps N] [--seed S]
 
@@ -6,8 +6,11 @@ For each scenario, one closed-loop episode (seed 0) of each Rust agent, run in R
 `run_episode` (every `act` timed in Rust), and up to `--steps` steps (default 300) of the
 NumPy DWA (`baselines.peers.python_dwa.PythonDWA`: the same samples, model, admissibility and
 cost, without the Rust agent's escape), timed around its `act` while it steps the env.
-Prints the control-step time distribution (median, p95, p99, µs) against the targets
-(PP ≤ 2 µs, DWA ≤ 200 µs median) and the ratio of DWA medians, Python ÷ Rust, the Rust
+The shipped MLP policy (`fishenv.agents.MLP`) runs twice: in Rust (`rust-mlp`, timed inside
+`act`) and called from Python once per step as a policy loop calls it (`python-call-mlp`,
+timed around `agent.act(env)`, the pyo3 call included). Prints the control-step time
+distribution (median, p95, p99, µs) against the targets (PP ≤ 2 µs, DWA ≤ 200 µs, MLP ≤ 10 µs
+median) and the ratio of DWA medians, Python ÷ Rust, the Rust
 median taken over the same first steps (the two agents choose the same actions there unless
 the Rust one escapes, so they visit the same states).
 """
@@ -23,12 +26,12 @@ import numpy as np
 
 import fishenv
 from baselines.peers.python_dwa import PythonDWA
-from fishenv.agents import DWA, PurePursuit
+from fishenv.agents import DWA, MLP, PurePursuit
 
 PAPER_IDS = ["fishenv/SCurve-v0", "fishenv/Cloverleaf-v0", "fishenv/CircleObstacles-v0"]
 
 #: Median control-step targets (µs).
-TARGETS_US = {"rust-pp": 2.0, "rust-dwa": 200.0}
+TARGETS_US = {"rust-pp": 2.0, "rust-dwa": 200.0, "rust-mlp": 10.0, "python-call-mlp": 10.0}
 
 
 def summarise(times: np.ndarray) -> dict:
@@ -46,6 +49,26 @@ def rust_agent(agent, env_id: str, seed: int) -> tuple[dict, np.ndarray]:
     row = summarise(times)
     row["end"] = episode["end_reason"]
     return row, times
+
+
+def python_call(agent, env_id: str, seed: int) -> dict:
+    """`agent.act(env)` timed from Python over one episode of a `gymnasium.make` env."""
+    env = gym.make(env_id)
+    env.reset(seed=seed)
+    agent.reset(env)
+    times = []
+    end = "cap"
+    while True:
+        start = time.perf_counter()
+        action = agent.act(env)
+        times.append(time.perf_counter() - start)
+        _, _, terminated, truncated, info = env.step(action)
+        if terminated or truncated:
+            end = info["end_reason"]
+            break
+    row = summarise(np.array(times))
+    row["end"] = end
+    return row
 
 
 def python_dwa(env_id: str, seed: int, max_steps: int) -> dict:
@@ -91,9 +114,12 @@ def main(argv: list[str] | None = None) -> None:
         pp, _ = rust_agent(PurePursuit(), env_id, args.seed)
         dwa, dwa_times = rust_agent(DWA(), env_id, args.seed)
         py = python_dwa(env_id, args.seed, args.steps)
+        mlp, _ = rust_agent(MLP(), env_id, args.seed)
+        mlp_call = python_call(MLP(), env_id, args.seed)
         rust_same_steps = float(np.median(dwa_times[: py["steps"]]) * 1e6)
         ratio = py["median_us"] / rust_same_steps
-        for name, r in [("rust-pp", pp), ("rust-dwa", dwa), ("python-dwa", py)]:
+        rows = [("rust-pp", pp), ("rust-dwa", dwa), ("python-dwa", py), ("rust-mlp", mlp)]
+        for name, r in [*rows, ("python-call-mlp", mlp_call)]:
             target = TARGETS_US.get(name)
             verdict = ""
             if target is not None:

@@ -36,6 +36,7 @@ pub mod agents;
 pub mod angle;
 pub mod env;
 pub mod error;
+pub mod imitation;
 pub mod keywords;
 pub mod model;
 pub mod obstacles;

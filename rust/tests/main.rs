@@ -6,6 +6,7 @@ mod dwa;
 mod env;
 mod fuzz;
 mod keywords;
+mod mlp;
 mod model;
 mod moving;
 mod nmpc;

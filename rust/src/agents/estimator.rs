@@ -305,6 +305,15 @@ impl Estimator {
         }
     }
 
+    /// Replaces the acceleration recorded by the last [`Estimator::applied`] with `control`:
+    /// the plant got another action than the controller's own (imitation rollouts execute
+    /// the learner's while the expert only labels).
+    pub fn replace_applied(&mut self, control: Control) {
+        if let Some(previous) = self.previous.as_mut() {
+            previous.control = control;
+        }
+    }
+
     /// Checks the estimate and the previous step are finite and the variances finite and
     /// non-negative; errors name `<field>.<part>`.
     pub fn validate(&self, field: &str) -> Result<()> {

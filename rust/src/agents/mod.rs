@@ -6,6 +6,7 @@
 
 pub mod dwa;
 pub mod estimator;
+pub mod mlp;
 pub mod nmpc;
 pub mod pure_pursuit;
 pub mod report;

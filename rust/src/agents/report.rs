@@ -1,13 +1,14 @@
 //! What an agent's last `act` did, in one type for every agent: [`Report`].
 //!
 //! Each agent names its outcomes with its own status enum ([`SolveStatus`] of NMPC,
-//! [`PurePursuitStatus`], [`DwaStatus`]); [`Status`] holds any of them. The details particular
+//! [`PurePursuitStatus`], [`DwaStatus`], [`MlpStatus`]); [`Status`] holds any of them. The details particular
 //! to one agent (NMPC's QP status and slack, DWA's sample counts and cost, Pure Pursuit's arc)
 //! stay on that agent.
 
 use serde::{Deserialize, Serialize};
 
 pub use super::dwa::DwaStatus;
+pub use super::mlp::MlpStatus;
 pub use super::nmpc::SolveStatus;
 pub use super::pure_pursuit::PurePursuitStatus;
 
@@ -20,6 +21,8 @@ pub enum Status {
     PurePursuit(PurePursuitStatus),
     /// DWA's outcome.
     Dwa(DwaStatus),
+    /// The learned policy's outcome.
+    Mlp(MlpStatus),
 }
 
 impl Status {
@@ -29,6 +32,7 @@ impl Status {
             Status::Nmpc(s) => s.name(),
             Status::PurePursuit(s) => s.name(),
             Status::Dwa(s) => s.name(),
+            Status::Mlp(s) => s.name(),
         }
     }
 }

@@ -11,6 +11,7 @@ use super::env::PyFishEnv;
 use super::episode::episode_dict;
 use super::errors::{guard, to_py};
 use crate::agents::dwa::{self, Dwa};
+use crate::agents::mlp::{self, DenseLayer, Mlp, MlpWeights, FEATURE_DIM};
 use crate::agents::nmpc::{self, Nmpc};
 use crate::agents::pure_pursuit::{self, PurePursuit};
 use crate::agents::{Agent, Report};
@@ -67,8 +68,9 @@ pub(crate) fn agent_keys<'py>(py: Python<'py>, kind: &str) -> PyResult<Bound<'py
         "nmpc" => describe_keywords(py, nmpc::KEYWORDS, |k| k.default_value()),
         "pure_pursuit" => describe_keywords(py, pure_pursuit::KEYWORDS, |k| k.default_value()),
         "dwa" => describe_keywords(py, dwa::KEYWORDS, |k| k.default_value()),
+        "mlp" => describe_keywords(py, mlp::KEYWORDS, |k| k.default_value()),
         _ => Err(PyValueError::new_err(format!(
-            "unknown agent kind {kind:?}; expected \"nmpc\", \"pure_pursuit\" or \"dwa\""
+            "unknown agent kind {kind:?}; expected \"nmpc\", \"pure_pursuit\", \"dwa\" or \"mlp\""
         ))),
     })
 }
@@ -79,6 +81,7 @@ enum AnyAgent {
     Nmpc(Box<Nmpc>),
     PurePursuit(PurePursuit),
     Dwa(Box<Dwa>),
+    Mlp(Box<Mlp>),
 }
 
 impl AnyAgent {
@@ -87,6 +90,7 @@ impl AnyAgent {
             AnyAgent::Nmpc(a) => a.as_mut(),
             AnyAgent::PurePursuit(a) => a,
             AnyAgent::Dwa(a) => a.as_mut(),
+            AnyAgent::Mlp(a) => a.as_mut(),
         }
     }
 
@@ -95,6 +99,7 @@ impl AnyAgent {
             AnyAgent::Nmpc(a) => a.last_report(),
             AnyAgent::PurePursuit(a) => a.last_report(),
             AnyAgent::Dwa(a) => a.last_report(),
+            AnyAgent::Mlp(a) => a.last_report(),
         }
     }
 }
@@ -105,6 +110,7 @@ impl Restore for AnyAgent {
             AnyAgent::Nmpc(a) => a.restore(),
             AnyAgent::PurePursuit(a) => a.restore(),
             AnyAgent::Dwa(a) => a.restore(),
+            AnyAgent::Mlp(a) => a.restore(),
         }
     }
 }
@@ -119,6 +125,7 @@ pub(crate) fn _restore_agent(py: Python<'_>, state: &[u8]) -> PyResult<PyAgent> 
             AnyAgent::Nmpc(_) => "nmpc",
             AnyAgent::PurePursuit(_) => "pure_pursuit",
             AnyAgent::Dwa(_) => "dwa",
+            AnyAgent::Mlp(_) => "mlp",
         };
         Ok(PyAgent { inner, kind })
     })
@@ -133,11 +140,24 @@ pub struct PyAgent {
 
 #[pymethods]
 impl PyAgent {
-    /// `AgentCore(kind, config)` with kind "nmpc", "pure_pursuit" or "dwa".
+    /// `AgentCore(kind, config, weights=None)` with kind "nmpc", "pure_pursuit", "dwa" or
+    /// "mlp"; "mlp" takes `weights` = (layers, feature_mean, feature_scale, output_frame),
+    /// `layers` a list of (W (out, in), b (out,)) float32 arrays, `output_frame` "body" or
+    /// "path".
     #[new]
-    #[pyo3(signature = (kind, config = None))]
-    fn new(py: Python<'_>, kind: &str, config: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+    #[pyo3(signature = (kind, config = None, weights = None))]
+    fn new(
+        py: Python<'_>,
+        kind: &str,
+        config: Option<&Bound<'_, PyDict>>,
+        weights: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Self> {
         guard(|| {
+            if weights.is_some() != (kind == "mlp") {
+                return Err(PyValueError::new_err(
+                    "`weights` must be given for kind \"mlp\" and only for it",
+                ));
+            }
             let (inner, kind) = match kind {
                 "nmpc" => {
                     let config = agent_config("NMPC", nmpc::KEYWORDS, config)?;
@@ -153,6 +173,12 @@ impl PyAgent {
                     let config = agent_config("DWA", dwa::KEYWORDS, config)?;
                     let agent = Dwa::new(config).map_err(|e| to_py(py, e))?;
                     (AnyAgent::Dwa(Box::new(agent)), "dwa")
+                }
+                "mlp" => {
+                    let config = agent_config("MLP", mlp::KEYWORDS, config)?;
+                    let weights = mlp_weights(weights.expect("checked above"))?;
+                    let agent = Mlp::new(config, weights).map_err(|e| to_py(py, e))?;
+                    (AnyAgent::Mlp(Box::new(agent)), "mlp")
                 }
                 _ => {
                     agent_keys(py, kind)?;
@@ -238,6 +264,14 @@ impl PyAgent {
                     let c = a.disturbance().current;
                     d.set_item("current_estimate", (c[0], c[1]))?;
                 }
+                AnyAgent::Mlp(a) => {
+                    d.set_item("status", report.status.name())?;
+                    d.set_item("solve_time", report.solve_time)?;
+                    d.set_item("fallback", report.fallback)?;
+                    let dist = a.disturbance();
+                    d.set_item("current_estimate", (dist.current[0], dist.current[1]))?;
+                    d.set_item("bias", (dist.bias[0], dist.bias[1]))?;
+                }
             }
             d.set_item("iterations", report.iterations)?;
             Ok(d)
@@ -266,6 +300,7 @@ impl PyAgent {
             let c = match &self.inner {
                 AnyAgent::Nmpc(a) => a.disturbance().current,
                 AnyAgent::Dwa(a) => a.disturbance().current,
+                AnyAgent::Mlp(a) => a.disturbance().current,
                 AnyAgent::PurePursuit(_) => [0.0; 2],
             };
             Ok((c[0], c[1]))
@@ -294,4 +329,158 @@ impl PyAgent {
     ) -> PyResult<Bound<'py, PyDict>> {
         guard(|| run_in_rust(py, &mut env, self.inner.agent(), seed, max_steps, reset))
     }
+}
+
+/// `(layers, feature_mean, feature_scale, output_frame)` from Python into checked
+/// [`MlpWeights`]; errors name the array.
+fn mlp_weights(weights: &Bound<'_, PyAny>) -> PyResult<MlpWeights> {
+    let type_error = || {
+        PyTypeError::new_err(
+            "`weights` must be (layers, feature_mean, feature_scale, output_frame): a list of \
+             (W, b) float32 arrays, two float32 arrays and \"body\" or \"path\"",
+        )
+    };
+    type Parts<'py> = (Vec<(Bound<'py, PyAny>, Bound<'py, PyAny>)>, Vec<f32>, Vec<f32>, String);
+    let (layers, mean, scale, frame): Parts<'_> = weights.extract().map_err(|_| type_error())?;
+    let output_frame = crate::agents::mlp::OutputFrame::parse(&frame)
+        .map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let mut dense = Vec::with_capacity(layers.len());
+    for (i, (w, b)) in layers.iter().enumerate() {
+        let w: numpy::PyReadonlyArray2<'_, f32> = w.extract().map_err(|_| {
+            PyTypeError::new_err(format!(
+                "`weights.layers[{i}].weight` must be a 2-d float32 array"
+            ))
+        })?;
+        let b: Vec<f32> = b.extract().map_err(|_| {
+            PyTypeError::new_err(format!("`weights.layers[{i}].bias` must be a 1-d float32 array"))
+        })?;
+        let w = w.as_array();
+        let (outputs, inputs) = w.dim();
+        let weight = w.iter().copied().collect();
+        dense.push(DenseLayer { inputs, outputs, weight, bias: b });
+    }
+    let weights =
+        MlpWeights { output_frame, layers: dense, feature_mean: mean, feature_scale: scale };
+    weights.validate().map_err(|e| PyValueError::new_err(e.to_string()))?;
+    Ok(weights)
+}
+
+/// The names of the learned policy's features, in index order.
+#[pyfunction]
+pub(crate) fn mlp_feature_names() -> PyResult<Vec<String>> {
+    guard(|| Ok(mlp::feature_names()))
+}
+
+/// DAgger's rollouts (`crate::imitation`): episode i on a clone of `envs[i]` reset with
+/// `seeds[i]`, the `learner` (an "mlp" AgentCore, or None) driving, the NMPC `expert`
+/// (its keywords; None: no labels) labelling and driving with probability `beta` (`beta_near`
+/// within `near_gap` m of an obstacle's clearance), after a learner's step from a cold
+/// start if `cold_start`; in parallel over `threads`, with the GIL released. Returns the features (N, 34), the expert's
+/// actions (N, 2), each row's episode, and per-episode summaries.
+#[pyfunction]
+#[pyo3(signature = (envs, seeds, learner = None, expert = None, beta = 1.0, mix_seed = 0,
+                    max_steps = None, threads = 1, current_model = "estimated",
+                    cold_start = false, beta_near = None, near_gap = 0.0))]
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn imitation_rollouts<'py>(
+    py: Python<'py>,
+    envs: Vec<PyRef<'py, PyFishEnv>>,
+    seeds: Vec<u64>,
+    learner: Option<PyRef<'py, PyAgent>>,
+    expert: Option<&Bound<'py, PyDict>>,
+    beta: f64,
+    mix_seed: u64,
+    max_steps: Option<usize>,
+    threads: usize,
+    current_model: &str,
+    cold_start: bool,
+    beta_near: Option<f64>,
+    near_gap: f64,
+) -> PyResult<Bound<'py, PyDict>> {
+    use crate::imitation::{rollouts, RolloutSettings};
+    guard(|| {
+        let learner_weights = match &learner {
+            None => None,
+            Some(agent) => match &agent.inner {
+                AnyAgent::Mlp(a) => Some(a.weights().clone()),
+                _ => {
+                    return Err(PyTypeError::new_err(format!(
+                        "`learner` must be an MLP agent, got a {} agent",
+                        agent.kind
+                    )))
+                }
+            },
+        };
+        let expert_config = match expert {
+            Some(c) => Some(agent_config("NMPC", nmpc::KEYWORDS, Some(c))?),
+            None => None,
+        };
+        let features_config = crate::agents::mlp::MlpConfig {
+            current_model: crate::agents::estimator::CurrentModel::parse(current_model)
+                .map_err(|e| PyValueError::new_err(e.to_string()))?,
+        };
+        let label = expert_config.is_some();
+        let beta_near = beta_near.unwrap_or(beta);
+        let settings =
+            RolloutSettings { beta, beta_near, near_gap, mix_seed, label, max_steps, cold_start };
+        let cores: Vec<crate::env::FishEnv> = envs.iter().map(|e| e.inner.clone()).collect();
+        drop(envs);
+        let records = py
+            .detach(|| {
+                rollouts(
+                    &cores,
+                    &seeds,
+                    learner_weights.as_ref(),
+                    features_config,
+                    expert_config.as_ref(),
+                    &settings,
+                    threads,
+                )
+            })
+            .map_err(|e| to_py(py, e))?;
+        let rows: usize = records.iter().map(|r| r.features.len()).sum();
+        let mut features: Vec<f32> = Vec::with_capacity(rows * FEATURE_DIM);
+        let mut actions: Vec<f32> = Vec::with_capacity(rows * 2);
+        let mut episode = Vec::with_capacity(rows);
+        for (i, r) in records.iter().enumerate() {
+            features.extend(r.features.iter().flatten());
+            actions.extend(r.expert_actions.iter().flatten());
+            episode.extend(std::iter::repeat_n(i as i64, r.features.len()));
+        }
+        let d = PyDict::new(py);
+        d.set_item("features", PyArray1::from_vec(py, features).reshape([rows, FEATURE_DIM])?)?;
+        let labelled = if settings.label { rows } else { 0 };
+        d.set_item("expert_actions", PyArray1::from_vec(py, actions).reshape([labelled, 2])?)?;
+        d.set_item("episode", PyArray1::from_vec(py, episode))?;
+        let column = |f: &dyn Fn(&crate::imitation::RolloutSummary) -> f64| -> Vec<f64> {
+            records.iter().map(|r| f(&r.summary)).collect()
+        };
+        let names: Vec<&str> = records
+            .iter()
+            .map(|r| {
+                crate::env::EndReason::NAMES
+                    [crate::env::EndReason::code(r.summary.end_reason) as usize]
+            })
+            .collect();
+        d.set_item("end_reason", names)?;
+        d.set_item("steps", PyArray1::from_vec(py, column(&|s| s.steps as f64)))?;
+        d.set_item("expert_steps", PyArray1::from_vec(py, column(&|s| s.expert_steps as f64)))?;
+        d.set_item(
+            "max_cross_track_error",
+            PyArray1::from_vec(py, column(&|s| s.max_cross_track_error)),
+        )?;
+        d.set_item(
+            "rms_tracking_error",
+            PyArray1::from_vec(py, column(&|s| s.rms_tracking_error)),
+        )?;
+        d.set_item(
+            "min_obstacle_distance",
+            PyArray1::from_vec(py, column(&|s| s.min_obstacle_distance)),
+        )?;
+        d.set_item(
+            "safety_violations",
+            PyArray1::from_vec(py, column(&|s| s.safety_violations as f64)),
+        )?;
+        Ok(d)
+    })
 }

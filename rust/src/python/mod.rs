@@ -32,6 +32,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<agents::PyAgent>()?;
     m.add_class::<vec_env::PyVecEnv>()?;
     m.add_function(wrap_pyfunction!(agents::agent_keys, m)?)?;
+    m.add_function(wrap_pyfunction!(agents::imitation_rollouts, m)?)?;
+    m.add_function(wrap_pyfunction!(agents::mlp_feature_names, m)?)?;
     m.add_function(wrap_pyfunction!(config::config_keys, m)?)?;
     m.add_function(wrap_pyfunction!(episode::info_columns, m)?)?;
     m.add_function(wrap_pyfunction!(episode::observation_entries, m)?)?;

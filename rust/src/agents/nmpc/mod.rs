@@ -173,6 +173,27 @@ impl Nmpc {
         self.last.validate(c)
     }
 
+    /// Records that the normalised `action`, not this agent's own, was applied after its last
+    /// `act`, so the estimator predicts from what the plant got (an expert labelling the
+    /// states another policy visits).
+    pub fn replace_applied(&mut self, action: [f64; 2], a_max: f64) {
+        let control = super::estimator::applied_control(action, a_max);
+        self.estimator.replace_applied(control);
+    }
+
+    /// Forgets the plan and the QP's active rows, keeping the disturbance estimate, and
+    /// makes `guess` (m/s², held over the control horizon) the next `act`'s first plan: its
+    /// action is then a function of the situation, the estimate and the guess alone, not of
+    /// the plans before it (an expert labelling the states another policy visits, whose own
+    /// last plan is not the state's).
+    pub fn restart_plan(&mut self, guess: Control) {
+        if let Some(d) = self.dims {
+            self.work.restart(&d);
+            self.qp.restart(&d);
+            self.work.plan.fill(guess);
+        }
+    }
+
     /// (Np, Nc, T) in use (after `reset`).
     pub fn horizons(&self) -> Option<(usize, usize, f64)> {
         self.dims.map(|d| (d.np, d.nc, d.dt))

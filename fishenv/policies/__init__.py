@@ -1,0 +1,1 @@
+"""Shipped learned-policy weights (`.npz`, loaded by `fishenv.agents.MLP`)."""

@@ -98,7 +98,6 @@ def imitation_rollouts(
     max_steps: int | None = None,
     threads: int = 1,
     current_model: str = "estimated",
-    cold_start: bool = False,
     beta_near: float | None = None,
     near_gap: float = 0.0,
 ) -> dict[str, Any]: ...

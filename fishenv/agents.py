@@ -1,4 +1,5 @@
-"""Reference agents, written in Rust, acting through the env's normalised action space.
+"""Reference agents, written in Rust, acting through the env's normalised action space: NMPC,
+Pure Pursuit and DWA, and MLP, a learned policy (DAgger from NMPC) with shipped weights.
 
 Every agent has the same API, so the evaluation harness treats it like a learned policy:
 

@@ -1,29 +1,37 @@
-"""DAgger from the NMPC expert: a small MLP that tracks and avoids (needs pip install "fishenv[dagger]").
+"""DAgger from the NMPC expert: an MLP that tracks and avoids (pip install "fishenv[dagger]").
 
-    python -m baselines.learning.dagger [--iterations 8] [--episodes 192] [--hidden 128 128]
-                                        [--epochs 20] [--seed 0] [--threads 2] [--out results/dagger]
-                                        [--ship] [--no-progress]
+    python -m baselines.learning.dagger [--iterations 10] [--episodes 192] [--epochs 12]
+                                        [--hidden 128 128] [--seed 0] [--threads 2]
+                                        [--out results/dagger] [--ship] [--no-progress]
 
-DAgger (Ross, Gordon & Bagnell 2011): iteration 0 records the expert's own episodes; each later
-iteration rolls out the current learner, has the expert label every state it visits with
-the action it would take there, adds those pairs to the data set and retrains on all of
-it. The rollouts and the labelling run in Rust over `--threads` threads
-(`fishenv._core.imitation_rollouts`): the expert is NMPC with the fast active-set QP run to
-convergence and the offset-free disturbance estimate (`EXPERT`); the learner is
-`fishenv.agents.MLP`, whose features are the env's observation plus the estimated current
-and bias and the sampling time.
+DAgger (Ross, Gordon & Bagnell 2011): iteration 0 records the expert's own episodes; each
+later iteration rolls out the current learner, has the expert label every state it visits
+with the action it would take there, adds those pairs to the data set and retrains on all of
+it (warm-started, weighted MSE). The rollouts and the labels run in Rust over `--threads`
+threads (`fishenv._core.imitation_rollouts`). The expert (`EXPERT`) is NMPC with the
+active-set QP run to convergence, the offset-free estimate, a 1 s horizon, a 10 cm wider
+berth and a stronger Eq. 19 repulsion; the learner is `fishenv.agents.MLP`.
 
-The episodes come from `TRAINING_MIX`: random tracks with 0–3 obstacles at the two sampling
-times of the paper's scenarios (0.05 s and 0.02 s), tracks with more and larger obstacles,
-tighter tracks, and tracks in a uniform current of up to 0.3 m/s from any direction; episode j of an iteration uses mix entry
-j mod len(mix) and seed 10⁶ (`--seed` + 1) + 10⁴ iteration + j, disjoint from the held-out seeds.
-After every iteration the learner alone runs the `--curve-seeds` tracks (RandomTrack-v0,
-default 10000–10049, none of them trained on): success, collisions and RMS distance to the
-reference per iteration go to `curve.csv`, `curve.json` and `learning_curve.png`. The final
-policy is `policy.npz` (float32 arrays and a JSON `metadata` entry; `fishenv.agents.MLP`
-loads it); `--ship` also writes it to `fishenv/policies/dagger_nmpc.npz`, the default
-`MLP()`. Deterministic for a seed on one machine (Rust rollouts independent of the thread
-count; torch on a fixed number of CPU threads).
+The expert's labels near an obstacle are the hard part: NMPC may pass it on either side,
+and which one depends on its own last plan. When the learner drives, that plan is not the
+state's, the labels flip between the two detours from step to step, and a regression
+averages them into a collision. So after iteration 0 the expert takes over the encounters
+(any obstacle within `--near-gap` of its clearance; HG-DAgger's interventions, Kelly et al.
+2019) with a probability that decays by `--beta-near-decay` per iteration, while the learner
+drives everywhere else: each detour's labels come from one committed plan, and the
+learner's own detours are labelled ever more as it takes them over.
+
+The episodes come from `TRAINING_MIX`: random tracks with 0–3 obstacles at the paper's two
+sampling times (0.05 s and 0.02 s), tracks with more and larger obstacles, tighter tracks,
+and tracks in a uniform current of up to 0.3 m/s from any direction. Episode j of an
+iteration uses mix entry j mod len(mix) and seed 10⁶ (`--seed` + 1) + 10⁴ iteration + j,
+disjoint from the held-out seeds. After every iteration the learner alone runs the
+`--curve-seeds` tracks (RandomTrack-v0, default 10000–10049, never trained on): success,
+collisions and RMS distance to the reference per iteration go to `curve.csv`, `curve.json`
+and `learning_curve.png`. The final policy is `policy.npz` (float32 arrays, its output frame
+and a JSON `metadata` entry; `fishenv.agents.MLP` loads it); `--ship` also writes it to
+`fishenv/policies/dagger_nmpc.npz`, the default `MLP()`. Deterministic for a seed on one
+machine (Rust rollouts independent of the thread count; torch on a fixed number of threads).
 """
 
 from __future__ import annotations
@@ -42,9 +50,9 @@ import gymnasium as gym
 import numpy as np
 
 import fishenv
+from baselines.harness.cli import json_object, positive
 from fishenv import _core
 from fishenv.agents import MLP
-from baselines.harness.cli import json_object, positive
 
 #: The line printed or raised when torch is missing.
 INSTALL_HINT = 'baselines.learning.dagger needs torch: pip install "fishenv[dagger]"'
@@ -418,7 +426,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(
         prog="python -m baselines.learning.dagger", description=__doc__.splitlines()[0]
     )
-    parser.add_argument("--iterations", type=positive, default=8, help="DAgger iterations after the expert's")
+    parser.add_argument(
+        "--iterations", type=positive, default=10, help="DAgger iterations after the expert's"
+    )
     parser.add_argument("--episodes", type=positive, default=192, help="episodes per iteration")
     parser.add_argument("--hidden", type=positive, nargs="+", default=[128, 128])
     parser.add_argument("--epochs", type=positive, default=12, help="epochs per iteration")
@@ -450,7 +460,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     )
     parser.add_argument("--curve-seeds", type=int, nargs="+", default=DEFAULT_CURVE_SEEDS)
     parser.add_argument("--out", default="results/dagger")
-    parser.add_argument("--ship", action="store_true", help=f"also write {SHIPPED.name} into fishenv/policies")
+    parser.add_argument(
+        "--ship", action="store_true", help=f"also write {SHIPPED.name} into fishenv/policies"
+    )
     parser.add_argument("--no-progress", action="store_true")
     args = parser.parse_args(argv)
     if not args.lr > 0:

@@ -4,7 +4,12 @@
 //! At each step the learner's [`Features`] are recorded with the expert's action for the
 //! same situation; the action executed is the expert's with probability β and the learner's
 //! otherwise (β = 1: plain demonstrations, β = 0: the learner alone, as DAgger's later
-//! iterations run). The expert follows in shadow: it re-plans from every state the mixture
+//! iterations run), with its own probability β_near in an encounter (an obstacle within
+//! `near_gap` of its clearance; HG-DAgger's interventions, Kelly et al. 2019): NMPC may
+//! pass an obstacle on either side, which one depends on its own last plan, and while the
+//! learner drives that plan is not the state's, so its labels flip between the two detours
+//! and a regression averages them into a collision; taking over the encounter, the expert
+//! labels each detour from one committed plan. The expert follows in shadow: it re-plans from every state the mixture
 //! reaches, and its disturbance estimator is told which action the plant actually got. Each
 //! episode's coin flips come from ChaCha8 seeded with `mix_seed` on stream = the episode's
 //! index, and each episode runs on its own clone of its env, so a batch gives the same
@@ -21,7 +26,6 @@ use crate::agents::Agent;
 use crate::env::observation::N_OBSTACLES;
 use crate::env::{EndReason, FishEnv, OBS_DIM};
 use crate::error::{Error, Result};
-use crate::model::Control;
 
 /// How a batch of imitation rollouts runs.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -41,13 +45,6 @@ pub struct RolloutSettings {
     pub label: bool,
     /// Step limit per episode (the env's own limit applies too).
     pub max_steps: Option<usize>,
-    /// Whether the expert plans, after a step the learner drove, from a cold start (a zero
-    /// plan, [`Nmpc::restart_plan`]) rather than from its own last plan, which the learner
-    /// did not follow; after its own step it continues its plan, as NMPC does. Its label is
-    /// then a function of the state: warm-started from plans the fish did not follow, NMPC
-    /// flips between passing an obstacle on the left and on the right, and a regression on
-    /// such labels averages the two detours into a collision.
-    pub cold_start: bool,
 }
 
 /// What one episode was, for the learning curve.
@@ -97,9 +94,6 @@ pub fn rollout(
     if let Some(expert) = expert.as_deref_mut() {
         expert.reset(&situation)?;
     }
-    // Whether the expert chose the last action (then its own plan is the state's, and it
-    // continues from it as NMPC does).
-    let mut expert_drove = true;
     let a_max = situation.limits.max_acceleration;
     let width = learner.map_or(FEATURE_DIM, |w| w.max_width());
     let (mut a, mut b) = (vec![0.0f32; width], vec![0.0f32; width]);
@@ -117,12 +111,7 @@ pub fn rollout(
         let situation = env.situation()?;
         extractor.features(&situation, &mut features)?;
         let expert_action = match expert.as_deref_mut() {
-            Some(e) => {
-                if settings.cold_start && !expert_drove {
-                    e.restart_plan(Control::zeros());
-                }
-                Some(e.act(&situation)?)
-            }
+            Some(e) => Some(e.act(&situation)?),
             None => None,
         };
         // Drawn every step, whoever drives, so β alone decides which steps the expert takes.
@@ -132,7 +121,7 @@ pub fn rollout(
             .fold(f32::MAX, |a, &b| a.min(b));
         let beta =
             if f64::from(gap) < settings.near_gap { settings.beta_near } else { settings.beta };
-        expert_drove = true;
+        let mut expert_drove = true;
         let action = match (expert_action, learner) {
             (Some(e), _) if coin < beta => e,
             (_, Some(w)) => {

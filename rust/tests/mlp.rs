@@ -162,7 +162,7 @@ fn a_path_frame_output_is_turned_into_the_body_frame_by_the_heading_error() {
     let mut rng = ChaCha8Rng::seed_from_u64(8);
     for _ in 0..100 {
         let mut features: [f32; FEATURE_DIM] = std::array::from_fn(|_| rng.random::<f32>() - 0.5);
-        let theta = rng.random::<f64>() * 6.283;
+        let theta = rng.random::<f64>() * std::f64::consts::TAU;
         (features[2], features[3]) = (theta.sin() as f32, theta.cos() as f32);
         let y = body.evaluate(&features);
         let (px, py) = (y[0] * std::f64::consts::SQRT_2, y[1] * std::f64::consts::SQRT_2);
@@ -226,7 +226,6 @@ fn rollouts_do_not_depend_on_the_thread_count_and_beta_decides_who_drives() {
             mix_seed: 4,
             label: true,
             max_steps: Some(150),
-            cold_start: false,
             beta_near: beta,
             near_gap: 0.0,
         };
@@ -267,7 +266,6 @@ fn expert_only_rollouts_are_nmpcs_episodes() {
         mix_seed: 0,
         label: true,
         max_steps: None,
-        cold_start: false,
     };
     let records =
         rollouts(&envs, &[0], None, MlpConfig::default(), Some(&expert()), &settings, 1).unwrap();
@@ -291,7 +289,6 @@ fn rollout_arguments_are_checked_by_name() {
         mix_seed: 0,
         label: true,
         max_steps: Some(5),
-        cold_start: true,
     };
     let config = MlpConfig::default();
     let e = expert();

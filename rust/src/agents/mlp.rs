@@ -182,7 +182,8 @@ impl OutputFrame {
     }
 }
 
-/// The network: features standardised by (f − mean) / scale, then the layers, tanh after each.
+/// The network: features standardised by (f − mean) / scale, then the layers, [`tanh`] after
+/// each.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct MlpWeights {
     /// The frame of the outputs.
@@ -318,7 +319,7 @@ impl MlpWeights {
                     }
                 }
                 let tail: f32 = rr.iter().zip(xr).map(|(w, v)| w * v).sum();
-                *o = ((acc[0] + acc[1]) + (acc[2] + acc[3]) + tail + bias).tanh();
+                *o = tanh((acc[0] + acc[1]) + (acc[2] + acc[3]) + tail + bias);
             }
             std::mem::swap(&mut input, &mut output);
         }
@@ -499,6 +500,36 @@ pub struct Mlp {
     ready: bool,
 }
 
+/// tanh in float32 as Eigen's `ptanh_float` computes it: x·P(x²)/Q(x²), a 13/6 rational
+/// approximation on |x| ≤ 7.9053 (tanh is ±1 in float32 beyond), within a few ulps of the
+/// true value (`tanh_is_accurate`). libm's `tanhf` costs about as much as all of a 128-wide
+/// layer's multiply-adds; this costs a dozen arithmetic instructions.
+#[inline]
+pub fn tanh(x: f32) -> f32 {
+    const CLAMP: f32 = 7.905_311;
+    const ALPHA: [f32; 7] = [
+        4.893_524_6e-3,
+        6.372_619_3e-4,
+        1.485_722_4e-5,
+        5.122_297e-8,
+        -8.604_672e-11,
+        2.000_188e-13,
+        -2.760_768_5e-16,
+    ];
+    const BETA: [f32; 4] = [4.893_525e-3, 2.268_434_6e-3, 1.185_347_1e-4, 1.198_258_4e-6];
+    let x = x.clamp(-CLAMP, CLAMP);
+    let x2 = x * x;
+    let mut p = ALPHA[6];
+    for a in ALPHA[..6].iter().rev() {
+        p = p * x2 + a;
+    }
+    let mut q = BETA[3];
+    for b in BETA[..3].iter().rev() {
+        q = q * x2 + b;
+    }
+    x * p / q
+}
+
 fn no_features() -> Features {
     [0.0; FEATURE_DIM]
 }
@@ -600,5 +631,25 @@ impl Agent for Mlp {
             solve_time: self.solve_time,
             fallback: false,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::tanh;
+
+    #[test]
+    fn tanh_is_accurate() {
+        let mut worst = 0.0f64;
+        for i in -200_000..=200_000 {
+            let x = i as f32 * 1e-4;
+            let err = (f64::from(tanh(x)) - f64::from(x).tanh()).abs();
+            worst = worst.max(err);
+        }
+        assert!(worst < 5e-7, "{worst}");
+        assert_eq!(tanh(100.0), 1.0);
+        assert_eq!(tanh(-100.0), -1.0);
+        assert_eq!(tanh(0.0), 0.0);
+        assert!(tanh(f32::NAN).is_nan());
     }
 }

@@ -374,13 +374,13 @@ pub(crate) fn mlp_feature_names() -> PyResult<Vec<String>> {
 /// DAgger's rollouts (`crate::imitation`): episode i on a clone of `envs[i]` reset with
 /// `seeds[i]`, the `learner` (an "mlp" AgentCore, or None) driving, the NMPC `expert`
 /// (its keywords; None: no labels) labelling and driving with probability `beta` (`beta_near`
-/// within `near_gap` m of an obstacle's clearance), after a learner's step from a cold
-/// start if `cold_start`; in parallel over `threads`, with the GIL released. Returns the features (N, 34), the expert's
+/// within `near_gap` m of an obstacle's clearance); in parallel over `threads`, with the GIL
+/// released. Returns the features (N, 34), the expert's
 /// actions (N, 2), each row's episode, and per-episode summaries.
 #[pyfunction]
 #[pyo3(signature = (envs, seeds, learner = None, expert = None, beta = 1.0, mix_seed = 0,
                     max_steps = None, threads = 1, current_model = "estimated",
-                    cold_start = false, beta_near = None, near_gap = 0.0))]
+                    beta_near = None, near_gap = 0.0))]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn imitation_rollouts<'py>(
     py: Python<'py>,
@@ -393,7 +393,6 @@ pub(crate) fn imitation_rollouts<'py>(
     max_steps: Option<usize>,
     threads: usize,
     current_model: &str,
-    cold_start: bool,
     beta_near: Option<f64>,
     near_gap: f64,
 ) -> PyResult<Bound<'py, PyDict>> {
@@ -421,8 +420,7 @@ pub(crate) fn imitation_rollouts<'py>(
         };
         let label = expert_config.is_some();
         let beta_near = beta_near.unwrap_or(beta);
-        let settings =
-            RolloutSettings { beta, beta_near, near_gap, mix_seed, label, max_steps, cold_start };
+        let settings = RolloutSettings { beta, beta_near, near_gap, mix_seed, label, max_steps };
         let cores: Vec<crate::env::FishEnv> = envs.iter().map(|e| e.inner.clone()).collect();
         drop(envs);
         let records = py

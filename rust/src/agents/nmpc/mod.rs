@@ -181,19 +181,6 @@ impl Nmpc {
         self.estimator.replace_applied(control);
     }
 
-    /// Forgets the plan and the QP's active rows, keeping the disturbance estimate, and
-    /// makes `guess` (m/s², held over the control horizon) the next `act`'s first plan: its
-    /// action is then a function of the situation, the estimate and the guess alone, not of
-    /// the plans before it (an expert labelling the states another policy visits, whose own
-    /// last plan is not the state's).
-    pub fn restart_plan(&mut self, guess: Control) {
-        if let Some(d) = self.dims {
-            self.work.restart(&d);
-            self.qp.restart(&d);
-            self.work.plan.fill(guess);
-        }
-    }
-
     /// (Np, Nc, T) in use (after `reset`).
     pub fn horizons(&self) -> Option<(usize, usize, f64)> {
         self.dims.map(|d| (d.np, d.nc, d.dt))

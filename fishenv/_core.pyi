@@ -15,6 +15,8 @@ __all__ = [
     "AgentCore",
     "VecEnvCore",
     "agent_keys",
+    "imitation_rollouts",
+    "mlp_feature_names",
     "config_keys",
     "info_columns",
     "observation_entries",

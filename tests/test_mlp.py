@@ -78,6 +78,15 @@ def test_on_50_held_out_tracks_it_succeeds_without_collision_near_nmpc():
     assert mlp_rms <= 2 * nmpc_rms, (mlp_rms, nmpc_rms)
 
 
+def test_on_200_more_tracks_it_reaches_every_goal_without_collision():
+    """Seeds 30000-30199: neither trained on, nor on the learning curve, nor the 50 above."""
+    seeds = list(range(30_000, 30_200))
+    cores = [gym.make("fishenv/RandomTrack-v0").unwrapped.core for _ in seeds]
+    record = _core.imitation_rollouts(cores, seeds, shipped()._core, None, 0.0, threads=2)
+    assert record["end_reason"] == ["goal"] * len(seeds)
+    assert float(np.mean(record["rms_tracking_error"])) < 0.066  # 2x NMPC's 0.033 on the 50
+
+
 @pytest.mark.parametrize("env_id", PAPER_IDS)
 def test_it_reaches_the_goal_of_each_paper_scenario_without_collision(env_id):
     episode = run(shipped(), env_id)

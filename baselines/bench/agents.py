@@ -18,6 +18,7 @@ the Rust one escapes, so they visit the same states).
 from __future__ import annotations
 
 import argparse
+import itertools
 import platform
 import time
 
@@ -51,43 +52,37 @@ def rust_agent(agent, env_id: str, seed: int) -> tuple[dict, np.ndarray]:
     return row, times
 
 
+def timed_loop(env, act, max_steps: int | None = None) -> dict:
+    """Steps `env` (just reset) with `act(env)`, each call timed from Python, until the episode
+    ends or `max_steps`; the time distribution and how it ended ("cap": `max_steps`)."""
+    times = []
+    end = "cap"
+    steps = itertools.count() if max_steps is None else range(max_steps)
+    for _ in steps:
+        start = time.perf_counter()
+        action = act(env)
+        times.append(time.perf_counter() - start)
+        _, _, terminated, truncated, info = env.step(action)
+        if terminated or truncated:
+            end = info["end_reason"]
+            break
+    row = summarise(np.array(times))
+    row["end"] = end
+    return row
+
+
 def python_call(agent, env_id: str, seed: int) -> dict:
     """`agent.act(env)` timed from Python over one episode of a `gymnasium.make` env."""
     env = gym.make(env_id)
     env.reset(seed=seed)
     agent.reset(env)
-    times = []
-    end = "cap"
-    while True:
-        start = time.perf_counter()
-        action = agent.act(env)
-        times.append(time.perf_counter() - start)
-        _, _, terminated, truncated, info = env.step(action)
-        if terminated or truncated:
-            end = info["end_reason"]
-            break
-    row = summarise(np.array(times))
-    row["end"] = end
-    return row
+    return timed_loop(env, agent.act)
 
 
 def python_dwa(env_id: str, seed: int, max_steps: int) -> dict:
     env = gym.make(env_id)
     env.reset(seed=seed)
-    agent = PythonDWA(env)
-    times = []
-    end = "cap"
-    for _ in range(max_steps):
-        start = time.perf_counter()
-        action = agent.act(env)
-        times.append(time.perf_counter() - start)
-        _, _, terminated, truncated, info = env.step(action)
-        if terminated or truncated:
-            end = info["end_reason"]
-            break
-    row = summarise(np.array(times))
-    row["end"] = end
-    return row
+    return timed_loop(env, PythonDWA(env).act, max_steps)
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -51,6 +51,7 @@ import numpy as np
 
 import fishenv
 from baselines.harness.cli import json_object, positive
+from baselines.learning.bc import build_mlp
 from fishenv import _core
 from fishenv.agents import MLP
 
@@ -213,13 +214,7 @@ def fit(
     gaps = features[:, GAP_SLICE].min(axis=1)
     w = torch.from_numpy((1.0 + near_weight * (gaps < 0.5)).astype(np.float32))
     w = w / w.mean()
-    layers: list[Any] = []
-    width = x.shape[1]
-    for size in hidden:
-        layers += [torch.nn.Linear(width, size), torch.nn.Tanh()]
-        width = size
-    layers += [torch.nn.Linear(width, 2), torch.nn.Tanh()]
-    model = torch.nn.Sequential(*layers)
+    model = build_mlp(torch, x.shape[1], hidden, 2)
     linear = [m for m in model if isinstance(m, torch.nn.Linear)]
     if init is not None and sum(k.endswith("_weight") for k in init) == len(linear):
         with torch.no_grad():

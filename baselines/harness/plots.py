@@ -53,7 +53,7 @@ def scenario_figures(
     written = []
 
     fig, ax = plt.subplots(figsize=(6.4, 6.0))
-    ax.plot(path[:, 0], path[:, 1], "r--", lw=1.2, label="reference")
+    ax.plot(path[:, 0], path[:, 1], "k--", lw=1.0, label="reference")
     _obstacles(ax, obstacles, safety)
     for name, rec in records.items():
         ax.plot(rec["states"][:, 3], rec["states"][:, 4], lw=1.4, label=name)
@@ -174,7 +174,7 @@ def currents_figures(
         )  # fmt: skip
         arrows.set_clim(0.0, max(speed.max(), 1e-9))
         fig.colorbar(arrows, ax=ax, shrink=0.7, label="current (m/s)")
-        ax.plot(path[:, 0], path[:, 1], "r--", lw=1.2, label="reference")
+        ax.plot(path[:, 0], path[:, 1], "k--", lw=1.0, label="reference")
         _obstacles(ax, item["obstacles"], item["safety"])
         for name, rec in records.items():
             ax.plot(rec["states"][:, 3], rec["states"][:, 4], lw=1.4, label=name)
@@ -219,7 +219,7 @@ def moving_figures(
     n = len(obstacles)
 
     fig, ax = plt.subplots(figsize=(6.4, 6.0))
-    ax.plot(path[:, 0], path[:, 1], "r--", lw=1.2, label="reference")
+    ax.plot(path[:, 0], path[:, 1], "k--", lw=1.0, label="reference")
     if n:  # the tracks are the same for every agent: the longest episode's
         longest = max(records.values(), key=lambda rec: len(rec["states"]))
         tracks = _obstacle_tracks(longest, obstacles)

@@ -27,8 +27,10 @@
 //! * [`scenario`]: the typed configuration with defaults, the paper's presets;
 //! * [`keywords`]: the table of scenario keywords (unit, range, doc; parse, validate, describe);
 //! * [`env`]: the environment core (observation, reward, termination, rendering);
-//! * [`agents`]: the reference agents (NMPC by SQP with clarabel, Pure Pursuit, DWA);
+//! * [`agents`]: the reference agents (NMPC by SQP with clarabel, Pure Pursuit, DWA, and the
+//!   learned MLP);
 //! * [`rollout`]: closed-loop episodes of an agent on an env, entirely in Rust;
+//! * [`imitation`]: DAgger's rollouts, a learner driving while NMPC labels each state;
 //! * [`vec_env`]: N envs stepped in one call (next-step autoreset, optional threads);
 //! * [`snapshot`]: envs and agents as versioned bytes (pickle, deepcopy);
 //! * `python` (feature `python`): the pyo3 bindings, the only place that knows Python.

@@ -103,8 +103,8 @@ TRAINING_MIX: list[tuple[str, dict[str, Any]]] = [
 #: Held-out tracks of the learning curve (RandomTrack-v0 seeds; training seeds stay below).
 DEFAULT_CURVE_SEEDS = list(range(10_000, 10_050))
 
-#: The obstacle gap features (`MLP.feature_names()`: obstacle_k_gap).
-GAP_SLICE = slice(34, 37)
+#: Indices of the obstacle gap features (`obstacle_k_gap`), from the Rust feature table.
+GAP_FEATURES = [i for i, name in enumerate(MLP.feature_names()) if name.endswith("_gap")]
 
 #: Where `--ship` writes the policy.
 SHIPPED = Path(__file__).resolve().parents[2] / "fishenv" / "policies" / "dagger_nmpc.npz"
@@ -211,7 +211,7 @@ def fit(
     scale = np.maximum(features.std(axis=0), 1e-2).astype(np.float32)
     x = torch.from_numpy((features - mean) / scale)
     y = torch.from_numpy(path_frame_targets(features, actions))
-    gaps = features[:, GAP_SLICE].min(axis=1)
+    gaps = features[:, GAP_FEATURES].min(axis=1)
     w = torch.from_numpy((1.0 + near_weight * (gaps < 0.5)).astype(np.float32))
     w = w / w.mean()
     model = build_mlp(torch, x.shape[1], hidden, 2)

@@ -45,6 +45,7 @@ pub mod obstacles;
 pub mod path;
 pub mod rollout;
 pub mod scenario;
+pub mod school;
 pub mod snapshot;
 pub mod vec_env;
 pub mod water;

@@ -8,7 +8,7 @@ use std::sync::Arc;
 use crate::error::{Error, Range, Result};
 use crate::model::{FishModel, Integrator, Plant, State};
 use crate::obstacles::{Motion, Obstacle, RandomObstacleConfig};
-use crate::path::{Path, RandomTrackConfig, Timing};
+use crate::path::{Path, RandomTrackConfig, Slot, Timing};
 use crate::water::WaterConfig;
 
 /// Where the reference path comes from.
@@ -398,6 +398,9 @@ pub struct Scenario {
     pub start: State,
     /// Steps after which an episode is truncated.
     pub max_episode_steps: usize,
+    /// A fish of a school: its formation slot, whose path `path` is and whose clock turns
+    /// the reference's arc length into the slot's ([`Slot`]); `None` for a lone fish.
+    pub slot: Option<Arc<Slot>>,
 }
 
 impl Scenario {
@@ -495,6 +498,7 @@ impl Scenario {
             obstacle_velocities,
             start,
             max_episode_steps,
+            slot: None,
         })
         .map(|mut scenario| {
             scenario.move_obstacles(0.0);

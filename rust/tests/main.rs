@@ -15,6 +15,7 @@ mod pool;
 mod pure_pursuit;
 mod reward;
 mod rollout;
+mod school;
 mod situation;
 mod snapshot;
 mod vec_env;

@@ -23,7 +23,7 @@ use crate::env::FishEnv;
 use crate::error::{Error, Result};
 use crate::model::{FishModel, Integrator, State};
 use crate::obstacles::Obstacle;
-use crate::path::{Path, PathPoint, Timing};
+use crate::path::{reference_arc_length, reference_speed, Path, PathPoint, Slot, Timing};
 
 /// The reference the fish is given and where the fish stands on it.
 ///
@@ -41,6 +41,9 @@ pub struct Reference<'a> {
     /// Arc length travelled along the path since the episode began (m), unwrapped on closed
     /// paths.
     pub progress: f64,
+    /// A fish of a school: its formation slot, whose clock runs the reference along `path`
+    /// ([`Slot`]); `None` for a lone fish.
+    pub slot: Option<&'a Slot>,
 }
 
 impl Reference<'_> {
@@ -63,20 +66,13 @@ impl Reference<'_> {
     /// path's length (m).
     #[inline]
     pub fn arc_length_at(&self, t: f64) -> f64 {
-        let s = self.timing.arc_length_at(t);
-        if self.path.is_closed() {
-            s
-        } else {
-            s.min(self.path.length())
-        }
+        reference_arc_length(self.path, self.timing, self.slot, t)
     }
 
     /// (p_ref(t), ṗ_ref(t)): position (m) and velocity (m/s) of the reference at time `t`.
     pub fn state_at(&self, t: f64) -> ([f64; 2], [f64; 2]) {
-        let s = self.arc_length_at(t);
-        let p = self.path.at(s);
-        let ended = !self.path.is_closed() && s >= self.path.length();
-        let speed = if ended { 0.0 } else { self.timing.speed_at(t) };
+        let p = self.path.at(self.arc_length_at(t));
+        let speed = reference_speed(self.path, self.timing, self.slot, t);
         let (sin, cos) = p.heading.sin_cos();
         (p.position, [speed * cos, speed * sin])
     }
@@ -120,6 +116,45 @@ pub struct SensedObstacle {
     pub velocity: [f64; 2],
 }
 
+/// Trajectories communicated for the last obstacles of a situation (a school's other fish,
+/// each predicting where it will swim): `count()` trajectories of `len` points each, point k
+/// of trajectory j at `start + k·step` seconds from now, for the last `count()` obstacles in
+/// order. [`Situation::predicted_centre`] follows them instead of extrapolating a velocity.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Forecasts<'a> {
+    /// Time of each trajectory's first point relative to now (s; −dt for one made a step ago).
+    pub start: f64,
+    /// Time between two points (s).
+    pub step: f64,
+    /// Points per trajectory.
+    pub len: usize,
+    /// The trajectories' positions (m), one after the other; empty: no forecasts.
+    pub positions: &'a [[f64; 2]],
+}
+
+impl Forecasts<'_> {
+    /// How many obstacles have a trajectory.
+    #[inline]
+    pub fn count(&self) -> usize {
+        self.positions.len().checked_div(self.len).unwrap_or(0)
+    }
+
+    /// Trajectory `j` at `ahead` seconds from now: linear between its points, held at its
+    /// first before it, continued at its last segment's velocity after its end.
+    #[inline]
+    pub fn at(&self, j: usize, ahead: f64) -> [f64; 2] {
+        let points = &self.positions[j * self.len..(j + 1) * self.len];
+        if points.len() == 1 {
+            return points[0];
+        }
+        let x = ((ahead - self.start) / self.step).max(0.0);
+        let k = (x as usize).min(points.len() - 2);
+        let f = x - k as f64;
+        let (a, b) = (points[k], points[k + 1]);
+        [a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1])]
+    }
+}
+
 /// Everything an agent may know at one step (see the module docs). Every field is public, so
 /// a situation can be built without an env:
 ///
@@ -136,9 +171,16 @@ pub struct SensedObstacle {
 /// let situation = Situation {
 ///     state: State::new(0.0, 0.0, std::f64::consts::FRAC_PI_2, 0.0, 5.0),
 ///     time: 0.0,
-///     reference: Reference { path: &path, timing: &timing, path_arc_length: 0.0, progress: 0.0 },
+///     reference: Reference {
+///         path: &path,
+///         timing: &timing,
+///         path_arc_length: 0.0,
+///         progress: 0.0,
+///         slot: None,
+///     },
 ///     obstacles: &[],
 ///     obstacle_velocities: &[],
+///     forecasts: Default::default(),
 ///     limits: Limits {
 ///         max_acceleration: 5.0,
 ///         safety_distance: 0.3,
@@ -170,6 +212,9 @@ pub struct Situation<'a> {
     /// obstacle is at rest; read through [`Situation::obstacle_velocity`] or
     /// [`Situation::sensed_obstacles`].
     pub obstacle_velocities: &'a [[f64; 2]],
+    /// Trajectories communicated for the last obstacles (a school's other fish); empty
+    /// ([`Forecasts::default`]) for a lone fish.
+    pub forecasts: Forecasts<'a>,
     /// The fish's limits and sampling time.
     pub limits: Limits,
     /// The prediction model's parameters.
@@ -189,6 +234,20 @@ impl Situation<'_> {
             return Err(Error::argument(
                 "state",
                 format!("must be finite, got {:?}", state.as_slice()),
+            ));
+        }
+        let f = &self.forecasts;
+        let whole = f.len == 0 || f.positions.len().is_multiple_of(f.len);
+        if !(whole && f.count() <= self.obstacles.len() && (f.len < 2 || f.step > 0.0)) {
+            return Err(Error::argument(
+                "forecasts",
+                format!(
+                    "must hold whole trajectories (step > 0) for at most the {} obstacles, got \
+                     {} points of {} each",
+                    self.obstacles.len(),
+                    f.positions.len(),
+                    f.len
+                ),
             ));
         }
         if !self.obstacle_velocities.is_empty()
@@ -215,6 +274,12 @@ impl Situation<'_> {
     /// (m): c_o + ċ_o · ahead; the centre itself when velocities are not sensed.
     #[inline]
     pub fn predicted_centre(&self, i: usize, ahead: f64) -> [f64; 2] {
+        if !self.forecasts.positions.is_empty() {
+            let first = self.obstacles.len() - self.forecasts.count();
+            if i >= first {
+                return self.forecasts.at(i - first, ahead);
+            }
+        }
         let c = self.obstacles[i].centre;
         match self.obstacle_velocities.get(i) {
             Some(v) => [c[0] + v[0] * ahead, c[1] + v[1] * ahead],
@@ -262,9 +327,11 @@ impl FishEnv {
                 timing: &scenario.timing,
                 path_arc_length: self.path_arc_length(),
                 progress: self.progress(),
+                slot: scenario.slot.as_deref(),
             },
             obstacles,
             obstacle_velocities,
+            forecasts: Forecasts::default(),
             limits: Limits {
                 max_acceleration: config.max_acceleration,
                 safety_distance: config.safety_distance,

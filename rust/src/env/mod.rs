@@ -6,7 +6,7 @@ pub mod info;
 pub mod observation;
 mod pool;
 mod reference;
-mod render;
+pub(crate) mod render;
 mod restore;
 pub mod reward;
 pub mod termination;
@@ -21,12 +21,13 @@ use crate::error::{Error, Result};
 use crate::keywords::track_error;
 use crate::model::{self, wrap_angle, Control, Integrator, State, PSI, U, V, X, Y};
 use crate::obstacles::{insert_nearest, Obstacle};
-use crate::path::{Path, Projection, Timing};
+use crate::path::{Path, Projection, Slot, Timing};
 use crate::scenario::{PathSpec, Scenario, ScenarioConfig};
 use crate::snapshot;
 use crate::water::{normal, Water};
 use pool::TrackPool;
-use reference::{reference_arc_length, ReferencePoints, ReferenceTable};
+pub(crate) use reference::ReferenceTable;
+use reference::{reference_arc_length, ReferencePoints};
 
 pub use info::StepInfo;
 pub use observation::{Observation, OBS_DIM};
@@ -369,10 +370,8 @@ impl FishEnv {
     /// its end. `None` before the first reset.
     pub fn reference_state(&self, t: f64) -> Option<([f64; 2], [f64; 2])> {
         let sc = self.scenario.as_ref()?;
-        let s = self.reference_arc_length(t);
-        let p = sc.path.at(s);
-        let ended = !sc.path.is_closed() && s >= sc.path.length();
-        let speed = if ended { 0.0 } else { sc.timing.speed_at(t) };
+        let p = sc.path.at(self.reference_arc_length(t));
+        let speed = crate::path::reference_speed(&sc.path, &sc.timing, sc.slot.as_deref(), t);
         let (sin, cos) = p.heading.sin_cos();
         Some((p.position, [speed * cos, speed * sin]))
     }
@@ -460,7 +459,7 @@ impl FishEnv {
         let mut pooled_start = None;
         let scenario = match (&self.fixed_path, &self.config.path) {
             // A fixed path's scenario never changes: reuse it (a reset then allocates nothing).
-            (Some(_), _) if self.scenario.is_some() => {
+            (Some(_), _) if self.scenario.as_ref().is_some_and(|sc| sc.slot.is_none()) => {
                 let mut scenario = self.scenario.take().expect("checked");
                 scenario.move_obstacles(0.0);
                 scenario
@@ -507,9 +506,6 @@ impl FishEnv {
         self.config.water.draw_into(&mut self.rng, self.config.dt, &mut self.water);
         self.state = scenario.start;
         self.sense();
-        self.time = 0.0;
-        self.steps = 0;
-        self.safety_violations = 0;
         let position = [self.state[X], self.state[Y]];
         // A fixed path and start give the same start projection every episode: the global
         // projection (a scan of the whole path) then runs once, not at every reset.
@@ -521,6 +517,16 @@ impl FishEnv {
         if self.fixed_path.is_some() {
             self.start_projection = Some(self.s_projected);
         }
+        Ok(self.begin(scenario))
+    }
+
+    /// The end of a reset, once the scenario, the start state and its projection are set:
+    /// the clock, counters, progress and distances from zero, the first evaluate.
+    fn begin(&mut self, scenario: Scenario) -> Observation {
+        self.time = 0.0;
+        self.steps = 0;
+        self.safety_violations = 0;
+        let position = [self.state[X], self.state[Y]];
         if scenario.path.is_closed() && self.s_projected > 0.5 * scenario.path.length() {
             // Just behind the start of a loop: count it as negative progress, not a lap.
             self.s_travelled = self.s_projected - scenario.path.length();
@@ -543,7 +549,44 @@ impl FishEnv {
         info.reward = RewardTerms::default();
         info.end_reason = None;
         info.safety_violations = 0;
-        Ok(obs)
+        obs
+    }
+
+    /// Moves the episode just reset onto a formation slot of its path (a fish of a school):
+    /// the slot's path and clock become the reference, with `table` its reference at every
+    /// step (on a fixed path), and the start is carried along with it (the start's offset
+    /// and heading relative to the reference at t = 0, turned by the slot's tangent). The
+    /// water, obstacles and generator stay the episode's. An error before a reset.
+    pub(crate) fn enter_slot(
+        &mut self,
+        slot: Arc<Slot>,
+        table: Option<Arc<ReferenceTable>>,
+    ) -> Result<Observation> {
+        let Some(mut scenario) = self.scenario.take() else {
+            return Err(Error::state("call reset() before enter_slot()"));
+        };
+        let base = scenario.path.at(reference_arc_length(&scenario, 0.0));
+        let own = slot.path.at(slot.arc_length(scenario.timing.arc_length_at(0.0)));
+        let turn = own.heading - base.heading;
+        let (sin, cos) = turn.sin_cos();
+        let start = &mut scenario.start;
+        let (dx, dy) = (start[X] - base.position[0], start[Y] - base.position[1]);
+        start[X] = own.position[0] + cos * dx - sin * dy;
+        start[Y] = own.position[1] + sin * dx + cos * dy;
+        start[PSI] = wrap_angle(start[PSI] + turn);
+        scenario.path = Arc::clone(&slot.path);
+        scenario.slot = Some(slot);
+        self.reference_table = table;
+        self.state = scenario.start;
+        self.sense();
+        self.s_projected = scenario.path.project([self.state[X], self.state[Y]]).s;
+        Ok(self.begin(scenario))
+    }
+
+    /// Continues `other`'s random stream from where it stands (a school's next episode
+    /// draws from its first fish's generator, as that fish alone would).
+    pub(crate) fn continue_stream_of(&mut self, other: &FishEnv) {
+        self.rng = other.rng.clone();
     }
 
     /// Checks a normalised action and returns the acceleration it commands (m/s²): finite
@@ -810,6 +853,11 @@ impl FishEnv {
         if sensing {
             self.sense_obstacles();
         }
+    }
+
+    /// The rendered trail's positions (m), oldest first; empty unless recorded.
+    pub(crate) fn trail(&self) -> impl Iterator<Item = [f64; 2]> + '_ {
+        self.trail.iter().flatten().copied()
     }
 
     /// Draws the scene into an RGB canvas of `width` × `height` pixels.

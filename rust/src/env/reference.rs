@@ -27,12 +27,7 @@ pub(crate) struct ReferencePoints {
 /// Arc length of the time-indexed reference at time `t` (clamped on open paths).
 #[inline]
 pub(crate) fn reference_arc_length(scenario: &Scenario, t: f64) -> f64 {
-    let s = scenario.timing.arc_length_at(t);
-    if scenario.path.is_closed() {
-        s
-    } else {
-        s.min(scenario.path.length())
-    }
+    crate::path::reference_arc_length(&scenario.path, &scenario.timing, scenario.slot.as_deref(), t)
 }
 
 impl ReferencePoints {

@@ -16,19 +16,19 @@ pub struct Canvas {
     // World-to-pixel transform: px = (x - x0) * scale, py = (y1 - y) * scale.
     x0: f64,
     y1: f64,
-    scale: f64,
+    pub(crate) scale: f64,
 }
 
-const BACKGROUND: [u8; 3] = [250, 250, 252];
-const PATH: [u8; 3] = [150, 150, 160];
-const TRAIL: [u8; 3] = [30, 110, 220];
-const OBSTACLE: [u8; 3] = [60, 60, 60];
-const SAFETY: [u8; 3] = [240, 150, 40];
-const FISH: [u8; 3] = [220, 40, 40];
-const REFERENCE: [u8; 3] = [40, 170, 80];
+pub(crate) const BACKGROUND: [u8; 3] = [250, 250, 252];
+pub(crate) const PATH: [u8; 3] = [150, 150, 160];
+pub(crate) const TRAIL: [u8; 3] = [30, 110, 220];
+pub(crate) const OBSTACLE: [u8; 3] = [60, 60, 60];
+pub(crate) const SAFETY: [u8; 3] = [240, 150, 40];
+pub(crate) const FISH: [u8; 3] = [220, 40, 40];
+pub(crate) const REFERENCE: [u8; 3] = [40, 170, 80];
 const CURRENT: [u8; 3] = [150, 195, 235];
 const OBSTACLE_TRAIL: [u8; 3] = [170, 170, 175];
-const SENSING: [u8; 3] = [215, 200, 235];
+pub(crate) const SENSING: [u8; 3] = [215, 200, 235];
 /// A moving obstacle's drawn trail: where it was over the last 2 s, every 0.1 s.
 const OBSTACLE_TRAIL_STEP: f64 = 0.1;
 const OBSTACLE_TRAIL_POINTS: usize = 21;
@@ -37,7 +37,7 @@ const OBSTACLE_TRAIL_POINTS: usize = 21;
 const ARROWS: f64 = 14.0;
 
 impl Canvas {
-    fn new(width: usize, height: usize, bounds: [f64; 4]) -> Self {
+    pub(crate) fn new(width: usize, height: usize, bounds: [f64; 4]) -> Self {
         let [xmin, xmax, ymin, ymax] = bounds;
         let scale = (width as f64 / (xmax - xmin)).min(height as f64 / (ymax - ymin));
         // Centre the scene in the canvas.
@@ -50,7 +50,7 @@ impl Canvas {
         Canvas { width, height, pixels, x0, y1, scale }
     }
 
-    fn to_pixel(&self, p: [f64; 2]) -> (f64, f64) {
+    pub(crate) fn to_pixel(&self, p: [f64; 2]) -> (f64, f64) {
         ((p[0] - self.x0) * self.scale, (self.y1 - p[1]) * self.scale)
     }
 
@@ -73,13 +73,13 @@ impl Canvas {
         }
     }
 
-    fn disc(&mut self, centre: [f64; 2], radius_px: f64, color: [u8; 3]) {
+    pub(crate) fn disc(&mut self, centre: [f64; 2], radius_px: f64, color: [u8; 3]) {
         let (cx, cy) = self.to_pixel(centre);
         let r = radius_px.max(0.5);
         self.fill((cx - r, cx + r, cy - r, cy + r), color, |x, y| (x - cx).hypot(y - cy) <= r);
     }
 
-    fn ring(&mut self, centre: [f64; 2], radius_px: f64, width_px: f64, color: [u8; 3]) {
+    pub(crate) fn ring(&mut self, centre: [f64; 2], radius_px: f64, width_px: f64, color: [u8; 3]) {
         let (cx, cy) = self.to_pixel(centre);
         let (r, w) = (radius_px, 0.5 * width_px);
         self.fill((cx - r - w, cx + r + w, cy - r - w, cy + r + w), color, |x, y| {
@@ -87,7 +87,7 @@ impl Canvas {
         });
     }
 
-    fn segment(&mut self, a: [f64; 2], b: [f64; 2], width_px: f64, color: [u8; 3]) {
+    pub(crate) fn segment(&mut self, a: [f64; 2], b: [f64; 2], width_px: f64, color: [u8; 3]) {
         let (ax, ay) = self.to_pixel(a);
         let (bx, by) = self.to_pixel(b);
         let w = 0.5 * width_px;
@@ -124,7 +124,7 @@ impl Canvas {
     /// The current field on a grid over the canvas: each arrow's length is its speed over
     /// the largest speed on the grid times 0.8 grid spacings, so the field's shape shows at
     /// any strength.
-    fn current_field(&mut self, water: &Water) {
+    pub(crate) fn current_field(&mut self, water: &Water) {
         let (w, h) = (self.width as f64 / self.scale, self.height as f64 / self.scale);
         let spacing = w.max(h) / ARROWS;
         let (nx, ny) = ((w / spacing).floor() as usize, (h / spacing).floor() as usize);
@@ -152,7 +152,7 @@ impl Canvas {
         }
     }
 
-    fn polyline(&mut self, points: &[[f64; 2]], width_px: f64, color: [u8; 3]) {
+    pub(crate) fn polyline(&mut self, points: &[[f64; 2]], width_px: f64, color: [u8; 3]) {
         for pair in points.windows(2) {
             self.segment(pair[0], pair[1], width_px, color);
         }

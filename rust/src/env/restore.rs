@@ -62,6 +62,12 @@ fn validate_scenario(scenario: &Scenario) -> Result<()> {
             None => extra.push((*o, Motion::Static)),
         }
     }
+    if let Some(slot) = &scenario.slot {
+        slot.validate().map_err(|e| e.rename_fields(within("slot")))?;
+        if *slot.path != *scenario.path {
+            return Err(Error::config("path", "must be the formation slot's path"));
+        }
+    }
     let built = Scenario::on_path(config, Arc::clone(&scenario.path), extra)?;
     if built.moving != scenario.moving {
         return Err(Error::config(
@@ -73,11 +79,16 @@ fn validate_scenario(scenario: &Scenario) -> Result<()> {
         ("model", format!("{:?}", built.model), built.model == scenario.model),
         ("plant", format!("{:?}", built.plant), built.plant == scenario.plant),
         ("timing", format!("{:?}", built.timing), built.timing == scenario.timing),
-        ("start", format!("{:?}", built.start.as_slice()), built.start == scenario.start),
+        // A slot's start and step limit are its school's, carried from the school's path.
+        (
+            "start",
+            format!("{:?}", built.start.as_slice()),
+            built.start == scenario.start || scenario.slot.is_some(),
+        ),
         (
             "max_episode_steps",
             built.max_episode_steps.to_string(),
-            built.max_episode_steps == scenario.max_episode_steps,
+            built.max_episode_steps == scenario.max_episode_steps || scenario.slot.is_some(),
         ),
     ];
     match derived.into_iter().find(|(_, _, same)| !same) {
@@ -264,7 +275,9 @@ impl Restore for FishEnv {
         // A fixed path is taken from the restored scenario, or rebuilt from the config before
         // a first reset; its reference table is rebuilt from either.
         self.fixed_path = match &self.scenario {
-            Some(sc) if !matches!(self.config.path, PathSpec::Random(_)) => Some(sc.path.clone()),
+            Some(sc) if !matches!(self.config.path, PathSpec::Random(_)) && sc.slot.is_none() => {
+                Some(sc.path.clone())
+            }
             _ => self.config.fixed_path()?.map(Arc::new),
         };
         if let Some(path) = &self.fixed_path {

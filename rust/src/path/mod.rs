@@ -26,10 +26,12 @@
 use serde::{Deserialize, Serialize};
 mod curves;
 mod random;
+mod slot;
 mod spline;
 mod timing;
 
 pub use random::RandomTrackConfig;
+pub use slot::Slot;
 pub use timing::Timing;
 
 use crate::angle::{wrap_always, wrap_once};
@@ -44,6 +46,33 @@ pub const MAX_SEGMENTS: usize = 1_000_000;
 
 /// Largest accepted spacing (m).
 const MAX_SPACING: f64 = 1.0e3;
+
+/// s_ref(t): arc length of the time-indexed reference on `path` at time `t` (m): `timing`'s,
+/// clamped to an open path's length; for a formation slot, the slot's clock at it
+/// ([`Slot::arc_length`]).
+#[inline]
+pub fn reference_arc_length(path: &Path, timing: &Timing, slot: Option<&Slot>, t: f64) -> f64 {
+    let s = timing.arc_length_at(t);
+    match slot {
+        Some(slot) => slot.arc_length(s),
+        None if path.is_closed() => s,
+        None => s.min(path.length()),
+    }
+}
+
+/// ṡ_ref(t): the reference's speed along `path` at time `t` (m/s): `timing`'s, times a
+/// formation slot's [`Slot::rate`]; 0 once an open path's reference has stopped at its end.
+#[inline]
+pub fn reference_speed(path: &Path, timing: &Timing, slot: Option<&Slot>, t: f64) -> f64 {
+    let s = reference_arc_length(path, timing, slot, t);
+    if !path.is_closed() && s >= path.length() {
+        return 0.0;
+    }
+    match slot {
+        Some(slot) => timing.speed_at(t) * slot.rate(timing.arc_length_at(t)),
+        None => timing.speed_at(t),
+    }
+}
 
 /// A point of the path at arc length s.
 #[derive(Debug, Clone, Copy, PartialEq)]

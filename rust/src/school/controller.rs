@@ -1,0 +1,251 @@
+//! Distributed control of a school: one agent per fish, each solving on its own, the others
+//! in its situation as moving obstacles.
+//!
+//! Every step each fish communicates where it means to swim: an NMPC its predicted
+//! trajectory ζ_0 … ζ_Np from its last solve, an agent without a plan its position and ground
+//! velocity (continued in a straight line). Fish i's situation is then its own (its state,
+//! its slot's reference, the obstacles it senses) with each other fish appended as a circle
+//! of radius `fish_safety_distance − body_radius` (so the clearance an agent keeps from it is
+//! at least the school's safety distance) whose predicted centre follows the communicated
+//! trajectory ([`Forecasts`]), a step old: the trajectories were planned at the last step,
+//! so point k of fish j's lies `k·dt_plan − dt` seconds from now. The fish then act in any
+//! order (the decisions depend on the last step's plans only), and publish their new plans.
+//! A fish whose episode has ended is a still circle where it stopped.
+
+use crate::agents::dwa::Dwa;
+use crate::agents::mlp::Mlp;
+use crate::agents::nmpc::Nmpc;
+use crate::agents::pure_pursuit::PurePursuit;
+use crate::agents::situation::{Forecasts, Situation};
+use crate::agents::Agent;
+use crate::env::FishEnv;
+use crate::error::{Error, Result};
+use crate::model::{PSI, U, V, X, Y};
+use crate::obstacles::Obstacle;
+
+use super::SchoolEnv;
+
+/// An agent of a school: any [`Agent`], and what it tells the others of its plan.
+pub trait SchoolAgent: Agent {
+    /// The positions (m) the last act planned, at `plan_step()` apart from the state it acted
+    /// on; empty when the agent makes no such plan (then the others assume a straight line).
+    fn planned_positions(&self, out: &mut Vec<[f64; 2]>) {
+        out.clear();
+    }
+
+    /// Time between two planned positions (s); `None`: the env's step.
+    fn plan_step(&self) -> Option<f64> {
+        None
+    }
+}
+
+impl SchoolAgent for Nmpc {
+    fn planned_positions(&self, out: &mut Vec<[f64; 2]>) {
+        out.clear();
+        out.extend(self.predicted().iter().map(|x| [x[X], x[Y]]));
+    }
+
+    fn plan_step(&self) -> Option<f64> {
+        self.horizons().map(|(_, _, dt)| dt)
+    }
+}
+
+impl SchoolAgent for Dwa {}
+impl SchoolAgent for PurePursuit {}
+impl SchoolAgent for Mlp {}
+
+/// Points communicated per fish when no agent plans: now and one step ahead, a line.
+const LINE_POINTS: usize = 2;
+
+/// One agent per fish of a school (see the module docs).
+#[derive(Debug, Clone)]
+pub struct SchoolController<A> {
+    agents: Vec<A>,
+    /// Each fish's last plan (positions), `len` points each.
+    plans: Vec<[f64; 2]>,
+    planned: Vec<bool>,
+    len: usize,
+    step: f64,
+    // Work memory of one fish's situation, sized at reset: no allocation per step.
+    obstacles: Vec<Obstacle>,
+    velocities: Vec<[f64; 2]>,
+    forecast: Vec<[f64; 2]>,
+    scratch: Vec<[f64; 2]>,
+    actions: Vec<[f64; 2]>,
+}
+
+/// A fish's ground velocity (m/s): body velocity turned by ψ plus the current at it.
+fn ground_velocity(fish: &FishEnv) -> [f64; 2] {
+    let s = fish.state();
+    let (sin, cos) = s[PSI].sin_cos();
+    let c = fish.current();
+    [s[U] * cos - s[V] * sin + c[0], s[U] * sin + s[V] * cos + c[1]]
+}
+
+/// `fish`'s situation with the school's obstacles, velocities and forecasts in place of its own.
+fn situation_of<'a>(
+    fish: &'a FishEnv,
+    obstacles: &'a [Obstacle],
+    velocities: &'a [[f64; 2]],
+    forecasts: Forecasts<'a>,
+) -> Result<Situation<'a>> {
+    let mut situation = fish.situation()?;
+    situation.obstacles = obstacles;
+    situation.obstacle_velocities = velocities;
+    situation.forecasts = forecasts;
+    Ok(situation)
+}
+
+impl<A: SchoolAgent> SchoolController<A> {
+    /// A controller of `agents`, one per fish (reset it on a school of as many fish).
+    pub fn new(agents: Vec<A>) -> Self {
+        SchoolController {
+            agents,
+            plans: Vec::new(),
+            planned: Vec::new(),
+            len: LINE_POINTS,
+            step: 0.0,
+            obstacles: Vec::new(),
+            velocities: Vec::new(),
+            forecast: Vec::new(),
+            scratch: Vec::new(),
+            actions: Vec::new(),
+        }
+    }
+
+    /// The agents, fish by fish.
+    pub fn agents(&self) -> &[A] {
+        &self.agents
+    }
+
+    /// The actions of the last [`SchoolController::act`].
+    pub fn actions(&self) -> &[[f64; 2]] {
+        &self.actions
+    }
+
+    /// Fish `i`'s last communicated plan (positions, m; empty before its first plan).
+    pub fn plan(&self, i: usize) -> &[[f64; 2]] {
+        match self.planned.get(i) {
+            Some(true) => &self.plans[i * self.len..(i + 1) * self.len],
+            _ => &[],
+        }
+    }
+
+    /// Resets every agent on its fish's situation (with the others as obstacles). An error
+    /// names the count when the school has another number of fish than agents.
+    pub fn reset(&mut self, school: &SchoolEnv) -> Result<()> {
+        let n = school.n_fish();
+        if n != self.agents.len() {
+            return Err(Error::argument(
+                "school",
+                format!("has {n} fish, the controller {} agents", self.agents.len()),
+            ));
+        }
+        let dt = school.fish()[0].config().dt;
+        self.plans.clear();
+        self.step = dt;
+        self.len = LINE_POINTS;
+        let slots = school.fish()[0].config().obstacle_slots() + n;
+        self.obstacles = Vec::with_capacity(slots);
+        self.velocities = Vec::with_capacity(slots);
+        self.planned = vec![false; n];
+        self.actions = vec![[0.0, 0.0]; n];
+        self.scratch = Vec::with_capacity(64);
+        self.forecast = Vec::with_capacity(n.saturating_sub(1) * 64);
+        for i in 0..n {
+            self.fill_situation(school, i);
+            let forecasts =
+                Forecasts { start: -dt, step: self.step, len: self.len, positions: &self.forecast };
+            let fish = &school.fish()[i];
+            let situation = situation_of(fish, &self.obstacles, &self.velocities, forecasts)?;
+            self.agents[i].reset(&situation)?;
+        }
+        Ok(())
+    }
+
+    /// Fish `i`'s obstacles and velocities into the work memory: what it senses, then every
+    /// other fish; and their forecasts (the others' last plans, a step old).
+    fn fill_situation(&mut self, school: &SchoolEnv, i: usize) {
+        let fish = &school.fish()[i];
+        let (sensed, velocities) = fish.sensed_obstacles();
+        self.obstacles.clear();
+        self.velocities.clear();
+        self.obstacles.extend_from_slice(sensed);
+        match velocities.is_empty() {
+            true => self.velocities.resize(sensed.len(), [0.0, 0.0]),
+            false => self.velocities.extend_from_slice(velocities),
+        }
+        let config = fish.config();
+        let radius = (school.school().fish_safety_distance - config.body_radius).max(0.0);
+        let dt = config.dt;
+        self.forecast.clear();
+        for (j, other) in school.fish().iter().enumerate().filter(|&(j, _)| j != i) {
+            let centre = [other.state()[X], other.state()[Y]];
+            let v = match school.swimming()[j] {
+                true => ground_velocity(other),
+                false => [0.0, 0.0],
+            };
+            self.obstacles.push(Obstacle { centre, radius });
+            self.velocities.push(v);
+            match (self.planned.get(j).copied().unwrap_or(false), school.swimming()[j]) {
+                (true, true) => {
+                    let plan = &self.plans[j * self.len..(j + 1) * self.len];
+                    self.forecast.extend_from_slice(plan);
+                }
+                // No plan (or a fish that stopped): a line through where it is now.
+                _ => self.forecast.extend((0..self.len).map(|k| {
+                    let t = k as f64 * self.step - dt;
+                    [centre[0] + v[0] * t, centre[1] + v[1] * t]
+                })),
+            }
+        }
+    }
+
+    /// Every swimming fish's action (a finished fish's is [0, 0]), decided on the last
+    /// step's plans; then each agent's new plan is published.
+    pub fn act(&mut self, school: &SchoolEnv) -> Result<&[[f64; 2]]> {
+        let n = school.n_fish();
+        if n != self.agents.len() || self.actions.len() != n {
+            return Err(Error::state("reset the controller on this school before act()"));
+        }
+        for i in 0..n {
+            if !school.swimming()[i] {
+                self.actions[i] = [0.0, 0.0];
+                continue;
+            }
+            self.fill_situation(school, i);
+            let forecasts = Forecasts {
+                start: -school.fish()[i].config().dt,
+                step: self.step,
+                len: self.len,
+                positions: &self.forecast,
+            };
+            let fish = &school.fish()[i];
+            let situation = situation_of(fish, &self.obstacles, &self.velocities, forecasts)?;
+            self.actions[i] = self.agents[i].act(&situation)?;
+        }
+        self.publish(n);
+        Ok(&self.actions)
+    }
+
+    /// Each agent's plan of this step into `plans` (the first plan sizes them).
+    fn publish(&mut self, n: usize) {
+        for i in 0..n {
+            self.agents[i].planned_positions(&mut self.scratch);
+            if self.scratch.len() < 2 {
+                continue;
+            }
+            if self.plans.is_empty() {
+                // The first plan sizes every fish's: agents of one config plan alike.
+                self.len = self.scratch.len();
+                self.step = self.agents[i].plan_step().unwrap_or(self.step);
+                self.plans = vec![[0.0, 0.0]; n * self.len];
+                self.forecast.reserve(n * self.len);
+            }
+            if self.scratch.len() == self.len {
+                self.plans[i * self.len..(i + 1) * self.len].copy_from_slice(&self.scratch);
+                self.planned[i] = true;
+            }
+        }
+    }
+}

@@ -24,7 +24,11 @@ pub struct PyFishEnv {
 static INFO_KEYS: PyOnceLock<[Vec<Py<PyString>>; 3]> = PyOnceLock::new();
 
 /// The step's info as a dict, key by key from the schema ([`crate::env::info`]).
-fn info_dict<'py>(py: Python<'py>, env: &FishEnv, info: &StepInfo) -> PyResult<Bound<'py, PyDict>> {
+pub(crate) fn info_dict<'py>(
+    py: Python<'py>,
+    env: &FishEnv,
+    info: &StepInfo,
+) -> PyResult<Bound<'py, PyDict>> {
     let [f64_keys, bool_keys, int_keys] = INFO_KEYS.get_or_init(py, || {
         let keys =
             |names: &[&str]| names.iter().map(|n| PyString::intern(py, n).unbind()).collect();

@@ -7,6 +7,7 @@ mod config;
 mod env;
 mod episode;
 mod errors;
+mod school;
 mod vec_env;
 
 use pyo3::prelude::*;
@@ -31,6 +32,10 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<env::PyFishEnv>()?;
     m.add_class::<agents::PyAgent>()?;
     m.add_class::<vec_env::PyVecEnv>()?;
+    m.add_class::<school::PySchoolEnv>()?;
+    m.add_class::<school::PySchoolController>()?;
+    m.add_function(wrap_pyfunction!(school::school_keys, m)?)?;
+    m.add_function(wrap_pyfunction!(school::_restore_school, m)?)?;
     m.add_function(wrap_pyfunction!(agents::agent_keys, m)?)?;
     m.add_function(wrap_pyfunction!(agents::imitation_rollouts, m)?)?;
     m.add_function(wrap_pyfunction!(agents::mlp_feature_names, m)?)?;

@@ -1,0 +1,319 @@
+"""Several fish: formation tracking with inter-fish avoidance as a PettingZoo env.
+
+Needs PettingZoo (``pip install pettingzoo``); ``import fishenv`` never imports this module.
+
+    >>> from fishenv.multi import parallel_env
+    >>> env = parallel_env("fishenv/CircleObstacles-v0", n_fish=5, formation="wedge")
+    >>> observations, infos = env.reset(seed=0)
+    >>> sorted(observations)[:2], observations["fish_0"].shape
+    (['fish_0', 'fish_1'], (44,))
+
+The school's step advances every fish in one Rust call (`SchoolEnvCore`); the rules it
+adds to the single-fish env (slots, fish collisions, neighbours, the shared reward term)
+are in `docs/environment.md`, "A school of fish". `env(...)` is the AEC form, through
+PettingZoo's own conversion.
+"""
+
+from __future__ import annotations
+
+import functools
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+import fishenv
+from fishenv import _core
+from fishenv.envs import ENV_IDS, checked_seed
+
+try:
+    from pettingzoo import ParallelEnv
+    from pettingzoo.utils.conversions import parallel_to_aec
+except ImportError as exc:  # pragma: no cover - depends on the install
+    raise ImportError("fishenv.multi needs PettingZoo: pip install pettingzoo") from exc
+
+__all__ = ["FishSchoolEnv", "DistributedController", "env", "parallel_env", "school_keys"]
+
+
+def school_keys() -> dict[str, dict[str, Any]]:
+    """The school's keywords (n_fish, formation, offsets, spacing, the fish distances,
+    neighbours, formation_weight), described as `fishenv.config_keys()` describes the
+    scenario's: kind, unit, default, doc and the range."""
+    return _core.school_keys()
+
+
+def _preset(scenario: str) -> str:
+    if scenario in ENV_IDS:
+        return ENV_IDS[scenario]
+    if scenario in ENV_IDS.values():
+        return scenario
+    raise ValueError(
+        f"invalid `scenario`: must be one of the ids {sorted(ENV_IDS)} (or their presets), "
+        f"got {scenario!r}"
+    )
+
+
+class FishSchoolEnv(ParallelEnv):
+    """A school of robotic fish tracking one reference in formation (PettingZoo parallel API).
+
+    ## Description
+
+    Every fish is the single-fish env of `scenario` (every scenario keyword applies to each
+    fish alike; the episode's random track, obstacles and water are drawn once and shared).
+    Fish `i` tracks its formation slot: the reference shifted by its (along, across) offset
+    in the path frame, a virtual structure that bends with the path.
+
+    ## Agents
+
+    `fish_0` … `fish_{n-1}`. A fish whose episode ends leaves `agents`; it stays in the
+    water where it stopped, a still obstacle to the others.
+
+    ## Action Space
+
+    Per fish, the single-fish action: `Box(-1, 1, (2,), float32)`, the normalised body
+    accelerations (a_x, a_y) = action × max_acceleration (m/s²).
+
+    ## Observation Space
+
+    Per fish, the single-fish observation (29 entries, more with the observation keywords),
+    then its `neighbours` nearest other fish, nearest first, 5 entries each: present (0/1),
+    relative position (x, y) in the body frame (m, ±10), relative ground velocity (vx, vy)
+    in the body frame (m/s, ±5); (0, 10, 0, 0, 0) for an empty slot.
+
+    ## Rewards
+
+    The single-fish reward (Eq. 19, towards the fish's slot), minus `formation_weight` × the
+    mean formation error (m) of the other fish that swam this step, minus the scenario's
+    `collision_penalty` when another fish comes within `fish_collision_distance`.
+
+    ## Starting State
+
+    Each fish starts in its slot: the scenario's start carried along with the slot's offset.
+
+    ## Episode End
+
+    A fish's episode ends by the single-fish rules (goal, obstacle collision, lost track,
+    divergence: terminated; the step limit: truncated) or when another fish comes within
+    `fish_collision_distance` (m, centre to centre): both fish terminate, with end reason
+    "collision" and `fish_collision` true.
+
+    ## Information
+
+    Per fish, the single-fish info, plus `formation_error` (m), `nearest_fish_distance` (m),
+    `fish_collision`, `fish_safety_violation` (another fish within `fish_safety_distance`),
+    `fish_safety_violations` (count), `formation_reward`, `school_reward` (this step's reward)
+    and `end_reason`.
+
+    ## Arguments
+
+    `parallel_env(scenario="fishenv/CircleObstacles-v0", n_fish=5, formation="wedge",
+    render_mode=None, **config)`: `formation` a name ("line_abreast", "column", "wedge") or a
+    list of (along, across) offsets (m), one per fish; the school's other keywords
+    (`school_keys()`) and the scenario's (`fishenv.config_keys()`) in `config`.
+    """
+
+    metadata = {
+        "name": "fishenv_school_v0",
+        "render_modes": ["rgb_array", "human"],
+        "render_fps": 20,
+        "is_parallelizable": True,
+    }
+
+    def __init__(
+        self,
+        scenario: str = "fishenv/CircleObstacles-v0",
+        n_fish: int = 5,
+        formation: str | list[Any] | np.ndarray = "wedge",
+        render_mode: str | None = None,
+        **config: Any,
+    ):
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(
+                f"invalid `render_mode`: must be one of {self.metadata['render_modes']} or None, "
+                f"got {render_mode!r}"
+            )
+        own = set(_core.school_keys())
+        school = {k: v for k, v in config.items() if k in own}
+        rest = {k: v for k, v in config.items() if k not in own}
+        school["n_fish"] = n_fish
+        if isinstance(formation, str):
+            school["formation"] = formation
+        else:
+            school["offsets"] = np.asarray(formation, dtype=np.float64).tolist()
+        self.scenario = scenario
+        self._core = _core.SchoolEnvCore(_preset(scenario), school, rest)
+        self.render_mode = render_mode
+        self.metadata = {**self.metadata, "render_fps": max(1, round(1.0 / self._core.dt))}
+        n = self._core.n_fish
+        self.possible_agents = [f"fish_{i}" for i in range(n)]
+        self.agents: list[str] = []
+        self._index = {name: i for i, name in enumerate(self.possible_agents)}
+        low, high = self._core.observation_bounds()
+        self._observation_space = spaces.Box(low, high, dtype=np.float32)
+        self._observation_spaces = {a: self._observation_space for a in self.possible_agents}
+        self._action_spaces = {
+            a: spaces.Box(-1.0, 1.0, (2,), dtype=np.float32) for a in self.possible_agents
+        }
+        self.state_space = spaces.Box(-np.inf, np.inf, (self._core.state_dim,), dtype=np.float64)
+        self._viewer: Any = None
+        if render_mode is not None:
+            self._core.record_trail(True)
+
+    @functools.lru_cache(maxsize=None)  # noqa: B019 - one space object per agent, as PettingZoo asks
+    def observation_space(self, agent: str) -> spaces.Box:
+        return self._observation_spaces[agent]
+
+    @functools.lru_cache(maxsize=None)  # noqa: B019
+    def action_space(self, agent: str) -> spaces.Box:
+        return self._action_spaces[agent]
+
+    @property
+    def core(self) -> _core.SchoolEnvCore:
+        """The Rust school (for the distributed controllers)."""
+        return self._core
+
+    def reset(
+        self, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[dict[str, np.ndarray], dict[str, dict[str, Any]]]:
+        obs, infos = self._core.reset(None if seed is None else checked_seed(seed))
+        self.agents = list(self.possible_agents)
+        if self.render_mode == "human":
+            self.render()
+        return (
+            {a: obs[i] for i, a in enumerate(self.possible_agents)},
+            {a: infos[i] for i, a in enumerate(self.possible_agents)},
+        )
+
+    def _actions(self, actions: dict[str, Any]) -> np.ndarray:
+        if not isinstance(actions, dict):
+            raise TypeError(f"`actions` must be a dict of agent -> action, got {type(actions)}")
+        unknown = [a for a in actions if a not in self.agents]
+        if unknown:
+            raise ValueError(
+                f"invalid `actions`: {unknown} are not live agents; live: {self.agents}"
+            )
+        missing = [a for a in self.agents if a not in actions]
+        if missing:
+            raise ValueError(f"invalid `actions`: no action for the live agents {missing}")
+        out = np.zeros((len(self.possible_agents), 2))
+        for agent, action in actions.items():
+            try:
+                value = np.asarray(action, dtype=np.float64)
+            except (TypeError, ValueError):
+                raise TypeError(f"actions[{agent!r}] must be 2 numbers, got {action!r}") from None
+            if value.shape != (2,):
+                raise ValueError(
+                    f"invalid actions[{agent!r}]: must have shape (2,), got {value.shape}"
+                )
+            out[self._index[agent]] = value
+        return out
+
+    def step(self, actions: dict[str, Any]) -> tuple[dict, dict, dict, dict, dict]:
+        if not self.agents:
+            raise gym.error.ResetNeeded("every fish's episode has ended: call reset()")
+        live = list(self.agents)
+        try:
+            obs, rewards, terminated, truncated, infos = self._core.step(self._actions(actions))
+        except ValueError as exc:
+            # The core names actions[i]; the agent's name is what a caller wrote.
+            message = str(exc)
+            for i in reversed(range(len(self.possible_agents))):
+                message = message.replace(f"actions[{i}]", f"actions['fish_{i}']")
+            raise ValueError(message) from None
+        idx = [self._index[a] for a in live]
+        result = (
+            {a: obs[i] for a, i in zip(live, idx)},
+            {a: float(rewards[i]) for a, i in zip(live, idx)},
+            {a: bool(terminated[i]) for a, i in zip(live, idx)},
+            {a: bool(truncated[i]) for a, i in zip(live, idx)},
+            {a: infos[i] for a, i in zip(live, idx)},
+        )
+        self.agents = [a for a, i in zip(live, idx) if not (terminated[i] or truncated[i])]
+        if self.render_mode == "human":
+            self.render()
+        return result
+
+    def state(self) -> np.ndarray:
+        """The global state: per fish u, v, ψ, X, Y (m/s, m/s, rad, m, m), its slot's point
+        (m) and whether it swims; then each obstacle slot's centre and radius (m)."""
+        return self._core.state()
+
+    def render(self) -> np.ndarray | None:
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode")
+            return None
+        frame = self._core.render(480, 480)
+        if self.render_mode == "rgb_array":
+            return frame
+        from fishenv.rendering import HumanViewer
+
+        if self._viewer is None:
+            self._viewer = HumanViewer(self.metadata["render_fps"])
+        self._viewer.show(frame)
+        return None
+
+    def close(self) -> None:
+        if self._viewer is not None:
+            self._viewer.close()
+            self._viewer = None
+
+    def __getstate__(self) -> dict[str, Any]:
+        # The Rust school pickles itself (SchoolEnvCore.__reduce__); a window does not.
+        return {**self.__dict__, "_viewer": None}
+
+
+class DistributedController:
+    """One agent of `kind` ("nmpc", "dwa", "pure_pursuit") per fish, each solving on its own
+    with the other fish as moving obstacles along their communicated plans (NMPC's predicted
+    trajectories, a step old; a straight line for agents without one). `config` takes the
+    kind's keywords (`fishenv.agents.agent_keys(kind)`).
+
+        >>> school = parallel_env("fishenv/CircleObstacles-v0", n_fish=3)
+        >>> controller = DistributedController("nmpc", school)
+        >>> observations, infos = school.reset(seed=0)
+        >>> controller.reset(school)
+        >>> actions = controller.act(school)   # {"fish_0": array([a_x, a_y]), ...}
+        >>> _ = school.step(actions)
+    """
+
+    def __init__(self, kind: str, school: FishSchoolEnv, **config: Any):
+        self.kind = kind
+        self._core = _core.SchoolControllerCore(kind, len(school.possible_agents), config)
+
+    def reset(self, school: FishSchoolEnv) -> None:
+        """Resets every fish's agent (after the school's reset)."""
+        self._core.reset(school.core)
+
+    def act(self, school: FishSchoolEnv) -> dict[str, np.ndarray]:
+        """The live fish's actions, from one distributed step (the GIL released)."""
+        actions = self._core.act(school.core)
+        return {a: actions[school._index[a]] for a in school.agents}
+
+    def plan(self, i: int) -> np.ndarray:
+        """Fish `i`'s last communicated plan: (k, 2) positions (m)."""
+        return self._core.plan(i)
+
+    def reports(self) -> list[tuple[float, int, bool]]:
+        """Each fish's last act: (solve time in s, iterations, fallback)."""
+        return self._core.reports()
+
+
+def parallel_env(
+    scenario: str = "fishenv/CircleObstacles-v0",
+    n_fish: int = 5,
+    formation: str | list[Any] | np.ndarray = "wedge",
+    render_mode: str | None = None,
+    **config: Any,
+) -> FishSchoolEnv:
+    """The school as a PettingZoo `ParallelEnv` (see `FishSchoolEnv`)."""
+    return FishSchoolEnv(scenario, n_fish, formation, render_mode, **config)
+
+
+def env(**kwargs: Any):
+    """The school as a PettingZoo AEC env, through PettingZoo's own conversion."""
+    return parallel_to_aec(parallel_env(**kwargs))
+
+
+# The package's version, for the env's metadata readers.
+__version__ = fishenv.__version__

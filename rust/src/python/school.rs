@@ -1,0 +1,430 @@
+//! `SchoolEnvCore` and `SchoolControllerCore`: the school and its distributed controllers as
+//! Python objects (wrapped by `fishenv.multi`).
+
+use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray2};
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList, PyTuple};
+
+use super::config::{describe_keywords, scenario_config, value_of};
+use super::env::info_dict;
+use super::errors::{guard, to_py};
+use crate::agents::dwa::{self, Dwa};
+use crate::agents::nmpc::{self, Nmpc};
+use crate::agents::pure_pursuit::{self, PurePursuit};
+use crate::agents::Agent;
+use crate::env::EndReason;
+use crate::keywords::{self, Keyword};
+use crate::school::config::KEYWORDS;
+use crate::school::controller::{SchoolAgent, SchoolController};
+use crate::school::{SchoolConfig, SchoolEnv};
+
+/// The school's keywords applied to the default (unknown names and wrong types name them).
+fn school_config(config: Option<&Bound<'_, PyDict>>) -> PyResult<SchoolConfig> {
+    keyword_config("school", KEYWORDS, config)
+}
+
+/// `config`'s keywords applied to `C::default()` through `table`.
+fn keyword_config<C: Default>(
+    what: &str,
+    table: &'static [Keyword<C>],
+    config: Option<&Bound<'_, PyDict>>,
+) -> PyResult<C> {
+    let mut values = Vec::new();
+    for (key, value) in config.into_iter().flat_map(|c| c.iter()) {
+        let key: String = key.extract()?;
+        let Some(keyword) = table.iter().find(|k| k.name == key) else {
+            let known: Vec<&str> = table.iter().map(|k| k.name).collect();
+            return Err(PyValueError::new_err(format!(
+                "unknown {what} keyword `{key}`; accepted: {}",
+                known.join(", ")
+            )));
+        };
+        values.push((key, value_of(keyword, &value)?));
+    }
+    let mut c = C::default();
+    keywords::apply_in(table, &mut c, values).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    Ok(c)
+}
+
+/// The school's keywords, described as `fishenv.config_keys()` describes the scenario's.
+#[pyfunction]
+pub(crate) fn school_keys<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+    guard(|| {
+        let default = SchoolConfig::default();
+        describe_keywords(py, KEYWORDS, |k| k.get(&default).unwrap_or(crate::keywords::Value::None))
+    })
+}
+
+/// A school restored from `SchoolEnvCore.__reduce__`'s bytes (pickle, deepcopy).
+#[pyfunction]
+pub(crate) fn _restore_school(py: Python<'_>, state: &[u8]) -> PyResult<PySchoolEnv> {
+    guard(|| {
+        let inner = SchoolEnv::from_snapshot(state).map_err(|e| to_py(py, e))?;
+        Ok(PySchoolEnv { inner })
+    })
+}
+
+/// The school core. Holds the Rust school as `inner`.
+#[pyclass(name = "SchoolEnvCore", module = "fishenv._core")]
+pub struct PySchoolEnv {
+    pub(crate) inner: SchoolEnv,
+}
+
+impl PySchoolEnv {
+    fn observations<'py>(
+        &self,
+        py: Python<'py>,
+        obs: Vec<f32>,
+    ) -> PyResult<Bound<'py, PyArray2<f32>>> {
+        PyArray1::from_vec(py, obs).reshape([self.inner.n_fish(), self.inner.obs_dim()])
+    }
+
+    /// Each fish's info: the single-fish env's, then the school's keys.
+    fn infos<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+        let list = PyList::empty(py);
+        for (fish, school) in self.inner.fish().iter().zip(self.inner.infos()) {
+            let step = fish.last_info().expect("reset sets info");
+            let d = info_dict(py, fish, step)?;
+            d.set_item("formation_error", school.formation_error)?;
+            d.set_item("nearest_fish_distance", school.nearest_fish_distance)?;
+            d.set_item("fish_collision", school.fish_collision)?;
+            d.set_item("fish_safety_violation", school.fish_safety_violation)?;
+            d.set_item("fish_safety_violations", school.fish_safety_violations)?;
+            d.set_item("formation_reward", school.formation_reward)?;
+            d.set_item("school_reward", school.reward)?;
+            let reason = school.end_reason.map_or("", |r| EndReason::NAMES[r as usize]);
+            d.set_item("end_reason", reason)?;
+            list.append(d)?;
+        }
+        Ok(list)
+    }
+}
+
+#[pymethods]
+impl PySchoolEnv {
+    /// `SchoolEnvCore(preset, school=None, config=None)`: `school`'s keywords
+    /// (`school_keys()`) on the preset's scenario with `config`'s applied to every fish.
+    #[new]
+    #[pyo3(signature = (preset, school = None, config = None))]
+    fn new(
+        py: Python<'_>,
+        preset: &str,
+        school: Option<&Bound<'_, PyDict>>,
+        config: Option<&Bound<'_, PyDict>>,
+    ) -> PyResult<Self> {
+        guard(|| {
+            let school = school_config(school)?;
+            let config = scenario_config(preset, config)?;
+            let inner = SchoolEnv::new(config, school).map_err(|e| to_py(py, e))?;
+            Ok(PySchoolEnv { inner })
+        })
+    }
+
+    /// Pickle support: the school as versioned bytes, restored by `_core._restore_school`.
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<super::Reduced<'py>> {
+        guard(|| super::reduce(py, "_restore_school", &self.inner.snapshot()))
+    }
+
+    /// Number of fish.
+    #[getter]
+    fn n_fish(&self) -> PyResult<usize> {
+        guard(|| Ok(self.inner.n_fish()))
+    }
+
+    /// Entries of one fish's observation.
+    #[getter]
+    fn obs_dim(&self) -> PyResult<usize> {
+        guard(|| Ok(self.inner.obs_dim()))
+    }
+
+    /// Entries of the global state.
+    #[getter]
+    fn state_dim(&self) -> PyResult<usize> {
+        guard(|| Ok(self.inner.state_dim()))
+    }
+
+    /// Sampling time T (s).
+    #[getter]
+    fn dt(&self) -> PyResult<f64> {
+        guard(|| Ok(self.inner.fish()[0].config().dt))
+    }
+
+    /// The step limit of every fish's episode.
+    #[getter]
+    fn step_limit(&self) -> PyResult<usize> {
+        guard(|| Ok(self.inner.step_limit()))
+    }
+
+    /// Each fish's (along, across) slot offset (m).
+    #[getter]
+    fn offsets(&self) -> PyResult<Vec<[f64; 2]>> {
+        guard(|| Ok(self.inner.offsets().to_vec()))
+    }
+
+    /// The school's settings, every keyword (`school_keys()`) and its value.
+    fn school_config<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        guard(|| {
+            let d = PyDict::new(py);
+            for k in KEYWORDS {
+                if let Some(v) = k.get(self.inner.school()) {
+                    d.set_item(k.name, super::config::value_to_py(py, k, v)?)?;
+                }
+            }
+            Ok(d)
+        })
+    }
+
+    /// (low, high) of one fish's observation (float32).
+    fn observation_bounds<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
+        guard(|| {
+            let (low, high) = self.inner.observation_bounds();
+            PyTuple::new(py, [PyArray1::from_vec(py, low), PyArray1::from_vec(py, high)])
+        })
+    }
+
+    /// Whether each fish is still swimming.
+    #[getter]
+    fn swimming(&self) -> PyResult<Vec<bool>> {
+        guard(|| Ok(self.inner.swimming().to_vec()))
+    }
+
+    /// Keep each fish's trail for rendering.
+    fn record_trail(&mut self, on: bool) -> PyResult<()> {
+        guard(|| {
+            self.inner.record_trail(on);
+            Ok(())
+        })
+    }
+
+    /// `reset(seed)` -> (observations (n_fish, obs_dim) float32, infos: one dict per fish).
+    #[pyo3(signature = (seed = None))]
+    fn reset<'py>(&mut self, py: Python<'py>, seed: Option<u64>) -> PyResult<Bound<'py, PyTuple>> {
+        guard(|| {
+            let mut obs = vec![0.0f32; self.inner.n_fish() * self.inner.obs_dim()];
+            let inner = &mut self.inner;
+            py.detach(|| inner.reset(seed, &mut obs)).map_err(|e| to_py(py, e))?;
+            let obs = self.observations(py, obs)?;
+            PyTuple::new(py, [obs.into_any(), self.infos(py)?.into_any()])
+        })
+    }
+
+    /// `step(actions)` with `actions` an (n_fish, 2) float64 array (a finished fish's row is
+    /// ignored) -> (observations, rewards (n_fish,), terminated, truncated (n_fish,) bool,
+    /// infos). A rejected call raises `ValueError` and leaves the school unchanged.
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        actions: PyReadonlyArray2<'py, f64>,
+    ) -> PyResult<Bound<'py, PyTuple>> {
+        guard(|| {
+            let n = self.inner.n_fish();
+            let view = actions.as_array();
+            if view.shape() != [n, 2] {
+                return Err(PyValueError::new_err(format!(
+                    "invalid `actions`: must have shape ({n}, 2), got {:?}",
+                    view.shape()
+                )));
+            }
+            let actions: Vec<[f64; 2]> = view.rows().into_iter().map(|r| [r[0], r[1]]).collect();
+            let mut obs = vec![0.0f32; n * self.inner.obs_dim()];
+            let inner = &mut self.inner;
+            py.detach(|| inner.step(&actions, &mut obs)).map_err(|e| to_py(py, e))?;
+            let infos = self.inner.infos();
+            let rewards: Vec<f64> = infos.iter().map(|i| i.reward).collect();
+            let truncated: Vec<bool> =
+                infos.iter().map(|i| i.end_reason == Some(EndReason::TimeLimit)).collect();
+            let terminated: Vec<bool> = infos
+                .iter()
+                .map(|i| i.end_reason.is_some_and(|r| r != EndReason::TimeLimit))
+                .collect();
+            PyTuple::new(
+                py,
+                [
+                    self.observations(py, obs)?.into_any(),
+                    PyArray1::from_vec(py, rewards).into_any(),
+                    PyArray1::from_vec(py, terminated).into_any(),
+                    PyArray1::from_vec(py, truncated).into_any(),
+                    self.infos(py)?.into_any(),
+                ],
+            )
+        })
+    }
+
+    /// The global state (float64, `state_dim` entries): per fish u, v, ψ, X, Y, the slot's
+    /// point, swimming; then each obstacle slot's centre and radius.
+    fn state<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        guard(|| Ok(PyArray1::from_vec(py, self.inner.state())))
+    }
+
+    /// Fish `i`'s true state [u, v, ψ, X, Y].
+    fn fish_state<'py>(&self, py: Python<'py>, i: usize) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        guard(|| match self.inner.fish().get(i) {
+            Some(f) => Ok(PyArray1::from_slice(py, f.state().as_slice())),
+            None => Err(PyValueError::new_err(format!(
+                "invalid `i`: must be in [0, {}), got {i}",
+                self.inner.n_fish()
+            ))),
+        })
+    }
+
+    /// The school's frame as a (height, width, 3) uint8 array.
+    #[pyo3(signature = (width = 480, height = 480))]
+    fn render<'py>(
+        &self,
+        py: Python<'py>,
+        width: usize,
+        height: usize,
+    ) -> PyResult<Bound<'py, numpy::PyArray3<u8>>> {
+        guard(|| {
+            if !(16..=4096).contains(&width) || !(16..=4096).contains(&height) {
+                return Err(PyValueError::new_err(format!(
+                    "invalid `width`/`height`: must be in [16, 4096] pixels, got {width} x {height}"
+                )));
+            }
+            let canvas = self.inner.render(width, height).map_err(|e| to_py(py, e))?;
+            PyArray1::from_vec(py, canvas.pixels).reshape([height, width, 3])
+        })
+    }
+}
+
+/// One controller per agent kind.
+enum AnyController {
+    Nmpc(SchoolController<Nmpc>),
+    Dwa(SchoolController<Dwa>),
+    PurePursuit(SchoolController<PurePursuit>),
+}
+
+/// The distributed controller of a school: one agent of `kind` per fish.
+#[pyclass(name = "SchoolControllerCore", module = "fishenv._core")]
+pub struct PySchoolController {
+    inner: AnyController,
+    kind: &'static str,
+}
+
+fn agents<A, C: Default>(
+    what: &str,
+    table: &'static [Keyword<C>],
+    config: Option<&Bound<'_, PyDict>>,
+    n: usize,
+    make: impl Fn(C) -> crate::Result<A>,
+) -> PyResult<SchoolController<A>>
+where
+    C: Clone,
+    A: SchoolAgent,
+{
+    let config = keyword_config(what, table, config)?;
+    let agents = (0..n)
+        .map(|_| make(config.clone()))
+        .collect::<crate::Result<Vec<A>>>()
+        .map_err(|e| PyValueError::new_err(e.to_string()))?;
+    Ok(SchoolController::new(agents))
+}
+
+/// Runs `$body` with `$c` bound to the controller, whatever its kind.
+macro_rules! each {
+    ($inner:expr, $c:ident => $body:expr) => {
+        match $inner {
+            AnyController::Nmpc($c) => $body,
+            AnyController::Dwa($c) => $body,
+            AnyController::PurePursuit($c) => $body,
+        }
+    };
+}
+
+#[pymethods]
+impl PySchoolController {
+    /// `SchoolControllerCore(kind, n_fish, config=None)`: kind "nmpc", "dwa" or
+    /// "pure_pursuit", each fish's agent built from `config` (the kind's keywords).
+    #[new]
+    #[pyo3(signature = (kind, n_fish, config = None))]
+    fn new(kind: &str, n_fish: usize, config: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+        guard(|| {
+            if !(1..=crate::school::config::MAX_FISH).contains(&n_fish) {
+                return Err(PyValueError::new_err(format!(
+                    "invalid `n_fish`: must be in [1, {}], got {n_fish}",
+                    crate::school::config::MAX_FISH
+                )));
+            }
+            let (inner, kind) = match kind {
+                "nmpc" => (
+                    AnyController::Nmpc(agents("NMPC", nmpc::KEYWORDS, config, n_fish, Nmpc::new)?),
+                    "nmpc",
+                ),
+                "dwa" => (
+                    AnyController::Dwa(agents("DWA", dwa::KEYWORDS, config, n_fish, Dwa::new)?),
+                    "dwa",
+                ),
+                "pure_pursuit" => (
+                    AnyController::PurePursuit(agents(
+                        "PurePursuit",
+                        pure_pursuit::KEYWORDS,
+                        config,
+                        n_fish,
+                        PurePursuit::new,
+                    )?),
+                    "pure_pursuit",
+                ),
+                other => return Err(PyValueError::new_err(format!(
+                    "invalid `kind`: must be \"nmpc\", \"dwa\" or \"pure_pursuit\", got {other:?}"
+                ))),
+            };
+            Ok(PySchoolController { inner, kind })
+        })
+    }
+
+    /// The agent kind.
+    #[getter]
+    fn kind(&self) -> &'static str {
+        self.kind
+    }
+
+    /// Resets every fish's agent on the school (after the school's reset).
+    fn reset(&mut self, py: Python<'_>, school: PyRef<'_, PySchoolEnv>) -> PyResult<()> {
+        guard(|| {
+            let school = &school.inner;
+            let inner = &mut self.inner;
+            py.detach(|| each!(inner, c => c.reset(school))).map_err(|e| to_py(py, e))
+        })
+    }
+
+    /// Every fish's action, (n_fish, 2) float64 (a finished fish's is 0): one step of the
+    /// distributed controller, the GIL released.
+    fn act<'py>(
+        &mut self,
+        py: Python<'py>,
+        school: PyRef<'_, PySchoolEnv>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        guard(|| {
+            let school = &school.inner;
+            let inner = &mut self.inner;
+            let actions = py
+                .detach(|| each!(inner, c => c.act(school).map(|a| a.to_vec())))
+                .map_err(|e| to_py(py, e))?;
+            let flat: Vec<f64> = actions.iter().flatten().copied().collect();
+            PyArray1::from_vec(py, flat).reshape([actions.len(), 2])
+        })
+    }
+
+    /// Fish `i`'s last communicated plan, (k, 2) positions (m); empty before its first.
+    fn plan<'py>(&self, py: Python<'py>, i: usize) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        guard(|| {
+            let plan: Vec<f64> =
+                each!(&self.inner, c => c.plan(i).iter().flatten().copied().collect());
+            let rows = plan.len() / 2;
+            PyArray1::from_vec(py, plan).reshape([rows, 2])
+        })
+    }
+
+    /// Each fish's last act: (wall-clock solve time in s, iterations, fallback).
+    fn reports(&self) -> Vec<(f64, usize, bool)> {
+        each!(&self.inner, c => c
+            .agents()
+            .iter()
+            .map(|a| {
+                let r = a.last_report();
+                (r.solve_time, r.iterations, r.fallback)
+            })
+            .collect())
+    }
+}

@@ -1,0 +1,168 @@
+"""The school (fishenv.multi): PettingZoo's own tests, one fish = the single-fish env, the
+distributed NMPC's targets, fish collisions, neighbours, pickling and errors."""
+
+from __future__ import annotations
+
+import pickle
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+pytest.importorskip("pettingzoo")
+
+from pettingzoo.test import api_test, parallel_api_test, parallel_seed_test, render_test  # noqa: E402
+
+from fishenv.agents import PurePursuit  # noqa: E402
+from fishenv.multi import DistributedController, env, parallel_env, school_keys  # noqa: E402
+
+
+def test_pettingzoo_parallel_api_and_seed_tests_pass():
+    parallel_api_test(parallel_env(n_fish=3), num_cycles=300)
+    parallel_seed_test(lambda: parallel_env("fishenv/RandomTrack-v0", n_fish=3, spacing=0.4))
+
+
+def test_pettingzoo_aec_api_and_render_tests_pass():
+    api_test(env(n_fish=3), num_cycles=100)
+    with warnings.catch_warnings():
+        # Headless: the human viewer has no window here.
+        warnings.simplefilter("ignore")
+        render_test(lambda render_mode=None: env(n_fish=3, render_mode=render_mode))
+
+
+def test_one_fish_is_the_single_fish_env_bit_for_bit():
+    for env_id, config in [
+        ("fishenv/CircleObstacles-v0", {}),
+        ("fishenv/RandomTrack-v0", {"observation_noise": [0.01, 0.01, 0.01]}),
+    ]:
+        single = gym.make(env_id, **config).unwrapped
+        school = parallel_env(env_id, n_fish=1, **config)
+        agent = PurePursuit()
+        for seed in (3, None):
+            obs, info = single.reset(seed=seed)
+            observations, infos = school.reset(seed=seed)
+            np.testing.assert_array_equal(observations["fish_0"], obs)
+            agent.reset(single)
+            done = False
+            while not done:
+                action = agent.act(single)
+                obs, reward, terminated, truncated, info = single.step(action)
+                observations, rewards, terms, truncs, infos = school.step({"fish_0": action})
+                np.testing.assert_array_equal(observations["fish_0"], obs)
+                assert rewards["fish_0"] == reward
+                assert (terms["fish_0"], truncs["fish_0"]) == (terminated, truncated)
+                for key, value in info.items():
+                    np.testing.assert_array_equal(infos["fish_0"][key], value, err_msg=key)
+                done = terminated or truncated
+            assert school.agents == []
+
+
+def run_school(school, kind="nmpc", seed=0, encounter=0.6, **config):
+    """One distributed episode: (end reasons, formation RMS outside obstacle encounters,
+    nearest fish distance, fish collisions)."""
+    controller = DistributedController(kind, school, **config)
+    school.reset(seed=seed)
+    controller.reset(school)
+    errors, nearest, collisions, ends = [], np.inf, 0, {}
+    while school.agents:
+        _, _, _, _, infos = school.step(controller.act(school))
+        obstacles = school.state()[8 * len(school.possible_agents) :].reshape(-1, 3)
+        for agent, info in infos.items():
+            x, y = school.core.fish_state(int(agent.split("_")[1]))[3:]
+            gaps = np.hypot(obstacles[:, 0] - x, obstacles[:, 1] - y) - obstacles[:, 2]
+            if np.all(gaps > encounter):
+                errors.append(info["formation_error"])
+            nearest = min(nearest, info["nearest_fish_distance"])
+            collisions += info["fish_collision"]
+            if info["end_reason"]:
+                ends[agent] = info["end_reason"]
+    return ends, float(np.sqrt(np.mean(np.square(errors)))), nearest, collisions
+
+
+def test_five_fish_in_a_wedge_round_the_circle_course():
+    school = parallel_env("fishenv/CircleObstacles-v0", n_fish=5, formation="wedge")
+    ends, rms, nearest, collisions = run_school(school)
+    assert set(ends.values()) == {"goal"} and len(ends) == 5, ends
+    assert collisions == 0 and nearest > school.core.school_config()["fish_collision_distance"]
+    assert rms <= 0.1, rms
+
+
+def test_a_fish_collision_ends_both_episodes_with_the_penalty():
+    school = parallel_env(
+        "fishenv/Track-v0", n_fish=2, formation=[[0.0, 0.0], [-0.2, 0.0]], collision_penalty=7.0
+    )
+    school.reset(seed=0)
+    ends = {}
+    for _ in range(200):
+        # fish_1, 0.2 m behind, speeds up into fish_0.
+        _, rewards, terms, _, infos = school.step({"fish_0": [0.0, 0.0], "fish_1": [1.0, 0.0]})
+        if any(terms.values()):
+            ends = infos
+            break
+    assert set(ends) == {"fish_0", "fish_1"}
+    for info in ends.values():
+        assert info["fish_collision"] and info["end_reason"] == "collision"
+        assert info["nearest_fish_distance"] < 0.1
+        assert info["school_reward"] < -7.0 + 1.0
+    assert school.agents == []
+    with pytest.raises(gym.error.ResetNeeded):
+        school.step({})
+
+
+def test_neighbours_are_observed_in_the_body_frame():
+    school = parallel_env("fishenv/CircleObstacles-v0", n_fish=3, formation="line_abreast")
+    observations, _ = school.reset(seed=0)
+    # The circle course starts heading +y at (8, 5): fish_0 sits 0.6 m to the left of the
+    # path (inside the circle), fish_1 on it, fish_2 0.6 m to the right.
+    block = observations["fish_1"][29:].reshape(2, 5)
+    np.testing.assert_allclose(sorted(block[:, 2]), [-0.6, 0.6], atol=1e-4)
+    np.testing.assert_allclose(block[:, 0], 1.0)
+    np.testing.assert_allclose(block[:, 1], 0.0, atol=1e-4)
+    far = observations["fish_0"][29:].reshape(2, 5)
+    np.testing.assert_allclose(far[:, 2], [-0.6, -1.2], atol=1e-4)
+    state = school.state()
+    np.testing.assert_allclose(state[3:5], [8.0 - 0.6, 5.0], atol=1e-6)
+
+
+def test_a_pickled_school_continues_bit_identically():
+    school = parallel_env("fishenv/RandomTrack-v0", n_fish=3, spacing=0.4, formation="column")
+    school.reset(seed=5)
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        school.step({a: rng.uniform(-1, 1, 2) for a in school.agents})
+    copy = pickle.loads(pickle.dumps(school))
+    for _ in range(30):
+        actions = {a: rng.uniform(-1, 1, 2) for a in school.agents}
+        first, second = school.step(actions), copy.step(actions)
+        for a in first[0]:
+            np.testing.assert_array_equal(first[0][a], second[0][a])
+            assert first[1][a] == second[1][a]
+
+
+def test_bad_input_is_refused_by_name_and_changes_nothing():
+    with pytest.raises(ValueError, match="formation"):
+        parallel_env(formation="diamond")
+    with pytest.raises(ValueError, match="offsets"):
+        parallel_env(n_fish=3, formation=[[0, 0], [0, 1]])
+    with pytest.raises(ValueError, match="max_curvature"):
+        parallel_env("fishenv/RandomTrack-v0", n_fish=8)
+    with pytest.raises(ValueError, match="n_fish"):
+        parallel_env(n_fish=0)
+    with pytest.raises(ValueError, match="spacing"):
+        parallel_env(spacing=-1.0)
+    with pytest.raises(ValueError, match="scenario"):
+        parallel_env("fishenv/Nope-v0")
+    with pytest.raises(ValueError, match="sped"):
+        parallel_env(sped=0.4)
+    school = parallel_env(n_fish=2)
+    school.reset(seed=0)
+    before = school.state()
+    with pytest.raises(ValueError, match="fish_1"):
+        school.step({"fish_0": [0.0, 0.0], "fish_1": [np.nan, 0.0]})
+    with pytest.raises(ValueError, match="no action"):
+        school.step({"fish_0": [0.0, 0.0]})
+    with pytest.raises(ValueError, match="shape"):
+        school.step({"fish_0": [0.0], "fish_1": [0.0, 0.0]})
+    np.testing.assert_array_equal(school.state(), before)
+    assert set(school_keys()) >= {"n_fish", "formation", "spacing", "fish_collision_distance"}

@@ -62,7 +62,7 @@ import gymnasium as gym
 import numpy as np
 
 import fishenv
-from baselines.harness import suites
+from baselines.harness import school, suites
 from baselines.harness.cli import positive
 from baselines.harness.episodes import run_episode
 from baselines.harness.metrics import aggregate, episode_metrics
@@ -531,6 +531,42 @@ def _non_negative_speed(text: str) -> float:
     return value
 
 
+def run_school_suite(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
+    """`--suite school` (`baselines.harness.school`): its own cases and agents."""
+    for flag, value in (
+        ("--scenarios", args.scenarios),
+        ("--directions", args.directions),
+        ("--current-speeds", args.current_speeds),
+        ("--policy", args.policy or None),
+        ("--sb3", args.sb3 or None),
+    ):
+        if value is not None:
+            parser.error(f"{flag}: not with --suite school")
+    wrong = [c for c in args.cases or [] if c not in school.CASES]
+    if wrong:
+        parser.error(
+            f"--cases {' '.join(wrong)}: not cases of --suite school ({' '.join(school.CASES)})"
+        )
+    agents = args.agents or list(school.AGENTS)
+    unknown = [a for a in agents if a not in school.AGENTS]
+    if unknown:
+        parser.error(
+            f"--agents {' '.join(unknown)}: the school suite runs {' '.join(school.AGENTS)}"
+        )
+    if not args.seeds:
+        parser.error("--seeds: nothing to evaluate")
+    out = Path(args.out)
+    if problem := _unwritable(out):
+        parser.exit(
+            2,
+            f"{parser.prog}: error: --out {args.out}: cannot write metrics.json there "
+            f"({problem})\n",
+        )
+    report = school.run_suite(out, args.seeds, args.cases, agents, not args.no_plots)
+    print(f"wrote {out / 'metrics.json'}")
+    return 0 if report["cases"] else 1
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m baselines.evaluate", description=__doc__.splitlines()[0]
@@ -550,13 +586,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", default="results", help="folder for metrics.json and figures")
     parser.add_argument("--no-plots", action="store_true")
     parser.add_argument(
-        "--suite", choices=("paper", "currents", "moving"), default="paper",
+        "--suite", choices=("paper", "currents", "moving", "school"), default="paper",
         help="paper: the scenarios as they are; currents: under currents, a vortex, turbulence; "
-        "moving: moving obstacles (its own cases)",
+        "moving: moving obstacles (its own cases); school: 3, 5 and 8 fish in formation "
+        "under distributed NMPC and DWA (its own cases)",
     )  # fmt: skip
     parser.add_argument(
-        "--cases", nargs="+", choices=list(suites.MOVING_CASES), default=None, metavar="CASE",
-        help=f"moving suite: which cases (default: {' '.join(suites.MOVING_CASES)})",
+        "--cases", nargs="+", choices=[*suites.MOVING_CASES, *school.CASES], default=None,
+        metavar="CASE", help=f"moving suite: which cases (default: "
+        f"{' '.join(suites.MOVING_CASES)}); school suite: {' '.join(school.CASES)}",
     )  # fmt: skip
     parser.add_argument(
         "--directions", type=positive, default=None,
@@ -568,6 +606,8 @@ def main(argv: list[str] | None = None) -> int:
         f"{' '.join(f'{s:g}' for s in suites.CURRENT_SPEEDS)})",
     )  # fmt: skip
     args = parser.parse_args(argv)
+    if args.suite == "school":
+        return run_school_suite(parser, args)
     currents, moving = args.suite == "currents", args.suite == "moving"
     for flag, value, suite in (
         ("--directions", args.directions, "currents"),
@@ -576,6 +616,8 @@ def main(argv: list[str] | None = None) -> int:
     ):
         if value is not None and args.suite != suite:
             parser.error(f"{flag}: only with --suite {suite}")
+    if moving and any(c not in suites.MOVING_CASES for c in args.cases or []):
+        parser.error(f"--cases: the moving suite's are {' '.join(suites.MOVING_CASES)}")
     if moving and args.scenarios is not None:
         parser.error("--scenarios: not with --suite moving, which has its own cases (--cases)")
     if args.scenarios is None:

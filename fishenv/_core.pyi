@@ -195,6 +195,7 @@ class VecEnvCore:
 
 def school_keys() -> dict[str, dict[str, Any]]: ...
 def _restore_school(state: bytes) -> SchoolEnvCore: ...
+
 @final
 class SchoolEnvCore:
     def __new__(

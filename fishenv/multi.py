@@ -160,11 +160,11 @@ class FishSchoolEnv(ParallelEnv):
         if render_mode is not None:
             self._core.record_trail(True)
 
-    @functools.lru_cache(maxsize=None)  # noqa: B019 - one space object per agent, as PettingZoo asks
+    @functools.cache  # noqa: B019 - one space object per agent, as PettingZoo asks
     def observation_space(self, agent: str) -> spaces.Box:
         return self._observation_spaces[agent]
 
-    @functools.lru_cache(maxsize=None)  # noqa: B019
+    @functools.cache  # noqa: B019
     def action_space(self, agent: str) -> spaces.Box:
         return self._action_spaces[agent]
 
@@ -223,13 +223,14 @@ class FishSchoolEnv(ParallelEnv):
             raise ValueError(message) from None
         idx = [self._index[a] for a in live]
         result = (
-            {a: obs[i] for a, i in zip(live, idx)},
-            {a: float(rewards[i]) for a, i in zip(live, idx)},
-            {a: bool(terminated[i]) for a, i in zip(live, idx)},
-            {a: bool(truncated[i]) for a, i in zip(live, idx)},
-            {a: infos[i] for a, i in zip(live, idx)},
+            {a: obs[i] for a, i in zip(live, idx, strict=True)},
+            {a: float(rewards[i]) for a, i in zip(live, idx, strict=True)},
+            {a: bool(terminated[i]) for a, i in zip(live, idx, strict=True)},
+            {a: bool(truncated[i]) for a, i in zip(live, idx, strict=True)},
+            {a: infos[i] for a, i in zip(live, idx, strict=True)},
         )
-        self.agents = [a for a, i in zip(live, idx) if not (terminated[i] or truncated[i])]
+        ended = terminated | truncated
+        self.agents = [a for a, i in zip(live, idx, strict=True) if not ended[i]]
         if self.render_mode == "human":
             self.render()
         return result

@@ -166,3 +166,23 @@ def test_bad_input_is_refused_by_name_and_changes_nothing():
         school.step({"fish_0": [0.0], "fish_1": [0.0, 0.0]})
     np.testing.assert_array_equal(school.state(), before)
     assert set(school_keys()) >= {"n_fish", "formation", "spacing", "fish_collision_distance"}
+
+
+def test_the_school_suite_writes_its_table_json_and_figure(tmp_path):
+    from baselines.evaluate import main
+
+    assert (
+        main(
+            ["--suite", "school", "--cases", "circle-3", "--agents", "nmpc", "--out", str(tmp_path)]
+        )
+        == 0
+    )
+    report = __import__("json").loads((tmp_path / "metrics.json").read_text())
+    table = report["cases"]["circle-3"]["agents"]["nmpc"]["aggregate"]
+    assert (
+        table["goals"] == 3 and table["fish_collisions"] == 0 and table["obstacle_collisions"] == 0
+    )
+    assert table["formation_rms"] <= 0.1 and table["min_fish_distance"] > 0.1
+    assert (tmp_path / report["cases"]["circle-3"]["figure"]).stat().st_size > 10_000
+    with pytest.raises(SystemExit):
+        main(["--suite", "school", "--cases", "head-on"])

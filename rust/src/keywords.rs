@@ -580,6 +580,16 @@ pub static KEYWORDS: &[Keyword] = &[
         Value::Real
     ),
     track!(
+        "track_max_curvature",
+        max_curvature,
+        "1/m",
+        Kind::Real(RandomTrackConfig::MAX_CURVATURE),
+        "largest |curvature| of a random track (tracks bending more are redrawn); a school's \
+         widest slot must sit within 0.8 / track_max_curvature of the path",
+        read_real,
+        Value::Real
+    ),
+    track!(
         "num_tracks",
         num_tracks,
         "",

@@ -115,6 +115,8 @@ impl RandomTrackConfig {
     pub const SEGMENT_LENGTH: Range = Range::closed(0.1, 1e4);
     /// Allowed `max_turn` (rad).
     pub const MAX_TURN: Range = Range::closed(0.0, PI);
+    /// Allowed `max_curvature` (1/m).
+    pub const MAX_CURVATURE: Range = Range::open_closed(0.0, 1e3);
     /// Allowed `num_tracks`: a pool of every track visited holds about 150 kB per track (its
     /// samples and its per-step reference table, `FishEnv`'s), 1.5 GB at the most.
     pub const NUM_TRACKS: Range = Range::closed(1.0, 10_000.0);
@@ -155,7 +157,7 @@ impl RandomTrackConfig {
         check_positive("radius", self.radius, 1e4, "m")?;
         Range::closed(0.0, 16.0).check_integer("n_harmonics", self.n_harmonics)?;
         check_range("radius_variation", self.radius_variation, 0.0, 0.9, "")?;
-        check_positive("max_curvature", self.max_curvature, 1e3, "1/m")?;
+        Self::MAX_CURVATURE.check("max_curvature", self.max_curvature, "1/m")?;
         Range::closed(1.0, 100_000.0).check_integer("max_attempts", self.max_attempts)?;
         check_positive("spacing", self.spacing, 1.0, "m")?;
         if let Some(n) = self.num_tracks {

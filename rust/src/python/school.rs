@@ -302,7 +302,7 @@ pub struct PySchoolController {
     kind: &'static str,
 }
 
-fn agents<A, C: Default>(
+fn agents<A, C>(
     what: &str,
     table: &'static [Keyword<C>],
     config: Option<&Bound<'_, PyDict>>,
@@ -310,7 +310,7 @@ fn agents<A, C: Default>(
     make: impl Fn(C) -> crate::Result<A>,
 ) -> PyResult<SchoolController<A>>
 where
-    C: Clone,
+    C: Clone + Default,
     A: SchoolAgent,
 {
     let config = keyword_config(what, table, config)?;
@@ -365,9 +365,11 @@ impl PySchoolController {
                     )?),
                     "pure_pursuit",
                 ),
-                other => return Err(PyValueError::new_err(format!(
+                other => {
+                    return Err(PyValueError::new_err(format!(
                     "invalid `kind`: must be \"nmpc\", \"dwa\" or \"pure_pursuit\", got {other:?}"
-                ))),
+                )))
+                }
             };
             Ok(PySchoolController { inner, kind })
         })

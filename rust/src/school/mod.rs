@@ -108,12 +108,13 @@ impl SchoolEnv {
                     "formation",
                     format!(
                         "reaches {widest} m across the path, but a random track may bend with \
-                         a radius of 1 / max_curvature = {:.3} m, and a slot must stay within \
-                         {} of it: narrow the formation (spacing) or lower max_curvature",
+                         a radius of 1 / track_max_curvature = {:.3} m, and a slot must stay \
+                         within {} of it: narrow the formation (spacing) or lower \
+                         track_max_curvature",
                         1.0 / track.max_curvature,
                         Slot::MAX_BEND
                     ),
-                    &["spacing", "max_curvature"],
+                    &["spacing", "track_max_curvature"],
                 ));
             }
         }

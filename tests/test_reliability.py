@@ -98,8 +98,10 @@ def test_settings_that_rarely_draw_a_track_are_refused_at_make():
     with pytest.raises(ValueError) as excinfo:
         gym.make("fishenv/RandomTrack-v0", track_waypoints=10, track_max_turn=3.14)
     message = str(excinfo.value)
-    assert message.startswith("invalid `track_max_turn`"), message
-    assert "`track_waypoints`" in message
+    # The tracks bend more than the curvature limit allows: the limit is named first (a
+    # keyword since the school's slots need it), then what the caller set.
+    assert message.startswith("invalid `track_max_curvature`"), message
+    assert "`track_max_turn`" in message and "`track_waypoints`" in message
     names = re.findall(r"`([^`]+)`", message)
     assert all(name in KEYS for name in names), f"only keywords are named: {names}"
 

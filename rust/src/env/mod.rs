@@ -116,7 +116,9 @@ pub struct FishEnv {
     /// The current at the fish (world frame, m/s), as of the last reset/step.
     current: [f64; 2],
     last_info: Option<StepInfo>,
-    trail: Option<VecDeque<[f64; 2]>>,
+    /// Boxed: few envs record one, and a batch keeps N envs (it keeps the env small).
+    #[allow(clippy::box_collection)]
+    trail: Option<Box<VecDeque<[f64; 2]>>>,
 }
 
 impl FishEnv {
@@ -238,7 +240,7 @@ impl FishEnv {
 
     /// Keeps the last positions for rendering (off by default: it costs a copy per step).
     pub fn record_trail(&mut self, on: bool) {
-        self.trail = on.then(|| VecDeque::with_capacity(TRAIL_CAPACITY));
+        self.trail = on.then(|| Box::new(VecDeque::with_capacity(TRAIL_CAPACITY)));
     }
 
     /// The config this env was built from.
@@ -583,6 +585,12 @@ impl FishEnv {
         Ok(self.begin(scenario))
     }
 
+    /// (sin ψ, cos ψ) of the true state, as of the last reset/step (no trigonometry).
+    #[inline]
+    pub(crate) fn heading_trig(&self) -> (f64, f64) {
+        self.heading_trig
+    }
+
     /// Continues `other`'s random stream from where it stands (a school's next episode
     /// draws from its first fish's generator, as that fish alone would).
     pub(crate) fn continue_stream_of(&mut self, other: &FishEnv) {
@@ -857,7 +865,7 @@ impl FishEnv {
 
     /// The rendered trail's positions (m), oldest first; empty unless recorded.
     pub(crate) fn trail(&self) -> impl Iterator<Item = [f64; 2]> + '_ {
-        self.trail.iter().flatten().copied()
+        self.trail.iter().flat_map(|t| t.iter()).copied()
     }
 
     /// Draws the scene into an RGB canvas of `width` × `height` pixels.
@@ -866,7 +874,7 @@ impl FishEnv {
             return Err(Error::state("call reset() before render()"));
         };
         let reference = scenario.path.at(self.reference_arc_length(self.time)).position;
-        let trail: Vec<[f64; 2]> = self.trail.iter().flatten().copied().collect();
+        let trail: Vec<[f64; 2]> = self.trail().collect();
         let (water, state) = (&self.water, &self.state);
         Ok(render::draw(scenario, water, state, self.time, reference, &trail, width, height))
     }

@@ -356,7 +356,10 @@ mod tests {
         assert_eq!(broken(&|e| e.obstacle_distances.truncate(1)), "obstacle_distances");
         assert_eq!(broken(&|e| e.start_projection = Some(-1.0)), "start_projection");
         assert_eq!(broken(&|e| e.last_info = None), "last_info");
-        assert_eq!(broken(&|e| e.trail = Some(vec![[0.0; 2]; TRAIL_CAPACITY + 1].into())), "trail");
+        assert_eq!(
+            broken(&|e| e.trail = Some(Box::new(vec![[0.0; 2]; TRAIL_CAPACITY + 1].into()))),
+            "trail"
+        );
         let scenario =
             |change: &dyn Fn(&mut Scenario)| broken(&|e| change(e.scenario.as_mut().unwrap()));
         assert_eq!(scenario(&|s| s.start[0] = 1.0), "scenario.start");

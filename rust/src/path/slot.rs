@@ -206,7 +206,7 @@ mod tests {
     fn an_open_path_is_continued_straight_for_a_slot_ahead_or_behind() {
         let base = Path::s_curve();
         for along in [-1.0, 0.7] {
-            let slot = Slot::new(&base, along, 0.4).unwrap();
+            let slot = Slot::new(&base, along, 0.2).unwrap();
             assert_eq!(slot.arc_length(0.0), 0.0);
             let end = slot.arc_length(base.length());
             assert!((end - slot.path.length()).abs() < 1e-9);

@@ -95,6 +95,8 @@ impl Default for SchoolConfig {
 
 /// Most fish in one school.
 pub const MAX_FISH: usize = 64;
+/// Most neighbours in one observation.
+pub const MAX_NEIGHBOURS: usize = 16;
 const DISTANCE: Range = Range::closed(0.0, 10.0);
 
 /// The school's keywords (beside the scenario's, which apply to every fish).
@@ -170,7 +172,7 @@ pub static KEYWORDS: &[Keyword<SchoolConfig>] = &[
         OptionalInt,
         "neighbours",
         "",
-        Range::closed(0.0, (MAX_FISH - 1) as f64),
+        Range::closed(0.0, MAX_NEIGHBOURS as f64),
         "nearest other fish in each observation (relative position and velocity in the body \
          frame, present flag); None: min(3, n_fish - 1)",
         |c| c.neighbours

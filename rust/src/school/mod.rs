@@ -84,6 +84,9 @@ pub struct SchoolEnv {
     infos: Vec<FishInfo>,
     /// Each fish's observation row, kept for the neighbours pass.
     rows: Vec<f32>,
+    /// Work memory: each fish's ground velocity this step (capacity n_fish).
+    #[serde(skip)]
+    velocities: Vec<[f64; 2]>,
     started: bool,
 }
 
@@ -128,12 +131,14 @@ impl SchoolEnv {
             swimming: Vec::new(),
             infos: Vec::new(),
             rows: Vec::new(),
+            velocities: Vec::new(),
             started: false,
         };
         env.build_fixed_slots()?;
         let width = env.obs_dim();
         env.rows = vec![0.0; width * env.school.n_fish];
         env.swimming = vec![false; env.school.n_fish];
+        env.velocities = Vec::with_capacity(env.school.n_fish);
         env.infos = vec![FishInfo::default(); env.school.n_fish];
         Ok(env)
     }
@@ -330,7 +335,7 @@ impl SchoolEnv {
     /// the current at it.
     fn ground_velocity(fish: &FishEnv) -> [f64; 2] {
         let s = fish.state();
-        let (sin, cos) = s[PSI].sin_cos();
+        let (sin, cos) = fish.heading_trig();
         let c = fish.current();
         [s[U] * cos - s[V] * sin + c[0], s[U] * sin + s[V] * cos + c[1]]
     }
@@ -354,20 +359,32 @@ impl SchoolEnv {
         }
         let k = self.school.neighbour_count();
         let width = self.obs_dim();
+        // Each fish's ground velocity once (every fish is some other's neighbour).
+        let mut velocities = std::mem::take(&mut self.velocities);
+        velocities.clear();
+        if k > 0 {
+            velocities.extend(self.fish.iter().map(Self::ground_velocity));
+        }
         for i in (0..n).filter(|&i| did_step(i)) {
             let me = &self.fish[i];
             let position = [me.state()[X], me.state()[Y]];
-            let mut nearest = [(f64::INFINITY, usize::MAX); config::MAX_FISH];
+            let mut nearest = [(f64::INFINITY, usize::MAX); config::MAX_NEIGHBOURS];
             let mut min = f64::INFINITY;
             for (j, other) in self.fish.iter().enumerate().filter(|&(j, _)| j != i) {
-                let d = (other.state()[X] - position[0]).hypot(other.state()[Y] - position[1]);
-                min = min.min(d);
+                // Not `hypot`: its overflow guard costs several times the rest, and fish
+                // positions are bounded (a diverged fish's NaN is skipped by the select).
+                let (dx, dy) = (other.state()[X] - position[0], other.state()[Y] - position[1]);
+                let d = (dx * dx + dy * dy).sqrt();
+                min = if d < min { d } else { min };
                 crate::obstacles::insert_nearest(&mut nearest[..k.max(1)], d, j);
             }
             // The observed neighbours, from the measured state (as the rest of the row).
             let seen = *me.measured_state();
-            let (sin, cos) = seen[PSI].sin_cos();
-            let mine = Self::ground_velocity(me);
+            let (sin, cos) = match me.water().is_noisy() {
+                true => seen[PSI].sin_cos(),
+                false => me.heading_trig(),
+            };
+            let mine = velocities.get(i).copied().unwrap_or([0.0, 0.0]);
             let row = &mut self.rows[i * width + me.obs_dim()..(i + 1) * width];
             for (slot, &(_, j)) in row.chunks_exact_mut(NEIGHBOUR_DIM).zip(&nearest[..k]) {
                 if j == usize::MAX {
@@ -376,7 +393,7 @@ impl SchoolEnv {
                 }
                 let other = &self.fish[j];
                 let (dx, dy) = (other.state()[X] - seen[X], other.state()[Y] - seen[Y]);
-                let v = Self::ground_velocity(other);
+                let v = velocities[j];
                 let (bx, by) = to_body(dx, dy, sin, cos);
                 let (bvx, bvy) = to_body(v[0] - mine[0], v[1] - mine[1], sin, cos);
                 let (p, s) = (POSITION_BOUND, SPEED_BOUND);
@@ -414,6 +431,7 @@ impl SchoolEnv {
         for i in (0..n).filter(|&i| did_step(i)) {
             self.swimming[i] = self.infos[i].end_reason.is_none();
         }
+        self.velocities = velocities;
     }
 
     /// The global state, `STATE_DIM` entries per fish (u, v, ψ, X, Y, the slot's point now,
@@ -492,6 +510,7 @@ impl crate::snapshot::Restore for SchoolEnv {
         if self.rows.len() != n * self.obs_dim() {
             return Err(Error::config("rows", "must hold one observation row per fish"));
         }
+        self.velocities = Vec::with_capacity(n);
         self.build_fixed_slots()
     }
 }

@@ -29,6 +29,7 @@
 //! * [`env`]: the environment core (observation, reward, termination, rendering);
 //! * [`agents`]: the reference agents (NMPC by SQP with clarabel, Pure Pursuit, DWA, and the
 //!   learned MLP);
+//! * [`overlay`]: what an agent intends (its plan, candidates, markers), drawn over a frame;
 //! * [`rollout`]: closed-loop episodes of an agent on an env, entirely in Rust;
 //! * [`imitation`]: DAgger's rollouts, a learner driving while NMPC labels each state;
 //! * [`vec_env`]: N envs stepped in one call (next-step autoreset, optional threads);
@@ -42,6 +43,7 @@ pub mod imitation;
 pub mod keywords;
 pub mod model;
 pub mod obstacles;
+pub mod overlay;
 pub mod path;
 pub mod rollout;
 pub mod scenario;

@@ -56,6 +56,7 @@ use super::{normalised, Agent};
 use crate::error::{Error, Range, Result};
 use crate::keywords::{self, field, Keyword};
 use crate::model::{Control, FishModel, Integrator, State, PSI, U, V, X, Y};
+use crate::overlay::{finite_prefix, Overlay};
 use crate::snapshot::Restore;
 
 /// Settings of [`Dwa`], each with its unit and default.
@@ -673,6 +674,19 @@ pub struct Dwa {
     /// The disturbance the last `act`'s rollouts drifted with.
     disturbance: Disturbance,
     last: DwaReport,
+    /// What the last `act` rolled out from, for [`Agent::overlay`] (not saved, like `work`:
+    /// a restored agent shows its rollouts from its next `act`).
+    #[serde(skip)]
+    rolled: Option<Rolled>,
+}
+
+/// The start of the last `act`'s rollouts and the applied sample.
+#[derive(Debug, Clone, Copy)]
+struct Rolled {
+    state: State,
+    model: FishModel,
+    integrator: Integrator,
+    control: Control,
 }
 
 impl Dwa {
@@ -692,6 +706,7 @@ impl Dwa {
             estimator: Estimator::default(),
             disturbance: Disturbance::default(),
             last: DwaReport::default(),
+            rolled: None,
         })
     }
 
@@ -822,6 +837,7 @@ impl Agent for Dwa {
         self.estimator.reset();
         self.disturbance = Disturbance::default();
         self.last = DwaReport::default();
+        self.rolled = None;
         Ok(())
     }
 
@@ -911,6 +927,8 @@ impl Agent for Dwa {
         };
         let action = normalised(&control, a_max);
         self.estimator.applied(super::estimator::applied_control(action, a_max));
+        let (model, integrator) = (situation.model, situation.integrator);
+        self.rolled = Some(Rolled { state, model, integrator, control });
         Ok(action)
     }
 
@@ -920,6 +938,61 @@ impl Agent for Dwa {
             iterations: self.last.samples,
             solve_time: self.last.solve_time,
             fallback: self.last.fallback,
+        }
+    }
+
+    /// The applied sample's rollout (a plan) and every admissible sample's (candidates, at
+    /// most [`crate::overlay::MAX_POINTS`] points in all: an even subset beyond), rolled out
+    /// again from the last `act`'s state with its model, disturbance and obstacles: the
+    /// candidates are the `admissible` samples `last_solve` counts.
+    fn overlay(&self) -> Overlay {
+        let Some(r) = self.rolled else {
+            return Overlay::default();
+        };
+        let c = &self.config;
+        let steps = rollout_steps(c);
+        let w = &self.work;
+        let n_near = w.near.len();
+        // One rollout as `sweep` runs it without the tables (bit for bit the same): its
+        // positions, stopped where it first breaks a required clearance, and whether the
+        // sample is admissible.
+        let roll = |a: &Control, keep: bool| {
+            let mut x = r.state;
+            let mut points = Vec::with_capacity(if keep { steps + 1 } else { 0 });
+            if keep {
+                points.push([x[X], x[Y]]);
+            }
+            let mut closest = vec![f64::INFINITY; n_near];
+            for k in 0..steps {
+                x = disturbed_step(&r.model, &self.disturbance, r.integrator, &x, a, c.rollout_dt);
+                if keep {
+                    points.push([x[X], x[Y]]);
+                }
+                let centres = &w.centres[k * n_near..][..n_near];
+                if check_obstacles(x[X], x[Y], centres, &w.required_sq, &mut closest) {
+                    break;
+                }
+            }
+            let clearance = closest
+                .iter()
+                .zip(&w.required)
+                .map(|(d_sq, req)| d_sq.sqrt() - req)
+                .fold(f64::INFINITY, f64::min);
+            (points, !(clearance < 0.0) && x.iter().all(|v| v.is_finite()))
+        };
+        let samples = || {
+            w.accelerations.iter().flat_map(|&ax| w.accelerations.iter().map(move |&ay| (ax, ay)))
+        };
+        let admissible: Vec<Control> =
+            samples().map(|(ax, ay)| Control::new(ax, ay)).filter(|a| roll(a, false).1).collect();
+        let budget = (crate::overlay::MAX_POINTS / (steps + 1)).saturating_sub(1).max(1);
+        let stride = admissible.len().div_ceil(budget).max(1);
+        let candidates =
+            admissible.iter().step_by(stride).map(|a| finite_prefix(roll(a, true).0)).collect();
+        Overlay {
+            plans: vec![finite_prefix(roll(&r.control, true).0)],
+            candidates,
+            ..Overlay::default()
         }
     }
 }

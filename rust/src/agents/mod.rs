@@ -14,6 +14,7 @@ pub mod situation;
 
 use crate::error::Result;
 use crate::model::{Control, State};
+use crate::overlay::Overlay;
 
 pub use report::{Report, Status};
 pub use situation::Situation;
@@ -29,6 +30,13 @@ pub trait Agent: Send {
 
     /// What the last `act` did: status, iterations, wall-clock time, fallback.
     fn last_report(&self) -> Report;
+
+    /// What the last `act` intends, for the renderer ([`crate::env::FishEnv::render_with`]):
+    /// empty by default, before the first `act` after a reset, and after a restore. Built
+    /// on demand (it allocates; `act` does not).
+    fn overlay(&self) -> Overlay {
+        Overlay::default()
+    }
 }
 
 /// The normalised action of an acceleration: divided by `a_max`, clipped to [-1, 1], NaN → 0.

@@ -20,6 +20,7 @@ use super::{normalised, Agent};
 use crate::error::{Error, Range, Result};
 use crate::keywords::{self, field, Keyword};
 use crate::model::{Control, Dynamics, State, PSI, U, V, X, Y};
+use crate::overlay::Overlay;
 use crate::snapshot::Restore;
 
 /// Settings of [`PurePursuit`], with the paper's values as defaults.
@@ -287,6 +288,13 @@ impl Agent for PurePursuit {
             solve_time: self.last_time,
             fallback: false,
         }
+    }
+
+    /// The lookahead point of the last `act` (a marker).
+    fn overlay(&self) -> Overlay {
+        let p = self.last_lookahead;
+        let markers = if self.acted && p.iter().all(|v| v.is_finite()) { vec![p] } else { vec![] };
+        Overlay { markers, ..Overlay::default() }
     }
 }
 

@@ -30,7 +30,7 @@ use reference::{reference_arc_length, ReferencePoints, ReferenceTable};
 
 pub use info::StepInfo;
 pub use observation::{Observation, OBS_DIM};
-pub use render::Canvas;
+pub use render::{Canvas, CANDIDATE_COLOUR, PLAN_COLOUR};
 pub use reward::RewardTerms;
 use termination::EndCheck;
 pub use termination::EndReason;
@@ -814,12 +814,33 @@ impl FishEnv {
 
     /// Draws the scene into an RGB canvas of `width` × `height` pixels.
     pub fn render(&self, width: usize, height: usize) -> Result<Canvas> {
+        self.render_with(width, height, None)
+    }
+
+    /// [`FishEnv::render`] with `overlay` (an agent's plan, [`crate::agents::Agent::overlay`])
+    /// drawn on top of the scene; without one, or with an empty one, the same frame byte for
+    /// byte. An overlay with a non-finite point or a negative radius is refused, naming it.
+    pub fn render_with(
+        &self,
+        width: usize,
+        height: usize,
+        overlay: Option<&crate::overlay::Overlay>,
+    ) -> Result<Canvas> {
+        if let Some(o) = overlay {
+            o.validate()?;
+        }
         let Some(scenario) = &self.scenario else {
             return Err(Error::state("call reset() before render()"));
         };
         let reference = scenario.path.at(self.reference_arc_length(self.time)).position;
         let trail: Vec<[f64; 2]> = self.trail.iter().flatten().copied().collect();
         let (water, state) = (&self.water, &self.state);
-        Ok(render::draw(scenario, water, state, self.time, reference, &trail, width, height))
+        let mut canvas =
+            render::draw(scenario, water, state, self.time, reference, &trail, width, height);
+        if let Some(o) = overlay.filter(|o| !o.is_empty()) {
+            canvas.draw_overlay(o);
+            canvas.fish(state, reference);
+        }
+        Ok(canvas)
     }
 }

@@ -1,6 +1,7 @@
 //! A small software rasteriser for `render_mode="rgb_array"`: no display, no extra dependency.
 
 use crate::model::{State, PSI, X, Y};
+use crate::overlay::Overlay;
 use crate::scenario::Scenario;
 use crate::water::Water;
 
@@ -220,12 +221,56 @@ pub(crate) fn draw(
         canvas.disc(o.centre, o.radius * canvas.scale, OBSTACLE);
     }
     canvas.polyline(trail, 2.0, TRAIL);
-    canvas.disc(reference, 4.0, REFERENCE);
-    if fish.iter().all(|x| x.is_finite()) {
-        let (s, c) = state[PSI].sin_cos();
-        let nose = [fish[0] + 0.35 * c, fish[1] + 0.35 * s];
-        canvas.segment(fish, nose, 3.0, FISH);
-        canvas.disc(fish, 6.0, FISH);
-    }
+    canvas.fish(state, reference);
     canvas
+}
+
+/// An agent's plan: bold, with a dot at each point; its ringed obstacles and markers alike.
+pub const PLAN_COLOUR: [u8; 3] = [150, 20, 200];
+/// The candidates under a plan, thin and faded.
+pub const CANDIDATE_COLOUR: [u8; 3] = [234, 216, 244];
+
+impl Canvas {
+    /// The reference point and the fish (its heading as a nose), on top.
+    pub(crate) fn fish(&mut self, state: &State, reference: [f64; 2]) {
+        self.disc(reference, 4.0, REFERENCE);
+        let fish = [state[X], state[Y]];
+        if fish.iter().all(|x| x.is_finite()) {
+            let (s, c) = state[PSI].sin_cos();
+            let nose = [fish[0] + 0.35 * c, fish[1] + 0.35 * s];
+            self.segment(fish, nose, 3.0, FISH);
+            self.disc(fish, 6.0, FISH);
+        }
+    }
+
+    /// The pixel coordinates (column, row; fractional, the pixel centre at + 0.5) of the
+    /// world point `p` (m) in this frame.
+    pub fn pixel_of(&self, p: [f64; 2]) -> [f64; 2] {
+        let (x, y) = self.to_pixel(p);
+        [x, y]
+    }
+
+    /// Draws `overlay` over the scene, under the reference point and the fish (drawn again
+    /// on top, as [`Canvas::fish`]): the candidates (1 px, [`CANDIDATE_COLOUR`]), the
+    /// highlighted obstacles (a 2 px ring 3 px outside each circle), the plans (2 px lines
+    /// with a dot of radius 2.5 px at each point) and the markers (a 2 px ring of radius
+    /// 6 px around a dot of radius 2 px), all but the candidates in [`PLAN_COLOUR`].
+    pub(crate) fn draw_overlay(&mut self, overlay: &Overlay) {
+        for line in &overlay.candidates {
+            self.polyline(line, 1.0, CANDIDATE_COLOUR);
+        }
+        for &[x, y, radius] in &overlay.highlighted {
+            self.ring([x, y], radius * self.scale + 3.0, 2.0, PLAN_COLOUR);
+        }
+        for line in &overlay.plans {
+            self.polyline(line, 2.0, PLAN_COLOUR);
+            for &p in line {
+                self.disc(p, 2.5, PLAN_COLOUR);
+            }
+        }
+        for &p in &overlay.markers {
+            self.ring(p, 6.0, 2.0, PLAN_COLOUR);
+            self.disc(p, 2.0, PLAN_COLOUR);
+        }
+    }
 }

@@ -63,6 +63,7 @@ use super::{braking, normalised, Agent};
 use crate::error::{Error, Result};
 use crate::model::{Control, State, PSI, U, V, X, Y};
 use crate::obstacles::{insert_nearest, Obstacle};
+use crate::overlay::{finite_prefix, Overlay};
 use crate::snapshot::Restore;
 use qp::Qp;
 use workspace::{Dims, Workspace};
@@ -82,6 +83,17 @@ pub struct Nmpc {
     /// The disturbance the last `act` predicted with (zero before it, and for "none").
     disturbance: Disturbance,
     last: SolveReport,
+    /// The obstacles the last `act` constrained, for [`Agent::overlay`] (not saved: a
+    /// restored agent shows them from its next `act`).
+    #[serde(skip)]
+    constrained: Constrained,
+}
+
+/// Circles (x, y, r) of the constrained obstacles of an `act`, at most 32 (no allocation).
+#[derive(Debug, Clone, Copy, Default)]
+struct Constrained {
+    circles: [[f64; 3]; 32],
+    len: usize,
 }
 
 impl std::fmt::Debug for Nmpc {
@@ -102,6 +114,7 @@ impl Nmpc {
             estimator: Estimator::default(),
             disturbance: Disturbance::default(),
             last: SolveReport::default(),
+            constrained: Constrained::default(),
         })
     }
 
@@ -327,6 +340,7 @@ impl Agent for Nmpc {
         self.estimator.reset();
         self.disturbance = Disturbance::default();
         self.last = SolveReport::default();
+        self.constrained.len = 0;
         Ok(())
     }
 
@@ -344,8 +358,15 @@ impl Agent for Nmpc {
         let (model, estimator) = (self.config.current_model, &mut self.estimator);
         self.disturbance =
             model.disturbance(estimator, &self.config.estimator, situation, &state)?;
+        self.constrained.len = 0;
         if d.m > 0 {
             self.choose_obstacles(situation, [state[X], state[Y]]);
+            for &o in self.work.nearest.iter().filter(|&&o| o != usize::MAX) {
+                let ob = &situation.obstacles[o];
+                let c = &mut self.constrained;
+                c.circles[c.len] = [ob.centre[0], ob.centre[1], ob.radius];
+                c.len += 1;
+            }
         }
         let previous_plan_ok = self.work.has_plan;
         let mut report = SolveReport { status: SolveStatus::Solved, ..SolveReport::default() };
@@ -445,6 +466,25 @@ impl Agent for Nmpc {
             iterations: self.last.sqp_iterations,
             solve_time: self.last.solve_time,
             fallback: self.last.fallback,
+        }
+    }
+
+    /// The predicted positions p_0 … p_Np of the last accepted plan (cut at a non-finite
+    /// one) and the obstacles that `act` constrained, as it saw them.
+    fn overlay(&self) -> Overlay {
+        let predicted = self.predicted();
+        if predicted.is_empty() {
+            return Overlay::default();
+        }
+        let c = &self.constrained;
+        Overlay {
+            plans: vec![finite_prefix(predicted.iter().map(|s| [s[X], s[Y]]))],
+            highlighted: c.circles[..c.len]
+                .iter()
+                .filter(|o| o.iter().all(|v| v.is_finite()) && o[2] >= 0.0)
+                .copied()
+                .collect(),
+            ..Overlay::default()
         }
     }
 }

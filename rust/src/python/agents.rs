@@ -94,6 +94,15 @@ impl AnyAgent {
         }
     }
 
+    fn overlay(&self) -> crate::overlay::Overlay {
+        match self {
+            AnyAgent::Nmpc(a) => a.overlay(),
+            AnyAgent::PurePursuit(a) => a.overlay(),
+            AnyAgent::Dwa(a) => a.overlay(),
+            AnyAgent::Mlp(a) => a.overlay(),
+        }
+    }
+
     fn report(&self) -> Report {
         match self {
             AnyAgent::Nmpc(a) => a.last_report(),
@@ -304,6 +313,23 @@ impl PyAgent {
                 AnyAgent::PurePursuit(_) => [0.0; 2],
             };
             Ok((c[0], c[1]))
+        })
+    }
+
+    /// What the last `act` intends, as a dict for `FishEnvCore.render(overlay=...)`:
+    /// "plans" (a list of (N, 2) world positions, m: NMPC's predicted positions over the
+    /// horizon, DWA's applied rollout), "candidates" (with `candidates=True`: DWA's
+    /// admissible rollouts; else an empty list), "markers" ((K, 2): Pure Pursuit's lookahead
+    /// point), "highlighted" ((M, 3) x, y, radius: NMPC's constrained obstacles). Empty
+    /// before the first `act` after a reset, and for the MLP.
+    #[pyo3(signature = (candidates = false))]
+    fn overlay<'py>(&self, py: Python<'py>, candidates: bool) -> PyResult<Bound<'py, PyDict>> {
+        guard(|| {
+            let mut overlay = self.inner.overlay();
+            if !candidates {
+                overlay.candidates.clear();
+            }
+            super::overlay::overlay_to_py(py, &overlay)
         })
     }
 

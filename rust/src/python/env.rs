@@ -136,13 +136,35 @@ pub(crate) fn render_array<'py>(
     width: usize,
     height: usize,
 ) -> PyResult<Bound<'py, PyArray3<u8>>> {
+    render_array_with(py, env, width, height, None)
+}
+
+/// `render_array` with an overlay drawn on top (`FishEnv::render_with`).
+pub(crate) fn render_array_with<'py>(
+    py: Python<'py>,
+    env: &FishEnv,
+    width: usize,
+    height: usize,
+    overlay: Option<&crate::overlay::Overlay>,
+) -> PyResult<Bound<'py, PyArray3<u8>>> {
+    let canvas = checked_canvas(py, env, width, height, overlay)?;
+    PyArray1::from_vec(py, canvas.pixels).reshape([height, width, 3])
+}
+
+/// The env's canvas, its sizes checked.
+fn checked_canvas(
+    py: Python<'_>,
+    env: &FishEnv,
+    width: usize,
+    height: usize,
+    overlay: Option<&crate::overlay::Overlay>,
+) -> PyResult<crate::env::Canvas> {
     if !(16..=4096).contains(&width) || !(16..=4096).contains(&height) {
         return Err(pyo3::exceptions::PyValueError::new_err(format!(
             "invalid `width`/`height`: must be in [16, 4096] pixels, got {width} x {height}"
         )));
     }
-    let canvas = env.render(width, height).map_err(|e| to_py(py, e))?;
-    PyArray1::from_vec(py, canvas.pixels).reshape([height, width, 3])
+    env.render_with(width, height, overlay).map_err(|e| to_py(py, e))
 }
 
 /// An env restored from `FishEnvCore.__reduce__`'s bytes (pickle, deepcopy).
@@ -404,14 +426,42 @@ impl PyFishEnv {
         guard(|| config_to_py(py, self.inner.config()))
     }
 
-    /// An RGB image of the scene, shape (height, width, 3), uint8.
-    #[pyo3(signature = (width = 480, height = 480))]
+    /// An RGB image of the scene, shape (height, width, 3), uint8; with `overlay` (a dict as
+    /// `AgentCore.overlay()` returns) an agent's plan drawn on top. Without one, or with an
+    /// empty one, the same frame byte for byte.
+    #[pyo3(signature = (width = 480, height = 480, overlay = None))]
     fn render<'py>(
         &self,
         py: Python<'py>,
         width: usize,
         height: usize,
+        overlay: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyArray3<u8>>> {
-        guard(|| render_array(py, &self.inner, width, height))
+        guard(|| {
+            let overlay = match overlay.filter(|o| !o.is_none()) {
+                Some(o) => Some(super::overlay::overlay_from_py(py, o)?),
+                None => None,
+            };
+            render_array_with(py, &self.inner, width, height, overlay.as_ref())
+        })
+    }
+
+    /// Where the world points `points` ((N, 2), m) fall in a `width` × `height` frame of
+    /// `render`: (N, 2) pixel coordinates (column, row; fractional, a pixel's centre at
+    /// +0.5). The view depends on the scene and the fish's position, as `render`'s does.
+    #[pyo3(signature = (points, width = 480, height = 480))]
+    fn world_to_pixel<'py>(
+        &self,
+        py: Python<'py>,
+        points: &Bound<'py, PyAny>,
+        width: usize,
+        height: usize,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        guard(|| {
+            let points = super::overlay::points_from_py(points, "`points`")?;
+            let canvas = checked_canvas(py, &self.inner, width, height, None)?;
+            let pixels: Vec<[f64; 2]> = points.iter().map(|&p| canvas.pixel_of(p)).collect();
+            super::overlay::points_to_py(py, &pixels)
+        })
     }
 }

@@ -7,6 +7,7 @@ mod config;
 mod env;
 mod episode;
 mod errors;
+mod overlay;
 mod vec_env;
 
 use pyo3::prelude::*;

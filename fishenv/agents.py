@@ -87,6 +87,17 @@ class _RustAgent:
         env.reset(seed=seed)
         return self._core.run_episode(core, None, max_steps, False)
 
+    def overlay(self, candidates: bool = False) -> dict[str, Any]:
+        """What the last `act` intends, for `env.render()` (set `env.unwrapped.overlay =
+        agent`) or `env.unwrapped.core.render(width, height, overlay)`: a dict of world-frame
+        arrays (m), `plans` (a list of (N, 2): NMPC's predicted positions p_0 … p_Np, DWA's
+        applied rollout), `candidates` (a list of (N, 2): with `candidates=True`, DWA's
+        admissible rollouts, drawn faded; else empty), `markers` ((K, 2): Pure Pursuit's
+        lookahead point) and `highlighted` ((M, 3) x, y, radius: the obstacles NMPC
+        constrained, where it saw them). All empty before the first `act` after a reset, and
+        for the MLP."""
+        return self._core.overlay(bool(candidates))
+
     @property
     def last_solve(self) -> dict[str, Any]:
         """What the last `act` did: `status`, `iterations`, `solve_time` (s), `fallback`, and

@@ -153,7 +153,9 @@ class FishEnv(gym.Env[np.ndarray, np.ndarray]):
     derived or given one on a fixed path; on `RandomTrack-v0` without `episode_steps`, whose
     limit is derived from each drawn track, the largest possible one, `STEP_LIMIT_BOUND`.
     `render_mode="human"` where no window can open (Linux without a display, or matplotlib's
-    Agg backend) draws nothing and warns once, at the first step.
+    Agg backend) draws nothing and warns once, at the first step. `env.unwrapped.overlay =
+    agent` makes every frame draw what the agent intends (its plan: NMPC's prediction, DWA's
+    rollout, Pure Pursuit's lookahead point), so `gymnasium.wrappers.RecordVideo` records it.
     The water (default calm: the plant is the model): `current` (a list of components, dicts
     of `kind` "uniform", "vortex", "shear" or "gauss_markov" and their parameters; m/s, m,
     m²/s, s), `damping` ([d1 1/s, d2 1/m]), `actuator_lag` (s), `actuator_gain`,
@@ -195,6 +197,7 @@ class FishEnv(gym.Env[np.ndarray, np.ndarray]):
     """
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 20}
+    _overlay: Any = None
 
     def __init__(self, preset: str = "Track", render_mode: str | None = None, **config: Any):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -268,7 +271,7 @@ class FishEnv(gym.Env[np.ndarray, np.ndarray]):
         if self.render_mode is None:
             gym.logger.warn("render() called without a render_mode; pass render_mode to make()")
             return None
-        frame = self._core.render(480, 480)
+        frame = self._core.render(480, 480, self.current_overlay())
         if self.render_mode == "rgb_array":
             return frame
         from fishenv.rendering import HumanViewer
@@ -278,10 +281,45 @@ class FishEnv(gym.Env[np.ndarray, np.ndarray]):
         self._viewer.show(frame)
         return None
 
+    @property
+    def overlay(self) -> Any:
+        """What `render()` draws over the scene: None (the default: the scene alone), a dict
+        as `agent.overlay()` returns it, an object with an `overlay()` method (a
+        `fishenv.agents` agent: the plan of its last `act`, at every frame), or a callable
+        returning such a dict. A frame rendered after `env.step` (as `RecordVideo` renders)
+        shows the plan that chose that step's action, made at the state before it. A bad
+        dict makes `render()` raise `ValueError`/`TypeError` naming its key. Not copied by
+        pickle or deepcopy (a copy draws none)."""
+        return self._overlay
+
+    @overlay.setter
+    def overlay(self, value: Any) -> None:
+        if not (
+            value is None
+            or isinstance(value, dict)
+            or callable(getattr(value, "overlay", None))
+            or callable(value)
+        ):
+            raise TypeError(
+                "invalid `overlay`: must be None, a dict (as agent.overlay() returns), an "
+                f"agent with an overlay() method or a callable returning a dict, got "
+                f"{type(value).__name__}"
+            )
+        self._overlay = value
+
+    def current_overlay(self) -> dict[str, Any] | None:
+        """The dict `render()` draws now, from `overlay` (None: none)."""
+        source = self._overlay
+        if source is None or isinstance(source, dict):
+            return source
+        method = getattr(source, "overlay", None)
+        return method() if callable(method) else source()
+
     def __getstate__(self) -> dict[str, Any]:
         # pickle / deepcopy / cloudpickle copy the Rust core exactly (FishEnvCore.__reduce__);
-        # a human-mode window belongs to this process, so a copy opens its own.
-        return {**self.__dict__, "_viewer": None}
+        # a human-mode window belongs to this process, so a copy opens its own. An overlay
+        # is an agent of this process's loop: a copy draws none.
+        return {**self.__dict__, "_viewer": None, "_overlay": None}
 
     def close(self) -> None:
         if self._viewer is not None:

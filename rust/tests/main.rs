@@ -10,6 +10,7 @@ mod mlp;
 mod model;
 mod moving;
 mod nmpc;
+mod overlay;
 mod path;
 mod pool;
 mod pure_pursuit;

@@ -839,7 +839,7 @@ impl FishEnv {
             render::draw(scenario, water, state, self.time, reference, &trail, width, height);
         if let Some(o) = overlay.filter(|o| !o.is_empty()) {
             canvas.draw_overlay(o);
-            canvas.fish(state, reference);
+            canvas.fish(state, reference, false);
         }
         Ok(canvas)
     }

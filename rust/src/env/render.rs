@@ -221,7 +221,7 @@ pub(crate) fn draw(
         canvas.disc(o.centre, o.radius * canvas.scale, OBSTACLE);
     }
     canvas.polyline(trail, 2.0, TRAIL);
-    canvas.fish(state, reference);
+    canvas.fish(state, reference, true);
     canvas
 }
 
@@ -231,14 +231,17 @@ pub const PLAN_COLOUR: [u8; 3] = [150, 20, 200];
 pub const CANDIDATE_COLOUR: [u8; 3] = [234, 216, 244];
 
 impl Canvas {
-    /// The reference point and the fish (its heading as a nose), on top.
-    pub(crate) fn fish(&mut self, state: &State, reference: [f64; 2]) {
+    /// The reference point and the fish (its heading as a nose; `nose` false: the body
+    /// alone, as drawn again over an overlay), on top.
+    pub(crate) fn fish(&mut self, state: &State, reference: [f64; 2], nose: bool) {
         self.disc(reference, 4.0, REFERENCE);
         let fish = [state[X], state[Y]];
         if fish.iter().all(|x| x.is_finite()) {
-            let (s, c) = state[PSI].sin_cos();
-            let nose = [fish[0] + 0.35 * c, fish[1] + 0.35 * s];
-            self.segment(fish, nose, 3.0, FISH);
+            if nose {
+                let (s, c) = state[PSI].sin_cos();
+                let tip = [fish[0] + 0.35 * c, fish[1] + 0.35 * s];
+                self.segment(fish, tip, 3.0, FISH);
+            }
             self.disc(fish, 6.0, FISH);
         }
     }
@@ -250,8 +253,8 @@ impl Canvas {
         [x, y]
     }
 
-    /// Draws `overlay` over the scene, under the reference point and the fish (drawn again
-    /// on top, as [`Canvas::fish`]): the candidates (1 px, [`CANDIDATE_COLOUR`]), the
+    /// Draws `overlay` over the scene (the fish's nose included), under the reference point
+    /// and the fish's body (drawn again on top): the candidates (1 px, [`CANDIDATE_COLOUR`]), the
     /// highlighted obstacles (a 2 px ring 3 px outside each circle), the plans (2 px lines
     /// with a dot of radius 2.5 px at each point) and the markers (a 2 px ring of radius
     /// 6 px around a dot of radius 2 px), all but the candidates in [`PLAN_COLOUR`].

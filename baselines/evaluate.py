@@ -2,7 +2,7 @@
 
     python -m baselines.evaluate [--agents nmpc pp dwa] [--scenarios scurve cloverleaf circle]
                                  [--seeds 0 1 ...] [--policy module:callable] [--sb3 PATH]
-                                 [--out results] [--no-plots]
+                                 [--out results] [--no-plots] [--video]
                                  [--suite paper|currents|moving] [--directions 4]
                                  [--current-speeds 0 0.1 0.2 0.3]
                                  [--cases circle-moving random-moving head-on crossing]
@@ -38,6 +38,10 @@ stepping them through `gymnasium.make`), each from a freshly built agent.
 Prints one table per scenario, writes `metrics.json` (config, seeds, package version) and
 PNG figures into `--out` (the currents suite: also its pivots as Markdown, `currents.md`;
 the moving suite: its tables, `moving.md`).
+With `--video`, also one video per agent and scenario of its first seed's episode, its plan
+drawn (`baselines.harness.video`: MP4 where moviepy is installed, else a GIF through Pillow),
+and one of all the agents side by side, beside the figures and listed under each scenario's
+`videos` in `metrics.json`.
 Exits 1 if any name, file, episode or figure failed (each error is one line on stderr and in
 `metrics.json`, naming the file, keyword, id, agent or policy); whatever finished is still
 written. Bad arguments, and an `--out` that cannot be written,
@@ -47,6 +51,7 @@ exit 2 before anything runs.
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import math
 import platform
@@ -550,6 +555,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", default="results", help="folder for metrics.json and figures")
     parser.add_argument("--no-plots", action="store_true")
     parser.add_argument(
+        "--video", action="store_true",
+        help="also a video per agent and scenario, plans drawn, and all agents side by side "
+        "(MP4 with moviepy, else GIF with Pillow)",
+    )  # fmt: skip
+    parser.add_argument(
         "--suite", choices=("paper", "currents", "moving"), default="paper",
         help="paper: the scenarios as they are; currents: under currents, a vortex, turbulence; "
         "moving: moving obstacles (its own cases)",
@@ -584,6 +594,11 @@ def main(argv: list[str] | None = None) -> int:
         args.agents = list(SUITE_AGENTS[args.suite])
     speeds = sorted(set(args.current_speeds or suites.CURRENT_SPEEDS))
     n_directions = args.directions or suites.DIRECTIONS
+    if args.video:
+        from baselines.harness import video
+
+        if video.available_format() is None:  # now, one line, before anything runs
+            parser.exit(2, f"{parser.prog}: error: {video.missing_writer()}\n")
     out = Path(args.out)
     if problem := _unwritable(out):  # now, not after an evaluation it would lose
         message = f"--out {args.out}: cannot write metrics.json there ({problem})"
@@ -738,6 +753,17 @@ def main(argv: list[str] | None = None) -> int:
                 entry["figures"] = [str(f) for f in figures]
             except Exception as exc:  # noqa: BLE001 - no matplotlib, a file in the way
                 fail(f"figures of {scenario.label}: {_cause(exc)}")
+        if first_records and args.video:
+            try:
+                from baselines.harness import video
+
+                # The first seed's episode of each that ran, filmed through env.step.
+                policies = {c.name: c.policy() for c in contestants if c.name in first_records}
+                make = functools.partial(scenario.make, seeds[0])
+                files = video.episode_videos(out, scenario.label, make, policies, seeds[0])
+                entry["videos"] = [str(f) for f in files]
+            except Exception as exc:  # noqa: BLE001 - a writer's failure, a file in the way
+                fail(f"videos of {scenario.label}: {_cause(exc)}")
     if progress is not None:
         progress.close()
     if currents:

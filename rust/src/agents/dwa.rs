@@ -978,7 +978,9 @@ impl Agent for Dwa {
                 .zip(&w.required)
                 .map(|(d_sq, req)| d_sq.sqrt() - req)
                 .fold(f64::INFINITY, f64::min);
-            (points, !(clearance < 0.0) && x.iter().all(|v| v.is_finite()))
+            // As `sweep`: admissible unless the clearance is below zero (NaN is not).
+            let clear = clearance >= 0.0 || clearance.is_nan();
+            (points, clear && x.iter().all(|v| v.is_finite()))
         };
         let samples = || {
             w.accelerations.iter().flat_map(|&ax| w.accelerations.iter().map(move |&ay| (ax, ay)))

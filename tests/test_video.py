@@ -200,6 +200,7 @@ def test_frames_without_an_overlay_are_unchanged_byte_for_byte(env_id, cls, step
         ({"candidates": [np.zeros((2, 2)), [[0, np.nan]]]}, ValueError,
          r"overlay\[\"candidates\"\]\[1\]`: must hold finite"),
         ({"markers": np.zeros(2)}, ValueError, r"markers\"\]`: must be an \(N, 2\)"),
+        ({"markers": np.zeros((0, 3))}, ValueError, r"an \(N, 2\) array.*got shape \[0, 3\]"),
         ({"markers": np.zeros((100_001, 2))}, ValueError, r"at most 100000"),
         ({"markers": np.zeros((60_000, 2)), "plans": [np.zeros((60_000, 2))]}, ValueError,
          r"`overlay`: must hold at most 100000 points in all, got 120000"),

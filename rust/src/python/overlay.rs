@@ -37,7 +37,8 @@ fn rows<const C: usize>(value: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<[f
             ))
         })?;
     let shape: Vec<usize> = array.getattr("shape")?.extract()?;
-    if shape.iter().product::<usize>() == 0 && shape.len() <= 2 {
+    // No rows: an empty sequence, or (0, C).
+    if shape == [0] || shape == [0, C] {
         return Ok(Vec::new());
     }
     if shape.len() != 2 || shape[1] != C {

@@ -7,6 +7,7 @@ mod config;
 mod env;
 mod episode;
 mod errors;
+mod overlay;
 mod school;
 mod vec_env;
 

@@ -182,6 +182,50 @@ def register(name: str = DEFAULT_NAME) -> str:
     return name
 
 
+#: The name `register_school` registers the school's creator under by default.
+SCHOOL_NAME = "fishenv-school"
+
+
+def school_env_creator(env_config: Mapping[str, Any] | None = None) -> Any:
+    """The school (`fishenv.multi.parallel_env`) as an RLlib `MultiAgentEnv`, through Ray's
+    own `ParallelPettingZooEnv` wrapper.
+
+    Keys: `scenario` (an id, default "fishenv/CircleObstacles-v0"), `n_fish`, `formation`,
+    `seed` (optional: the school is reset once with `worker_seed(seed, worker_index,
+    vector_index, n)`, as `env_creator` does), and the school's (`fishenv.multi.school_keys()`)
+    and the scenario's keywords. Needs Ray (`ImportError` with one line saying what to
+    install otherwise) and PettingZoo.
+    """
+    require_ray()
+    from ray.rllib.env.wrappers.pettingzoo_env import ParallelPettingZooEnv
+
+    from fishenv.multi import parallel_env
+
+    if env_config is not None and not isinstance(env_config, Mapping):
+        raise TypeError(f"`env_config` must be a dict, got {type(env_config).__name__}")
+    config = dict(env_config or {})
+    seed = config.pop("seed", None)
+    school = parallel_env(**config)
+    if seed is not None:
+        seed = checked_seed(seed)
+        worker_index = int(getattr(env_config, "worker_index", 0) or 0)
+        vector_index = int(getattr(env_config, "vector_index", 0) or 0)
+        key = (seed, worker_index, vector_index)
+        school.reset(seed=worker_seed(seed, worker_index, vector_index, _next_instance(key)))
+    return ParallelPettingZooEnv(school)
+
+
+def register_school(name: str = SCHOOL_NAME) -> str:
+    """Register `school_env_creator` with Ray's registry under `name`; returns `name`."""
+    require_ray()
+    from ray.tune.registry import register_env
+
+    if not isinstance(name, str) or not name:
+        raise ValueError(f"invalid `name`: must be a non-empty string, got {name!r}")
+    register_env(name, school_env_creator)
+    return name
+
+
 # The AlgorithmConfig methods whose keyword arguments `ppo_config` accepts as overrides, in
 # the order a name is looked up (a few names, e.g. `lr`, exist in one section only).
 _SECTIONS = (

@@ -154,6 +154,8 @@ def test_missing_ray_gives_one_line_saying_what_to_install(monkeypatch, capsys):
         rllib.ppo_config()
     with pytest.raises(ImportError, match=r"pip install"):
         rllib.register()
+    with pytest.raises(ImportError, match=r"pip install"):
+        rllib.school_env_creator({"n_fish": 3})
     assert rllib_train.main(["--iterations", "1"]) == 1
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and 'pip install "fishenv[rllib]"' in err
@@ -185,6 +187,20 @@ def test_real_env_context_is_accepted(ray_session):
     ctx = EnvContext({"id": "fishenv/SCurve-v0", "seed": 3}, worker_index=2, vector_index=1)
     env = rllib.env_creator(ctx)
     assert env.spec.id == "fishenv/SCurve-v0"
+
+
+def test_school_creator_gives_a_multi_agent_env(ray_session):
+    from ray.rllib.env.multi_agent_env import MultiAgentEnv
+
+    env = rllib.school_env_creator({"n_fish": 3, "seed": 1, "speed": 0.4})
+    assert isinstance(env, MultiAgentEnv)
+    obs, infos = env.reset(seed=0)
+    assert sorted(obs) == ["fish_0", "fish_1", "fish_2"]
+    obs, rewards, terminated, truncated, infos = env.step({a: [0.2, 0.0] for a in obs})
+    assert set(rewards) == {"fish_0", "fish_1", "fish_2"} and not terminated["__all__"]
+    with pytest.raises(ValueError, match="formation"):
+        rllib.school_env_creator({"formation": "diamond"})
+    assert rllib.register_school("fishenv-school-test") == "fishenv-school-test"
 
 
 def test_register_puts_the_creator_in_rays_registry(ray_session):

@@ -1,7 +1,7 @@
 //! The school: one fish equals the single-fish env; slots, collisions, the distributed NMPC.
 
 use fishenv_core::agents::dwa::{Dwa, DwaConfig};
-use fishenv_core::agents::nmpc::{Nmpc, NmpcConfig};
+use fishenv_core::agents::nmpc::{Nmpc, NmpcConfig, QpSolver};
 use fishenv_core::agents::pure_pursuit::{PurePursuit, PurePursuitConfig};
 use fishenv_core::agents::Agent;
 use fishenv_core::env::{EndReason, FishEnv, OBS_DIM};
@@ -153,4 +153,70 @@ fn dwa_per_fish_drives_a_line_abreast() {
         r.ends, r.formation_rms, r.min_fish_distance
     );
     assert_eq!(r.fish_collisions, 0);
+}
+
+#[test]
+fn neither_a_school_step_nor_a_distributed_act_allocates() {
+    let config = ScenarioConfig::preset("CircleObstacles").unwrap();
+    let mut school = SchoolEnv::new(config, SchoolConfig::default()).unwrap();
+    let mut obs = vec![0.0f32; school.n_fish() * school.obs_dim()];
+    school.reset(Some(0), &mut obs).unwrap();
+    // The active set's memory is sized at reset (clarabel allocates once per QP, as for a
+    // lone fish: nmpc.rs).
+    let config = NmpcConfig { qp_solver: QpSolver::ActiveSet, ..NmpcConfig::default() };
+    let agents = (0..5).map(|_| Nmpc::new(config.clone()).unwrap()).collect();
+    let mut controller = SchoolController::new(agents);
+    controller.reset(&school).unwrap();
+    // The first act sizes the communicated plans.
+    let mut actions = controller.act(&school).unwrap().to_vec();
+    school.step(&actions, &mut obs).unwrap();
+    for _ in 0..50 {
+        let acting = crate::allocations_during(|| {
+            actions.copy_from_slice(controller.act(&school).unwrap());
+        });
+        let stepping = crate::allocations_during(|| school.step(&actions, &mut obs).unwrap());
+        assert_eq!((acting, stepping), (0, 0), "allocations in one distributed act and step");
+    }
+}
+
+#[test]
+fn a_school_snapshot_continues_bit_identically_and_bad_settings_are_named() {
+    let config = ScenarioConfig::preset("RandomTrack").unwrap();
+    let school_config = SchoolConfig { n_fish: 3, spacing: 0.3, ..SchoolConfig::default() };
+    let mut school = SchoolEnv::new(config.clone(), school_config).unwrap();
+    let mut obs = vec![0.0f32; 3 * school.obs_dim()];
+    school.reset(Some(4), &mut obs).unwrap();
+    for _ in 0..20 {
+        school.step(&[[0.2, 0.0]; 3], &mut obs).unwrap();
+    }
+    let mut copy = SchoolEnv::from_snapshot(&school.snapshot()).unwrap();
+    let mut other = obs.clone();
+    for _ in 0..20 {
+        school.step(&[[0.2, -0.02]; 3], &mut obs).unwrap();
+        copy.step(&[[0.2, -0.02]; 3], &mut other).unwrap();
+        assert_eq!(obs, other);
+        assert_eq!(school.infos(), copy.infos());
+    }
+    let bytes = school.snapshot();
+    assert!(SchoolEnv::from_snapshot(&bytes[..bytes.len() / 2]).is_err());
+    let before = school.state();
+    let err = school.step(&[[0.0, 0.0], [f64::NAN, 0.0], [0.0, 0.0]], &mut obs).unwrap_err();
+    assert!(err.to_string().contains("actions[1]"), "{err}");
+    assert_eq!(school.state(), before, "a rejected step changes nothing");
+    for (bad, field) in [
+        (SchoolConfig { n_fish: 0, ..SchoolConfig::default() }, "n_fish"),
+        (SchoolConfig { neighbours: Some(5), ..SchoolConfig::default() }, "neighbours"),
+        (
+            SchoolConfig { fish_safety_distance: 0.05, ..SchoolConfig::default() },
+            "fish_safety_distance",
+        ),
+        (
+            SchoolConfig { offsets: Some(vec![[0.0, 0.0]; 5]), ..SchoolConfig::default() },
+            "offsets[1]",
+        ),
+        (SchoolConfig { offsets: Some(vec![[0.0, 0.0]]), ..SchoolConfig::default() }, "offsets"),
+    ] {
+        let err = SchoolEnv::new(config.clone(), bad).unwrap_err().to_string();
+        assert!(err.contains(field), "{field}: {err}");
+    }
 }

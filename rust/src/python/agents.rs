@@ -36,8 +36,8 @@ pub(crate) fn run_in_rust<'py>(
 }
 
 /// `config`'s keywords applied to `C::default()` through `table` (unknown names and wrong
-/// Python types are errors naming them; ranges are checked by the agent's `new`).
-fn agent_config<C: Default>(
+/// Python types are errors naming them; ranges are checked by the agent's or school's `new`).
+pub(crate) fn agent_config<C: Default>(
     kind: &str,
     table: &'static [Keyword<C>],
     config: Option<&Bound<'_, PyDict>>,

@@ -163,12 +163,18 @@ fn checked_canvas(
     height: usize,
     overlay: Option<&crate::overlay::Overlay>,
 ) -> PyResult<crate::env::Canvas> {
+    check_frame_size(width, height)?;
+    env.render_with(width, height, overlay).map_err(|e| to_py(py, e))
+}
+
+/// A frame's `width` and `height` in [16, 4096] pixels, else a `ValueError` naming them.
+pub(crate) fn check_frame_size(width: usize, height: usize) -> PyResult<()> {
     if !(16..=4096).contains(&width) || !(16..=4096).contains(&height) {
         return Err(pyo3::exceptions::PyValueError::new_err(format!(
             "invalid `width`/`height`: must be in [16, 4096] pixels, got {width} x {height}"
         )));
     }
-    env.render_with(width, height, overlay).map_err(|e| to_py(py, e))
+    Ok(())
 }
 
 /// An env restored from `FishEnvCore.__reduce__`'s bytes (pickle, deepcopy).

@@ -6,45 +6,23 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyTuple};
 
-use super::config::{describe_keywords, scenario_config, value_of};
-use super::env::info_dict;
+use super::agents::agent_config;
+use super::config::{describe_keywords, scenario_config};
+use super::env::{check_frame_size, info_dict};
 use super::errors::{guard, to_py};
 use crate::agents::dwa::{self, Dwa};
 use crate::agents::nmpc::{self, Nmpc};
 use crate::agents::pure_pursuit::{self, PurePursuit};
 use crate::agents::Agent;
 use crate::env::EndReason;
-use crate::keywords::{self, Keyword};
+use crate::keywords::Keyword;
 use crate::school::config::KEYWORDS;
 use crate::school::controller::{SchoolAgent, SchoolController};
 use crate::school::{SchoolConfig, SchoolEnv};
 
 /// The school's keywords applied to the default (unknown names and wrong types name them).
 fn school_config(config: Option<&Bound<'_, PyDict>>) -> PyResult<SchoolConfig> {
-    keyword_config("school", KEYWORDS, config)
-}
-
-/// `config`'s keywords applied to `C::default()` through `table`.
-fn keyword_config<C: Default>(
-    what: &str,
-    table: &'static [Keyword<C>],
-    config: Option<&Bound<'_, PyDict>>,
-) -> PyResult<C> {
-    let mut values = Vec::new();
-    for (key, value) in config.into_iter().flat_map(|c| c.iter()) {
-        let key: String = key.extract()?;
-        let Some(keyword) = table.iter().find(|k| k.name == key) else {
-            let known: Vec<&str> = table.iter().map(|k| k.name).collect();
-            return Err(PyValueError::new_err(format!(
-                "unknown {what} keyword `{key}`; accepted: {}",
-                known.join(", ")
-            )));
-        };
-        values.push((key, value_of(keyword, &value)?));
-    }
-    let mut c = C::default();
-    keywords::apply_in(table, &mut c, values).map_err(|e| PyValueError::new_err(e.to_string()))?;
-    Ok(c)
+    agent_config("school", KEYWORDS, config)
 }
 
 /// The school's keywords, described as `fishenv.config_keys()` describes the scenario's.
@@ -277,11 +255,7 @@ impl PySchoolEnv {
         height: usize,
     ) -> PyResult<Bound<'py, numpy::PyArray3<u8>>> {
         guard(|| {
-            if !(16..=4096).contains(&width) || !(16..=4096).contains(&height) {
-                return Err(PyValueError::new_err(format!(
-                    "invalid `width`/`height`: must be in [16, 4096] pixels, got {width} x {height}"
-                )));
-            }
+            check_frame_size(width, height)?;
             let canvas = self.inner.render(width, height).map_err(|e| to_py(py, e))?;
             PyArray1::from_vec(py, canvas.pixels).reshape([height, width, 3])
         })
@@ -313,7 +287,7 @@ where
     C: Clone + Default,
     A: SchoolAgent,
 {
-    let config = keyword_config(what, table, config)?;
+    let config = agent_config(what, table, config)?;
     let agents = (0..n)
         .map(|_| make(config.clone()))
         .collect::<crate::Result<Vec<A>>>()

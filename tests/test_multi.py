@@ -186,3 +186,14 @@ def test_the_school_suite_writes_its_table_json_and_figure(tmp_path):
     assert (tmp_path / report["cases"]["circle-3"]["figure"]).stat().st_size > 10_000
     with pytest.raises(SystemExit):
         main(["--suite", "school", "--cases", "head-on"])
+
+
+def test_offset_free_nmpc_holds_the_formation_in_a_current():
+    current = [{"kind": "uniform", "speed": 0.15, "direction": 1.0}]
+    rms = {}
+    for model in ("none", "estimated"):
+        school = parallel_env("fishenv/CircleObstacles-v0", n_fish=5, current=current)
+        ends, rms[model], nearest, collisions = run_school(school, current_model=model)
+        assert set(ends.values()) == {"goal"} and collisions == 0, (model, ends)
+    # The estimated current takes out the offset the calm-water model leaves.
+    assert rms["estimated"] <= 0.1 and rms["estimated"] < 0.5 * rms["none"], rms

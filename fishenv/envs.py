@@ -274,11 +274,9 @@ class FishEnv(gym.Env[np.ndarray, np.ndarray]):
         frame = self._core.render(480, 480, self.current_overlay())
         if self.render_mode == "rgb_array":
             return frame
-        from fishenv.rendering import HumanViewer
+        from fishenv.rendering import present
 
-        if self._viewer is None:
-            self._viewer = HumanViewer(self.metadata["render_fps"])
-        self._viewer.show(frame)
+        self._viewer = present(self._viewer, frame, self.metadata["render_fps"])
         return None
 
     @property

@@ -157,6 +157,7 @@ class FishSchoolEnv(ParallelEnv):
         }
         self.state_space = spaces.Box(-np.inf, np.inf, (self._core.state_dim,), dtype=np.float64)
         self._viewer: Any = None
+        self._warned_no_window = False
         if render_mode is not None:
             self._core.record_trail(True)
 
@@ -233,6 +234,12 @@ class FishSchoolEnv(ParallelEnv):
         self.agents = [a for a, i in zip(live, idx, strict=True) if not ended[i]]
         if self.render_mode == "human":
             self.render()
+            if self._viewer.no_window and not self._warned_no_window:
+                # At the first step, as FishEnv warns: not at make or reset.
+                from fishenv.rendering import no_window_message
+
+                self._warned_no_window = True
+                gym.logger.warn(no_window_message(self._viewer.no_window))
         return result
 
     def state(self) -> np.ndarray:
@@ -247,11 +254,9 @@ class FishSchoolEnv(ParallelEnv):
         frame = self._core.render(480, 480)
         if self.render_mode == "rgb_array":
             return frame
-        from fishenv.rendering import HumanViewer
+        from fishenv.rendering import present
 
-        if self._viewer is None:
-            self._viewer = HumanViewer(self.metadata["render_fps"])
-        self._viewer.show(frame)
+        self._viewer = present(self._viewer, frame, self.metadata["render_fps"])
         return None
 
     def close(self) -> None:

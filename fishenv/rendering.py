@@ -68,3 +68,12 @@ class HumanViewer:
             self._plt.close(self._figure)
             self._figure = None
             self._image = None
+
+
+def present(viewer: HumanViewer | None, frame: np.ndarray, fps: int) -> HumanViewer:
+    """Shows `frame` in `viewer`, made at the first frame; returns the viewer to keep (the
+    human mode of `fishenv.FishEnv` and of the school)."""
+    if viewer is None:
+        viewer = HumanViewer(fps)
+    viewer.show(frame)
+    return viewer

@@ -4,6 +4,7 @@ distributed NMPC's targets, fish collisions, neighbours, pickling and errors."""
 from __future__ import annotations
 
 import pickle
+import sys
 import warnings
 
 import gymnasium as gym
@@ -197,3 +198,21 @@ def test_offset_free_nmpc_holds_the_formation_in_a_current():
         assert set(ends.values()) == {"goal"} and collisions == 0, (model, ends)
     # The estimated current takes out the offset the calm-water model leaves.
     assert rms["estimated"] <= 0.1 and rms["estimated"] < 0.5 * rms["none"], rms
+
+
+def test_a_human_school_without_a_window_warns_once_at_the_first_step(monkeypatch):
+    if not sys.platform.startswith("linux"):
+        pytest.skip("the display check is Linux's")
+    pytest.importorskip("matplotlib")
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    monkeypatch.setenv("MPLBACKEND", "Agg")
+    school = parallel_env(n_fish=2, render_mode="human")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        school.reset(seed=0)
+        assert caught == []
+        for _ in range(3):
+            school.step({a: [0.2, 0.0] for a in school.agents})
+    assert len(caught) == 1 and 'render_mode="human" shows nothing' in str(caught[0].message)
+    school.close()

@@ -1,8 +1,8 @@
 """The school's speed beside the single fish's, in one run (`python -m baselines.bench.school`):
-the env step per fish (a 5-fish wedge on the circle course, zero actions, in Rust through one
+the env step per fish (a 5-fish wedge on the circle course, action (0.2, 0), in Rust through one
 `SchoolEnvCore.step` call) over the single-fish `FishEnvCore.step`, and the distributed NMPC's
 act per fish over one NMPC's act on the single fish (both on the circle course, the Rust-timed
-`solve_time` of each act, medians)."""
+`solve_time` of each act: median and mean)."""
 
 from __future__ import annotations
 
@@ -58,7 +58,10 @@ def nmpc_acts(n_fish: int, steps: int) -> tuple[float, float]:
         actions = controller.act(school)
         per_fish.extend(r[0] for r in controller.reports())
         school.step(actions)
-    return float(np.median(times)), float(np.median(per_fish))
+    return (float(np.median(times)), float(np.mean(times))), (
+        float(np.median(per_fish)),
+        float(np.mean(per_fish)),
+    )
 
 
 def main() -> None:
@@ -71,10 +74,11 @@ def main() -> None:
         f"env step: single {1e6 * one:.2f} µs, school {1e6 * many:.2f} µs per fish "
         f"({many / one:.2f}x)"
     )
-    one, many = nmpc_acts(args.fish, args.steps)
+    (one, one_mean), (many, many_mean) = nmpc_acts(args.fish, args.steps)
     print(
-        f"NMPC act (median): single {1e6 * one:.1f} µs, distributed {1e6 * many:.1f} µs per "
-        f"fish ({many / one:.2f}x)"
+        f"NMPC act: single {1e6 * one:.1f} µs median, {1e6 * one_mean:.1f} µs mean; "
+        f"distributed {1e6 * many:.1f} µs median, {1e6 * many_mean:.1f} µs mean per fish "
+        f"({many / one:.2f}x median, {many_mean / one_mean:.2f}x mean)"
     )
 
 

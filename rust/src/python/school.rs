@@ -3,6 +3,7 @@
 
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray2};
 use pyo3::exceptions::PyValueError;
+use pyo3::intern;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyTuple};
 
@@ -64,15 +65,16 @@ impl PySchoolEnv {
         for (fish, school) in self.inner.fish().iter().zip(self.inner.infos()) {
             let step = fish.last_info().expect("reset sets info");
             let d = info_dict(py, fish, step)?;
-            d.set_item("formation_error", school.formation_error)?;
-            d.set_item("nearest_fish_distance", school.nearest_fish_distance)?;
-            d.set_item("fish_collision", school.fish_collision)?;
-            d.set_item("fish_safety_violation", school.fish_safety_violation)?;
-            d.set_item("fish_safety_violations", school.fish_safety_violations)?;
-            d.set_item("formation_reward", school.formation_reward)?;
-            d.set_item("school_reward", school.reward)?;
+            // Interned keys: made once per process, not once per fish and step.
+            d.set_item(intern!(py, "formation_error"), school.formation_error)?;
+            d.set_item(intern!(py, "nearest_fish_distance"), school.nearest_fish_distance)?;
+            d.set_item(intern!(py, "fish_collision"), school.fish_collision)?;
+            d.set_item(intern!(py, "fish_safety_violation"), school.fish_safety_violation)?;
+            d.set_item(intern!(py, "fish_safety_violations"), school.fish_safety_violations)?;
+            d.set_item(intern!(py, "formation_reward"), school.formation_reward)?;
+            d.set_item(intern!(py, "school_reward"), school.reward)?;
             let reason = school.end_reason.map_or("", |r| EndReason::NAMES[r as usize]);
-            d.set_item("end_reason", reason)?;
+            d.set_item(intern!(py, "end_reason"), reason)?;
             list.append(d)?;
         }
         Ok(list)

@@ -258,13 +258,9 @@ class FishEnv(gym.Env[np.ndarray, np.ndarray]):
         result = self._core.step(action)
         if self.render_mode == "human":
             self.render()
-            if self._viewer.no_window and not self._warned_no_window:
-                # Warned at the first step, not at make or reset: Gymnasium's check_env makes
-                # and resets a human-mode env to test it, and expects that to be silent.
-                from fishenv.rendering import no_window_message
+            from fishenv.rendering import warn_once_without_window
 
-                self._warned_no_window = True
-                gym.logger.warn(no_window_message(self._viewer.no_window))
+            self._warned_no_window = warn_once_without_window(self._viewer, self._warned_no_window)
         return result
 
     def render(self) -> np.ndarray | None:

@@ -234,12 +234,9 @@ class FishSchoolEnv(ParallelEnv):
         self.agents = [a for a, i in zip(live, idx, strict=True) if not ended[i]]
         if self.render_mode == "human":
             self.render()
-            if self._viewer.no_window and not self._warned_no_window:
-                # At the first step, as FishEnv warns: not at make or reset.
-                from fishenv.rendering import no_window_message
+            from fishenv.rendering import warn_once_without_window
 
-                self._warned_no_window = True
-                gym.logger.warn(no_window_message(self._viewer.no_window))
+            self._warned_no_window = warn_once_without_window(self._viewer, self._warned_no_window)
         return result
 
     def state(self) -> np.ndarray:

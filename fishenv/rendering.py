@@ -77,3 +77,16 @@ def present(viewer: HumanViewer | None, frame: np.ndarray, fps: int) -> HumanVie
         viewer = HumanViewer(fps)
     viewer.show(frame)
     return viewer
+
+
+def warn_once_without_window(viewer: HumanViewer | None, warned: bool) -> bool:
+    """Warns (gym.logger) that `viewer` shows nothing, unless `warned` already; returns
+    whether it has warned. Called at a human-mode env's steps, not at make or reset:
+    Gymnasium's check_env makes and resets a human-mode env to test it, and expects that to
+    be silent."""
+    if viewer is not None and viewer.no_window and not warned:
+        import gymnasium as gym
+
+        gym.logger.warn(no_window_message(viewer.no_window))
+        return True
+    return warned

@@ -23,7 +23,6 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-import fishenv
 from fishenv import _core
 from fishenv.envs import ENV_IDS, checked_seed
 
@@ -316,7 +315,3 @@ def parallel_env(
 def env(**kwargs: Any):
     """The school as a PettingZoo AEC env, through PettingZoo's own conversion."""
     return parallel_to_aec(parallel_env(**kwargs))
-
-
-# The package's version, for the env's metadata readers.
-__version__ = fishenv.__version__

@@ -20,10 +20,10 @@ use crate::agents::situation::{Forecasts, Situation};
 use crate::agents::Agent;
 use crate::env::FishEnv;
 use crate::error::{Error, Result};
-use crate::model::{PSI, U, V, X, Y};
+use crate::model::{X, Y};
 use crate::obstacles::Obstacle;
 
-use super::SchoolEnv;
+use super::{ground_velocity, SchoolEnv};
 
 /// An agent of a school: any [`Agent`], and what it tells the others of its plan.
 pub trait SchoolAgent: Agent {
@@ -74,25 +74,18 @@ pub struct SchoolController<A> {
     actions: Vec<[f64; 2]>,
 }
 
-/// A fish's ground velocity (m/s): body velocity turned by ψ plus the current at it.
-fn ground_velocity(fish: &FishEnv) -> [f64; 2] {
-    let s = fish.state();
-    let (sin, cos) = s[PSI].sin_cos();
-    let c = fish.current();
-    [s[U] * cos - s[V] * sin + c[0], s[U] * sin + s[V] * cos + c[1]]
-}
-
-/// `fish`'s situation with the school's obstacles, velocities and forecasts in place of its own.
+/// `fish`'s situation with the school's obstacles and velocities in place of its own, and
+/// the others' trajectories (`len` points `step` apart, made a step ago) as forecasts.
 fn situation_of<'a>(
     fish: &'a FishEnv,
     obstacles: &'a [Obstacle],
     velocities: &'a [[f64; 2]],
-    forecasts: Forecasts<'a>,
+    (positions, step, len): (&'a [[f64; 2]], f64, usize),
 ) -> Result<Situation<'a>> {
     let mut situation = fish.situation()?;
     situation.obstacles = obstacles;
     situation.obstacle_velocities = velocities;
-    situation.forecasts = forecasts;
+    situation.forecasts = Forecasts { start: -fish.config().dt, step, len, positions };
     Ok(situation)
 }
 
@@ -154,8 +147,7 @@ impl<A: SchoolAgent> SchoolController<A> {
         self.forecast = Vec::with_capacity(n.saturating_sub(1) * 64);
         for i in 0..n {
             self.fill_situation(school, i);
-            let forecasts =
-                Forecasts { start: -dt, step: self.step, len: self.len, positions: &self.forecast };
+            let forecasts = (&self.forecast[..], self.step, self.len);
             let fish = &school.fish()[i];
             let situation = situation_of(fish, &self.obstacles, &self.velocities, forecasts)?;
             self.agents[i].reset(&situation)?;
@@ -214,12 +206,7 @@ impl<A: SchoolAgent> SchoolController<A> {
                 continue;
             }
             self.fill_situation(school, i);
-            let forecasts = Forecasts {
-                start: -school.fish()[i].config().dt,
-                step: self.step,
-                len: self.len,
-                positions: &self.forecast,
-            };
+            let forecasts = (&self.forecast[..], self.step, self.len);
             let fish = &school.fish()[i];
             let situation = situation_of(fish, &self.obstacles, &self.velocities, forecasts)?;
             self.actions[i] = self.agents[i].act(&situation)?;

@@ -93,6 +93,15 @@ pub struct SchoolEnv {
 /// A fixed path's slot and its reference at every step.
 type FixedSlot = (Arc<Slot>, Arc<ReferenceTable>);
 
+/// A fish's ground velocity (m/s, world frame): its body velocity turned by ψ (the sine and
+/// cosine its env keeps), plus the current at it.
+pub(crate) fn ground_velocity(fish: &FishEnv) -> [f64; 2] {
+    let s = fish.state();
+    let (sin, cos) = fish.heading_trig();
+    let c = fish.current();
+    [s[U] * cos - s[V] * sin + c[0], s[U] * sin + s[V] * cos + c[1]]
+}
+
 /// Whether offset `o` is the reference itself (the fish needs no slot).
 fn on_reference(o: [f64; 2]) -> bool {
     o == [0.0, 0.0]
@@ -331,15 +340,6 @@ impl SchoolEnv {
         self.fish[i].write_extra_observation(&mut self.rows[i * width + OBS_DIM..i * width + own]);
     }
 
-    /// The fish's ground velocity (m/s, world frame): its body velocity turned by ψ, plus
-    /// the current at it.
-    fn ground_velocity(fish: &FishEnv) -> [f64; 2] {
-        let s = fish.state();
-        let (sin, cos) = fish.heading_trig();
-        let c = fish.current();
-        [s[U] * cos - s[V] * sin + c[0], s[U] * sin + s[V] * cos + c[1]]
-    }
-
     /// The school's part of the step: distances between fish, collisions and violations,
     /// formation errors and the shared term, rewards, the neighbours' entries. `stepped`
     /// says which fish swam this step (empty at reset: all of them).
@@ -363,7 +363,7 @@ impl SchoolEnv {
         let mut velocities = std::mem::take(&mut self.velocities);
         velocities.clear();
         if k > 0 {
-            velocities.extend(self.fish.iter().map(Self::ground_velocity));
+            velocities.extend(self.fish.iter().map(ground_velocity));
         }
         for i in (0..n).filter(|&i| did_step(i)) {
             let me = &self.fish[i];

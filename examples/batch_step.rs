@@ -21,13 +21,18 @@
 
 use fishenv_core::scenario::ScenarioConfig;
 use fishenv_core::vec_env::VecEnv;
-use fishenv_core::water::{CurrentSpec, Param, WaterConfig};
+use fishenv_core::water::{CurrentSpec, GaussMarkovSpec, Param, UniformSpec, WaterConfig};
 
 /// The water of case `name`.
 fn water(name: &str) -> WaterConfig {
-    let uniform = CurrentSpec::Uniform { speed: Param::Fixed(0.2), direction: Param::Fixed(1.0) };
-    let turbulence =
-        CurrentSpec::GaussMarkov { intensity: Param::Fixed(0.1), time_constant: Param::Fixed(2.0) };
+    let uniform = CurrentSpec::Uniform(UniformSpec {
+        speed: Param::Fixed(0.2),
+        direction: Param::Fixed(1.0),
+    });
+    let turbulence = CurrentSpec::GaussMarkov(GaussMarkovSpec {
+        intensity: Param::Fixed(0.1),
+        time_constant: Param::Fixed(2.0),
+    });
     match name {
         "calm" => WaterConfig::default(),
         "uniform" => WaterConfig { current: vec![uniform], ..Default::default() },

@@ -36,26 +36,40 @@ def _env_core(env: Any) -> Any:
     return unwrapped.core
 
 
+def agent_kinds() -> list[dict[str, Any]]:
+    """Every registered agent kind (the Rust registry, `rust/src/agents/registry.rs`), in
+    order: `kind` (the one spelling `agent_keys` and the core take), `class` (its class in
+    this module), `summary` and `takes_weights` (a learned policy, built from weights)."""
+    return _core.agent_kinds()
+
+
+def agent_keys(kind: str) -> dict[str, dict[str, Any]]:
+    """Every keyword of the agent `kind` ("nmpc", "pure_pursuit", "dwa", "mlp", or any
+    registered kind: `agent_kinds()`): `kind`, `unit`, `default`, `doc` and, for numbers, the
+    allowed range (`low`, `high`, `low_inclusive`, `high_inclusive`), from the Rust table that
+    also parses and validates them. An unknown kind is a `ValueError` listing the registered
+    ones."""
+    return _core.agent_keys(kind)
+
+
 def nmpc_keys() -> dict[str, dict[str, Any]]:
-    """Every NMPC keyword: `kind`, `unit`, `default`, `doc` and, for numbers, the allowed
-    range (`low`, `high`, `low_inclusive`, `high_inclusive`), from the Rust table that also
-    parses and validates them."""
-    return _core.agent_keys("nmpc")
+    """`agent_keys("nmpc")` (kept as a name; prefer `agent_keys`)."""
+    return agent_keys("nmpc")
 
 
 def pure_pursuit_keys() -> dict[str, dict[str, Any]]:
-    """Every Pure Pursuit keyword, described as `nmpc_keys()` describes NMPC's."""
-    return _core.agent_keys("pure_pursuit")
+    """`agent_keys("pure_pursuit")` (kept as a name; prefer `agent_keys`)."""
+    return agent_keys("pure_pursuit")
 
 
 def dwa_keys() -> dict[str, dict[str, Any]]:
-    """Every DWA keyword, described as `nmpc_keys()` describes NMPC's."""
-    return _core.agent_keys("dwa")
+    """`agent_keys("dwa")` (kept as a name; prefer `agent_keys`)."""
+    return agent_keys("dwa")
 
 
 def mlp_keys() -> dict[str, dict[str, Any]]:
-    """Every MLP keyword, described as `nmpc_keys()` describes NMPC's."""
-    return _core.agent_keys("mlp")
+    """`agent_keys("mlp")` (kept as a name; prefer `agent_keys`)."""
+    return agent_keys("mlp")
 
 
 class _RustAgent:
@@ -315,3 +329,27 @@ class MLP(_RustAgent):
 
 #: Agent names accepted by the evaluation harness.
 AGENTS: dict[str, type[_RustAgent]] = {"nmpc": NMPC, "pp": PurePursuit, "dwa": DWA, "mlp": MLP}
+
+
+def _register_classes() -> None:
+    """A class for every registered kind that has no hand-written one above (those carry the
+    long docstrings and kind-specific properties): the registry is the list of agents."""
+    for spec in _core.agent_kinds():
+        existing = globals().get(spec["class"])
+        if existing is not None:
+            if getattr(existing, "_kind", None) != spec["kind"]:
+                raise RuntimeError(
+                    f"fishenv.agents.{spec['class']} is not the class of kind {spec['kind']!r}"
+                )
+            continue
+        if spec["takes_weights"]:
+            continue  # a learned policy needs a loader of its own, as MLP has
+        doc = f"{spec['summary']}.\n\n`agent_keys({spec['kind']!r})` describes its keywords."
+        globals()[spec["class"]] = type(
+            spec["class"],
+            (_RustAgent,),
+            {"_kind": spec["kind"], "__doc__": doc, "__module__": __name__},
+        )
+
+
+_register_classes()

@@ -17,18 +17,9 @@ from gymnasium.envs.registration import EnvSpec
 
 from fishenv import _core
 
-#: Registered ids and the preset each one starts from.
-ENV_IDS: dict[str, str] = {
-    "fishenv/SCurve-v0": "SCurve",
-    "fishenv/Cloverleaf-v0": "Cloverleaf",
-    "fishenv/CircleObstacles-v0": "CircleObstacles",
-    "fishenv/Track-v0": "Track",
-    "fishenv/RandomTrack-v0": "RandomTrack",
-    "fishenv/RandomTrackCurrents-v0": "RandomTrackCurrents",
-    "fishenv/MovingObstacles-v0": "MovingObstacles",
-    "fishenv/RandomTrackMoving-v0": "RandomTrackMoving",
-    "fishenv/RandomTrackPool-v0": "RandomTrackPool",
-}
+#: Registered ids and the preset each one starts from, from the core's preset registry
+#: (`rust/src/scenario/presets.rs`: one entry per id).
+ENV_IDS: dict[str, str] = {p["id"]: p["name"] for p in _core.presets()}
 
 
 #: The largest step limit an env can have (`episode_steps`' upper bound; a derived limit is
@@ -53,7 +44,9 @@ def config_keys(env_id: str | None = None) -> dict[str, dict[str, Any]]:
     Each maps to `kind`, `unit`, `default`, `doc` and, for numbers, the allowed range as
     `low`, `high`, `low_inclusive`, `high_inclusive` (names: `choices`). Defaults are those
     of `env_id` if given (a registered id), else of `Track-v0` (of `RandomTrack-v0` for the
-    random-track keywords); a keyword that does not apply to that id defaults to None.
+    random-track keywords). With `env_id`, only the keywords that id accepts are listed
+    (`fishenv/Track-v0` has no `track_*` or random-obstacle keywords: only random tracks take
+    them).
     """
     if env_id is None:
         return _core.config_keys()

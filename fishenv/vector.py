@@ -20,6 +20,10 @@ from gymnasium.vector.utils import batch_space
 from fishenv import _core
 from fishenv.envs import checked_seed
 
+#: The per-obstacle info block's columns as (key, offset, len) in each slot's row, from the
+#: core's info schema (`_core.obstacle_block()`).
+_OBSTACLE_BLOCK: list[tuple[str, int, int]] = _core.obstacle_block()
+
 _END_REASONS = np.array(_core.VecEnvCore.end_reasons(), dtype=object)
 
 
@@ -346,11 +350,15 @@ class FishVectorEnv(VectorEnv):
         for keys, block in zip(self._blocks, blocks[:3], strict=True):
             for k, key in enumerate(keys):
                 self._columns[key][ended] = block[:, k]
-        obstacles = blocks[3]  # (k, slots, 1 or 5): distance, then x, y, vx, vy
-        self._columns["obstacle_distances"][ended] = obstacles[..., 0]
-        if "obstacle_positions" in self._columns:
-            self._columns["obstacle_positions"][ended] = obstacles[..., 1:3]
-            self._columns["obstacle_velocities"][ended] = obstacles[..., 3:5]
+        obstacles = blocks[3]  # (k, slots, width): laid out as _core.obstacle_block() says
+        for key, offset, length in _OBSTACLE_BLOCK:
+            if key in self._columns:
+                part = (
+                    obstacles[..., offset]
+                    if length == 1
+                    else obstacles[..., offset : offset + length]
+                )
+                self._columns[key][ended] = part
         self._end_codes[ended] = blocks[4]
         return {
             "final_obs": final_obs,

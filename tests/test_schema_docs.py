@@ -105,11 +105,47 @@ def observation_table() -> str:
     return "\n".join(lines)
 
 
-TABLES = {"keywords": keyword_table, "observation": observation_table, "info": info_table}
+def id_table() -> str:
+    """The registered ids, from the core's preset registry (one entry per id)."""
+    lines = [
+        "| id | reference | start ζ = [u v ψ X Y] | dt | obstacles (x, y, r) m |",
+        "|---|---|---|---|---|",
+    ]
+    for p in _core.presets():
+        lines.append(
+            f"| `{p['id']}` | {p['reference']} | {p['start']} | {_number(p['dt'])} s | "
+            f"{p['obstacles']} |"
+        )
+    return "\n".join(lines)
+
+
+def current_kinds_table() -> str:
+    """The current kinds, from the core's registry (`rust/src/water/current.rs`)."""
+    lines = ["| `kind` | parameters | field |", "|---|---|---|"]
+    for k in _core.current_kinds():
+        params = ", ".join(
+            f"`{p['name']}`{' [x, y]' if p['len'] == 2 else ''} {p['unit']} "
+            f"in [{_number(p['low'])}, {_number(p['high'])}]"
+            for p in k["params"]
+        )
+        lines.append(f"| `{k['kind']}` | {params} | {k['doc']} |")
+    return "\n".join(lines)
+
+
+TABLES = {
+    "ids": id_table,
+    "current-kinds": current_kinds_table,
+    "keywords": keyword_table,
+    "observation": observation_table,
+    "info": info_table,
+}
+# One keyword table per registered agent kind (the Rust registry): a new agent's page needs
+# its `<!-- {kind}-keywords:begin -->` block.
 AGENT_TABLES = {
-    "nmpc-keywords": lambda: keyword_table(_core.agent_keys("nmpc")),
-    "pure-pursuit-keywords": lambda: keyword_table(_core.agent_keys("pure_pursuit")),
-    "dwa-keywords": lambda: keyword_table(_core.agent_keys("dwa")),
+    f"{k['kind'].replace('_', '-')}-keywords": (
+        lambda kind=k["kind"]: keyword_table(_core.agent_keys(kind))
+    )
+    for k in _core.agent_kinds()
 }
 
 

@@ -1,7 +1,7 @@
 """OpEn's PANOC (the `optimization_engine` crate) on the NMPC's problem, as a bench peer.
 
 A peer for comparison only (`python -m baselines.bench.nmpc`): the solver runs in Rust, in
-the example `examples/open_panoc.rs` (its module doc gives the formulation), built and run
+the example `examples/open_panoc/main.rs` (its module doc gives the formulation), built and run
 by cargo from the repository root; this module runs one episode and reads its JSON line.
 Modes: "penalty" (PANOC, the clearance violations as a quadratic penalty in the cost),
 "alm" (OpEn's augmented Lagrangian, the clearance as F1(u) ∈ C) and "pm" (OpEn's penalty

@@ -37,7 +37,8 @@ from typing import Any
 
 import numpy as np
 
-#: The settings of the sampling/scoring step, with the Rust defaults (`rust/src/agents/dwa.rs`).
+#: The settings of the sampling/scoring step, with the Rust defaults
+#: (`rust/src/agents/dwa/config.rs`).
 DEFAULTS: dict[str, int | float] = {
     "samples_per_axis": 21,
     "horizon": 1.0,

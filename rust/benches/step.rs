@@ -36,10 +36,15 @@ fn bench_steps(c: &mut Criterion, id: &str, config: ScenarioConfig) {
 /// One step of the circle course in calm water, a uniform current, turbulence, and every
 /// disturbance at once (the currents issue's speed goals: ≤ 1.2× and ≤ 1.5× calm).
 fn env_step_water(c: &mut Criterion) {
-    use fishenv_core::water::{CurrentSpec, Param, WaterConfig};
-    let uniform = CurrentSpec::Uniform { speed: Param::Fixed(0.2), direction: Param::Fixed(1.0) };
-    let turbulence =
-        CurrentSpec::GaussMarkov { intensity: Param::Fixed(0.1), time_constant: Param::Fixed(2.0) };
+    use fishenv_core::water::{CurrentSpec, GaussMarkovSpec, Param, UniformSpec, WaterConfig};
+    let uniform = CurrentSpec::Uniform(UniformSpec {
+        speed: Param::Fixed(0.2),
+        direction: Param::Fixed(1.0),
+    });
+    let turbulence = CurrentSpec::GaussMarkov(GaussMarkovSpec {
+        intensity: Param::Fixed(0.1),
+        time_constant: Param::Fixed(2.0),
+    });
     let cases = [
         ("calm", WaterConfig::default()),
         ("uniform", WaterConfig { current: vec![uniform], ..Default::default() }),

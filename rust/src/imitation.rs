@@ -23,9 +23,9 @@ use crate::agents::mlp::{
 };
 use crate::agents::nmpc::{Nmpc, NmpcConfig};
 use crate::agents::Agent;
-use crate::env::observation::N_OBSTACLES;
 use crate::env::{EndReason, FishEnv, OBS_DIM};
 use crate::error::{Error, Result};
+use crate::observation::N_OBSTACLES;
 
 /// How a batch of imitation rollouts runs.
 #[derive(Debug, Clone, Copy, PartialEq)]

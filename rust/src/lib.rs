@@ -20,33 +20,42 @@
 //!
 //! ## Modules
 //!
-//! * [`angle`]: wrapping angles into (-π, π];
-//! * [`model`]: state, control, the [`model::Dynamics`] trait, the paper's model, integrators, Jacobians;
-//! * [`path`]: arc-length parameterised reference paths, projection, timing, random tracks;
-//! * [`obstacles`]: circles and their seeded random placement;
-//! * [`scenario`]: the typed configuration with defaults, the paper's presets;
-//! * [`keywords`]: the table of scenario keywords (unit, range, doc; parse, validate, describe);
-//! * [`env`]: the environment core (observation, reward, termination, rendering);
-//! * [`agents`]: the reference agents (NMPC by SQP with clarabel, Pure Pursuit, DWA, and the
-//!   learned MLP);
-//! * [`overlay`]: what an agent intends (its plan, candidates, markers), drawn over a frame;
-//! * [`rollout`]: closed-loop episodes of an agent on an env, entirely in Rust;
-//! * [`imitation`]: DAgger's rollouts, a learner driving while NMPC labels each state;
-//! * [`vec_env`]: N envs stepped in one call (next-step autoreset, optional threads);
-//! * [`snapshot`]: envs and agents as versioned bytes (pickle, deepcopy);
+//! From the bottom up (every import between them points down; `rust/tests/architecture.rs`
+//! checks it):
+//!
+//! * [`error`]: [`Error`] (bad input, naming its field or argument) and [`error::Range`];
+//!   [`angle`]: wrapping angles into (-π, π]; [`schema`]: the generic keyword machinery
+//!   every keyword table is built on (kinds, values, `Keyword<C>`, `Param`);
+//! * [`path`]: arc-length parameterised reference paths, projection, timing, random tracks,
+//!   formation slots;
+//! * [`model`]: state, control, the [`model::Dynamics`] trait, the paper's model, the plant,
+//!   integrators, Jacobians; [`water`]: currents (a registry of kinds), damping, actuator
+//!   lag, noise, the speed limit; [`obstacles`]: circles, their motions and random placement;
+//! * [`observation`]: the observation's layout and writers; [`overlay`]: what an agent
+//!   intends, drawn over a frame; [`snapshot`]: versioned bytes (pickle, deepcopy);
+//! * [`scenario`]: the typed configuration, its keyword table and validation, the preset
+//!   registry, the built episode;
+//! * [`agents`]: the agent trait on a [`agents::Situation`], the agent registry, NMPC by SQP,
+//!   Pure Pursuit, DWA, the learned MLP;
+//! * [`env`]: the environment core (stepping, sensing, the situation it lets an agent know,
+//!   info, reward, termination, rendering);
+//! * [`rollout`]: closed-loop episodes in Rust; [`imitation`]: DAgger's rollouts;
+//!   [`vec_env`]: N envs stepped in one call; [`school`]: several fish in formation and their
+//!   distributed controller;
 //! * `python` (feature `python`): the pyo3 bindings, the only place that knows Python.
 pub mod agents;
 pub mod angle;
 pub mod env;
 pub mod error;
 pub mod imitation;
-pub mod keywords;
 pub mod model;
+pub mod observation;
 pub mod obstacles;
 pub mod overlay;
 pub mod path;
 pub mod rollout;
 pub mod scenario;
+pub mod schema;
 pub mod school;
 pub mod snapshot;
 pub mod vec_env;

@@ -8,6 +8,8 @@
 
 use crate::error::{Error, Range, Result};
 use crate::path::{Path, Timing};
+pub use crate::schema::ObstacleItem;
+use crate::schema::Value;
 use rand::{Rng, RngExt};
 use serde::{Deserialize, Serialize};
 
@@ -404,6 +406,111 @@ impl RandomObstacleConfig {
             }
         }
         obstacles
+    }
+}
+
+/// The `obstacles` keyword's items ([`ObstacleItem`], the schema's row-or-dict) read as
+/// obstacles and written back.
+impl ObstacleItem {
+    /// The keys a dict may have.
+    pub const KEYS: &'static [&'static str] =
+        &["position", "radius", "velocity", "bounds", "waypoints", "speed", "loop"];
+
+    /// The obstacle (its circle at t = 0) and its motion, errors naming `obstacles[index]`
+    /// (or the key inside it).
+    pub fn parse(self, index: usize) -> Result<(Obstacle, Motion)> {
+        let field = format!("obstacles[{index}]");
+        let entries = match self {
+            ObstacleItem::Row(r) if r.len() == 3 => {
+                return Ok((Obstacle { centre: [r[0], r[1]], radius: r[2] }, Motion::Static));
+            }
+            ObstacleItem::Row(r) => {
+                return Err(Error::config(field, format!("must have 3 elements, got {}", r.len())));
+            }
+            ObstacleItem::Dict(entries) => entries,
+        };
+        let mut entries = entries;
+        let mut get = |key: &str| {
+            entries.iter().position(|(k, _)| k == key).map(|i| entries.swap_remove(i).1)
+        };
+        let at = |key: &str| format!("{field}.{key}");
+        let radius = get("radius")
+            .ok_or_else(|| Error::config(at("radius"), "is required"))?
+            .real(&at("radius"))?;
+        let (position, velocity, bounds) = (get("position"), get("velocity"), get("bounds"));
+        let (waypoints, speed, looped) = (get("waypoints"), get("speed"), get("loop"));
+        if let Some((key, _)) = entries.first() {
+            return Err(Error::config(
+                at(key),
+                format!("is not an obstacle key; expected one of {}", Self::KEYS.join(", ")),
+            ));
+        }
+        let pair = |v: Value, key: &str| -> Result<[f64; 2]> {
+            let r = v.reals(&at(key), 2)?;
+            Ok([r[0], r[1]])
+        };
+        match (position, waypoints) {
+            (Some(position), None) if speed.is_none() && looped.is_none() => {
+                let centre = pair(position, "position")?;
+                let velocity = velocity.map(|v| pair(v, "velocity")).transpose()?;
+                let bounds = bounds
+                    .map(|b| b.reals(&at("bounds"), 4).map(|b| [b[0], b[1], b[2], b[3]]))
+                    .transpose()?;
+                let motion = match velocity {
+                    Some(velocity) => Motion::Linear { velocity, bounds },
+                    None if bounds.is_some() => {
+                        return Err(Error::config(at("bounds"), "needs a `velocity`"));
+                    }
+                    None => Motion::Static,
+                };
+                Ok((Obstacle { centre, radius }, motion))
+            }
+            (None, Some(waypoints)) if velocity.is_none() && bounds.is_none() => {
+                let points = waypoints.rows(&at("waypoints"), 2)?;
+                let waypoints: Vec<[f64; 2]> = points.iter().map(|p| [p[0], p[1]]).collect();
+                let speed = speed
+                    .ok_or_else(|| Error::config(at("speed"), "is required with `waypoints`"))?
+                    .real(&at("speed"))?;
+                let looped = looped.map(|l| l.bool(&at("loop"))).transpose()?.unwrap_or(false);
+                let centre = waypoints.first().copied().unwrap_or([f64::NAN; 2]);
+                Ok((Obstacle { centre, radius }, Motion::Patrol { waypoints, speed, looped }))
+            }
+            _ => Err(Error::config(
+                field,
+                "must be (x, y, radius), {\"position\", \"radius\"[, \"velocity\"[, \
+                 \"bounds\"]]} or {\"waypoints\", \"speed\", \"radius\"[, \"loop\"]}",
+            )),
+        }
+    }
+
+    /// An obstacle as written: a row at rest, else the dict `parse` reads back.
+    pub(crate) fn of(obstacle: &Obstacle, motion: &Motion) -> Self {
+        let [x, y] = obstacle.centre;
+        let radius = ("radius".to_string(), Value::Real(obstacle.radius));
+        let reals = |v: &[f64]| Value::Reals(v.to_vec());
+        match motion {
+            Motion::Static => ObstacleItem::Row(vec![x, y, obstacle.radius]),
+            Motion::Linear { velocity, bounds } => {
+                let mut d = vec![
+                    ("position".to_string(), reals(&obstacle.centre)),
+                    radius,
+                    ("velocity".to_string(), reals(velocity)),
+                ];
+                if let Some(b) = bounds {
+                    d.push(("bounds".to_string(), reals(b)));
+                }
+                ObstacleItem::Dict(d)
+            }
+            Motion::Patrol { waypoints, speed, looped } => ObstacleItem::Dict(vec![
+                (
+                    "waypoints".to_string(),
+                    Value::Rows(waypoints.iter().map(|p| p.to_vec()).collect()),
+                ),
+                ("speed".to_string(), Value::Real(*speed)),
+                radius,
+                ("loop".to_string(), Value::Bool(*looped)),
+            ]),
+        }
     }
 }
 

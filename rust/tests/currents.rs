@@ -437,7 +437,7 @@ fn the_estimate_survives_a_snapshot_and_a_reset_clears_it() {
 #[test]
 fn keywords_parse_and_refuse() {
     use fishenv_core::agents::nmpc::KEYWORDS;
-    use fishenv_core::keywords::{apply_in, Value};
+    use fishenv_core::schema::{apply_in, Value};
     let mut c = NmpcConfig::default();
     apply_in(KEYWORDS, &mut c, vec![("current_model".into(), Value::Str("Estimated".into()))])
         .unwrap();

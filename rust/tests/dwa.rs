@@ -18,14 +18,15 @@ fn dwa() -> Dwa {
 fn statuses(env: &mut FishEnv) -> (Vec<DwaStatus>, Vec<f64>, Option<EndReason>) {
     let mut agent = dwa();
     agent.reset(&env.situation().unwrap()).unwrap();
-    assert_eq!(agent.last_report().status, Status::Dwa(DwaStatus::NotRun));
+    assert_eq!(agent.last_report().status, Status::from(DwaStatus::NotRun));
     let mut obs = [0.0f32; OBS_DIM];
     let mut out = Vec::new();
     let mut closest = vec![f64::INFINITY; env.scenario().unwrap().obstacles.len()];
     loop {
         let action = agent.act(&env.situation().unwrap()).unwrap();
         let report = agent.last_report();
-        let Status::Dwa(status) = report.status else { panic!("{report:?}") };
+        let status = agent.last_solve().status();
+        assert_eq!(report.status, Status::from(status));
         assert_eq!(report.iterations, 21 * 21);
         assert_eq!(report.fallback, status == DwaStatus::FallbackNoAdmissible);
         out.push(status);
@@ -93,7 +94,7 @@ fn no_admissible_sample_is_the_reported_fallback() {
     agent.reset(&env.situation().unwrap()).unwrap();
     let action = agent.act(&env.situation().unwrap()).unwrap();
     let report = agent.last_report();
-    assert_eq!(report.status, Status::Dwa(DwaStatus::FallbackNoAdmissible));
+    assert_eq!(report.status, Status::from(DwaStatus::FallbackNoAdmissible));
     assert!(report.fallback);
     assert_eq!(agent.last_solve().admissible, 0);
     assert!(agent.last_solve().cost.is_nan());

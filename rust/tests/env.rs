@@ -1,7 +1,8 @@
 //! The environment core: determinism, rejected calls change nothing, clipping, bounds,
 //! no allocation per step.
 
-use fishenv_core::env::{observation, EndReason, FishEnv, OBS_DIM};
+use fishenv_core::env::{EndReason, FishEnv, OBS_DIM};
+use fishenv_core::observation;
 use fishenv_core::obstacles::Obstacle;
 use fishenv_core::scenario::ScenarioConfig;
 use rand::{RngExt, SeedableRng};

@@ -2,8 +2,9 @@
 //! enforces exactly the advertised ranges, naming the keyword.
 
 use fishenv_core::error::Error;
-use fishenv_core::keywords::{self, Kind, Value, KEYWORDS};
-use fishenv_core::scenario::ScenarioConfig;
+use fishenv_core::scenario::keywords::KEYWORDS;
+use fishenv_core::scenario::{self, ScenarioConfig};
+use fishenv_core::schema::{Kind, Value};
 
 use crate::presets;
 
@@ -18,9 +19,9 @@ fn field(e: &Error) -> &str {
 fn describe_then_apply_rebuilds_every_preset() {
     for preset in presets() {
         let described: Vec<(String, Value)> =
-            keywords::describe(&preset).into_iter().map(|(k, v)| (k.to_string(), v)).collect();
+            scenario::describe(&preset).into_iter().map(|(k, v)| (k.to_string(), v)).collect();
         assert!(described.len() >= 20, "{}: {} keywords", preset.name, described.len());
-        let rebuilt = keywords::build(&preset.name, described).unwrap();
+        let rebuilt = scenario::build(&preset.name, described).unwrap();
         assert_eq!(rebuilt, preset, "{}", preset.name);
     }
 }
@@ -40,12 +41,12 @@ fn every_numeric_range_is_enforced_at_both_ends() {
             if range.high_inclusive { range.high * (1.0 + 1e-9) } else { range.high },
         ];
         for x in outside {
-            let e = keywords::build(preset, vec![(keyword.name.to_string(), Value::Real(x))])
+            let e = scenario::build(preset, vec![(keyword.name.to_string(), Value::Real(x))])
                 .unwrap_err();
             assert_eq!(field(&e), keyword.name, "{e}");
         }
         let mut config = ScenarioConfig::preset(preset).unwrap();
-        keywords::apply(&mut config, vec![(keyword.name.to_string(), Value::Real(range.high))])
+        scenario::apply(&mut config, vec![(keyword.name.to_string(), Value::Real(range.high))])
             .unwrap();
         assert_eq!(keyword.get(&config), Some(Value::Real(range.high)));
         checked += 1;
@@ -55,28 +56,28 @@ fn every_numeric_range_is_enforced_at_both_ends() {
 
 #[test]
 fn unknown_keywords_and_misplaced_ones_name_themselves() {
-    let e = keywords::build("Track", vec![("spede".into(), Value::Real(0.3))]).unwrap_err();
+    let e = scenario::build("Track", vec![("spede".into(), Value::Real(0.3))]).unwrap_err();
     assert_eq!(field(&e), "spede");
     assert!(e.to_string().contains("waypoints"), "lists the accepted keywords: {e}");
-    let e = keywords::build("SCurve", vec![("track_extent".into(), Value::Real(4.0))]).unwrap_err();
+    let e = scenario::build("SCurve", vec![("track_extent".into(), Value::Real(4.0))]).unwrap_err();
     assert_eq!(field(&e), "track_extent");
     let e =
-        keywords::build("CircleObstacles", vec![("closed".into(), Value::Bool(true))]).unwrap_err();
+        scenario::build("CircleObstacles", vec![("closed".into(), Value::Bool(true))]).unwrap_err();
     assert_eq!(field(&e), "closed");
     let e =
-        keywords::build("Track", vec![("max_episode_steps".into(), Value::Int(0))]).unwrap_err();
+        scenario::build("Track", vec![("max_episode_steps".into(), Value::Int(0))]).unwrap_err();
     assert_eq!(field(&e), "max_episode_steps", "the alias the caller used");
 }
 
 #[test]
 fn random_track_errors_name_keywords_structurally() {
     // The margin (no keyword) is what a tiny extent runs into: the error names the extent.
-    let e = keywords::build("RandomTrack", vec![("track_extent".into(), Value::Real(0.3))])
+    let e = scenario::build("RandomTrack", vec![("track_extent".into(), Value::Real(0.3))])
         .unwrap_err();
     assert_eq!(field(&e), "track_extent", "{e}");
     // A leg that cannot fit the square names both settings.
     let e =
-        keywords::build("RandomTrack", vec![("track_segment_length".into(), Value::Real(50.0))])
+        scenario::build("RandomTrack", vec![("track_segment_length".into(), Value::Real(50.0))])
             .unwrap_err();
     let Error::InvalidConfig { field, related, .. } = &e else { panic!("{e}") };
     assert_eq!(field, "track_segment_length");
@@ -92,7 +93,7 @@ fn the_step_limits_two_names_must_agree() {
     let steps = |overrides: Vec<(&str, i64)>| {
         let overrides =
             overrides.into_iter().map(|(k, v)| (k.to_string(), Value::Int(v))).collect();
-        keywords::build("SCurve", overrides).map(|c| c.max_episode_steps)
+        scenario::build("SCurve", overrides).map(|c| c.max_episode_steps)
     };
     assert_eq!(steps(vec![("max_episode_steps", 20), ("episode_steps", 20)]), Ok(Some(20)));
     for order in [

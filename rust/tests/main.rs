@@ -1,6 +1,7 @@
 //! One integration-test binary made of modules (as nalgebra does), with a counting allocator
 //! so tests can assert that hot paths do not allocate.
 mod agent_hashes;
+mod architecture;
 mod currents;
 mod dwa;
 mod env;

@@ -12,9 +12,9 @@ use fishenv_core::agents::Agent;
 use fishenv_core::env::{FishEnv, OBS_DIM};
 use fishenv_core::error::Error;
 use fishenv_core::imitation::{rollouts, RolloutSettings};
-use fishenv_core::keywords::{self, Value};
 use fishenv_core::scenario::ScenarioConfig;
-use fishenv_core::water::{CurrentSpec, Param};
+use fishenv_core::schema::{self, Value};
+use fishenv_core::water::{CurrentSpec, Param, UniformSpec};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -108,8 +108,10 @@ fn features_are_the_observation_then_the_disturbance_and_dt() {
 #[test]
 fn the_estimated_current_feature_finds_a_uniform_current() {
     let mut config = ScenarioConfig::preset("SCurve").unwrap();
-    config.water.current =
-        vec![CurrentSpec::Uniform { speed: Param::Fixed(0.2), direction: Param::Fixed(0.0) }];
+    config.water.current = vec![CurrentSpec::Uniform(UniformSpec {
+        speed: Param::Fixed(0.2),
+        direction: Param::Fixed(0.0),
+    })];
     let mut env = FishEnv::new(config).unwrap();
     env.reset(Some(0)).unwrap();
     let weights = random_weights(&[16], 3);
@@ -202,7 +204,7 @@ fn bad_weights_are_refused_by_name() {
 
 fn expert() -> NmpcConfig {
     let mut c = NmpcConfig::default();
-    keywords::apply_in(
+    schema::apply_in(
         fishenv_core::agents::nmpc::KEYWORDS,
         &mut c,
         vec![

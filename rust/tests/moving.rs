@@ -5,14 +5,14 @@
 use fishenv_core::agents::dwa::{Dwa, DwaConfig};
 use fishenv_core::agents::nmpc::{Nmpc, NmpcConfig};
 use fishenv_core::agents::Agent;
-use fishenv_core::env::observation::{OBSTACLE_OFFSET, POSITION_BOUND};
 use fishenv_core::env::{FishEnv, Observation, OBS_DIM};
 use fishenv_core::error::Error;
-use fishenv_core::keywords::{self, ObstacleItem, Value};
+use fishenv_core::observation::{OBSTACLE_OFFSET, POSITION_BOUND};
 use fishenv_core::obstacles::{Motion, Obstacle};
 use fishenv_core::path::Timing;
 use fishenv_core::rollout::{run_episode, Episode};
-use fishenv_core::scenario::ScenarioConfig;
+use fishenv_core::scenario::{self, ScenarioConfig};
+use fishenv_core::schema::{ObstacleItem, Value};
 use rand::{RngExt, SeedableRng};
 
 use crate::allocations_during;
@@ -179,8 +179,8 @@ fn sensing_range_hides_far_obstacles_from_the_observation_and_the_situation() {
 fn obstacles_keyword_dicts_round_trip_and_bad_ones_name_the_key() {
     let moving = ScenarioConfig::moving_obstacles();
     let described: Vec<(String, Value)> =
-        keywords::describe(&moving).into_iter().map(|(k, v)| (k.to_string(), v)).collect();
-    assert_eq!(keywords::build("MovingObstacles", described).unwrap(), moving);
+        scenario::describe(&moving).into_iter().map(|(k, v)| (k.to_string(), v)).collect();
+    assert_eq!(scenario::build("MovingObstacles", described).unwrap(), moving);
 
     let dict = |entries: &[(&str, Value)]| {
         ObstacleItem::Dict(entries.iter().map(|(k, v)| (k.to_string(), v.clone())).collect())
@@ -189,7 +189,7 @@ fn obstacles_keyword_dicts_round_trip_and_bad_ones_name_the_key() {
     let bad = |item: ObstacleItem| {
         let mut c = ScenarioConfig::track();
         let applied =
-            keywords::apply(&mut c, vec![("obstacles".to_string(), Value::Obstacles(vec![item]))]);
+            scenario::apply(&mut c, vec![("obstacles".to_string(), Value::Obstacles(vec![item]))]);
         field(applied.and_then(|_| c.validate()).unwrap_err())
     };
     let r = ("radius", Value::Real(0.2));
@@ -230,7 +230,7 @@ fn obstacles_keyword_dicts_round_trip_and_bad_ones_name_the_key() {
     // All at rest: no motions, the config a static one always was.
     let mut c = ScenarioConfig::track();
     let at_rest = vec![ObstacleItem::Row(vec![1.0, 2.0, 0.3]), dict(&[r, p])];
-    keywords::apply(&mut c, vec![("obstacles".to_string(), Value::Obstacles(at_rest))]).unwrap();
+    scenario::apply(&mut c, vec![("obstacles".to_string(), Value::Obstacles(at_rest))]).unwrap();
     assert!(c.obstacle_motions.is_empty() && c.obstacles.len() == 2);
 }
 

@@ -7,9 +7,9 @@ use std::collections::BTreeSet;
 
 use fishenv_core::env::{FishEnv, OBS_DIM};
 use fishenv_core::error::Error;
-use fishenv_core::keywords::{self, Value};
 use fishenv_core::path::RandomTrackConfig;
-use fishenv_core::scenario::{PathSpec, ScenarioConfig};
+use fishenv_core::scenario::{self, PathSpec, ScenarioConfig};
+use fishenv_core::schema::Value;
 use fishenv_core::vec_env::VecEnv;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -20,7 +20,7 @@ fn pooled(n: usize, seed: u64) -> ScenarioConfig {
         ("num_tracks".to_string(), Value::Int(n as i64)),
         ("track_seed".to_string(), Value::Int(seed as i64)),
     ];
-    keywords::build("RandomTrack", overrides).unwrap()
+    scenario::build("RandomTrack", overrides).unwrap()
 }
 
 fn generator(config: &ScenarioConfig) -> &RandomTrackConfig {
@@ -204,7 +204,7 @@ fn first_track(seed: u64, n: usize) -> usize {
 fn bad_pool_settings_are_refused_naming_the_keyword_and_its_range() {
     let error = |overrides: Vec<(&str, Value)>| {
         let overrides = overrides.into_iter().map(|(k, v)| (k.to_string(), v)).collect();
-        let e = keywords::build("RandomTrack", overrides).unwrap_err();
+        let e = scenario::build("RandomTrack", overrides).unwrap_err();
         (e.to_string(), field_of(Err::<(), _>(e)))
     };
     for bad in [0, -1, 10_001, i64::MAX] {
@@ -221,7 +221,7 @@ fn bad_pool_settings_are_refused_naming_the_keyword_and_its_range() {
     let (text, field) = error(vec![("track_seed", Value::Int(3))]);
     assert_eq!(field, "track_seed");
     assert!(text.contains("num_tracks"), "{text}");
-    let fixed = keywords::build("SCurve", vec![("num_tracks".into(), Value::Int(3))]);
+    let fixed = scenario::build("SCurve", vec![("num_tracks".into(), Value::Int(3))]);
     assert_eq!(field_of(fixed), "num_tracks");
     // A config built in Rust is held to the same range.
     let mut config = ScenarioConfig::random_track();
@@ -231,8 +231,8 @@ fn bad_pool_settings_are_refused_naming_the_keyword_and_its_range() {
     assert_eq!(field_of(FishEnv::new(config)), "num_tracks");
     // describe() and apply() round trip, with and without a pool.
     for config in [pooled(12, 9), ScenarioConfig::random_track()] {
-        let described = keywords::describe(&config);
+        let described = scenario::describe(&config);
         let overrides = described.into_iter().map(|(k, v)| (k.to_string(), v)).collect();
-        assert_eq!(keywords::build("RandomTrack", overrides).unwrap(), config);
+        assert_eq!(scenario::build("RandomTrack", overrides).unwrap(), config);
     }
 }

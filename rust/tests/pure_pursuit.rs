@@ -51,7 +51,7 @@ fn the_lookahead_point_is_l_ahead_of_the_projection() {
     let mut agent = PurePursuit::new(config).unwrap();
     agent.reset(&env.situation().unwrap()).unwrap();
     let report = agent.last_report();
-    assert_eq!(report.status, Status::PurePursuit(PurePursuitStatus::NotRun));
+    assert_eq!(report.status, Status::from(PurePursuitStatus::NotRun));
     assert_eq!((report.iterations, report.fallback), (0, false));
     let mut obs = [0.0f32; OBS_DIM];
     let mut steps = 0;
@@ -68,7 +68,7 @@ fn the_lookahead_point_is_l_ahead_of_the_projection() {
         assert_eq!(agent.last_arc().1, want, "step {steps}");
         moving += usize::from(lookahead > 1.02);
         let report = agent.last_report();
-        assert_eq!(report.status, Status::PurePursuit(PurePursuitStatus::Ok));
+        assert_eq!(report.status, Status::from(PurePursuitStatus::Ok));
         assert_eq!((report.iterations, report.fallback), (1, false));
         assert!(report.solve_time.is_finite() && report.solve_time >= 0.0);
         steps += 1;

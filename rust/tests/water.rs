@@ -5,12 +5,15 @@
 use fishenv_core::env::{FishEnv, OBS_DIM};
 use fishenv_core::model::{Integrator, State, U, V, X, Y};
 use fishenv_core::scenario::ScenarioConfig;
-use fishenv_core::water::{CurrentSpec, Param, WaterConfig};
+use fishenv_core::water::{CurrentSpec, GaussMarkovSpec, Param, UniformSpec, WaterConfig};
 
 use crate::allocations_during;
 
 fn uniform(speed: f64, direction: f64) -> CurrentSpec {
-    CurrentSpec::Uniform { speed: Param::Fixed(speed), direction: Param::Fixed(direction) }
+    CurrentSpec::Uniform(UniformSpec {
+        speed: Param::Fixed(speed),
+        direction: Param::Fixed(direction),
+    })
 }
 
 /// The states of `steps` steps of a fixed action sequence from reset(seed).
@@ -185,10 +188,10 @@ fn no_allocation_per_step_in_disturbed_water() {
     config.water = WaterConfig {
         current: vec![
             uniform(0.2, 1.0),
-            CurrentSpec::GaussMarkov {
+            CurrentSpec::GaussMarkov(GaussMarkovSpec {
                 intensity: Param::Fixed(0.1),
                 time_constant: Param::Fixed(2.0),
-            },
+            }),
         ],
         damping: [Param::Fixed(0.1), Param::Fixed(0.2)],
         actuator_lag: Param::Fixed(0.05),

@@ -444,18 +444,18 @@ impl CurrentModel {
 /// The `current_model` keyword of an agent config with a `current_model` field.
 macro_rules! current_model_keyword {
     ($config:ty) => {
-        $crate::keywords::Keyword::<$config> {
+        $crate::schema::Keyword::<$config> {
             name: "current_model",
             unit: "",
             doc: "the disturbance in the prediction: \"none\" (calm water, the paper's), \
                   \"estimated\" (offset-free: estimated current and acceleration bias) or \
                   \"oracle\" (the true current at the fish)",
-            kind: $crate::keywords::Kind::Choice($crate::agents::estimator::CurrentModel::NAMES),
+            kind: $crate::schema::Kind::Choice($crate::agents::estimator::CurrentModel::NAMES),
             track_field: None,
-            get: |c| Some($crate::keywords::Value::Str(c.current_model.name().to_string())),
+            get: |c| Some($crate::schema::Value::Str(c.current_model.name().to_string())),
             set: |c, value| {
                 c.current_model = match value {
-                    $crate::keywords::Value::Str(name) => {
+                    $crate::schema::Value::Str(name) => {
                         $crate::agents::estimator::CurrentModel::parse(&name)?
                     }
                     other => {

@@ -6,7 +6,7 @@
 //!
 //! | index | content | unit |
 //! |---|---|---|
-//! | 0..29 | the env's observation layout ([`crate::env::observation`]), computed from the situation | see there |
+//! | 0..29 | the env's observation layout ([`crate::observation`]), computed from the situation | see there |
 //! | 29, 30 | the current the agent predicts with (its [`CurrentModel`]) in the body frame, clipped to ±5 | m/s |
 //! | 31, 32 | the body-acceleration bias estimate, clipped to ±5 | m/s² |
 //! | 33 | the sampling time T | s |
@@ -36,16 +36,16 @@ use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
 use super::estimator::{applied_control, CurrentModel, Disturbance, Estimator, EstimatorConfig};
-use super::report::{Report, Status};
+use super::report::{Detail, Report};
 use super::situation::Situation;
 use super::Agent;
-use crate::env::observation::{
+use crate::error::{Error, Result};
+use crate::model::{PSI, X, Y};
+use crate::observation::{
     self, Observation, N_LOOKAHEAD, N_OBSTACLES, OBSTACLE_OFFSET, OBS_DIM, PROGRESS_INDEX,
 };
-use crate::error::{Error, Result};
-use crate::keywords::{self, Keyword};
-use crate::model::{PSI, X, Y};
 use crate::obstacles::insert_nearest;
+use crate::schema::{self, Keyword};
 use crate::snapshot::Restore;
 
 /// Index of the first disturbance feature (the current, body frame).
@@ -136,7 +136,7 @@ pub static KEYWORDS: &[Keyword<MlpConfig>] = &[super::estimator::current_model_k
 impl MlpConfig {
     /// Checks every field, naming it.
     pub fn validate(&self) -> Result<()> {
-        keywords::check_ranges(KEYWORDS, self)
+        schema::check_ranges(KEYWORDS, self)
     }
 }
 
@@ -484,6 +484,12 @@ impl MlpStatus {
     }
 }
 
+impl crate::agents::AgentStatus for MlpStatus {
+    fn name(self) -> &'static str {
+        MlpStatus::name(self)
+    }
+}
+
 /// The learned policy as an agent: [`FeatureExtractor`] then [`MlpWeights`]. Allocates its
 /// work memory at construction; `act` allocates nothing.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -599,6 +605,20 @@ impl Restore for Mlp {
     }
 }
 
+impl crate::agents::RegisteredAgent for Mlp {
+    type Config = MlpConfig;
+    const KIND: &'static str = "mlp";
+    const CLASS: &'static str = "MLP";
+    const SUMMARY: &'static str =
+        "A learned policy: a small tanh MLP on features of the situation, evaluated in Rust";
+    const KEYWORDS: &'static [crate::schema::Keyword<MlpConfig>] = KEYWORDS;
+    const TAKES_WEIGHTS: bool = true;
+    fn build(config: MlpConfig, weights: Option<MlpWeights>) -> Result<Self> {
+        let weights = weights.ok_or_else(|| Error::argument("weights", "an MLP needs weights"))?;
+        Mlp::new(config, weights)
+    }
+}
+
 impl Agent for Mlp {
     fn reset(&mut self, situation: &Situation) -> Result<()> {
         situation.checked_state()?;
@@ -624,9 +644,18 @@ impl Agent for Mlp {
         Ok(action)
     }
 
+    fn details(&self) -> Vec<(&'static str, Detail)> {
+        let d = self.disturbance();
+        vec![("current_estimate", Detail::Pair(d.current)), ("bias", Detail::Pair(d.bias))]
+    }
+
+    fn current_estimate(&self) -> [f64; 2] {
+        self.disturbance().current
+    }
+
     fn last_report(&self) -> Report {
         Report {
-            status: Status::Mlp(self.status),
+            status: self.status.into(),
             iterations: usize::from(self.status == MlpStatus::Ok),
             solve_time: self.solve_time,
             fallback: false,

@@ -9,12 +9,15 @@ pub mod estimator;
 pub mod mlp;
 pub mod nmpc;
 pub mod pure_pursuit;
+pub mod registry;
 pub mod report;
 pub mod situation;
 
 use crate::error::Result;
 use crate::model::{Control, State};
 use crate::overlay::Overlay;
+pub use registry::{AnyAgent, RegisteredAgent, KINDS};
+pub use report::{AgentStatus, Detail};
 
 pub use report::{Report, Status};
 pub use situation::Situation;
@@ -36,6 +39,40 @@ pub trait Agent: Send {
     /// on demand (it allocates; `act` does not).
     fn overlay(&self) -> Overlay {
         Overlay::default()
+    }
+
+    /// What is particular to this agent in its last `act` (`last_solve`'s other keys, e.g.
+    /// NMPC's QP status and slacks): none by default.
+    fn details(&self) -> Vec<(&'static str, Detail)> {
+        Vec::new()
+    }
+
+    /// The states [u, v, ψ, X, Y] its last `act` predicted (a plan); empty by default.
+    fn planned_states(&self) -> &[State] {
+        &[]
+    }
+
+    /// (Np, Nc, T in s) in use after `reset`, for a receding-horizon agent; `None` by default.
+    fn horizons_in_use(&self) -> Option<(usize, usize, f64)> {
+        None
+    }
+
+    /// The world-frame current (m/s) its last `act` predicted with; (0, 0) by default.
+    fn current_estimate(&self) -> [f64; 2] {
+        [0.0; 2]
+    }
+
+    /// The positions (m) its last act planned, [`Agent::plan_step`] apart from the state it
+    /// acted on, for a school's other fish; empty when it makes no such plan (then the others
+    /// assume a straight line).
+    fn planned_positions(&self, out: &mut Vec<[f64; 2]>) {
+        out.clear();
+        out.extend(self.planned_states().iter().map(|x| [x[crate::model::X], x[crate::model::Y]]));
+    }
+
+    /// Time between two planned positions (s); `None`: the env's step.
+    fn plan_step(&self) -> Option<f64> {
+        self.horizons_in_use().map(|(_, _, dt)| dt)
     }
 }
 

@@ -14,13 +14,13 @@
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
-use super::report::{Report, Status};
+use super::report::{Detail, Report};
 use super::situation::Situation;
 use super::{normalised, Agent};
 use crate::error::{Error, Range, Result};
-use crate::keywords::{self, field, Keyword};
 use crate::model::{Control, Dynamics, State, PSI, U, V, X, Y};
 use crate::overlay::Overlay;
+use crate::schema::{self, field, Keyword};
 use crate::snapshot::Restore;
 
 /// Settings of [`PurePursuit`], with the paper's values as defaults.
@@ -86,7 +86,7 @@ pub static KEYWORDS: &[Keyword<PurePursuitConfig>] = &[
 impl PurePursuitConfig {
     /// Checks every field, naming it.
     pub fn validate(&self) -> Result<()> {
-        keywords::check_ranges(KEYWORDS, self)
+        schema::check_ranges(KEYWORDS, self)
     }
 }
 
@@ -106,6 +106,12 @@ impl PurePursuitStatus {
             PurePursuitStatus::NotRun => "not_run",
             PurePursuitStatus::Ok => "ok",
         }
+    }
+}
+
+impl crate::agents::AgentStatus for PurePursuitStatus {
+    fn name(self) -> &'static str {
+        PurePursuitStatus::name(self)
     }
 }
 
@@ -235,6 +241,22 @@ impl Restore for PurePursuit {
     }
 }
 
+impl crate::agents::RegisteredAgent for PurePursuit {
+    type Config = PurePursuitConfig;
+    const KIND: &'static str = "pure_pursuit";
+    const CLASS: &'static str = "PurePursuit";
+    const SUMMARY: &'static str =
+        "Pure Pursuit, the paper's tracking baseline; it knows nothing of obstacles";
+    const KEYWORDS: &'static [crate::schema::Keyword<PurePursuitConfig>] = KEYWORDS;
+    fn build(
+        config: PurePursuitConfig,
+        weights: Option<crate::agents::mlp::MlpWeights>,
+    ) -> Result<Self> {
+        debug_assert!(weights.is_none(), "the registry refuses weights for pure_pursuit");
+        PurePursuit::new(config)
+    }
+}
+
 impl Agent for PurePursuit {
     fn reset(&mut self, situation: &Situation) -> Result<()> {
         situation.checked_state()?;
@@ -281,9 +303,14 @@ impl Agent for PurePursuit {
         Ok(normalised(&control, a_max))
     }
 
+    fn details(&self) -> Vec<(&'static str, Detail)> {
+        let (curvature, lookahead) = self.last_arc();
+        vec![("curvature", Detail::Real(curvature)), ("lookahead_point", Detail::Pair(lookahead))]
+    }
+
     fn last_report(&self) -> Report {
         Report {
-            status: Status::PurePursuit(self.status()),
+            status: self.status().into(),
             iterations: usize::from(self.acted),
             solve_time: self.last_time,
             fallback: false,

@@ -19,7 +19,6 @@
 //! builds it from the env; a controller outside the simulator fills the public fields itself
 //! (see [`Situation`]'s example).
 
-use crate::env::FishEnv;
 use crate::error::{Error, Result};
 use crate::model::{FishModel, Integrator, State};
 use crate::obstacles::Obstacle;
@@ -307,58 +306,18 @@ impl Situation<'_> {
     }
 }
 
-impl FishEnv {
-    /// What an agent may know now: the env's measured state (the true one, plus the water's
-    /// observation noise if it has any), the current at the fish, its time,
-    /// reference, the obstacles it senses (where they are now, with their velocities),
-    /// limits and model. Borrows the env; allocates nothing.
-    /// An error before the first reset.
-    pub fn situation(&self) -> Result<Situation<'_>> {
-        let Some(scenario) = self.scenario() else {
-            return Err(Error::state("call env.reset() before the agent's reset()/act()"));
-        };
-        let config = &scenario.config;
-        let (obstacles, obstacle_velocities) = self.sensed_obstacles();
-        Ok(Situation {
-            state: *self.measured_state(),
-            time: self.time(),
-            reference: Reference {
-                path: &scenario.path,
-                timing: &scenario.timing,
-                path_arc_length: self.path_arc_length(),
-                progress: self.progress(),
-                slot: scenario.slot.as_deref(),
-            },
-            obstacles,
-            obstacle_velocities,
-            forecasts: Forecasts::default(),
-            limits: Limits {
-                max_acceleration: config.max_acceleration,
-                safety_distance: config.safety_distance,
-                body_radius: config.body_radius,
-                dt: config.dt,
-                max_speed: config.water.max_speed,
-                sensing_range: config.sensing_range,
-            },
-            model: scenario.model,
-            integrator: config.integrator,
-            current: self.current(),
-        })
-    }
-}
-
 /// The `predict_obstacles` keyword of an agent config `$config` with a `predict_obstacles`
 /// field (NMPC, DWA).
 macro_rules! predict_obstacles_keyword {
     ($config:ty) => {
-        $crate::keywords::Keyword::<$config> {
+        $crate::schema::Keyword::<$config> {
             name: "predict_obstacles",
             unit: "",
             doc: "predict each sensed obstacle at its current velocity over the horizon; false: \
                   every obstacle stays where it is now (the static assumption)",
-            kind: $crate::keywords::Kind::Bool,
+            kind: $crate::schema::Kind::Bool,
             track_field: None,
-            get: |c| Some($crate::keywords::Value::Bool(c.predict_obstacles)),
+            get: |c| Some($crate::schema::Value::Bool(c.predict_obstacles)),
             set: |c, value| {
                 c.predict_obstacles = value.bool("predict_obstacles")?;
                 Ok(())

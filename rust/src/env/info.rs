@@ -247,3 +247,56 @@ info_schema! {
 pub fn column(name: &str) -> Option<&'static Column> {
     COLUMNS.iter().find(|c| c.name == name)
 }
+
+/// One column of the per-obstacle info block: its `info` key and where its numbers sit in
+/// each slot's row.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct BlockColumn {
+    /// The `info` key (a [`COLUMNS`] entry).
+    pub name: &'static str,
+    /// The first of its numbers in a slot's row.
+    pub offset: usize,
+    /// Its numbers per slot: 1, or 2 for (x, y).
+    pub len: usize,
+}
+
+/// The per-obstacle info block's layout, one row per obstacle slot: the distance (m) and,
+/// when obstacles can move, the centre (x, y, m) and velocity (vx, vy, m/s). Every view of
+/// the block (the single env's info, episode records, the vector env's arrays and its final
+/// infos) reads the offsets from here.
+pub const OBSTACLE_BLOCK: &[BlockColumn] = &[
+    BlockColumn { name: "obstacle_distances", offset: 0, len: 1 },
+    BlockColumn { name: "obstacle_positions", offset: 1, len: 2 },
+    BlockColumn { name: "obstacle_velocities", offset: 3, len: 2 },
+];
+
+/// Numbers per obstacle slot in the info block when obstacles can move.
+pub const MOVING_OBSTACLE_INFO: usize = 5;
+
+/// The block's columns at `width` numbers per slot (1: the distance alone; obstacles at rest).
+pub fn obstacle_block(width: usize) -> impl Iterator<Item = &'static BlockColumn> {
+    OBSTACLE_BLOCK.iter().filter(move |c| c.offset + c.len <= width)
+}
+
+/// Column `column`'s numbers of every row of `block` (rows of `width`), flattened.
+pub fn block_part(block: &[f64], width: usize, column: &BlockColumn) -> Vec<f64> {
+    let range = column.offset..column.offset + column.len;
+    block.chunks_exact(width).flat_map(|r| r[range.clone()].iter().copied()).collect()
+}
+
+#[cfg(test)]
+mod block_tests {
+    use super::*;
+
+    #[test]
+    fn the_obstacle_block_tiles_its_rows_and_names_schema_columns() {
+        let mut next = 0;
+        for c in OBSTACLE_BLOCK {
+            assert_eq!(c.offset, next, "{c:?}");
+            assert!(column(c.name).is_some(), "{} is no info column", c.name);
+            next += c.len;
+        }
+        assert_eq!(next, MOVING_OBSTACLE_INFO);
+        assert_eq!(obstacle_block(1).count(), 1);
+    }
+}

@@ -88,7 +88,7 @@ impl TrackPool {
         let PathSpec::Random(generator) = &self.config.path else {
             return Err(Error::state("a track pool needs a random track"));
         };
-        let path = Arc::new(generator.pool_track(index).map_err(crate::keywords::track_error)?);
+        let path = Arc::new(generator.pool_track(index).map_err(crate::scenario::track_error)?);
         let scenario = Scenario::on_path(&self.config, Arc::clone(&path), Vec::new())?;
         let start = [scenario.start[crate::model::X], scenario.start[crate::model::Y]];
         let built = PoolTrack {

@@ -10,14 +10,13 @@ use super::config::{describe_keywords, value_of};
 use super::env::PyFishEnv;
 use super::episode::episode_dict;
 use super::errors::{guard, to_py};
-use crate::agents::dwa::{self, Dwa};
-use crate::agents::mlp::{self, DenseLayer, Mlp, MlpWeights, FEATURE_DIM};
-use crate::agents::nmpc::{self, Nmpc};
-use crate::agents::pure_pursuit::{self, PurePursuit};
-use crate::agents::{Agent, Report};
-use crate::keywords::{self, Keyword};
+use crate::agents::mlp::{self, DenseLayer, MlpWeights, FEATURE_DIM};
+use crate::agents::nmpc;
+use crate::agents::registry::{self, Visitor};
+use crate::agents::{Agent, AnyAgent, Detail, RegisteredAgent};
 use crate::rollout::run_episode;
-use crate::snapshot::{self, Restore};
+use crate::schema::{self, Keyword};
+use crate::snapshot;
 
 /// Runs `agent` for one episode on `env` in Rust, with the GIL released.
 pub(crate) fn run_in_rust<'py>(
@@ -56,72 +55,41 @@ pub(crate) fn agent_config<C: Default>(
         values.push((key, value_of(keyword, &value)?));
     }
     let mut c = C::default();
-    keywords::apply_in(table, &mut c, values).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    schema::apply_in(table, &mut c, values).map_err(|e| PyValueError::new_err(e.to_string()))?;
     Ok(c)
 }
 
-/// The keywords of an agent kind ("nmpc", "pure_pursuit", "dwa"), described as
+/// The keywords of a registered agent kind ([`crate::agents::KINDS`]), described as
 /// `fishenv.config_keys()` describes the scenario's.
 #[pyfunction]
 pub(crate) fn agent_keys<'py>(py: Python<'py>, kind: &str) -> PyResult<Bound<'py, PyDict>> {
-    guard(|| match kind {
-        "nmpc" => describe_keywords(py, nmpc::KEYWORDS, |k| k.default_value()),
-        "pure_pursuit" => describe_keywords(py, pure_pursuit::KEYWORDS, |k| k.default_value()),
-        "dwa" => describe_keywords(py, dwa::KEYWORDS, |k| k.default_value()),
-        "mlp" => describe_keywords(py, mlp::KEYWORDS, |k| k.default_value()),
-        _ => Err(PyValueError::new_err(format!(
-            "unknown agent kind {kind:?}; expected \"nmpc\", \"pure_pursuit\", \"dwa\" or \"mlp\""
-        ))),
+    struct Describe<'py>(Python<'py>);
+    impl<'py> Visitor for Describe<'py> {
+        type Output = PyResult<Bound<'py, PyDict>>;
+        fn visit<A: RegisteredAgent + Into<AnyAgent>>(self) -> Self::Output {
+            describe_keywords(self.0, A::KEYWORDS, |k| k.default_value())
+        }
+    }
+    guard(|| registry::visit(kind, Describe(py)).map_err(|e| to_py(py, e))?)
+}
+
+/// Every registered agent kind, in order: a dict of `kind`, `class` (its `fishenv.agents`
+/// class), `summary` and `takes_weights` (a learned policy, built from weights).
+#[pyfunction]
+pub(crate) fn agent_kinds(py: Python<'_>) -> PyResult<Vec<Bound<'_, PyDict>>> {
+    guard(|| {
+        crate::agents::KINDS
+            .iter()
+            .map(|k| {
+                let d = PyDict::new(py);
+                d.set_item("kind", k.kind)?;
+                d.set_item("class", k.class)?;
+                d.set_item("summary", k.summary)?;
+                d.set_item("takes_weights", k.takes_weights)?;
+                Ok(d)
+            })
+            .collect()
     })
-}
-
-/// One of the Rust agents (serialisable for pickle).
-#[derive(serde::Serialize, serde::Deserialize)]
-enum AnyAgent {
-    Nmpc(Box<Nmpc>),
-    PurePursuit(PurePursuit),
-    Dwa(Box<Dwa>),
-    Mlp(Box<Mlp>),
-}
-
-impl AnyAgent {
-    fn agent(&mut self) -> &mut dyn Agent {
-        match self {
-            AnyAgent::Nmpc(a) => a.as_mut(),
-            AnyAgent::PurePursuit(a) => a,
-            AnyAgent::Dwa(a) => a.as_mut(),
-            AnyAgent::Mlp(a) => a.as_mut(),
-        }
-    }
-
-    fn overlay(&self) -> crate::overlay::Overlay {
-        match self {
-            AnyAgent::Nmpc(a) => a.overlay(),
-            AnyAgent::PurePursuit(a) => a.overlay(),
-            AnyAgent::Dwa(a) => a.overlay(),
-            AnyAgent::Mlp(a) => a.overlay(),
-        }
-    }
-
-    fn report(&self) -> Report {
-        match self {
-            AnyAgent::Nmpc(a) => a.last_report(),
-            AnyAgent::PurePursuit(a) => a.last_report(),
-            AnyAgent::Dwa(a) => a.last_report(),
-            AnyAgent::Mlp(a) => a.last_report(),
-        }
-    }
-}
-
-impl Restore for AnyAgent {
-    fn restore(&mut self) -> crate::Result<()> {
-        match self {
-            AnyAgent::Nmpc(a) => a.restore(),
-            AnyAgent::PurePursuit(a) => a.restore(),
-            AnyAgent::Dwa(a) => a.restore(),
-            AnyAgent::Mlp(a) => a.restore(),
-        }
-    }
 }
 
 /// An agent restored from `AgentCore.__reduce__`'s bytes (pickle, deepcopy); bytes that
@@ -130,13 +98,7 @@ impl Restore for AnyAgent {
 pub(crate) fn _restore_agent(py: Python<'_>, state: &[u8]) -> PyResult<PyAgent> {
     guard(|| {
         let inner: AnyAgent = snapshot::from_bytes("AgentCore", state).map_err(|e| to_py(py, e))?;
-        let kind = match &inner {
-            AnyAgent::Nmpc(_) => "nmpc",
-            AnyAgent::PurePursuit(_) => "pure_pursuit",
-            AnyAgent::Dwa(_) => "dwa",
-            AnyAgent::Mlp(_) => "mlp",
-        };
-        Ok(PyAgent { inner, kind })
+        Ok(PyAgent { kind: inner.kind(), inner })
     })
 }
 
@@ -161,40 +123,35 @@ impl PyAgent {
         config: Option<&Bound<'_, PyDict>>,
         weights: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
-        guard(|| {
-            if weights.is_some() != (kind == "mlp") {
-                return Err(PyValueError::new_err(
-                    "`weights` must be given for kind \"mlp\" and only for it",
-                ));
+        struct Build<'a, 'py> {
+            py: Python<'py>,
+            config: Option<&'a Bound<'py, PyDict>>,
+            weights: Option<MlpWeights>,
+        }
+        impl Visitor for Build<'_, '_> {
+            type Output = PyResult<AnyAgent>;
+            fn visit<A: RegisteredAgent + Into<AnyAgent>>(self) -> Self::Output {
+                let config = agent_config(A::CLASS, A::KEYWORDS, self.config)?;
+                let agent = A::build(config, self.weights).map_err(|e| to_py(self.py, e))?;
+                Ok(agent.into())
             }
-            let (inner, kind) = match kind {
-                "nmpc" => {
-                    let config = agent_config("NMPC", nmpc::KEYWORDS, config)?;
-                    let agent = Nmpc::new(config).map_err(|e| to_py(py, e))?;
-                    (AnyAgent::Nmpc(Box::new(agent)), "nmpc")
-                }
-                "pure_pursuit" => {
-                    let config = agent_config("PurePursuit", pure_pursuit::KEYWORDS, config)?;
-                    let agent = PurePursuit::new(config).map_err(|e| to_py(py, e))?;
-                    (AnyAgent::PurePursuit(agent), "pure_pursuit")
-                }
-                "dwa" => {
-                    let config = agent_config("DWA", dwa::KEYWORDS, config)?;
-                    let agent = Dwa::new(config).map_err(|e| to_py(py, e))?;
-                    (AnyAgent::Dwa(Box::new(agent)), "dwa")
-                }
-                "mlp" => {
-                    let config = agent_config("MLP", mlp::KEYWORDS, config)?;
-                    let weights = mlp_weights(weights.expect("checked above"))?;
-                    let agent = Mlp::new(config, weights).map_err(|e| to_py(py, e))?;
-                    (AnyAgent::Mlp(Box::new(agent)), "mlp")
-                }
-                _ => {
-                    agent_keys(py, kind)?;
-                    unreachable!("agent_keys rejects unknown kinds")
-                }
-            };
-            Ok(PyAgent { inner, kind })
+        }
+        guard(|| {
+            if registry::find(kind).is_some_and(|k| weights.is_some() != k.takes_weights) {
+                let learned: Vec<String> = crate::agents::KINDS
+                    .iter()
+                    .filter(|k| k.takes_weights)
+                    .map(|k| format!("{:?}", k.kind))
+                    .collect();
+                return Err(PyValueError::new_err(format!(
+                    "`weights` must be given for kind {} and only for it",
+                    learned.join(", ")
+                )));
+            }
+            let weights = weights.map(mlp_weights).transpose()?;
+            let inner = registry::visit(kind, Build { py, config, weights })
+                .map_err(|e| to_py(py, e))??;
+            Ok(PyAgent { kind: inner.kind(), inner })
         })
     }
 
@@ -213,7 +170,7 @@ impl PyAgent {
     fn reset(&mut self, py: Python<'_>, env: PyRef<'_, PyFishEnv>) -> PyResult<()> {
         guard(|| {
             let situation = env.inner.situation().map_err(|e| to_py(py, e))?;
-            self.inner.agent().reset(&situation).map_err(|e| to_py(py, e))
+            self.inner.reset(&situation).map_err(|e| to_py(py, e))
         })
     }
 
@@ -224,7 +181,7 @@ impl PyAgent {
         env: PyRef<'py, PyFishEnv>,
     ) -> PyResult<Bound<'py, PyArray1<f32>>> {
         guard(|| {
-            let agent = self.inner.agent();
+            let agent = &mut self.inner;
             let env_inner = &env.inner;
             let action =
                 py.detach(|| agent.act(&env_inner.situation()?)).map_err(|e| to_py(py, e))?;
@@ -238,48 +195,17 @@ impl PyAgent {
     fn last_solve<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         guard(|| {
             let d = PyDict::new(py);
-            let report = self.inner.report();
-            match &self.inner {
-                AnyAgent::Nmpc(a) => {
-                    let r = a.last_solve();
-                    d.set_item("status", report.status.name())?;
-                    d.set_item("qp_status", format!("{:?}", r.qp_status))?;
-                    d.set_item("sqp_iterations", r.sqp_iterations)?;
-                    d.set_item("qp_iterations", r.qp_iterations)?;
-                    d.set_item("solve_time", r.solve_time)?;
-                    d.set_item("max_slack", r.max_slack)?;
-                    d.set_item("speed_slack", r.speed_slack)?;
-                    d.set_item("fallback", r.fallback)?;
-                    d.set_item("current_estimate", (r.current[0], r.current[1]))?;
-                    d.set_item("bias", (r.bias[0], r.bias[1]))?;
-                }
-                AnyAgent::PurePursuit(a) => {
-                    let (curvature, lookahead) = a.last_arc();
-                    d.set_item("status", report.status.name())?;
-                    d.set_item("solve_time", report.solve_time)?;
-                    d.set_item("fallback", report.fallback)?;
-                    d.set_item("curvature", curvature)?;
-                    d.set_item("lookahead_point", (lookahead[0], lookahead[1]))?;
-                }
-                AnyAgent::Dwa(a) => {
-                    let r = a.last_solve();
-                    d.set_item("status", report.status.name())?;
-                    d.set_item("solve_time", r.solve_time)?;
-                    d.set_item("fallback", r.fallback)?;
-                    d.set_item("samples", r.samples)?;
-                    d.set_item("admissible", r.admissible)?;
-                    d.set_item("escaping", r.escaping)?;
-                    d.set_item("cost", r.cost)?;
-                    let c = a.disturbance().current;
-                    d.set_item("current_estimate", (c[0], c[1]))?;
-                }
-                AnyAgent::Mlp(a) => {
-                    d.set_item("status", report.status.name())?;
-                    d.set_item("solve_time", report.solve_time)?;
-                    d.set_item("fallback", report.fallback)?;
-                    let dist = a.disturbance();
-                    d.set_item("current_estimate", (dist.current[0], dist.current[1]))?;
-                    d.set_item("bias", (dist.bias[0], dist.bias[1]))?;
+            let report = self.inner.last_report();
+            d.set_item("status", report.status.name())?;
+            d.set_item("solve_time", report.solve_time)?;
+            d.set_item("fallback", report.fallback)?;
+            for (key, detail) in self.inner.details() {
+                match detail {
+                    Detail::Real(x) => d.set_item(key, x)?,
+                    Detail::Count(n) => d.set_item(key, n)?,
+                    Detail::Flag(b) => d.set_item(key, b)?,
+                    Detail::Pair([x, y]) => d.set_item(key, (x, y))?,
+                    Detail::Name(name) => d.set_item(key, name)?,
                 }
             }
             d.set_item("iterations", report.iterations)?;
@@ -291,10 +217,7 @@ impl PyAgent {
     #[getter]
     fn predicted_trajectory<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         guard(|| {
-            let rows = match &self.inner {
-                AnyAgent::Nmpc(a) => a.predicted(),
-                _ => &[],
-            };
+            let rows = self.inner.planned_states();
             let flat: Vec<f64> = rows.iter().flat_map(|s| s.iter().copied()).collect();
             PyArray1::from_vec(py, flat).reshape([rows.len(), 5])
         })
@@ -306,12 +229,7 @@ impl PyAgent {
     #[getter]
     fn current_estimate(&self) -> PyResult<(f64, f64)> {
         guard(|| {
-            let c = match &self.inner {
-                AnyAgent::Nmpc(a) => a.disturbance().current,
-                AnyAgent::Dwa(a) => a.disturbance().current,
-                AnyAgent::Mlp(a) => a.disturbance().current,
-                AnyAgent::PurePursuit(_) => [0.0; 2],
-            };
+            let c = self.inner.current_estimate();
             Ok((c[0], c[1]))
         })
     }
@@ -336,10 +254,7 @@ impl PyAgent {
     /// NMPC: (Np, Nc, T) in use after `reset`; other agents: None.
     #[getter]
     fn horizons(&self) -> PyResult<Option<(usize, usize, f64)>> {
-        guard(|| match &self.inner {
-            AnyAgent::Nmpc(a) => Ok(a.horizons()),
-            _ => Ok(None),
-        })
+        guard(|| Ok(self.inner.horizons_in_use()))
     }
 
     /// Resets `env` (with `seed`; skipped with `reset=False`, after the caller's own reset)
@@ -353,7 +268,7 @@ impl PyAgent {
         max_steps: Option<usize>,
         reset: bool,
     ) -> PyResult<Bound<'py, PyDict>> {
-        guard(|| run_in_rust(py, &mut env, self.inner.agent(), seed, max_steps, reset))
+        guard(|| run_in_rust(py, &mut env, &mut self.inner, seed, max_steps, reset))
     }
 }
 
@@ -426,9 +341,9 @@ pub(crate) fn imitation_rollouts<'py>(
     guard(|| {
         let learner_weights = match &learner {
             None => None,
-            Some(agent) => match &agent.inner {
-                AnyAgent::Mlp(a) => Some(a.weights().clone()),
-                _ => {
+            Some(agent) => match agent.inner.weights() {
+                Some(weights) => Some(weights.clone()),
+                None => {
                     return Err(PyTypeError::new_err(format!(
                         "`learner` must be an MLP agent, got a {} agent",
                         agent.kind

@@ -1,5 +1,5 @@
 //! Keyword arguments from Python onto [`ScenarioConfig`], through the core's keyword table
-//! ([`crate::keywords`]): this module only converts Python values by each keyword's kind (a
+//! ([`crate::scenario::keywords`]): this module only converts Python values by each keyword's kind (a
 //! wrong type is a `TypeError` naming it); unknown and out-of-range keywords are the core's
 //! errors (`ValueError`).
 
@@ -9,8 +9,10 @@ use pyo3::types::{PyBool, PyByteArray, PyBytes, PyDict, PyFloat, PyInt, PyList, 
 
 use super::errors::type_name;
 use crate::error::Range;
-use crate::keywords::{self, Component, Keyword, Kind, ObstacleItem, Value, KEYWORDS};
+use crate::scenario::keywords::{self, KEYWORDS};
 use crate::scenario::ScenarioConfig;
+use crate::schema::Keyword;
+use crate::schema::{Component, Kind, ObstacleItem, Value};
 use crate::water::{CurrentSpec, Param};
 
 /// Every scenario keyword: name -> {kind, unit, default, doc, and for numbers low, high,
@@ -27,7 +29,71 @@ pub(crate) fn config_keys<'py>(
             .map(ScenarioConfig::preset)
             .transpose()
             .map_err(|e| PyValueError::new_err(e.to_string()))?;
-        describe_keywords(py, KEYWORDS, |k| k.default_in(preset.as_ref()))
+        match preset {
+            // Only what that preset takes (no random-track keywords on a fixed path).
+            Some(preset) => {
+                let table: Vec<Keyword<ScenarioConfig>> =
+                    KEYWORDS.iter().filter(|k| k.applies_to(&preset)).copied().collect();
+                describe_keywords(py, &table, |k| k.default_in(Some(&preset)))
+            }
+            None => describe_keywords(py, KEYWORDS, |k| k.default_in(None)),
+        }
+    })
+}
+
+/// The current kinds of the `current` keyword ([`CurrentSpec::KINDS`], the registry), in
+/// order: each a dict of `kind`, `doc` (its field) and `params`, a list of dicts of `name`,
+/// `unit`, `low`, `high` and `len` (1, or 2 for a position [x, y]).
+#[pyfunction]
+pub(crate) fn current_kinds(py: Python<'_>) -> PyResult<Vec<Bound<'_, PyDict>>> {
+    super::errors::guard(|| {
+        CurrentSpec::KINDS
+            .iter()
+            .map(|(kind, params, doc)| {
+                let d = PyDict::new(py);
+                d.set_item("kind", *kind)?;
+                d.set_item("doc", *doc)?;
+                let list = params
+                    .iter()
+                    .map(|p| {
+                        let e = PyDict::new(py);
+                        e.set_item("name", p.name)?;
+                        e.set_item("unit", p.unit)?;
+                        e.set_item("low", p.range.low)?;
+                        e.set_item("high", p.range.high)?;
+                        e.set_item("len", p.len)?;
+                        Ok(e)
+                    })
+                    .collect::<PyResult<Vec<_>>>()?;
+                d.set_item("params", list)?;
+                Ok(d)
+            })
+            .collect()
+    })
+}
+
+/// The registered presets ([`crate::scenario::PRESETS`]), in order: each a dict of `name`,
+/// `id` (`fishenv/{name}-v{version}`), `version`, `dt` (s), `max_acceleration` (m/s²) and
+/// the docs' `reference`, `start` and `obstacles`.
+#[pyfunction]
+pub(crate) fn presets(py: Python<'_>) -> PyResult<Vec<Bound<'_, PyDict>>> {
+    super::errors::guard(|| {
+        crate::scenario::PRESETS
+            .iter()
+            .map(|p| {
+                let d = PyDict::new(py);
+                let config = (p.build)();
+                d.set_item("name", p.name)?;
+                d.set_item("id", p.id())?;
+                d.set_item("version", p.version)?;
+                d.set_item("dt", config.dt)?;
+                d.set_item("max_acceleration", config.max_acceleration)?;
+                d.set_item("reference", p.reference)?;
+                d.set_item("start", p.start)?;
+                d.set_item("obstacles", p.obstacles)?;
+                Ok(d)
+            })
+            .collect()
     })
 }
 
@@ -140,7 +206,7 @@ pub(crate) fn config_to_py<'py>(
     config: &ScenarioConfig,
 ) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
-    for (name, value) in keywords::describe(config) {
+    for (name, value) in crate::scenario::describe(config) {
         let keyword = keywords::find(name).expect("described keywords exist");
         d.set_item(name, value_to_py(py, keyword, value)?)?;
     }
@@ -400,6 +466,7 @@ pub(crate) fn scenario_config(
             .ok_or_else(|| PyValueError::new_err(keywords::unknown(&key).to_string()))?;
         values.push((key, value_of(keyword, &value)?));
     }
-    keywords::apply(&mut config, values).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    crate::scenario::apply(&mut config, values)
+        .map_err(|e| PyValueError::new_err(e.to_string()))?;
     Ok(config)
 }

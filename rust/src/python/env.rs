@@ -9,10 +9,10 @@ use pyo3::types::{PyDict, PyString, PyTuple};
 use super::action::read_action;
 use super::config::{config_to_py, scenario_config};
 use super::errors::{guard, to_py};
-use crate::env::info::{BOOL_NAMES, F64_NAMES, INT_NAMES};
+use crate::env::info::{block_part, obstacle_block, BOOL_NAMES, F64_NAMES, INT_NAMES};
 use crate::env::{EndReason, FishEnv, StepInfo, OBS_DIM};
 use crate::scenario::{PathSpec, Scenario};
-use crate::water::{Current, Water};
+use crate::water::Water;
 
 /// The environment core. Holds the Rust env as `inner`.
 #[pyclass(name = "FishEnvCore", module = "fishenv._core")]
@@ -48,21 +48,15 @@ pub(crate) fn info_dict<'py>(
         intern!(py, "obstacle_distances"),
         PyArray1::from_slice(py, env.obstacle_distances()),
     )?;
-    if env.obstacle_info_width() > 1 {
-        // Obstacles that move: where each slot's obstacle is and how fast (+inf, 0: unused).
+    let width = env.obstacle_info_width();
+    if width > 1 {
+        // Obstacles that move: the rest of the block, (slots, 2) per column (+inf, 0: unused).
         let slots = env.obstacle_distances().len();
-        let mut block = vec![0.0; slots * env.obstacle_info_width()];
+        let mut block = vec![0.0; slots * width];
         env.write_obstacle_info(&mut block);
-        let part = |from: usize| -> Vec<f64> {
-            block
-                .chunks_exact(env.obstacle_info_width())
-                .flat_map(|r| [r[from], r[from + 1]])
-                .collect()
-        };
-        for (key, from) in
-            [(intern!(py, "obstacle_positions"), 1), (intern!(py, "obstacle_velocities"), 3)]
-        {
-            d.set_item(key, PyArray1::from_vec(py, part(from)).reshape([slots, 2])?)?;
+        for column in obstacle_block(width).filter(|c| c.len > 1) {
+            let part = PyArray1::from_vec(py, block_part(&block, width, column));
+            d.set_item(column.name, part.reshape([slots, column.len])?)?;
         }
     }
     d.set_item(
@@ -79,30 +73,11 @@ pub(crate) fn water_dict<'py>(py: Python<'py>, water: &Water) -> PyResult<Bound<
     let components = pyo3::types::PyList::empty(py);
     for c in &water.components {
         let e = PyDict::new(py);
-        match *c {
-            Current::Uniform { velocity } => {
-                e.set_item("kind", "uniform")?;
-                e.set_item("speed", velocity[0].hypot(velocity[1]))?;
-                e.set_item("direction", velocity[1].atan2(velocity[0]))?;
-                e.set_item("velocity", velocity.to_vec())?;
-            }
-            Current::Vortex { centre, circulation, core_radius } => {
-                e.set_item("kind", "vortex")?;
-                e.set_item("center", centre.to_vec())?;
-                e.set_item("circulation", circulation)?;
-                e.set_item("core_radius", core_radius)?;
-            }
-            Current::Shear { point, along, speed, gradient } => {
-                e.set_item("kind", "shear")?;
-                e.set_item("point", point.to_vec())?;
-                e.set_item("direction", along[1].atan2(along[0]))?;
-                e.set_item("speed", speed)?;
-                e.set_item("gradient", gradient)?;
-            }
-            Current::GaussMarkov { intensity, time_constant, .. } => {
-                e.set_item("kind", "gauss_markov")?;
-                e.set_item("intensity", intensity)?;
-                e.set_item("time_constant", time_constant)?;
+        e.set_item("kind", c.kind())?;
+        for (name, values) in c.drawn() {
+            match values.as_slice() {
+                [one] => e.set_item(name, one)?,
+                many => e.set_item(name, many.to_vec())?,
             }
         }
         components.append(e)?;

@@ -9,6 +9,15 @@ use crate::env::info::{BOOL_NAMES, COLUMNS, F64_NAMES, INT_NAMES};
 use crate::env::EndReason;
 use crate::rollout::Episode;
 
+/// The per-obstacle info block's layout ([`crate::env::info::OBSTACLE_BLOCK`]): a list of
+/// (name, offset, len), each slot's row holding `len` numbers of `name` from `offset`.
+#[pyfunction]
+pub(crate) fn obstacle_block() -> PyResult<Vec<(&'static str, usize, usize)>> {
+    super::errors::guard(|| {
+        Ok(crate::env::info::OBSTACLE_BLOCK.iter().map(|c| (c.name, c.offset, c.len)).collect())
+    })
+}
+
 /// Every info column: a list of {name, dtype, width ("one" or "per_obstacle"), unit, doc}.
 #[pyfunction]
 pub(crate) fn info_columns<'py>(py: Python<'py>) -> PyResult<Vec<Bound<'py, PyDict>>> {
@@ -55,7 +64,7 @@ pub(crate) fn observation_bounds(
 #[pyfunction]
 pub(crate) fn observation_entries<'py>(py: Python<'py>) -> PyResult<Vec<Bound<'py, PyDict>>> {
     guard(|| {
-        crate::env::observation::ENTRIES
+        crate::observation::ENTRIES
             .iter()
             .map(|e| {
                 let d = PyDict::new(py);
@@ -106,11 +115,10 @@ pub(crate) fn episode_dict<'py>(
         // Moving obstacles: (rows, slots, 2) positions and velocities from the info block.
         let rows = e.states.len();
         let width = crate::env::MOVING_OBSTACLE_INFO;
-        let part = |from: usize| -> Vec<f64> {
-            e.obstacle_info.chunks_exact(width).flat_map(|r| [r[from], r[from + 1]]).collect()
-        };
-        for (key, from) in [("obstacle_positions", 1), ("obstacle_velocities", 3)] {
-            d.set_item(key, PyArray1::from_vec(py, part(from)).reshape([rows, slots, 2])?)?;
+        for column in crate::env::info::obstacle_block(width).filter(|c| c.len > 1) {
+            let part = crate::env::info::block_part(&e.obstacle_info, width, column);
+            let part = PyArray1::from_vec(py, part).reshape([rows, slots, column.len])?;
+            d.set_item(column.name, part)?;
         }
     }
     d.set_item("act_times", PyArray1::from_slice(py, &e.act_times))?;

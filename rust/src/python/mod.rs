@@ -38,10 +38,14 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(school::school_keys, m)?)?;
     m.add_function(wrap_pyfunction!(school::_restore_school, m)?)?;
     m.add_function(wrap_pyfunction!(agents::agent_keys, m)?)?;
+    m.add_function(wrap_pyfunction!(agents::agent_kinds, m)?)?;
     m.add_function(wrap_pyfunction!(agents::imitation_rollouts, m)?)?;
     m.add_function(wrap_pyfunction!(agents::mlp_feature_names, m)?)?;
     m.add_function(wrap_pyfunction!(config::config_keys, m)?)?;
+    m.add_function(wrap_pyfunction!(config::presets, m)?)?;
+    m.add_function(wrap_pyfunction!(config::current_kinds, m)?)?;
     m.add_function(wrap_pyfunction!(episode::info_columns, m)?)?;
+    m.add_function(wrap_pyfunction!(episode::obstacle_block, m)?)?;
     m.add_function(wrap_pyfunction!(episode::observation_entries, m)?)?;
     m.add_function(wrap_pyfunction!(episode::observation_bounds, m)?)?;
     m.add_function(wrap_pyfunction!(env::_restore_env, m)?)?;

@@ -11,14 +11,11 @@ use super::agents::agent_config;
 use super::config::{describe_keywords, scenario_config};
 use super::env::{check_frame_size, info_dict};
 use super::errors::{guard, to_py};
-use crate::agents::dwa::{self, Dwa};
-use crate::agents::nmpc::{self, Nmpc};
-use crate::agents::pure_pursuit::{self, PurePursuit};
-use crate::agents::Agent;
+use crate::agents::registry::{self, Visitor};
+use crate::agents::{Agent, AnyAgent, RegisteredAgent};
 use crate::env::EndReason;
-use crate::keywords::Keyword;
 use crate::school::config::KEYWORDS;
-use crate::school::controller::{SchoolAgent, SchoolController};
+use crate::school::controller::SchoolController;
 use crate::school::{SchoolConfig, SchoolEnv};
 
 /// The school's keywords applied to the default (unknown names and wrong types name them).
@@ -31,7 +28,7 @@ fn school_config(config: Option<&Bound<'_, PyDict>>) -> PyResult<SchoolConfig> {
 pub(crate) fn school_keys<'py>(py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
     guard(|| {
         let default = SchoolConfig::default();
-        describe_keywords(py, KEYWORDS, |k| k.get(&default).unwrap_or(crate::keywords::Value::None))
+        describe_keywords(py, KEYWORDS, |k| k.get(&default).unwrap_or(crate::schema::Value::None))
     })
 }
 
@@ -264,48 +261,11 @@ impl PySchoolEnv {
     }
 }
 
-/// One controller per agent kind.
-enum AnyController {
-    Nmpc(SchoolController<Nmpc>),
-    Dwa(SchoolController<Dwa>),
-    PurePursuit(SchoolController<PurePursuit>),
-}
-
 /// The distributed controller of a school: one agent of `kind` per fish.
 #[pyclass(name = "SchoolControllerCore", module = "fishenv._core")]
 pub struct PySchoolController {
-    inner: AnyController,
+    inner: SchoolController<AnyAgent>,
     kind: &'static str,
-}
-
-fn agents<A, C>(
-    what: &str,
-    table: &'static [Keyword<C>],
-    config: Option<&Bound<'_, PyDict>>,
-    n: usize,
-    make: impl Fn(C) -> crate::Result<A>,
-) -> PyResult<SchoolController<A>>
-where
-    C: Clone + Default,
-    A: SchoolAgent,
-{
-    let config = agent_config(what, table, config)?;
-    let agents = (0..n)
-        .map(|_| make(config.clone()))
-        .collect::<crate::Result<Vec<A>>>()
-        .map_err(|e| PyValueError::new_err(e.to_string()))?;
-    Ok(SchoolController::new(agents))
-}
-
-/// Runs `$body` with `$c` bound to the controller, whatever its kind.
-macro_rules! each {
-    ($inner:expr, $c:ident => $body:expr) => {
-        match $inner {
-            AnyController::Nmpc($c) => $body,
-            AnyController::Dwa($c) => $body,
-            AnyController::PurePursuit($c) => $body,
-        }
-    };
 }
 
 #[pymethods]
@@ -322,31 +282,35 @@ impl PySchoolController {
                     crate::school::config::MAX_FISH
                 )));
             }
-            let (inner, kind) = match kind {
-                "nmpc" => (
-                    AnyController::Nmpc(agents("NMPC", nmpc::KEYWORDS, config, n_fish, Nmpc::new)?),
-                    "nmpc",
-                ),
-                "dwa" => (
-                    AnyController::Dwa(agents("DWA", dwa::KEYWORDS, config, n_fish, Dwa::new)?),
-                    "dwa",
-                ),
-                "pure_pursuit" => (
-                    AnyController::PurePursuit(agents(
-                        "PurePursuit",
-                        pure_pursuit::KEYWORDS,
-                        config,
-                        n_fish,
-                        PurePursuit::new,
-                    )?),
-                    "pure_pursuit",
-                ),
-                other => {
-                    return Err(PyValueError::new_err(format!(
-                    "invalid `kind`: must be \"nmpc\", \"dwa\" or \"pure_pursuit\", got {other:?}"
-                )))
-                }
+            // Any registered agent built from keywords alone (a learned policy needs weights).
+            let kinds: Vec<String> = crate::agents::KINDS
+                .iter()
+                .filter(|k| !k.takes_weights)
+                .map(|k| format!("{:?}", k.kind))
+                .collect();
+            let Some(spec) = registry::find(kind).filter(|k| !k.takes_weights) else {
+                return Err(PyValueError::new_err(format!(
+                    "invalid `kind`: must be one of {}, got {kind:?}",
+                    kinds.join(", ")
+                )));
             };
+            struct Build<'a, 'py> {
+                config: Option<&'a Bound<'py, PyDict>>,
+                n: usize,
+            }
+            impl Visitor for Build<'_, '_> {
+                type Output = PyResult<Vec<AnyAgent>>;
+                fn visit<A: RegisteredAgent + Into<AnyAgent>>(self) -> Self::Output {
+                    let config = agent_config(A::CLASS, A::KEYWORDS, self.config)?;
+                    (0..self.n)
+                        .map(|_| A::build(config.clone(), None).map(Into::into))
+                        .collect::<crate::Result<Vec<AnyAgent>>>()
+                        .map_err(|e| PyValueError::new_err(e.to_string()))
+                }
+            }
+            let agents = registry::visit(spec.kind, Build { config, n: n_fish })
+                .map_err(|e| PyValueError::new_err(e.to_string()))??;
+            let (inner, kind) = (SchoolController::new(agents), spec.kind);
             Ok(PySchoolController { inner, kind })
         })
     }
@@ -362,7 +326,7 @@ impl PySchoolController {
         guard(|| {
             let school = &school.inner;
             let inner = &mut self.inner;
-            py.detach(|| each!(inner, c => c.reset(school))).map_err(|e| to_py(py, e))
+            py.detach(|| inner.reset(school)).map_err(|e| to_py(py, e))
         })
     }
 
@@ -376,9 +340,8 @@ impl PySchoolController {
         guard(|| {
             let school = &school.inner;
             let inner = &mut self.inner;
-            let actions = py
-                .detach(|| each!(inner, c => c.act(school).map(|a| a.to_vec())))
-                .map_err(|e| to_py(py, e))?;
+            let actions =
+                py.detach(|| inner.act(school).map(|a| a.to_vec())).map_err(|e| to_py(py, e))?;
             let flat: Vec<f64> = actions.iter().flatten().copied().collect();
             PyArray1::from_vec(py, flat).reshape([actions.len(), 2])
         })
@@ -387,8 +350,7 @@ impl PySchoolController {
     /// Fish `i`'s last communicated plan, (k, 2) positions (m); empty before its first.
     fn plan<'py>(&self, py: Python<'py>, i: usize) -> PyResult<Bound<'py, PyArray2<f64>>> {
         guard(|| {
-            let plan: Vec<f64> =
-                each!(&self.inner, c => c.plan(i).iter().flatten().copied().collect());
+            let plan: Vec<f64> = self.inner.plan(i).iter().flatten().copied().collect();
             let rows = plan.len() / 2;
             PyArray1::from_vec(py, plan).reshape([rows, 2])
         })
@@ -396,13 +358,13 @@ impl PySchoolController {
 
     /// Each fish's last act: (wall-clock solve time in s, iterations, fallback).
     fn reports(&self) -> Vec<(f64, usize, bool)> {
-        each!(&self.inner, c => c
+        self.inner
             .agents()
             .iter()
             .map(|a| {
                 let r = a.last_report();
                 (r.solve_time, r.iterations, r.fallback)
             })
-            .collect())
+            .collect()
     }
 }

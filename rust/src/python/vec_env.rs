@@ -90,15 +90,16 @@ impl InfoArrays {
         }
         // +inf (no obstacle) until the first reset, as the Rust batch's own buffers.
         let obstacles = filled::<f64, Ix3>(py, &[n, slots, per_slot], f64::INFINITY)?;
-        let mut obstacle_views =
-            vec![("obstacle_distances", obstacles.get_item((py.Ellipsis(), 0))?.unbind())];
-        if per_slot > 1 {
-            let slice = |a: isize, b: isize| PySlice::new(py, a, b, 1);
-            for (name, part) in
-                [("obstacle_positions", slice(1, 3)), ("obstacle_velocities", slice(3, 5))]
-            {
-                obstacle_views.push((name, obstacles.get_item((py.Ellipsis(), part))?.unbind()));
-            }
+        let mut obstacle_views = Vec::new();
+        for column in crate::env::info::obstacle_block(per_slot) {
+            let view = match column.len {
+                1 => obstacles.get_item((py.Ellipsis(), column.offset))?,
+                len => {
+                    let (a, b) = (column.offset as isize, (column.offset + len) as isize);
+                    obstacles.get_item((py.Ellipsis(), PySlice::new(py, a, b, 1)))?
+                }
+            };
+            obstacle_views.push((column.name, view.unbind()));
         }
         Ok(InfoArrays {
             f64_columns: f64_columns.unbind(),

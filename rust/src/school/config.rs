@@ -4,7 +4,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Range, Result};
-use crate::keywords::{self, field, Keyword, Kind, Value};
+use crate::schema::{self, field, Keyword, Kind, Value};
 
 /// A named formation shape, laid out with [`SchoolConfig::spacing`] between neighbours.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -193,7 +193,7 @@ impl SchoolConfig {
     /// at least the collision distance apart), the neighbours (fewer than the fish), and the
     /// safety distance no smaller than the collision distance.
     pub fn validate(&self) -> Result<()> {
-        keywords::check_ranges(KEYWORDS, self)?;
+        schema::check_ranges(KEYWORDS, self)?;
         if let Some(k) = self.neighbours.filter(|&k| k >= self.n_fish.max(1)) {
             return Err(Error::config_with(
                 "neighbours",

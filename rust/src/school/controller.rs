@@ -12,10 +12,6 @@
 //! order (the decisions depend on the last step's plans only), and publish their new plans.
 //! A fish whose episode has ended is a still circle where it stopped.
 
-use crate::agents::dwa::Dwa;
-use crate::agents::mlp::Mlp;
-use crate::agents::nmpc::Nmpc;
-use crate::agents::pure_pursuit::PurePursuit;
 use crate::agents::situation::{Forecasts, Situation};
 use crate::agents::Agent;
 use crate::env::FishEnv;
@@ -25,34 +21,11 @@ use crate::obstacles::Obstacle;
 
 use super::{ground_velocity, SchoolEnv};
 
-/// An agent of a school: any [`Agent`], and what it tells the others of its plan.
-pub trait SchoolAgent: Agent {
-    /// The positions (m) the last act planned, at `plan_step()` apart from the state it acted
-    /// on; empty when the agent makes no such plan (then the others assume a straight line).
-    fn planned_positions(&self, out: &mut Vec<[f64; 2]>) {
-        out.clear();
-    }
+/// An agent of a school: any [`Agent`]; what it tells the others of its plan is
+/// [`Agent::planned_positions`] and [`Agent::plan_step`]. (Kept as a name for the bound.)
+pub trait SchoolAgent: Agent {}
 
-    /// Time between two planned positions (s); `None`: the env's step.
-    fn plan_step(&self) -> Option<f64> {
-        None
-    }
-}
-
-impl SchoolAgent for Nmpc {
-    fn planned_positions(&self, out: &mut Vec<[f64; 2]>) {
-        out.clear();
-        out.extend(self.predicted().iter().map(|x| [x[X], x[Y]]));
-    }
-
-    fn plan_step(&self) -> Option<f64> {
-        self.horizons().map(|(_, _, dt)| dt)
-    }
-}
-
-impl SchoolAgent for Dwa {}
-impl SchoolAgent for PurePursuit {}
-impl SchoolAgent for Mlp {}
+impl<A: Agent> SchoolAgent for A {}
 
 /// Points communicated per fish when no agent plans: now and one step ahead, a line.
 const LINE_POINTS: usize = 2;

@@ -34,10 +34,10 @@ use serde::{Deserialize, Serialize};
 
 pub use config::{SchoolConfig, Shape};
 
-use crate::env::observation::{to_body, POSITION_BOUND, SPEED_BOUND};
 use crate::env::{EndReason, FishEnv, Observation, ReferenceTable, StepInfo, OBS_DIM};
 use crate::error::{Error, Result};
 use crate::model::{PSI, U, V, X, Y};
+use crate::observation::{to_body, POSITION_BOUND, SPEED_BOUND};
 use crate::path::Slot;
 use crate::scenario::{PathSpec, ScenarioConfig};
 use crate::snapshot;

@@ -3,7 +3,7 @@
 use crate::agents::estimator::{current_model_keyword, CurrentModel, EstimatorConfig};
 use crate::agents::situation::predict_obstacles_keyword;
 use crate::error::{Error, Range, Result};
-use crate::keywords::{self, field, Keyword};
+use crate::schema::{self, field, Keyword};
 use serde::{Deserialize, Serialize};
 
 /// Settings of [`super::Nmpc`]. `None` fields are adopted from the scenario at `reset`:
@@ -222,12 +222,12 @@ pub static KEYWORDS: &[Keyword<NmpcConfig>] = &[
         unit: "",
         doc: "the QP solver of each SQP iteration: \"clarabel\" (sparse interior point, the \
               default) or \"active_set\" (dense dual active set, Goldfarb–Idnani)",
-        kind: keywords::Kind::Choice(QpSolver::NAMES),
+        kind: schema::Kind::Choice(QpSolver::NAMES),
         track_field: None,
-        get: |c| Some(keywords::Value::Str(c.qp_solver.name().to_string())),
+        get: |c| Some(schema::Value::Str(c.qp_solver.name().to_string())),
         set: |c, value| {
             c.qp_solver = match value {
-                keywords::Value::Str(name) => QpSolver::parse(&name)?,
+                schema::Value::Str(name) => QpSolver::parse(&name)?,
                 other => {
                     return Err(Error::config("qp_solver", format!("must be a str, got {other:?}")))
                 }
@@ -366,7 +366,7 @@ impl NmpcConfig {
 
     /// Checks every field, naming the first one at fault.
     pub fn validate(&self) -> Result<()> {
-        keywords::check_ranges(KEYWORDS, self)?;
+        schema::check_ranges(KEYWORDS, self)?;
         if let (Some(nc), np) = (self.control_horizon, self.prediction_horizon.unwrap_or(200)) {
             if nc > np {
                 return Err(Error::config(

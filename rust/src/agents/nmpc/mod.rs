@@ -57,7 +57,7 @@ use std::time::Instant;
 use clarabel::solver::SolverStatus;
 
 use super::estimator::{disturbed_step, Disturbance, Disturbed, Estimator};
-use super::report::{Report, Status};
+use super::report::{Detail, Report};
 use super::situation::Situation;
 use super::{braking, normalised, Agent};
 use crate::error::{Error, Result};
@@ -314,6 +314,18 @@ impl Restore for Nmpc {
     }
 }
 
+impl crate::agents::RegisteredAgent for Nmpc {
+    type Config = NmpcConfig;
+    const KIND: &'static str = "nmpc";
+    const CLASS: &'static str = "NMPC";
+    const SUMMARY: &'static str = "Nonlinear MPC of the paper (Eq. 19–22), solved by SQP";
+    const KEYWORDS: &'static [crate::schema::Keyword<NmpcConfig>] = KEYWORDS;
+    fn build(config: NmpcConfig, weights: Option<crate::agents::mlp::MlpWeights>) -> Result<Self> {
+        debug_assert!(weights.is_none(), "the registry refuses weights for nmpc");
+        Nmpc::new(config)
+    }
+}
+
 impl Agent for Nmpc {
     fn reset(&mut self, situation: &Situation) -> Result<()> {
         situation.checked_state()?;
@@ -462,11 +474,36 @@ impl Agent for Nmpc {
 
     fn last_report(&self) -> Report {
         Report {
-            status: Status::Nmpc(self.last.status),
+            status: self.last.status.into(),
             iterations: self.last.sqp_iterations,
             solve_time: self.last.solve_time,
             fallback: self.last.fallback,
         }
+    }
+
+    fn details(&self) -> Vec<(&'static str, Detail)> {
+        let r = &self.last;
+        vec![
+            ("qp_status", Detail::Name(format!("{:?}", r.qp_status))),
+            ("sqp_iterations", Detail::Count(r.sqp_iterations)),
+            ("qp_iterations", Detail::Count(r.qp_iterations as usize)),
+            ("max_slack", Detail::Real(r.max_slack)),
+            ("speed_slack", Detail::Real(r.speed_slack)),
+            ("current_estimate", Detail::Pair(r.current)),
+            ("bias", Detail::Pair(r.bias)),
+        ]
+    }
+
+    fn planned_states(&self) -> &[State] {
+        self.predicted()
+    }
+
+    fn horizons_in_use(&self) -> Option<(usize, usize, f64)> {
+        self.horizons()
+    }
+
+    fn current_estimate(&self) -> [f64; 2] {
+        self.disturbance().current
     }
 
     /// The predicted positions p_0 … p_Np of the last accepted plan (cut at a non-finite

@@ -147,3 +147,9 @@ enum SolverStatusDef {
     InsufficientProgress,
     CallbackTerminated,
 }
+
+impl crate::agents::AgentStatus for SolveStatus {
+    fn name(self) -> &'static str {
+        SolveStatus::name(self)
+    }
+}

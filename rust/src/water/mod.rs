@@ -26,235 +26,15 @@ use rand_distr::StandardNormal;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Range, Result};
+pub use crate::schema::Param;
 
-/// A number of the water's settings: fixed, or drawn uniformly from [low, high] at each reset.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub enum Param {
-    /// This value.
-    Fixed(f64),
-    /// Uniform in [low, high], drawn at each reset.
-    Uniform(f64, f64),
-}
+mod current;
+mod kinds;
 
-impl Param {
-    /// The value (fixed) or a draw from `rng` (a range; nothing is drawn for a fixed value).
-    pub fn draw<R: Rng + ?Sized>(&self, rng: &mut R) -> f64 {
-        match *self {
-            Param::Fixed(x) => x,
-            Param::Uniform(low, high) => low + (high - low) * rng.random::<f64>(),
-        }
-    }
-
-    /// (low, high): both the value itself when fixed.
-    pub fn bounds(&self) -> (f64, f64) {
-        match *self {
-            Param::Fixed(x) => (x, x),
-            Param::Uniform(low, high) => (low, high),
-        }
-    }
-
-    /// Checks both ends are in `range` and low ≤ high, naming `field`.
-    pub fn check(&self, field: &str, range: Range, unit: &str) -> Result<()> {
-        let (low, high) = self.bounds();
-        range.check(field, low, unit)?;
-        range.check(field, high, unit)?;
-        if low > high {
-            return Err(Error::config(
-                field,
-                format!("a range [low, high] needs low <= high, got [{low}, {high}]"),
-            ));
-        }
-        Ok(())
-    }
-}
-
-/// One component of the current, as configured.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub enum CurrentSpec {
-    /// The same velocity everywhere: `speed` (m/s) towards `direction` (rad, from the X axis).
-    Uniform { speed: Param, direction: Param },
-    /// A Lamb–Oseen vortex at `centre` (m): circulation Γ (m²/s, > 0 counter-clockwise) and
-    /// core radius r_c (m); tangential speed Γ / (2π r) · (1 − e^(−r²/r_c²)).
-    Vortex { centre: [Param; 2], circulation: Param, core_radius: Param },
-    /// A linear shear: flow towards `direction` (rad) of speed `speed` + `gradient` · n, n the
-    /// signed distance (m, > 0 to the left of the flow) from the line through `point` along
-    /// `direction`; `gradient` in 1/s.
-    Shear { point: [Param; 2], direction: Param, speed: Param, gradient: Param },
-    /// First-order Gauss–Markov turbulence on each world axis: stationary std `intensity`
-    /// (m/s), correlation time `time_constant` (s).
-    GaussMarkov { intensity: Param, time_constant: Param },
-}
-
-impl CurrentSpec {
-    /// The component's kind, as the `current` keyword spells it.
-    pub fn kind(&self) -> &'static str {
-        match self {
-            CurrentSpec::Uniform { .. } => "uniform",
-            CurrentSpec::Vortex { .. } => "vortex",
-            CurrentSpec::Shear { .. } => "shear",
-            CurrentSpec::GaussMarkov { .. } => "gauss_markov",
-        }
-    }
-
-    /// Its parameters as (name, values) in the keyword's spelling (positions as 2 values).
-    pub fn params(&self) -> Vec<(&'static str, Vec<Param>)> {
-        match *self {
-            CurrentSpec::Uniform { speed, direction } => {
-                vec![("speed", vec![speed]), ("direction", vec![direction])]
-            }
-            CurrentSpec::Vortex { centre, circulation, core_radius } => vec![
-                ("center", centre.to_vec()),
-                ("circulation", vec![circulation]),
-                ("core_radius", vec![core_radius]),
-            ],
-            CurrentSpec::Shear { point, direction, speed, gradient } => vec![
-                ("point", point.to_vec()),
-                ("direction", vec![direction]),
-                ("speed", vec![speed]),
-                ("gradient", vec![gradient]),
-            ],
-            CurrentSpec::GaussMarkov { intensity, time_constant } => {
-                vec![("intensity", vec![intensity]), ("time_constant", vec![time_constant])]
-            }
-        }
-    }
-
-    /// The allowed range and unit of parameter `name`.
-    pub fn range_of(name: &str) -> (Range, &'static str) {
-        match name {
-            "speed" => (WaterConfig::CURRENT_SPEED, "m/s"),
-            "direction" => (WaterConfig::DIRECTION, "rad"),
-            "center" | "point" => (WaterConfig::POSITION, "m"),
-            "circulation" => (WaterConfig::CIRCULATION, "m²/s"),
-            "core_radius" => (WaterConfig::CORE_RADIUS, "m"),
-            "gradient" => (WaterConfig::GRADIENT, "1/s"),
-            "intensity" => (WaterConfig::INTENSITY, "m/s"),
-            "time_constant" => (WaterConfig::TIME_CONSTANT, "s"),
-            _ => (Range::closed(f64::NEG_INFINITY, f64::INFINITY), ""),
-        }
-    }
-
-    /// Whether parameter `name` is a position ([x, y]).
-    pub fn is_position(name: &str) -> bool {
-        matches!(name, "center" | "point")
-    }
-
-    /// The parameter names a kind takes, in order, or `None` for an unknown kind.
-    pub fn names_of(kind: &str) -> Option<&'static [&'static str]> {
-        Some(match kind {
-            "uniform" => &["speed", "direction"],
-            "vortex" => &["center", "circulation", "core_radius"],
-            "shear" => &["point", "direction", "speed", "gradient"],
-            "gauss_markov" => &["intensity", "time_constant"],
-            _ => return None,
-        })
-    }
-
-    /// A component of `kind` from its parameters by name (each checked: every name given
-    /// once, positions 2 values, the rest 1); errors name `field` (e.g. `current[1]`).
-    pub fn from_params(field: &str, kind: &str, params: &[(String, Vec<Param>)]) -> Result<Self> {
-        let Some(names) = Self::names_of(kind) else {
-            return Err(Error::config(
-                format!("{field}.kind"),
-                format!(
-                    "must be one of \"uniform\", \"vortex\", \"shear\", \"gauss_markov\", got {kind:?}"
-                ),
-            ));
-        };
-        if let Some((extra, _)) = params.iter().find(|(n, _)| !names.contains(&n.as_str())) {
-            return Err(Error::config(
-                format!("{field}.{extra}"),
-                format!("a {kind:?} component takes {}", names.join(", ")),
-            ));
-        }
-        let get = |name: &str, len: usize| -> Result<Vec<Param>> {
-            let Some((_, values)) = params.iter().find(|(n, _)| n == name) else {
-                return Err(Error::config(
-                    format!("{field}.{name}"),
-                    format!("a {kind:?} component needs {}", names.join(", ")),
-                ));
-            };
-            if values.len() != len {
-                let what = if len == 2 { "[x, y]" } else { "a number or [low, high]" };
-                return Err(Error::config(format!("{field}.{name}"), format!("must be {what}")));
-            }
-            Ok(values.clone())
-        };
-        let one = |name: &str| -> Result<Param> { Ok(get(name, 1)?[0]) };
-        let two = |name: &str| -> Result<[Param; 2]> {
-            let v = get(name, 2)?;
-            Ok([v[0], v[1]])
-        };
-        Ok(match kind {
-            "uniform" => {
-                CurrentSpec::Uniform { speed: one("speed")?, direction: one("direction")? }
-            }
-            "vortex" => CurrentSpec::Vortex {
-                centre: two("center")?,
-                circulation: one("circulation")?,
-                core_radius: one("core_radius")?,
-            },
-            "shear" => CurrentSpec::Shear {
-                point: two("point")?,
-                direction: one("direction")?,
-                speed: one("speed")?,
-                gradient: one("gradient")?,
-            },
-            _ => CurrentSpec::GaussMarkov {
-                intensity: one("intensity")?,
-                time_constant: one("time_constant")?,
-            },
-        })
-    }
-
-    /// Checks every parameter against its range, naming `current[i].name`.
-    fn validate(&self, i: usize) -> Result<()> {
-        for (name, values) in self.params() {
-            let (range, unit) = Self::range_of(name);
-            for p in values {
-                p.check(&format!("current[{i}].{name}"), range, unit)?;
-            }
-        }
-        Ok(())
-    }
-
-    /// The component of one episode, its numbers drawn from `rng` in parameter order.
-    fn draw<R: Rng + ?Sized>(&self, rng: &mut R, dt: f64) -> Current {
-        match self {
-            CurrentSpec::Uniform { speed, direction } => {
-                let (speed, direction) = (speed.draw(rng), direction.draw(rng));
-                let (s, c) = direction.sin_cos();
-                Current::Uniform { velocity: [speed * c, speed * s] }
-            }
-            CurrentSpec::Vortex { centre, circulation, core_radius } => Current::Vortex {
-                centre: [centre[0].draw(rng), centre[1].draw(rng)],
-                circulation: circulation.draw(rng),
-                core_radius: core_radius.draw(rng),
-            },
-            CurrentSpec::Shear { point, direction, speed, gradient } => {
-                let point = [point[0].draw(rng), point[1].draw(rng)];
-                let direction = direction.draw(rng);
-                let (speed, gradient) = (speed.draw(rng), gradient.draw(rng));
-                let (s, c) = direction.sin_cos();
-                Current::Shear { point, along: [c, s], speed, gradient }
-            }
-            CurrentSpec::GaussMarkov { intensity, time_constant } => {
-                let sigma = intensity.draw(rng);
-                let tau = time_constant.draw(rng);
-                let phi = (-dt / tau).exp();
-                // Started from the stationary distribution, so the episode has no transient.
-                let value = [sigma * normal(rng), sigma * normal(rng)];
-                Current::GaussMarkov {
-                    intensity: sigma,
-                    time_constant: tau,
-                    phi,
-                    kick: sigma * (1.0 - phi * phi).sqrt(),
-                    value,
-                }
-            }
-        }
-    }
-}
+pub use current::{Current, CurrentKind, CurrentSpec, DrawnCurrent, ParamSpec};
+pub use kinds::{
+    GaussMarkov, GaussMarkovSpec, Shear, ShearSpec, Uniform, UniformSpec, Vortex, VortexSpec,
+};
 
 /// A standard normal draw.
 #[inline]
@@ -301,22 +81,6 @@ impl Default for WaterConfig {
 }
 
 impl WaterConfig {
-    /// Allowed current speeds (m/s).
-    pub const CURRENT_SPEED: Range = Range::closed(-10.0, 10.0);
-    /// Allowed directions (rad).
-    pub const DIRECTION: Range = Range::closed(-100.0, 100.0);
-    /// Allowed vortex centres and shear points (m).
-    pub const POSITION: Range = Range::closed(-1e4, 1e4);
-    /// Allowed circulations (m²/s).
-    pub const CIRCULATION: Range = Range::closed(-100.0, 100.0);
-    /// Allowed vortex core radii (m).
-    pub const CORE_RADIUS: Range = Range::closed(1e-3, 1e3);
-    /// Allowed shear gradients (1/s).
-    pub const GRADIENT: Range = Range::closed(-10.0, 10.0);
-    /// Allowed turbulence intensities (m/s).
-    pub const INTENSITY: Range = Range::closed(0.0, 10.0);
-    /// Allowed turbulence correlation times (s).
-    pub const TIME_CONSTANT: Range = Range::closed(1e-3, 1e4);
     /// Allowed linear (1/s) and quadratic (1/m) damping coefficients.
     pub const DAMPING: Range = Range::closed(0.0, 100.0);
     /// Allowed actuator lags (s).
@@ -388,49 +152,6 @@ impl WaterConfig {
         };
         water.max_speed = self.max_speed;
         water.applied = [0.0, 0.0];
-    }
-}
-
-/// One component of one episode's current (its numbers drawn; turbulence with its state).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub enum Current {
-    /// The same velocity (m/s) everywhere.
-    Uniform { velocity: [f64; 2] },
-    /// A Lamb–Oseen vortex.
-    Vortex { centre: [f64; 2], circulation: f64, core_radius: f64 },
-    /// A linear shear along the unit vector `along`.
-    Shear { point: [f64; 2], along: [f64; 2], speed: f64, gradient: f64 },
-    /// Gauss–Markov turbulence: its parameters, φ = e^(−T/τ), the kick σ √(1 − φ²), and the
-    /// current value (m/s).
-    GaussMarkov { intensity: f64, time_constant: f64, phi: f64, kick: f64, value: [f64; 2] },
-}
-
-impl Current {
-    /// This component's velocity at `position` (m/s).
-    #[inline]
-    pub fn velocity_at(&self, position: [f64; 2]) -> [f64; 2] {
-        match *self {
-            Current::Uniform { velocity } => velocity,
-            Current::Vortex { centre, circulation, core_radius } => {
-                let (dx, dy) = (position[0] - centre[0], position[1] - centre[1]);
-                let r2 = dx * dx + dy * dy;
-                let rc2 = core_radius * core_radius;
-                // Γ/(2π r²)·(1 − e^(−r²/r_c²)) times (−dy, dx); → Γ/(2π r_c²) at the centre.
-                let factor = if r2 < 1e-12 * rc2 {
-                    circulation / (2.0 * std::f64::consts::PI * rc2)
-                } else {
-                    -circulation * (-r2 / rc2).exp_m1() / (2.0 * std::f64::consts::PI * r2)
-                };
-                [-dy * factor, dx * factor]
-            }
-            Current::Shear { point, along, speed, gradient } => {
-                let (dx, dy) = (position[0] - point[0], position[1] - point[1]);
-                let n = along[0] * dy - along[1] * dx;
-                let s = speed + gradient * n;
-                [s * along[0], s * along[1]]
-            }
-            Current::GaussMarkov { value, .. } => value,
-        }
     }
 }
 
@@ -515,10 +236,7 @@ impl Water {
     #[inline]
     pub fn advance_turbulence<R: Rng + ?Sized>(&mut self, rng: &mut R) {
         for c in &mut self.components {
-            if let Current::GaussMarkov { phi, kick, value, .. } = c {
-                value[0] = *phi * value[0] + *kick * normal(rng);
-                value[1] = *phi * value[1] + *kick * normal(rng);
-            }
+            c.advance(rng);
         }
     }
 
@@ -570,7 +288,7 @@ mod tests {
 
     #[test]
     fn a_vortex_turns_counter_clockwise_and_decays_as_the_potential_vortex() {
-        let c = Current::Vortex { centre: [0.0, 0.0], circulation: 1.0, core_radius: 0.1 };
+        let c = Current::Vortex(Vortex { centre: [0.0, 0.0], circulation: 1.0, core_radius: 0.1 });
         let v = c.velocity_at([2.0, 0.0]);
         // Far outside the core: Γ / (2π r), in +Y at +X.
         assert!(v[0].abs() < 1e-15);
@@ -580,7 +298,12 @@ mod tests {
 
     #[test]
     fn a_shear_grows_across_its_line() {
-        let c = Current::Shear { point: [0.0, 0.0], along: [1.0, 0.0], speed: 0.1, gradient: 0.05 };
+        let c = Current::Shear(Shear {
+            point: [0.0, 0.0],
+            along: [1.0, 0.0],
+            speed: 0.1,
+            gradient: 0.05,
+        });
         assert_eq!(c.velocity_at([3.0, 0.0]), [0.1, 0.0]);
         let left = c.velocity_at([0.0, 2.0]);
         assert!((left[0] - 0.2).abs() < 1e-15 && left[1] == 0.0);
@@ -588,10 +311,10 @@ mod tests {
 
     #[test]
     fn gauss_markov_turbulence_has_its_stationary_std_and_correlation() {
-        let spec = CurrentSpec::GaussMarkov {
+        let spec = CurrentSpec::GaussMarkov(GaussMarkovSpec {
             intensity: Param::Fixed(0.1),
             time_constant: Param::Fixed(1.0),
-        };
+        });
         let mut rng = ChaCha8Rng::seed_from_u64(3);
         let dt = 0.05;
         let mut water =

@@ -170,6 +170,32 @@ def test_time_to_cover_the_ramp_and_the_cruise():
         assert core.time_to_cover(core.reference(t)[2]) == pytest.approx(t)
 
 
+def test_the_core_projects_a_point_onto_the_path():
+    # What the head-on encounter splits its patrol by: arc length and signed lateral distance.
+    env = fishenv.FishEnv("SCurve")
+    with pytest.raises(gym.error.ResetNeeded):
+        env.core.project(0.0, 0.0)
+    env.reset(seed=0)
+    core = env.core
+    length, _ = core.path_info()
+    for t in (0.5, 4.0, 12.0):
+        (x, y), (vx, vy) = core.reference_state(t)
+        s = core.reference(t)[2]
+        assert core.project(x, y) == pytest.approx((s, 0.0), abs=1e-9)
+        left = np.array([-vy, vx]) / np.hypot(vx, vy)  # of the direction of travel
+        for side in (1.0, -1.0):
+            at, lateral = core.project(*(np.array([x, y]) + side * 0.05 * left))
+            assert at == pytest.approx(s, abs=1e-3) and lateral == pytest.approx(side * 0.05)
+    # Beyond either end (along its tangent): the end, as far away as the point is from it.
+    path = core.path_positions()
+    for end, outward, arc in (
+        (path[0], path[0] - path[1], 0.0),
+        (path[-1], path[-1] - path[-2], length),
+    ):
+        at, lateral = core.project(*(end + 0.2 * outward / np.linalg.norm(outward)))
+        assert at == pytest.approx(arc, abs=1e-12) and abs(lateral) == pytest.approx(0.2)
+
+
 @pytest.mark.parametrize(
     "args, message",
     [

@@ -395,6 +395,16 @@ impl PyFishEnv {
         })
     }
 
+    /// The point (x, y) (m) projected onto the reference path (after reset): the arc length
+    /// of its nearest point (m) and its signed lateral distance (m, > 0 left of the direction
+    /// of travel), the global nearest point of `Path::project` (ties: the smallest arc length).
+    fn project(&self, x: f64, y: f64) -> PyResult<(f64, f64)> {
+        guard(|| {
+            let projection = self.scenario()?.path.project([x, y]);
+            Ok((projection.s, projection.signed_distance))
+        })
+    }
+
     /// Obstacles of the current episode, shape (n, 3): x, y, radius (m).
     fn obstacles<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
         guard(|| {

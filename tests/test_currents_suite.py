@@ -13,7 +13,10 @@ import pytest
 from _harness import coasting_policy, read_metrics
 
 from baselines import evaluate
-from baselines.harness import suites
+from baselines.harness import contestants, suites
+from baselines.harness.cli import EvaluationError
+from baselines.harness.scenarios import resolve_scenario
+from baselines.harness.suites.currents import currents_scenarios
 from fishenv.agents import PurePursuit
 
 SMALL = [
@@ -150,7 +153,7 @@ def test_bad_arguments_exit_2_naming_the_argument(tmp_path, capsys, args, messag
 
 
 def test_an_agent_variant_this_build_lacks_is_one_named_error(tmp_path, capsys, monkeypatch):
-    monkeypatch.setitem(evaluate.AGENT_NAMES, "pp-bogus", ("pp", {"no_such_keyword": 1.0}))
+    monkeypatch.setitem(contestants.AGENT_NAMES, "pp-bogus", ("pp", {"no_such_keyword": 1.0}))
     code = evaluate.main(
         ["--agents", "pp-bogus", "pp", "--scenarios", "circle", "--out", str(tmp_path),
          "--no-plots"]
@@ -162,12 +165,12 @@ def test_an_agent_variant_this_build_lacks_is_one_named_error(tmp_path, capsys, 
 
 
 def test_only_turbulence_repeats_over_seeds_unless_the_base_depends_on_them():
-    fixed = evaluate.currents_scenarios(evaluate.resolve_scenario("scurve"), [0, 1], [0.1], 2)
+    fixed = currents_scenarios(resolve_scenario("scurve"), [0, 1], [0.1], 2)
     assert [s.label for s in fixed if not s.first_seed_only] == ["scurve/turbulence"]
     # A random track differs per seed, and so does every one of its cases.
-    track = evaluate.resolve_scenario("fishenv/RandomTrack-v0")
-    assert not any(s.first_seed_only for s in evaluate.currents_scenarios(track, [0, 1], [0.1], 1))
-    assert all(s.first_seed_only for s in evaluate.currents_scenarios(track, [0], [0.1], 1)[:-1])
+    track = resolve_scenario("fishenv/RandomTrack-v0")
+    assert not any(s.first_seed_only for s in currents_scenarios(track, [0, 1], [0.1], 1))
+    assert all(s.first_seed_only for s in currents_scenarios(track, [0], [0.1], 1)[:-1])
 
 
 def test_learned_policies_run_the_suite_too(tmp_path, monkeypatch):
@@ -215,9 +218,9 @@ def test_the_summary_pools_directions_and_seeds():
 
 def _variants_built() -> bool:
     try:
-        for name in evaluate.AGENT_VARIANTS:
-            evaluate.agent_contestant(name)
-    except evaluate.EvaluationError:
+        for name in contestants.AGENT_VARIANTS:
+            contestants.agent_contestant(name)
+    except EvaluationError:
         return False
     return True
 
@@ -227,13 +230,13 @@ def test_the_agent_variants_run_the_suite(tmp_path):
     out = tmp_path / "out"
     code = evaluate.main(
         ["--suite", "currents", "--scenarios", "scurve", "--current-speeds", "0.3",
-         "--directions", "1", "--agents", "nmpc", *evaluate.AGENT_VARIANTS, "--out", str(out),
+         "--directions", "1", "--agents", "nmpc", *contestants.AGENT_VARIANTS, "--out", str(out),
          "--no-plots"]
     )  # fmt: skip
     assert code == 0
     report = read_metrics(out)
     strong = report["scenarios"]["scurve/uniform-0.3@0.00"]["agents"]
-    assert set(strong) == {"nmpc", *evaluate.AGENT_VARIANTS}
+    assert set(strong) == {"nmpc", *contestants.AGENT_VARIANTS}
     for entry in report["scenarios"].values():
         for agent in entry["agents"].values():
             assert agent["aggregate"]["peak_speed_mps"] <= entry["kwargs"]["max_speed"] + 1e-9

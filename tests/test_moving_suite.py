@@ -19,6 +19,8 @@ from _harness import coasting_policy, read_metrics
 import fishenv
 from baselines import evaluate
 from baselines.harness import suites
+from baselines.harness.contestants import AGENT_NAMES
+from baselines.harness.suites import SUITES
 
 SEEDS = ["0", "1", "2"]
 AGENTS = ["nmpc", "nmpc-static", "dwa", "dwa-static", "pp"]
@@ -219,12 +221,12 @@ def test_flags_of_other_suites_exit_2_with_one_line(tmp_path, capsys, args, mess
 
 
 def test_the_suites_agents_and_variants():
-    assert evaluate.SUITE_AGENTS["moving"] == AGENTS
-    assert evaluate.SUITE_AGENTS["currents"] == [
+    assert SUITES["moving"].agents == AGENTS
+    assert SUITES["currents"].agents == [
         "nmpc", "pp", "dwa", "mlp", "nmpc-offset-free", "nmpc-oracle", "dwa-offset-free"
     ]  # fmt: skip
-    assert evaluate.AGENT_NAMES["nmpc-static"] == ("nmpc", {"predict_obstacles": False})
-    assert evaluate.AGENT_NAMES["dwa-static"] == ("dwa", {"predict_obstacles": False})
+    assert AGENT_NAMES["nmpc-static"] == ("nmpc", {"predict_obstacles": False})
+    assert AGENT_NAMES["dwa-static"] == ("dwa", {"predict_obstacles": False})
 
 
 def test_learned_policies_run_the_suite_too(tmp_path, monkeypatch):

@@ -29,6 +29,7 @@ from tqdm import TqdmExperimentalWarning  # noqa: E402 - SB3's progress bar need
 
 import fishenv.sb3  # noqa: E402
 from baselines import evaluate  # noqa: E402
+from baselines.harness.policies import sb3_algo, sb3_policy  # noqa: E402
 from baselines.learning import train  # noqa: E402
 from fishenv.sb3 import FishSB3VecEnv  # noqa: E402
 from fishenv.vector import FishVectorEnv  # noqa: E402
@@ -417,8 +418,8 @@ class _ThreeActions(gym.Env):
 
 
 def _sb3_error(path) -> str:
-    with pytest.raises(evaluate.EvaluationError) as caught:
-        evaluate.sb3_policy(str(path))
+    with pytest.raises(ValueError) as caught:
+        sb3_policy(str(path))
     return str(caught.value)
 
 
@@ -457,9 +458,9 @@ def test_incompatible_model_files_are_named(tmp_path, trained):
     # Without config.json the policy class decides: a SAC file loads as SAC.
     sac = tmp_path / "sac.zip"
     sb3.SAC("MlpPolicy", gym.make("fishenv/SCurve-v0"), buffer_size=100).save(sac)
-    assert evaluate._sb3_algo(sac)[0] == "sac"
-    assert evaluate.sb3_policy(str(sac)).name == "sac"
-    assert evaluate._sb3_algo(trained / "model.zip")[0] == "ppo"
+    assert sb3_algo(sac)[0] == "sac"
+    assert sb3_policy(str(sac)).name == "sac"
+    assert sb3_algo(trained / "model.zip")[0] == "ppo"
 
 
 # --- the missing extra ----------------------------------------------------------------------
@@ -479,8 +480,8 @@ def test_missing_sb3_says_what_to_install_in_one_line(monkeypatch, tmp_path, cap
     assert 'pip install "fishenv[sb3]"' in err
     assert not (tmp_path / "model.zip").exists()
     assert "stable_baselines3" in train.missing_dependencies(progress=False)
-    with pytest.raises(evaluate.EvaluationError, match=r'pip install "fishenv\[sb3\]"'):
-        evaluate.sb3_policy("model.zip")
+    with pytest.raises(ValueError, match=r'pip install "fishenv\[sb3\]"'):
+        sb3_policy("model.zip")
 
 
 @pytest.mark.parametrize("bad", [np.inf, -np.inf, np.nan])

@@ -28,7 +28,7 @@ import gymnasium as gym
 import numpy as np
 
 import fishenv
-from baselines.evaluate import SOLVER_VARIANTS
+from baselines.harness.contestants import SOLVER_VARIANTS
 from baselines.harness.episodes import record_policy_episode
 from fishenv.agents import NMPC
 

@@ -9,6 +9,15 @@ from collections.abc import Callable
 from typing import Any
 
 
+class EvaluationError(Exception):
+    """A name, file or policy the evaluation cannot use (one line of its report)."""
+
+
+def cause(exc: BaseException) -> str:
+    """An exception as a line of a report: its type too, since user code may raise anything."""
+    return f"{type(exc).__name__}: {exc}"
+
+
 def json_object(text: str) -> dict[str, Any]:
     """A JSON object of keywords, e.g. `'{"speed": 0.4}'`."""
     try:
@@ -55,7 +64,7 @@ def load_callable(
     try:
         value = getattr(importlib.import_module(module_name), attr)
     except catch as exc:
-        raise error(f"{label} {spec!r}: {type(exc).__name__}: {exc}") from None
+        raise error(f"{label} {spec!r}: {cause(exc)}") from None
     if not callable(value):
         raise error(f"{label} {spec!r}: {attr} is not callable")
     return value

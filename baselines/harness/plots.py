@@ -116,7 +116,7 @@ def currents_figures(
     `<base>_<kind>_currents.png`: each agent's trajectory over the current's steady field."""
     from matplotlib.colors import ListedColormap
 
-    from baselines.harness.suites import current_field, speed_text
+    from baselines.harness.suites.currents import current_field, speed_text
 
     plt = _pyplot()
     out.mkdir(parents=True, exist_ok=True)

@@ -20,8 +20,8 @@ Everything the harness runs is a policy: `baselines.evaluate` (`--agents`, `--po
   (`--policy` of the evaluation, `--agent` of the demos; e.g. `baselines.learning.bc:policy`);
   `load_policy("module:callable")` imports it.
 * `SB3Policy(model)`: a Stable-Baselines3 model acting deterministically,
-  `model.predict(obs, deterministic=True)[0]` as float32 (`baselines.evaluate` loads and
-  checks the model file).
+  `model.predict(obs, deterministic=True)[0]` as float32; `sb3_policy("model.zip")` loads
+  and checks a model file (`--sb3` of the evaluation).
 
 Each adapter has a `name` (the row's name in the evaluation's tables).
 
@@ -38,13 +38,16 @@ Each adapter has a `name` (the row's name in the evaluation's tables).
 
 from __future__ import annotations
 
+import json
+import zipfile
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any, Protocol
 
 import gymnasium as gym
 import numpy as np
 
-from baselines.harness.cli import load_callable
+from baselines.harness.cli import cause, load_callable
 
 
 class Policy(Protocol):
@@ -119,3 +122,117 @@ class SB3Policy:
 
     def __call__(self, obs: np.ndarray, env: gym.Env) -> np.ndarray:
         return np.asarray(self.model.predict(obs, deterministic=True)[0], dtype=np.float32)
+
+
+#: SB3 algorithms `sb3_policy` loads, and the module of the policy class each one saves.
+SB3_POLICY_MODULES = {
+    "ppo": "stable_baselines3.common.policies",
+    "a2c": "stable_baselines3.common.policies",
+    "sac": "stable_baselines3.sac.policies",
+    "td3": "stable_baselines3.td3.policies",
+    "ddpg": "stable_baselines3.td3.policies",
+}
+
+
+def sb3_algo(path: Path, error: type[Exception] = ValueError) -> tuple[str, str]:
+    """(algorithm, how it was decided) for an SB3 model file: `config.json` beside it (as
+    `baselines.learning.train` writes) if there is one, checked against the policy class in
+    the file; otherwise the policy class alone. Raises `error` as "--sb3 path: ...", naming what
+    does not match."""
+    label = f"--sb3 {path}"
+    try:
+        with zipfile.ZipFile(path) as archive:
+            names = set(archive.namelist())
+            data = json.loads(archive.read("data")) if "data" in names else None
+    # A foreign zip fails in many ways: encrypted (RuntimeError), unknown compression, bad
+    # UTF-8 or JSON (ValueError), JSON nested too deeply.
+    except Exception as exc:  # noqa: BLE001
+        raise error(f"{label}: not a Stable-Baselines3 model file ({exc})") from None
+    if "policy.pth" not in names or not isinstance(data, dict):
+        raise error(
+            f"{label}: not a Stable-Baselines3 model file (a zip with 'data', a JSON object, "
+            f"and 'policy.pth'; this one holds {sorted(names)[:5]})"
+        )
+    policy_class = data.get("policy_class")
+    module = policy_class.get("__module__", "?") if isinstance(policy_class, dict) else "?"
+    config_path = path.parent / "config.json"
+    if config_path.exists():
+        try:
+            algo = json.loads(config_path.read_text())["algo"]
+        except (OSError, ValueError, RecursionError, LookupError, TypeError) as exc:
+            raise error(
+                f"{label}: {config_path} beside it has no readable 'algo' ({exc!r})"
+            ) from None
+        if not isinstance(algo, str) or algo not in SB3_POLICY_MODULES:
+            raise error(
+                f"{label}: {config_path} says algo {algo!r}; --sb3 loads "
+                f"{', '.join(SB3_POLICY_MODULES)}"
+            )
+        if SB3_POLICY_MODULES[algo] != module:
+            holds = [a for a, m in SB3_POLICY_MODULES.items() if m == module] or [module]
+            raise error(
+                f"{label}: {config_path} says algo {algo!r}, but the file holds a "
+                f"{'/'.join(holds)} policy ({module})"
+            )
+        return algo, str(config_path)
+    if module == SB3_POLICY_MODULES["ppo"]:
+        return ("ppo" if "n_epochs" in data else "a2c"), "the policy class"
+    if module == SB3_POLICY_MODULES["sac"]:
+        return "sac", "the policy class"
+    if module == SB3_POLICY_MODULES["td3"]:
+        return "td3", "the policy class"  # TD3.load also loads DDPG files (DDPG is a TD3)
+    raise error(
+        f"{label}: the file holds a policy of {module}; --sb3 loads "
+        f"{', '.join(SB3_POLICY_MODULES)} models"
+    )
+
+
+def sb3_policy(path: str, error: type[Exception] = ValueError) -> SB3Policy:
+    """The `SB3Policy` of a Stable-Baselines3 model file (PPO, A2C, SAC, TD3 or DDPG), acting
+    deterministically, named after the file (a `model.zip`: after its folder).
+
+    The algorithm comes from `config.json` beside the file (as `baselines.learning.train`
+    writes it) or from the policy class saved in it (`sb3_algo`). The model must observe
+    fishenv's Box(29,) and act in its Box(-1, 1, (2,)); a mismatch, a file that is not an SB3
+    model, or an algorithm that does not match the file raises `error` as "--sb3 path: ...".
+    Sets torch to one thread for the process."""
+    label = f"--sb3 {path}"
+    try:
+        import stable_baselines3 as sb3
+        import torch
+    except ImportError:
+        raise error(f'{label}: needs Stable-Baselines3: pip install "fishenv[sb3]"') from None
+    # One observation per forward pass: torch's intra-op threads cost more than they give
+    # (a SAC action took 7.5 ms with 2 threads, 0.5 ms with 1, on this 2-core machine).
+    torch.set_num_threads(1)
+    file = Path(path)
+    if not file.is_file():
+        raise error(f"{label}: no such file")
+    algo, source = sb3_algo(file, error)
+    try:
+        model = getattr(sb3, algo.upper()).load(file, device="cpu")
+    except Exception as exc:  # noqa: BLE001 - any failure inside SB3's loader
+        raise error(
+            f"{label}: cannot load as {algo.upper()} (from {source}): {cause(exc)}"
+        ) from None
+    with gym.make("fishenv/SCurve-v0") as env:  # only for its spaces
+        pairs = (
+            ("observation", model.observation_space, env.observation_space),
+            ("action", model.action_space, env.action_space),
+        )
+    for what, theirs, ours in pairs:
+        if not (
+            isinstance(theirs, gym.spaces.Box)
+            and theirs.shape == ours.shape
+            and np.array_equal(theirs.low, ours.low)
+            and np.array_equal(theirs.high, ours.high)
+        ):
+            shape = getattr(theirs, "shape", None)
+            raise error(
+                f"{label}: the model's {what} space is {theirs} (shape {shape}), "
+                f"fishenv's is {ours} (shape {ours.shape})"
+            )
+    # "model.zip" (as baselines.learning.train names it) says nothing: name it after its
+    # folder.
+    name = file.parent.name if file.stem == "model" and file.parent.name else file.stem
+    return SB3Policy(model, name)

@@ -1,14 +1,21 @@
-"""The school suite (`python -m baselines.evaluate --suite school`): distributed NMPC and DWA
-on schools of 3, 5 and 8 fish in a wedge, round the circle course with its obstacles and on
-random tracks; a table, `metrics.json` and a trajectory figure per case."""
+"""`--suite school`: distributed NMPC and DWA on schools of 3, 5 and 8 fish in a wedge, round
+the circle course with its obstacles and on random tracks (its own cases, `--cases`, and
+agents); a table, `metrics.json` (its own: the cases' entries, by case) and a trajectory
+figure per case. `--scenarios`, `--directions`, `--current-speeds`, `--policy`, `--sb3` and
+`--video` are refused."""
 
 from __future__ import annotations
 
+import argparse
 import json
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from baselines.harness.contestants import Contestant
+from baselines.harness.suites.base import Run
 
 #: The suite's cases: label → (scenario id, school and scenario keywords).
 TRACK = {"track_max_curvature": 0.5, "track_extent": 8.0, "track_max_turn": 0.8}
@@ -139,41 +146,91 @@ def figure(path: Path, case: str, drawings: dict[str, dict[str, Any]]) -> None:
     plt.close(fig)
 
 
-def run_suite(
-    out: Path, seeds: list[int], cases: list[str] | None, agents: list[str] | None, plots: bool
-) -> dict[str, Any]:
-    """Every case × agent × seed (a fixed course: its first seed only); prints the table,
-    writes `metrics.json` and the figures into `out`; returns the report."""
-    cases = cases or list(CASES)
-    agents = agents or list(AGENTS)
-    report: dict[str, Any] = {"suite": "school", "seeds": seeds, "cases": {}}
-    header = f"{'case':10s} {'agent':6s} " + " ".join(f"{h:>13s}" for h, _, _ in COLUMNS)
-    print(f"\nschool suite (distributed agents; formation scored {ENCOUNTER} m clear of obstacles)")
-    print(header)
-    out.mkdir(parents=True, exist_ok=True)
-    for case in cases:
-        env_id, kwargs = CASES[case]
-        fixed = env_id != "fishenv/RandomTrack-v0"
-        entry: dict[str, Any] = {"id": env_id, "kwargs": kwargs, "agents": {}}
-        drawings = {}
-        for agent in agents:
-            rows = []
-            for seed in seeds[:1] if fixed else seeds:
-                metrics, drawing = run_episode(case, agent, seed)
-                rows.append(metrics)
-                drawings.setdefault(agent, drawing)
-            table = aggregate(rows)
-            entry["agents"][agent] = {"aggregate": table, "episodes": rows}
+@dataclass
+class SchoolCase:
+    """One case of `CASES`: a fixed course runs the first seed only."""
+
+    label: str
+    env_id: str
+    kwargs: dict[str, Any]
+
+    @property
+    def first_seed_only(self) -> bool:
+        return self.env_id != "fishenv/RandomTrack-v0"
+
+
+class SchoolSuite:
+    """The school suite (see the module): every case × agent × seed."""
+
+    name = "school"
+    agents = list(AGENTS)
+
+    def check(self, parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+        for flag, value in (
+            ("--scenarios", args.scenarios),
+            ("--directions", args.directions),
+            ("--current-speeds", args.current_speeds),
+            ("--policy", args.policy or None),
+            ("--sb3", args.sb3 or None),
+            ("--video", args.video or None),
+        ):
+            if value is not None:
+                parser.error(f"{flag}: not with --suite school")
+        wrong = [c for c in args.cases or [] if c not in CASES]
+        if wrong:
+            parser.error(
+                f"--cases {' '.join(wrong)}: not cases of --suite school ({' '.join(CASES)})"
+            )
+        unknown = [a for a in args.agents or [] if a not in AGENTS]
+        if unknown:
+            parser.error(f"--agents {' '.join(unknown)}: the school suite runs {' '.join(AGENTS)}")
+        if not args.seeds:
+            parser.error("--seeds: nothing to evaluate")
+
+    def contestants(self, run: Run) -> list[Contestant]:
+        return [Contestant(agent) for agent in run.args.agents or self.agents]
+
+    def cases(self, run: Run) -> list[SchoolCase]:
+        """The cases of `--cases` (default: all); prints the table's header, its rows follow
+        case by case."""
+        scored = f"formation scored {ENCOUNTER} m clear of obstacles"
+        print(f"\nschool suite (distributed agents; {scored})")
+        print(f"{'case':10s} {'agent':6s} " + " ".join(f"{h:>13s}" for h, _, _ in COLUMNS))
+        return [SchoolCase(case, *CASES[case]) for case in run.args.cases or CASES]
+
+    def entry(self, case: SchoolCase, seeds: list[int]) -> dict[str, Any]:
+        return {"id": case.env_id, "kwargs": case.kwargs, "agents": {}}
+
+    def episode(
+        self, case: SchoolCase, contestant: Contestant, seed: int
+    ) -> tuple[dict[str, Any], dict[str, Any]]:
+        return run_episode(case.label, contestant.name, seed)
+
+    def aggregate(self, rows: list[dict[str, Any]]) -> dict[str, Any]:
+        return aggregate(rows)
+
+    def case_done(
+        self, run: Run, case: SchoolCase, entry: dict[str, Any], first: dict[str, dict[str, Any]]
+    ) -> None:
+        """Its rows of the table and its figure (`school_<case>_trajectories.png`)."""
+        for agent, results in entry["agents"].items():
+            table = results["aggregate"]
             shown = [
                 f"{table[k]}/{table['fish']}" if k == "goals" else fmt.format(table[k])
                 for _, k, fmt in COLUMNS
             ]
             cells = " ".join(f"{c:>13s}" for c in shown)
-            print(f"{case:10s} {agent:6s} {cells}")
-        if plots:
-            name = f"school_{case}_trajectories.png"
-            figure(out / name, case, drawings)
-            entry["figure"] = name
-        report["cases"][case] = entry
-    (out / "metrics.json").write_text(json.dumps(report, indent=2, allow_nan=True))
-    return report
+            print(f"{case.label:10s} {agent:6s} {cells}")
+        if first and run.plots:
+            with run.reporting(f"figures of {case.label}"):
+                name = f"school_{case.label}_trajectories.png"
+                figure(run.out / name, case.label, first)
+                entry["figure"] = name
+
+    def finish(self, run: Run, cases: list[SchoolCase], entries: dict[str, dict[str, Any]]) -> int:
+        """Writes `metrics.json`: the suite, the seeds and each case's entry; 1 if anything
+        failed."""
+        report = {"suite": self.name, "seeds": run.seeds, "cases": entries}
+        (run.out / "metrics.json").write_text(json.dumps(report, indent=2, allow_nan=True))
+        print(f"wrote {run.out / 'metrics.json'}")
+        return 1 if run.errors or not entries else 0

@@ -45,23 +45,14 @@ ENCOUNTER_MAX_SPEED_MPS = 1.0
 PATROL_SPACING_M = 0.1
 
 
-def _project(path: np.ndarray, point: np.ndarray) -> float:
-    """The distance along the polyline `path` (m) of its point nearest `point`."""
-    start, step = path[:-1], np.diff(path, axis=0)
-    lengths = np.linalg.norm(step, axis=1)
-    along = np.clip(np.einsum("ij,ij->i", point - start, step) / lengths**2, 0.0, 1.0)
-    nearest = np.linalg.norm(start + along[:, None] * step - point, axis=1)
-    k = int(np.argmin(nearest))
-    return float(np.sum(lengths[:k]) + along[k] * lengths[k])
-
-
 def _thinned(path: np.ndarray, spacing: float) -> np.ndarray:
-    """`path`'s samples at least `spacing` apart along it (its first and last kept)."""
-    kept = [path[0]]
-    for p in path[1:-1]:
-        if np.linalg.norm(p - kept[-1]) >= spacing:
-            kept.append(p)
-    return np.array([*kept, path[-1]])
+    """The indices of `path`'s samples at least `spacing` apart along it (its first and last
+    kept)."""
+    kept = [0]
+    for i in range(1, len(path) - 1):
+        if np.linalg.norm(path[i] - path[kept[-1]]) >= spacing:
+            kept.append(i)
+    return np.array([*kept, len(path) - 1])
 
 
 def encounter(kind: str, seed: int, env_id: str = MOVING_CASES["head-on"]) -> dict[str, Any]:
@@ -91,12 +82,14 @@ def encounter(kind: str, seed: int, env_id: str = MOVING_CASES["head-on"]) -> di
     meet, reach = np.array([x, y]), speed * t_meet
     path = core.path_positions()
     if kind == "head-on":
-        path = _thinned(path, PATROL_SPACING_M)
-        cum = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
-        at = _project(path, meet)
+        kept = _thinned(path, PATROL_SPACING_M)
+        # Sample i lies at arc length i · length / (n - 1) (the core's `Path::positions`); the
+        # meeting point's arc length is its projection onto the path, by the core.
+        arcs, path = kept * (length / (len(path) - 1)), path[kept]
+        at, _ = core.project(x, y)
         # Walk `reach` forward along the path from the meeting point: the patrol's start.
         ahead, covered = [meet], 0.0
-        for p in path[cum > at]:
+        for p in path[arcs > at]:
             step = float(np.linalg.norm(p - ahead[-1]))
             if covered + step >= reach:
                 ahead.append(ahead[-1] + (p - ahead[-1]) * (reach - covered) / step)
@@ -105,7 +98,7 @@ def encounter(kind: str, seed: int, env_id: str = MOVING_CASES["head-on"]) -> di
             ahead.append(p)
         else:
             raise ValueError(f"{kind} (seed {seed}): the path ends before the patrol's start")
-        waypoints = [*ahead[::-1], *path[cum < at][::-1]]
+        waypoints = [*ahead[::-1], *path[arcs < at][::-1]]
         obstacle = {
             "waypoints": [[float(a), float(b)] for a, b in waypoints],
             "speed": speed,

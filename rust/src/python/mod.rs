@@ -41,6 +41,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(agents::imitation_rollouts, m)?)?;
     m.add_function(wrap_pyfunction!(agents::mlp_feature_names, m)?)?;
     m.add_function(wrap_pyfunction!(config::config_keys, m)?)?;
+    m.add_function(wrap_pyfunction!(action::parse_actions, m)?)?;
     m.add_function(wrap_pyfunction!(episode::info_columns, m)?)?;
     m.add_function(wrap_pyfunction!(episode::observation_entries, m)?)?;
     m.add_function(wrap_pyfunction!(episode::observation_bounds, m)?)?;

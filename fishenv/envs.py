@@ -7,7 +7,6 @@ the core does not, and only adapts the calls to Gymnasium's API.
 from __future__ import annotations
 
 import dataclasses
-import operator
 from typing import Any
 
 import gymnasium as gym
@@ -16,6 +15,14 @@ from gymnasium import spaces
 from gymnasium.envs.registration import EnvSpec
 
 from fishenv import _core
+from fishenv._rules import (
+    checked_options,
+    checked_render_mode,
+    checked_seed,
+    reset_seeds,
+    unchanged_on_error,
+    warn_without_render_mode,
+)
 
 #: Registered ids and the preset each one starts from.
 ENV_IDS: dict[str, str] = {
@@ -34,17 +41,6 @@ ENV_IDS: dict[str, str] = {
 #: The largest step limit an env can have (`episode_steps`' upper bound; a derived limit is
 #: capped there): the spec's limit of a random track, whose own limit is drawn with it.
 STEP_LIMIT_BOUND = int(_core.config_keys()["episode_steps"]["high"])
-
-
-def checked_seed(seed: Any) -> int:
-    """`seed` as an int in [0, 2**64) (the Rust generator's range), or an error naming it."""
-    try:
-        value = operator.index(seed)
-    except TypeError:
-        raise TypeError(f"`seed` must be an int or None, got {type(seed).__name__}") from None
-    if not 0 <= value < 2**64:
-        raise ValueError(f"invalid `seed`: must be in [0, 2**64) or None, got {value}")
-    return value
 
 
 def config_keys(env_id: str | None = None) -> dict[str, dict[str, Any]]:
@@ -89,8 +85,12 @@ class FishEnv(gym.Env[np.ndarray, np.ndarray]):
     ## Action Space
 
     `Box(-1, 1, (2,), float32)`: the normalised accelerations [a_x, a_y] / `max_acceleration`
-    (default 5 m/s², the paper's F_p/m). Finite actions outside the box are clipped to it;
-    non-finite actions or a wrong shape or dtype raise `ValueError` and change nothing.
+    (default 5 m/s², the paper's F_p/m): a numpy array of shape (2,) with a float or integer
+    dtype, a list or tuple of 2 real numbers, or any array-like numpy converts to one. Finite
+    actions outside the box are clipped to it; non-finite actions, a wrong shape, a bool, str
+    or object dtype or component raise `ValueError`, a complex one `TypeError` (naming
+    `action`), and change nothing. The vector env, the SB3 adapter and the school read each
+    action by the same rules (`fishenv._core.parse_actions`).
 
     ## Observation Space
 
@@ -197,14 +197,12 @@ class FishEnv(gym.Env[np.ndarray, np.ndarray]):
     """
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 20}
+    #: The keys `reset(options=...)` accepts: none.
+    reset_options: tuple[str, ...] = ()
     _overlay: Any = None
 
     def __init__(self, preset: str = "Track", render_mode: str | None = None, **config: Any):
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(
-                f"invalid `render_mode`: must be one of {self.metadata['render_modes']} "
-                f"or None, got {render_mode!r}"
-            )
+        checked_render_mode(render_mode, self.metadata["render_modes"])
         self._spec: EnvSpec | None = None
         self._core = _core.FishEnvCore(preset, config)
         self.render_mode = render_mode
@@ -234,21 +232,24 @@ class FishEnv(gym.Env[np.ndarray, np.ndarray]):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
-        if seed is not None:
-            seed = checked_seed(seed)
-        if options:
-            raise ValueError(f"invalid `options`: no reset options are supported, got {options!r}")
+        """Starts an episode: (observation, info).
+
+        `seed` (an int in [0, 2**64)) reseeds the env's generator and Gymnasium's
+        `np_random`; None continues the env's own stream, except at the first reset, which
+        draws the seed from `np_random` (entropy-seeded), as Gymnasium envs do. `options`
+        must be None or a dict of `reset_options` (none: an unknown key is a `ValueError`
+        naming it). A rejected reset (bad `seed` or `options`) changes nothing, `np_random`
+        included. The rules are `fishenv._rules`', shared by every fishenv shell.
+        """
+        checked_options(options, self.reset_options)
+        seed = None if seed is None else checked_seed(seed)
         # A reset that raises leaves Gymnasium's generator as it was, as it leaves the core.
-        saved = self._np_random, self._np_random_seed
-        try:
+        with unchanged_on_error(self):
             super().reset(seed=seed)
-            if seed is None and not self._seeded:
-                # First reset without a seed: draw one from Gymnasium's entropy-seeded generator.
-                seed = int(self.np_random.integers(2**63))
-            result = self._core.reset(seed)
-        except BaseException:
-            self._np_random, self._np_random_seed = saved
-            raise
+            (sub_seed,) = reset_seeds(
+                seed, 1, first_reset=not self._seeded, np_random=lambda: self.np_random
+            )
+            result = self._core.reset(sub_seed)
         self._seeded = True
         if self.render_mode == "human":
             self.render()
@@ -265,7 +266,7 @@ class FishEnv(gym.Env[np.ndarray, np.ndarray]):
 
     def render(self) -> np.ndarray | None:
         if self.render_mode is None:
-            gym.logger.warn("render() called without a render_mode; pass render_mode to make()")
+            warn_without_render_mode("render()", "pass render_mode to make()")
             return None
         frame = self._core.render(480, 480, self.current_overlay())
         if self.render_mode == "rgb_array":

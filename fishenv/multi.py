@@ -24,7 +24,17 @@ import numpy as np
 from gymnasium import spaces
 
 from fishenv import _core
-from fishenv.envs import ENV_IDS, checked_seed
+from fishenv._rules import (
+    OwnGenerator,
+    checked_options,
+    checked_render_mode,
+    checked_seed,
+    parse_actions,
+    reset_seeds,
+    unchanged_on_error,
+    warn_without_render_mode,
+)
+from fishenv.envs import ENV_IDS
 
 try:
     from pettingzoo import ParallelEnv
@@ -53,7 +63,7 @@ def _preset(scenario: str) -> str:
     )
 
 
-class FishSchoolEnv(ParallelEnv):
+class FishSchoolEnv(OwnGenerator, ParallelEnv):
     """A school of robotic fish tracking one reference in formation (PettingZoo parallel API).
 
     ## Description
@@ -71,7 +81,9 @@ class FishSchoolEnv(ParallelEnv):
     ## Action Space
 
     Per fish, the single-fish action: `Box(-1, 1, (2,), float32)`, the normalised body
-    accelerations (a_x, a_y) = action × max_acceleration (m/s²).
+    accelerations (a_x, a_y) = action × max_acceleration (m/s²), read by the single env's
+    rules (`FishEnv`'s Action Space); a bad one raises naming `actions['fish_0']` and
+    changes nothing. `step` takes a dict with an action for every live fish.
 
     ## Observation Space
 
@@ -110,6 +122,8 @@ class FishSchoolEnv(ParallelEnv):
     render_mode=None, **config)`: `formation` a name ("line_abreast", "column", "wedge") or a
     list of (along, across) offsets (m), one per fish; the school's other keywords
     (`school_keys()`) and the scenario's (`fishenv.config_keys()`) in `config`.
+    `reset(seed, options)`: the single env's seeding (the first unseeded reset draws from
+    the school's own `np_random`); no reset options (see `reset`).
     """
 
     metadata = {
@@ -118,6 +132,12 @@ class FishSchoolEnv(ParallelEnv):
         "render_fps": 20,
         "is_parallelizable": True,
     }
+    #: The keys `reset(options=...)` accepts: none.
+    reset_options: tuple[str, ...] = ()
+    #: Keys `reset` ignores: PettingZoo's API tests pass `options={"options": 1}` only to see
+    #: that `reset` takes the argument.
+    ignored_options: tuple[str, ...] = ("options",)
+    _seeded = False
 
     def __init__(
         self,
@@ -127,11 +147,7 @@ class FishSchoolEnv(ParallelEnv):
         render_mode: str | None = None,
         **config: Any,
     ):
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(
-                f"invalid `render_mode`: must be one of {self.metadata['render_modes']} or None, "
-                f"got {render_mode!r}"
-            )
+        checked_render_mode(render_mode, self.metadata["render_modes"])
         own = set(_core.school_keys())
         school = {k: v for k, v in config.items() if k in own}
         rest = {k: v for k, v in config.items() if k not in own}
@@ -148,6 +164,8 @@ class FishSchoolEnv(ParallelEnv):
         self.possible_agents = [f"fish_{i}" for i in range(n)]
         self.agents: list[str] = []
         self._index = {name: i for i, name in enumerate(self.possible_agents)}
+        # How action messages name each fish's action (`actions['fish_0']`).
+        self._action_names = [f"actions[{name!r}]" for name in self.possible_agents]
         low, high = self._core.observation_bounds()
         self._observation_space = spaces.Box(low, high, dtype=np.float32)
         self._observation_spaces = {a: self._observation_space for a in self.possible_agents}
@@ -176,7 +194,26 @@ class FishSchoolEnv(ParallelEnv):
     def reset(
         self, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[dict[str, np.ndarray], dict[str, dict[str, Any]]]:
-        obs, infos = self._core.reset(None if seed is None else checked_seed(seed))
+        """Starts every fish's episode: (observations, infos), keyed by agent.
+
+        `seed` (an int in [0, 2**64)) reseeds the school's generator (the episode's track,
+        obstacles and water, drawn once for every fish) and `np_random`; None continues the
+        school's own stream, except at the first reset, which draws the seed from
+        `np_random` (entropy-seeded), as the single env does. `options` must be None or a
+        dict; the school accepts no option (an unknown key is a `ValueError` naming it;
+        `"options"`, PettingZoo's API-test probe, is ignored). A rejected reset changes
+        nothing. The rules are `fishenv._rules`', shared by every fishenv shell.
+        """
+        checked_options(options, self.reset_options, self.ignored_options)
+        seed = None if seed is None else checked_seed(seed)
+        with unchanged_on_error(self):
+            if seed is not None:
+                self.reseed(seed)
+            (school_seed,) = reset_seeds(
+                seed, 1, first_reset=not self._seeded, np_random=lambda: self.np_random
+            )
+            obs, infos = self._core.reset(school_seed)
+        self._seeded = True
         self.agents = list(self.possible_agents)
         if self.render_mode == "human":
             self.render()
@@ -186,6 +223,9 @@ class FishSchoolEnv(ParallelEnv):
         )
 
     def _actions(self, actions: dict[str, Any]) -> np.ndarray:
+        """The (n_fish, 2) float64 actions of a step: one for every live fish, each read by
+        the single env's rules (`fishenv._rules.parse_actions`), naming `actions['fish_i']`;
+        a finished fish's row is zero (the core ignores it)."""
         if not isinstance(actions, dict):
             raise TypeError(f"`actions` must be a dict of agent -> action, got {type(actions)}")
         unknown = [a for a in actions if a not in self.agents]
@@ -196,25 +236,16 @@ class FishSchoolEnv(ParallelEnv):
         missing = [a for a in self.agents if a not in actions]
         if missing:
             raise ValueError(f"invalid `actions`: no action for the live agents {missing}")
-        out = np.zeros((len(self.possible_agents), 2))
-        for agent, action in actions.items():
-            try:
-                value = np.asarray(action, dtype=np.float64)
-            except (TypeError, ValueError):
-                raise TypeError(f"actions[{agent!r}] must be 2 numbers, got {action!r}") from None
-            if value.shape != (2,):
-                raise ValueError(
-                    f"invalid actions[{agent!r}]: must have shape (2,), got {value.shape}"
-                )
-            out[self._index[agent]] = value
-        return out
+        rows = [actions.get(agent, (0.0, 0.0)) for agent in self.possible_agents]
+        return parse_actions(rows, len(rows), float32=False, names=self._action_names)
 
     def step(self, actions: dict[str, Any]) -> tuple[dict, dict, dict, dict, dict]:
         if not self.agents:
             raise gym.error.ResetNeeded("every fish's episode has ended: call reset()")
         live = list(self.agents)
+        batch = self._actions(actions)
         try:
-            obs, rewards, terminated, truncated, infos = self._core.step(self._actions(actions))
+            obs, rewards, terminated, truncated, infos = self._core.step(batch)
         except ValueError as exc:
             # The core names actions[i]; the agent's name is what a caller wrote.
             message = str(exc)
@@ -245,7 +276,7 @@ class FishSchoolEnv(ParallelEnv):
 
     def render(self) -> np.ndarray | None:
         if self.render_mode is None:
-            gym.logger.warn("render() called without a render_mode; pass render_mode")
+            warn_without_render_mode("render()", "pass render_mode to parallel_env()")
             return None
         frame = self._core.render(480, 480)
         if self.render_mode == "rgb_array":

@@ -41,22 +41,37 @@ except ImportError:
     ) from None
 
 from fishenv import _core
-from fishenv.envs import FishEnv, checked_seed
-from fishenv.vector import _END_REASONS, batch_actions
+from fishenv._rules import (
+    ENTROPY_SEED_BOUND,
+    OwnGenerator,
+    checked_options,
+    checked_render_mode,
+    checked_seed,
+    first_seed,
+    parse_actions,
+    reset_seeds,
+    unchanged_on_error,
+    warn_without_render_mode,
+)
+from fishenv.envs import FishEnv
+from fishenv.vector import _END_REASONS
 
 #: Sub-env attributes `get_attr` answers (every sub-env shares them).
 SHARED_ATTRIBUTES = ("render_mode", "dt", "spec", "observation_space", "action_space")
 
 
-class FishSB3VecEnv(VecEnv):
+class FishSB3VecEnv(OwnGenerator, VecEnv):
     """`num_envs` fishenv envs of one id in one Rust batch, as a Stable-Baselines3 `VecEnv`.
 
     Semantics are those of SB3's `DummyVecEnv` over `gymnasium.make(env_id, **config)`:
 
     * `seed(s)` then `reset()` resets sub-env i with seed s + i (SB3's and `FishVectorEnv`'s
-      convention); `reset()` without a pending seed continues each sub-env's own generator
-      (a sub-env never seeded draws an entropy seed, as a single env does). Seeds and
-      options are used once; the envs take no reset options.
+      convention; `seed(None)` draws s from the adapter's own `np_random`, never from
+      numpy's global generator as SB3's base class does); `reset()` without a pending seed
+      continues each sub-env's own generator, except the first, which draws s from
+      `np_random` (entropy-seeded) as `FishVectorEnv` does. Seeds and options are used once;
+      the envs take no reset options (`set_options` refuses an unknown key by name). The
+      rules are `fishenv._rules`', shared by every fishenv shell.
     * `step_wait()` returns (obs (N, 29) float32, rewards (N,) float64 — the env's own value,
       dones (N,) bool, infos): where an episode ended, the sub-env was reset in the same
       Rust call (its generator continued: a new random track) and `obs[i]` is the new
@@ -83,6 +98,11 @@ class FishSB3VecEnv(VecEnv):
             `ValueError`/`TypeError`.
     """
 
+    #: The render modes the adapter accepts besides None.
+    accepted_render_modes: tuple[str, ...] = ("rgb_array",)
+    #: The keys reset options may hold: none.
+    reset_options: tuple[str, ...] = ()
+
     def __init__(
         self,
         env_id: str = "fishenv/RandomTrack-v0",
@@ -108,10 +128,7 @@ class FishSB3VecEnv(VecEnv):
         for name, value in (("num_envs", num_envs), ("num_threads", num_threads)):
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
                 raise TypeError(f"`{name}` must be an int, got {type(value).__name__}")
-        if render_mode not in (None, "rgb_array"):
-            raise ValueError(
-                f"invalid `render_mode`: must be None or 'rgb_array', got {render_mode!r}"
-            )
+        checked_render_mode(render_mode, self.accepted_render_modes)
         self._core = _core.VecEnvCore(
             preset, int(num_envs), int(num_threads), {**kwargs, **config}, same_step=True
         )
@@ -130,7 +147,31 @@ class FishSB3VecEnv(VecEnv):
         self._final_obs = self._core.final_observations()
         self._actions: np.ndarray | None = None
         self._seeded = False
-        self._entropy = np.random.default_rng()  # seeds for sub-envs never seeded
+
+    def seed(self, seed: int | None = None) -> Sequence[int | None]:
+        """Sets the seeds of the next `reset()`: sub-env i gets `seed + i` (a `seed` in
+        [0, 2**64 - num_envs]); None draws `seed` from the adapter's own `np_random` (SB3's
+        base class would draw it from numpy's global generator). A bad `seed` raises
+        (`TypeError`, `ValueError`, as `FishVectorEnv.reset` does) and changes nothing.
+
+        Returns:
+            The seed of each sub-env.
+        """
+        n = self.num_envs
+        if seed is None:
+            first = int(self.np_random.integers(ENTROPY_SEED_BOUND - n + 1))
+        else:
+            first = first_seed(seed, n)
+            self.reseed(first)
+        self._seeds = [first + i for i in range(n)]
+        return list(self._seeds)
+
+    def set_options(self, options: list[dict] | dict | None = None) -> None:
+        """Sets the options of the next `reset()`: the envs accept none (`reset_options`),
+        so an unknown key raises `ValueError` naming it and changes nothing."""
+        for each in options if isinstance(options, (list, tuple)) else [options]:
+            checked_options(each, self.reset_options)
+        super().set_options(options)
 
     def reset(self) -> VecEnvObs:
         """Resets every sub-env (with the seeds and options set since the last reset).
@@ -139,15 +180,17 @@ class FishSB3VecEnv(VecEnv):
             The first observations, shape (num_envs, 29), float32; infos in `reset_infos`.
         """
         for options in self._options:
-            if options:
-                raise ValueError(
-                    f"invalid `options`: no reset options are supported, got {options!r}"
-                )
-        seeds = [None if s is None else checked_seed(s) for s in self._seeds]
-        if not self._seeded:
-            # A sub-env never seeded draws its own entropy seed, as a single env would.
-            seeds = [int(self._entropy.integers(2**63)) if s is None else s for s in seeds]
-        self._core.reset(seeds)
+            checked_options(options, self.reset_options)
+        pending = [None if s is None else checked_seed(s) for s in self._seeds]
+        with unchanged_on_error(self):
+            seeds = reset_seeds(
+                None if all(s is None for s in pending) else pending,
+                self.num_envs,
+                first_reset=not self._seeded,
+                np_random=lambda: self.np_random,
+                per_generator=True,
+            )
+            self._core.reset(seeds)
         self._seeded = True
         self._reset_seeds()
         self._reset_options()
@@ -159,10 +202,12 @@ class FishSB3VecEnv(VecEnv):
         return self._obs.copy()
 
     def step_async(self, actions: np.ndarray) -> None:
-        """Stores the actions of the next `step_wait`: float, shape (num_envs, 2), in [-1, 1]
+        """Stores the actions of the next `step_wait`: shape (num_envs, 2), in [-1, 1]
         (finite values outside are clipped; non-finite ones make `step_wait` raise
-        `ValueError` and leave every sub-env as it was)."""
-        self._actions = batch_actions(actions, self.num_envs)
+        `ValueError` and leave every sub-env as it was), each read by the single env's
+        action rules (`fishenv.vector.batch_actions`): a bad one raises here, naming
+        `actions`."""
+        self._actions = parse_actions(actions, self.num_envs)
 
     def step_wait(self) -> VecEnvStepReturn:
         """Steps every sub-env with the stored actions; those whose episode ended are reset
@@ -206,7 +251,7 @@ class FishSB3VecEnv(VecEnv):
     def get_images(self) -> Sequence[np.ndarray | None]:
         """One (480, 480, 3) uint8 frame per sub-env (render_mode "rgb_array"), else Nones."""
         if self.render_mode != "rgb_array":
-            gym.logger.warn("get_images() needs render_mode='rgb_array'; returning None")
+            warn_without_render_mode("get_images()", "pass render_mode='rgb_array'")
             return [None] * self.num_envs
         return [self._core.render(i) for i in range(self.num_envs)]
 

@@ -18,47 +18,38 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from fishenv import _core
-from fishenv.envs import checked_seed
+from fishenv._rules import (
+    checked_options,
+    checked_render_mode,
+    checked_seed,
+    parse_actions,
+    reset_seeds,
+    unchanged_on_error,
+    warn_without_render_mode,
+)
 
 _END_REASONS = np.array(_core.VecEnvCore.end_reasons(), dtype=object)
 
 
 def batch_actions(actions: Any, num_envs: int) -> np.ndarray:
-    """`actions` as the contiguous float32 (num_envs, 2) array the batch core steps with.
+    """`actions` as the float32 (num_envs, 2) array the batch core steps with, read by the
+    single env's action rules (`fishenv._rules.parse_actions`; one place for them all).
 
-    Wider floats are clipped to [-1, 1] before narrowing, as the single env clips; integers
-    are converted to float64 first (as the single env reads ints), then clipped; NaN and
-    ±inf stay as they are, so the core rejects them (clipping would turn inf into ±1).
+    A float32 (num_envs, 2) array is returned as it is (no copy). Each action is a numpy
+    array with a float or integer dtype, a list or tuple of 2 real numbers, or an array-like;
+    the batch is an (num_envs, 2) array or a list or tuple of num_envs actions. Wider floats
+    and integers are read as float64 and clipped to [-1, 1] before narrowing, as the single
+    env clips; NaN and ±inf stay as they are, so the core rejects them.
 
     Raises:
-        TypeError: not an array or a nesting of numbers (a scalar, None, ...), as
-            Gymnasium's `SyncVectorEnv` raises for actions it cannot iterate; complex
-            actions (their imaginary part would be dropped).
-        ValueError: a bool, str or object dtype (as the single env), a ragged nesting or a
-            shape other than (num_envs, 2), naming `actions`.
+        TypeError: not a batch at all (a number, None, ...), as Gymnasium's `SyncVectorEnv`
+            raises for actions it cannot iterate; complex actions (their imaginary part would
+            be dropped).
+        ValueError: a bool, str or object dtype or component (as the single env), a shape
+            other than (num_envs, 2) or a row of a sequence that is not one action, naming
+            `actions` (`actions[i]` for a row).
     """
-    shape = f"({num_envs}, 2)"
-    try:
-        array = np.asarray(actions)
-    except (ValueError, TypeError) as exc:
-        raise ValueError(f"invalid `actions`: not an array of shape {shape}: {exc}") from None
-    if array.ndim == 0:
-        raise TypeError(
-            f"invalid `actions`: must be an array of shape {shape}, got {type(actions).__name__}"
-        )
-    if array.dtype.kind == "c":
-        raise TypeError(f"invalid `actions`: must be real, got dtype {array.dtype}")
-    if array.dtype.kind in "iu":
-        array = array.astype(np.float64)
-    if array.dtype.kind != "f":
-        raise ValueError(
-            f"invalid `actions`: must have a floating-point or integer dtype, got {array.dtype}"
-        )
-    if array.shape != (num_envs, 2):
-        raise ValueError(f"invalid `actions`: must have shape {shape}, got {array.shape}")
-    if array.dtype != np.float32:
-        array = np.where(np.isfinite(array), np.clip(array, -1.0, 1.0), array)
-    return np.ascontiguousarray(array, dtype=np.float32)
+    return parse_actions(actions, num_envs)
 
 
 def autoreset_mode_of(mode: Any) -> AutoresetMode:
@@ -129,6 +120,8 @@ class FishVectorEnv(VectorEnv):
         "render_modes": ["rgb_array"],
         "render_fps": 20,
     }
+    #: The keys `reset(options=...)` accepts.
+    reset_options: tuple[str, ...] = ("reset_mask",)
 
     def __init__(
         self,
@@ -147,11 +140,7 @@ class FishVectorEnv(VectorEnv):
             limit = 10_000_000 if name == "num_envs" else 1024
             if not 1 <= value <= limit:
                 raise ValueError(f"invalid `{name}`: must be in [1, {limit}], got {value}")
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(
-                f"invalid `render_mode`: must be one of {self.metadata['render_modes']} "
-                f"or None, got {render_mode!r}"
-            )
+        checked_render_mode(render_mode, self.metadata["render_modes"])
         mode = autoreset_mode_of(autoreset_mode)
         self._core = _core.VecEnvCore(
             preset,
@@ -214,57 +203,43 @@ class FishVectorEnv(VectorEnv):
         (-1 before the first reset)."""
         return tuple(self._sub_seeds)
 
-    def _seeds(self, seed: int | list[int | None] | None) -> list[int | None]:
-        n = self.num_envs
-        if seed is None:
-            if self._seeded:
-                return [None] * n
-            # First reset without a seed: draw one from Gymnasium's entropy-seeded generator.
-            seed = int(self.np_random.integers(2**63 - n))
-        if isinstance(seed, (list, tuple)):
-            if len(seed) != n:
-                raise ValueError(f"invalid `seed`: a list needs {n} entries, got {len(seed)}")
-            seeds = [None if s is None else checked_seed(s) for s in seed]
-            if not self._seeded:
-                # A sub-env never seeded gets its own entropy-drawn seed, as a single env would.
-                seeds = [int(self.np_random.integers(2**63)) if s is None else s for s in seeds]
-            return seeds
-        first = checked_seed(seed)
-        if first + n > 2**64:
-            raise ValueError(f"invalid `seed`: seed + num_envs must be below 2**64, got {first}")
-        return [first + i for i in range(n)]
-
     def reset(
         self,
         *,
         seed: int | list[int | None] | None = None,
         options: dict[str, Any] | None = None,
     ) -> tuple[np.ndarray, dict[str, Any]]:
+        """Resets every sub-env (or, with `options={"reset_mask": mask}`, the masked ones):
+        (observations, info).
+
+        `seed`: an int s seeds sub-env i with s + i (s + num_envs - 1 below 2**64); a list
+        gives one int or None per sub-env; None continues each sub-env's generator, except
+        at the first reset, which draws s from `np_random` (entropy-seeded) and seeds as for
+        s. `options`: None or a dict of `reset_options` (`reset_mask`); an unknown key is a
+        `ValueError` naming it. A rejected reset changes nothing, `np_random` included. The
+        rules are `fishenv._rules`', shared by every fishenv shell.
+        """
+        options = checked_options(options, self.reset_options)
         mask = None
-        if options:
-            options = dict(options)
-            if "reset_mask" in options:
-                mask = self._reset_mask(options.pop("reset_mask"))
-            if options:
-                raise ValueError(
-                    "invalid `options`: no reset options but `reset_mask` are supported, "
-                    f"got {options!r}"
-                )
+        if "reset_mask" in options:
+            mask = self._reset_mask(options["reset_mask"])
         # A reset that raises leaves Gymnasium's generator as it was.
-        saved = self._np_random, self._np_random_seed
-        try:
+        with unchanged_on_error(self):
             if mask is not None and not self._has_reset:
                 raise gym.error.ResetNeeded("call reset() without a reset_mask first")
-            seeds = self._seeds(seed)
+            seeds = reset_seeds(
+                seed,
+                self.num_envs,
+                first_reset=not self._seeded,
+                np_random=lambda: self.np_random,
+                per_generator=True,
+            )
             if seed is not None and not isinstance(seed, (list, tuple)):
-                super().reset(seed=operator.index(seed))
+                super().reset(seed=checked_seed(seed))
             if mask is None:
                 self._core.reset(seeds)
             else:
                 self._core.reset(seeds, mask.tolist())
-        except BaseException:
-            self._np_random, self._np_random_seed = saved
-            raise
         for i, s in enumerate(seeds):
             if s is not None and (mask is None or mask[i]):
                 self._sub_seeds[i] = s
@@ -307,7 +282,7 @@ class FishVectorEnv(VectorEnv):
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         if not self._has_reset:
             raise gym.error.ResetNeeded("call reset() before step()")
-        self._core.step(batch_actions(actions, self.num_envs))
+        self._core.step(parse_actions(actions, self.num_envs))
         final: dict[str, Any] = {}
         if self.autoreset_mode == AutoresetMode.SAME_STEP:
             ended = np.flatnonzero(self._columns["autoreset"])
@@ -380,7 +355,7 @@ class FishVectorEnv(VectorEnv):
         """One (480, 480, 3) uint8 frame per sub-env (the first `render_envs` if given), as
         `SyncVectorEnv.render` returns."""
         if self.render_mode is None:
-            gym.logger.warn("render() called without a render_mode; pass render_mode to make_vec()")
+            warn_without_render_mode("render()", "pass render_mode to make_vec()")
             return None
         return tuple(self._core.render(i) for i in range(self._render_envs))
 

@@ -156,7 +156,8 @@ def test_a_rejected_batch_step_moves_no_sub_env(bad):
         v.reset(seed=3)
         for a in actions[:30]:
             v.step(a)
-    with pytest.raises((ValueError, TypeError), match="`actions?`"):
+    # A row of a sequence is named as such (`actions[5]`), as the school names `actions['fish_0']`.
+    with pytest.raises((ValueError, TypeError), match=r"`actions?(\[\d+\])?`"):
         envs.step(BAD_BATCHES[bad](n))
     for a in actions[30:]:
         got, want = envs.step(a), twin.step(a)

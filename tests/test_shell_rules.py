@@ -361,31 +361,24 @@ def test_accepted_batches_read_as_the_single_env_reads_them():
 
 # ------------------------------------------------- the property: accept and refuse identically
 
-NUMBERS = st.one_of(
-    st.floats(allow_nan=True, allow_infinity=True),
-    st.integers(min_value=-(10**30), max_value=10**30),
+REALS = st.one_of(
+    st.floats(-1e6, 1e6),
+    st.integers(-(10**6), 10**6),
+    st.sampled_from([np.float32(0.5), np.float64(-2.0), np.int64(1), np.uint8(3)]),
+)
+ODD = st.one_of(
+    st.floats(allow_nan=True, allow_infinity=True),  # NaN, ±inf, beyond float32
+    st.integers(-(10**400), 10**400),  # beyond float64
     st.booleans(),
     st.complex_numbers(max_magnitude=10),
     st.none(),
     st.text(max_size=2),
-    st.sampled_from([np.float32(0.5), np.float64(-2.0), np.int64(1), np.bool_(False)]),
-    st.sampled_from([np.complex128(1j), np.float16(np.nan), np.uint8(3)]),
+    st.sampled_from([np.bool_(False), np.complex128(1j), np.float16(np.nan), np.str_("1")]),
 )
-DTYPES = [
-    "float16",
-    "float32",
-    "float64",
-    "longdouble",
-    "int8",
-    "int64",
-    "uint16",
-    "bool",
-    "complex64",
-    "complex128",
-    "object",
-    "U3",
-]
-SHAPES = [(), (0,), (1,), (2,), (3,), (1, 2), (2, 1), (2, 2)]
+COMPONENTS = st.one_of(REALS, REALS, ODD)  # mostly numbers, so that many actions pass
+DTYPES = ["float16", "float32", "float64", "longdouble", "int8", "int64", "uint16"]
+DTYPES += ["float32", "float64", "bool", "complex64", "complex128", "object", "U3"]
+SHAPES = [(2,), (2,), (2,), (), (0,), (1,), (3,), (1, 2), (2, 1), (2, 2)]
 
 
 @st.composite
@@ -395,24 +388,25 @@ def arrays(draw):
     size = int(np.prod(shape))
     values = draw(
         st.lists(
-            st.floats(-1e6, 1e6) | st.sampled_from([np.nan, np.inf, -np.inf, 0.0]),
+            st.floats(-1e6, 1e6) | st.sampled_from([np.nan, np.inf, -np.inf, 1e300]),
             min_size=size,
             max_size=size,
         )
     )
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # casting NaN to an integer dtype
+        warnings.simplefilter("ignore")  # casting NaN or 1e300 to a narrower dtype
         return np.array(values, dtype=np.float64).astype(dtype).reshape(shape)
 
 
 ACTION_LIKE = st.one_of(
     arrays(),
-    st.lists(NUMBERS, max_size=3),
-    st.tuples(NUMBERS, NUMBERS),
+    st.tuples(COMPONENTS, COMPONENTS),
+    st.lists(COMPONENTS, min_size=2, max_size=2),
+    st.lists(COMPONENTS, max_size=3),
     st.lists(st.lists(st.floats(-2, 2), max_size=2), max_size=2),
-    NUMBERS,
+    ODD,
     st.dictionaries(st.integers(0, 1), st.floats(-1, 1), max_size=2),
-    st.builds(lambda xs: set(xs), st.lists(st.floats(-1, 1), max_size=2)),
+    st.builds(set, st.lists(st.floats(-1, 1), max_size=2)),
 )
 
 
@@ -435,7 +429,7 @@ def made():
     return [(shell, shell.make()) for shell in SHELLS if _installed(shell)]
 
 
-@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(x=ACTION_LIKE)
 def _property(made, x):
     outcomes = {}

@@ -44,6 +44,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(config::config_keys, m)?)?;
     m.add_function(wrap_pyfunction!(config::presets, m)?)?;
     m.add_function(wrap_pyfunction!(config::current_kinds, m)?)?;
+    m.add_function(wrap_pyfunction!(action::parse_actions, m)?)?;
     m.add_function(wrap_pyfunction!(episode::info_columns, m)?)?;
     m.add_function(wrap_pyfunction!(episode::obstacle_block, m)?)?;
     m.add_function(wrap_pyfunction!(episode::observation_entries, m)?)?;

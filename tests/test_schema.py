@@ -26,11 +26,9 @@ GYM_SUFFIX = " was raised from the environment creator"
 
 
 def _home(name: str) -> str:
-    """An id the keyword applies to (random-track keywords need a random track)."""
-    if fishenv.config_keys("fishenv/Track-v0")[name]["default"] is not None or name in (
-        "episode_steps",
-        "max_episode_steps",
-    ):
+    """An id the keyword applies to (random-track keywords need a random track): Track-v0
+    if it takes it (`config_keys(env_id)` lists what an id takes), else RandomTrack-v0."""
+    if name in fishenv.config_keys("fishenv/Track-v0"):
         return "fishenv/Track-v0"
     return "fishenv/RandomTrack-v0"
 

@@ -99,9 +99,27 @@ fn rows_value<const N: usize>(rows: impl Iterator<Item = [f64; N]>) -> Value {
 }
 
 /// The random obstacles of `config`, created with their defaults if absent.
-fn random_obstacles(config: &mut ScenarioConfig) -> &mut RandomObstacleConfig {
-    config.random_obstacles.get_or_insert_with(RandomObstacleConfig::default)
+/// On a fixed path the error names `name`, the keyword given (with the others that set
+/// random obstacles).
+fn random_obstacles<'c>(
+    config: &'c mut ScenarioConfig,
+    name: &str,
+) -> Result<&'c mut RandomObstacleConfig> {
+    if !matches!(config.path, PathSpec::Random(_)) {
+        let related: Vec<&str> =
+            RANDOM_OBSTACLE_KEYWORDS.iter().copied().filter(|k| *k != name).collect();
+        return Err(Error::config_with(
+            name,
+            "only random tracks (RandomTrack) take random obstacles",
+            &related,
+        ));
+    }
+    Ok(config.random_obstacles.get_or_insert_with(RandomObstacleConfig::default))
 }
+
+/// The keywords that set random obstacles.
+const RANDOM_OBSTACLE_KEYWORDS: [&str; 3] =
+    ["obstacle_count", "obstacle_radius_range", "obstacle_speed_range"];
 
 /// Every scenario keyword, in the order they apply.
 pub static KEYWORDS: &[Keyword] = &[
@@ -241,7 +259,7 @@ pub static KEYWORDS: &[Keyword] = &[
                     format!("must be two non-negative ints, got ({lo}, {hi})"),
                 ));
             }
-            let random = random_obstacles(c);
+            let random = random_obstacles(c, "obstacle_count")?;
             // Saturating casts: an absurd count is then out of range in `validate`.
             random.min_count = lo as usize;
             random.max_count = hi as usize;
@@ -258,7 +276,7 @@ pub static KEYWORDS: &[Keyword] = &[
         get: |c| c.random_obstacles.as_ref().map(|r| Value::Reals(r.speed_range.to_vec())),
         set: |c, value| {
             let r = value.reals("obstacle_speed_range", 2)?;
-            random_obstacles(c).speed_range = [r[0], r[1]];
+            random_obstacles(c, "obstacle_speed_range")?.speed_range = [r[0], r[1]];
             Ok(())
         },
     },
@@ -271,7 +289,7 @@ pub static KEYWORDS: &[Keyword] = &[
         get: |c| c.random_obstacles.as_ref().map(|r| Value::Reals(r.radius_range.to_vec())),
         set: |c, value| {
             let r = value.reals("obstacle_radius_range", 2)?;
-            random_obstacles(c).radius_range = [r[0], r[1]];
+            random_obstacles(c, "obstacle_radius_range")?.radius_range = [r[0], r[1]];
             Ok(())
         },
     },

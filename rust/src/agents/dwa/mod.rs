@@ -281,6 +281,35 @@ impl Dwa {
         }
         Ok(Target { start, state, a_max, dist, escaping, goal, ref_dir, ref_speed })
     }
+
+    /// The end of an `act`, shared with the tests' reference: the best admissible sample's
+    /// control (the safest one's, as a fallback, when none is), the report, and the applied
+    /// action recorded for the estimator; returns the normalised action and the control.
+    #[allow(clippy::too_many_arguments)]
+    fn conclude(
+        &mut self,
+        start: Instant,
+        a_max: f64,
+        escaping: bool,
+        n: usize,
+        best: (f64, Control),
+        safest: (f64, Control),
+        admissible: usize,
+    ) -> ([f64; 2], Control) {
+        let fallback = admissible == 0;
+        let control = if fallback { safest.1 } else { best.1 };
+        self.last = DwaReport {
+            samples: n * n,
+            admissible,
+            escaping,
+            fallback,
+            cost: if fallback { f64::NAN } else { best.0 },
+            solve_time: start.elapsed().as_secs_f64(),
+        };
+        let action = normalised(&control, a_max);
+        self.estimator.applied(super::estimator::applied_control(action, a_max));
+        (action, control)
+    }
 }
 
 impl Restore for Dwa {
@@ -370,18 +399,7 @@ impl Agent for Dwa {
             }
             cull = false;
         };
-        let fallback = admissible == 0;
-        let control = if fallback { safest.1 } else { best.1 };
-        self.last = DwaReport {
-            samples: n * n,
-            admissible,
-            escaping,
-            fallback,
-            cost: if fallback { f64::NAN } else { best.0 },
-            solve_time: start.elapsed().as_secs_f64(),
-        };
-        let action = normalised(&control, a_max);
-        self.estimator.applied(super::estimator::applied_control(action, a_max));
+        let (action, control) = self.conclude(start, a_max, escaping, n, best, safest, admissible);
         let (model, integrator) = (situation.model, situation.integrator);
         self.rolled = Some(Rolled { state, model, integrator, control });
         Ok(action)

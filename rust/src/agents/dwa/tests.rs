@@ -87,18 +87,7 @@ impl Dwa {
                 }
             }
         }
-        let fallback = admissible == 0;
-        let control = if fallback { safest.1 } else { best.1 };
-        self.last = DwaReport {
-            samples: n * n,
-            admissible,
-            escaping,
-            fallback,
-            cost: if fallback { f64::NAN } else { best.0 },
-            solve_time: start.elapsed().as_secs_f64(),
-        };
-        let action = normalised(&control, a_max);
-        self.estimator.applied(crate::agents::estimator::applied_control(action, a_max));
+        let (action, _) = self.conclude(start, a_max, escaping, n, best, safest, admissible);
         Ok(action)
     }
 }

@@ -18,6 +18,7 @@ __all__ = [
     "SchoolControllerCore",
     "school_keys",
     "_restore_school",
+    "_restore_school_controller",
     "agent_keys",
     "agent_kinds",
     "imitation_rollouts",
@@ -214,6 +215,7 @@ class VecEnvCore:
 
 def school_keys() -> dict[str, dict[str, Any]]: ...
 def _restore_school(state: bytes) -> SchoolEnvCore: ...
+def _restore_school_controller(state: bytes) -> SchoolControllerCore: ...
 
 @final
 class SchoolEnvCore:
@@ -252,6 +254,7 @@ class SchoolEnvCore:
 @final
 class SchoolControllerCore:
     def __new__(cls, kind: str, n_fish: int, config: dict[str, Any] | None = None) -> Self: ...
+    def __reduce__(self) -> tuple[Any, tuple[bytes]]: ...
     @property
     def kind(self) -> str: ...
     def reset(self, school: SchoolEnvCore) -> None: ...

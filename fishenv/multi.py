@@ -96,11 +96,19 @@ class FishSchoolEnv(OwnGenerator, ParallelEnv):
 
     The single-fish reward (Eq. 19, towards the fish's slot), minus `formation_weight` × the
     mean formation error (m) of the other fish that swam this step, minus the scenario's
-    `collision_penalty` when another fish comes within `fish_collision_distance`.
+    `collision_penalty` when another fish comes within `fish_collision_distance` (that
+    penalty is then the terminal term, replacing the single-fish one). The reward is the sum
+    of its terms in `info`: `reward_tracking + reward_effort + reward_obstacle +
+    reward_progress + reward_terminal + formation_reward`, in that order, exactly.
 
     ## Starting State
 
     Each fish starts in its slot: the scenario's start carried along with the slot's offset.
+    No two fish start within `fish_collision_distance` (world distance: a bend brings slots
+    closer than their offsets say): on a fixed path such a formation is refused at
+    construction (a `ValueError` naming `offsets`, or `spacing` and `formation`); a random
+    track on which it would happen is redrawn (settings under which more than half of 16
+    probe tracks would are refused at construction). Every fish swims after `reset`.
 
     ## Episode End
 
@@ -114,7 +122,8 @@ class FishSchoolEnv(OwnGenerator, ParallelEnv):
     Per fish, the single-fish info, plus `formation_error` (m), `nearest_fish_distance` (m),
     `fish_collision`, `fish_safety_violation` (another fish within `fish_safety_distance`),
     `fish_safety_violations` (count), `formation_reward`, `school_reward` (this step's reward)
-    and `end_reason`.
+    and `end_reason`; at `reset` in disturbed water, `water` (the numbers the episode's water
+    was drawn with), as the single env reports it.
 
     ## Arguments
 
@@ -214,7 +223,7 @@ class FishSchoolEnv(OwnGenerator, ParallelEnv):
             )
             obs, infos = self._core.reset(school_seed)
         self._seeded = True
-        self.agents = list(self.possible_agents)
+        self.agents = self._swimming(self.possible_agents)
         if self.render_mode == "human":
             self.render()
         return (
@@ -260,8 +269,7 @@ class FishSchoolEnv(OwnGenerator, ParallelEnv):
             {a: bool(truncated[i]) for a, i in zip(live, idx, strict=True)},
             {a: infos[i] for a, i in zip(live, idx, strict=True)},
         )
-        ended = terminated | truncated
-        self.agents = [a for a, i in zip(live, idx, strict=True) if not ended[i]]
+        self.agents = self._swimming(live)
         if self.render_mode == "human":
             self.render()
             from fishenv.rendering import warn_once_without_window
@@ -269,9 +277,15 @@ class FishSchoolEnv(OwnGenerator, ParallelEnv):
             self._warned_no_window = warn_once_without_window(self._viewer, self._warned_no_window)
         return result
 
+    def _swimming(self, agents: list[str]) -> list[str]:
+        """Those of `agents` the core lets swim: `agents` never disagrees with it."""
+        swimming = self._core.swimming
+        return [a for a in agents if swimming[self._index[a]]]
+
     def state(self) -> np.ndarray:
         """The global state: per fish u, v, ψ, X, Y (m/s, m/s, rad, m, m), its slot's point
-        (m) and whether it swims; then each obstacle slot's centre and radius (m)."""
+        (m) and whether it swims; then each obstacle slot's centre and radius (m).
+        `ResetNeeded` before the first reset, as `step` and `render`."""
         return self._core.state()
 
     def render(self) -> np.ndarray | None:
@@ -296,11 +310,28 @@ class FishSchoolEnv(OwnGenerator, ParallelEnv):
         return {**self.__dict__, "_viewer": None}
 
 
+def _school(school: Any) -> FishSchoolEnv:
+    """The fishenv school behind `school` (itself, or a PettingZoo wrapper's `unwrapped`);
+    a `TypeError` naming `school` for anything else (a single-fish env, say)."""
+    target = getattr(school, "unwrapped", school)
+    if not isinstance(target, FishSchoolEnv):
+        raise TypeError(
+            "invalid `school`: must be a fishenv school (fishenv.multi.parallel_env(...)), "
+            f"got {type(school).__name__}"
+        )
+    return target
+
+
 class DistributedController:
     """One agent of `kind` ("nmpc", "dwa", "pure_pursuit") per fish, each solving on its own
     with the other fish as moving obstacles along their communicated plans (NMPC's predicted
     trajectories, a step old; a straight line for agents without one). `config` takes the
-    kind's keywords (`fishenv.agents.agent_keys(kind)`).
+    kind's keywords (`fishenv.agents.agent_keys(kind)`). `school` is a fishenv school (a
+    `TypeError` naming `school` otherwise).
+
+    The controller survives `pickle`, `copy.deepcopy` and `cloudpickle` (its agents, their
+    warm starts and last plans), and the copy continues bit for bit, so a distributed rollout
+    can be checkpointed with its school.
 
         >>> school = parallel_env("fishenv/CircleObstacles-v0", n_fish=3)
         >>> controller = DistributedController("nmpc", school)
@@ -311,20 +342,23 @@ class DistributedController:
     """
 
     def __init__(self, kind: str, school: FishSchoolEnv, **config: Any):
+        n_fish = len(_school(school).possible_agents)
         self.kind = kind
-        self._core = _core.SchoolControllerCore(kind, len(school.possible_agents), config)
+        self._core = _core.SchoolControllerCore(kind, n_fish, config)
 
     def reset(self, school: FishSchoolEnv) -> None:
         """Resets every fish's agent (after the school's reset)."""
-        self._core.reset(school.core)
+        self._core.reset(_school(school).core)
 
     def act(self, school: FishSchoolEnv) -> dict[str, np.ndarray]:
         """The live fish's actions, from one distributed step (the GIL released)."""
+        school = _school(school)
         actions = self._core.act(school.core)
         return {a: actions[school._index[a]] for a in school.agents}
 
     def plan(self, i: int) -> np.ndarray:
-        """Fish `i`'s last communicated plan: (k, 2) positions (m)."""
+        """Fish `i`'s last communicated plan: (k, 2) positions (m); `i` in [0, n_fish), else
+        a `ValueError` naming `i`."""
         return self._core.plan(i)
 
     def reports(self) -> list[tuple[float, int, bool]]:

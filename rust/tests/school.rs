@@ -202,10 +202,10 @@ fn a_school_snapshot_continues_bit_identically_and_bad_settings_are_named() {
     }
     let bytes = school.snapshot();
     assert!(SchoolEnv::from_snapshot(&bytes[..bytes.len() / 2]).is_err());
-    let before = school.state();
+    let before = school.state().unwrap();
     let err = school.step(&[[0.0, 0.0], [f64::NAN, 0.0], [0.0, 0.0]], &mut obs).unwrap_err();
     assert!(err.to_string().contains("actions[1]"), "{err}");
-    assert_eq!(school.state(), before, "a rejected step changes nothing");
+    assert_eq!(school.state().unwrap(), before, "a rejected step changes nothing");
     for (bad, field) in [
         (SchoolConfig { n_fish: 0, ..SchoolConfig::default() }, "n_fish"),
         (SchoolConfig { neighbours: Some(5), ..SchoolConfig::default() }, "neighbours"),
@@ -221,5 +221,48 @@ fn a_school_snapshot_continues_bit_identically_and_bad_settings_are_named() {
     ] {
         let err = SchoolEnv::new(config.clone(), bad).unwrap_err().to_string();
         assert!(err.contains(field), "{field}: {err}");
+    }
+}
+
+#[test]
+fn slots_that_would_start_in_collision_are_refused_and_a_controller_snapshot_continues() {
+    // 0.12 m apart in the path frame, 1.2 m inside the circle course's bend (radius 3 m):
+    // 0.072 m apart in the water, within the collision distance.
+    let circle = ScenarioConfig::preset("CircleObstacles").unwrap();
+    let tight = SchoolConfig {
+        n_fish: 2,
+        offsets: Some(vec![[0.0, 1.2], [-0.12, 1.2]]),
+        fish_collision_distance: 0.1,
+        fish_safety_distance: 0.1,
+        ..SchoolConfig::default()
+    };
+    let err = SchoolEnv::new(circle.clone(), tight).unwrap_err().to_string();
+    assert!(err.contains("`offsets`") && err.contains("0.0720 m apart"), "{err}");
+
+    let mut school =
+        SchoolEnv::new(circle, SchoolConfig { n_fish: 3, ..SchoolConfig::default() }).unwrap();
+    let mut obs = vec![0.0f32; 3 * school.obs_dim()];
+    school.reset(Some(0), &mut obs).unwrap();
+    assert!(school.swimming().iter().all(|&s| s));
+    let mut controller = SchoolController::new(nmpcs(3));
+    controller.reset(&school).unwrap();
+    for _ in 0..5 {
+        let actions = controller.act(&school).unwrap().to_vec();
+        school.step(&actions, &mut obs).unwrap();
+    }
+    let mut twin = SchoolEnv::from_snapshot(&school.snapshot()).unwrap();
+    let bytes = controller.snapshot();
+    let mut copy = SchoolController::<Nmpc>::from_snapshot(&bytes).unwrap();
+    assert!(SchoolController::<Nmpc>::from_snapshot(&bytes[..bytes.len() / 2]).is_err());
+    let mut other = obs.clone();
+    for _ in 0..10 {
+        let actions = controller.act(&school).unwrap().to_vec();
+        assert_eq!(copy.act(&twin).unwrap(), &actions[..]);
+        for i in 0..3 {
+            assert_eq!(copy.plan(i), controller.plan(i));
+        }
+        school.step(&actions, &mut obs).unwrap();
+        twin.step(&actions, &mut other).unwrap();
+        assert_eq!(obs, other);
     }
 }

@@ -37,6 +37,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<school::PySchoolController>()?;
     m.add_function(wrap_pyfunction!(school::school_keys, m)?)?;
     m.add_function(wrap_pyfunction!(school::_restore_school, m)?)?;
+    m.add_function(wrap_pyfunction!(school::_restore_school_controller, m)?)?;
     m.add_function(wrap_pyfunction!(agents::agent_keys, m)?)?;
     m.add_function(wrap_pyfunction!(agents::agent_kinds, m)?)?;
     m.add_function(wrap_pyfunction!(agents::imitation_rollouts, m)?)?;

@@ -9,7 +9,7 @@ use pyo3::types::{PyDict, PyList, PyTuple};
 
 use super::agents::agent_config;
 use super::config::{describe_keywords, scenario_config};
-use super::env::{check_frame_size, info_dict};
+use super::env::{check_frame_size, info_dict, water_dict};
 use super::errors::{guard, to_py};
 use crate::agents::registry::{self, Visitor};
 use crate::agents::{Agent, AnyAgent, RegisteredAgent};
@@ -17,6 +17,36 @@ use crate::env::EndReason;
 use crate::school::config::KEYWORDS;
 use crate::school::controller::SchoolController;
 use crate::school::{SchoolConfig, SchoolEnv};
+
+/// `value` as an index in [0, `n`), else a `ValueError` naming `name` and the range (a
+/// negative or huge integer too; a `TypeError` for a non-integer).
+pub(crate) fn index_arg(name: &str, value: &Bound<'_, PyAny>, n: usize) -> PyResult<usize> {
+    let out_of_range =
+        || PyValueError::new_err(format!("invalid `{name}`: must be in [0, {n}), got {value}"));
+    match value.extract::<i64>() {
+        Ok(i) => usize::try_from(i).ok().filter(|&i| i < n).ok_or_else(out_of_range),
+        Err(e) if e.is_instance_of::<pyo3::exceptions::PyOverflowError>(value.py()) => {
+            Err(out_of_range())
+        }
+        Err(_) => Err(pyo3::exceptions::PyTypeError::new_err(format!(
+            "invalid `{name}`: must be an int, got {}",
+            value.get_type().name()?
+        ))),
+    }
+}
+
+/// A frame's `width` and `height` as pixel counts in [16, 4096], else a `ValueError`
+/// naming them (a negative one too, not an `OverflowError`).
+pub(crate) fn frame_size_args(width: i64, height: i64) -> PyResult<(usize, usize)> {
+    let size = |x: i64| usize::try_from(x).unwrap_or(0);
+    if width < 0 || height < 0 {
+        return Err(PyValueError::new_err(format!(
+            "invalid `width`/`height`: must be in [16, 4096] pixels, got {width} x {height}"
+        )));
+    }
+    check_frame_size(size(width), size(height))?;
+    Ok((size(width), size(height)))
+}
 
 /// The school's keywords applied to the default (unknown names and wrong types name them).
 fn school_config(config: Option<&Bound<'_, PyDict>>) -> PyResult<SchoolConfig> {
@@ -56,12 +86,18 @@ impl PySchoolEnv {
         PyArray1::from_vec(py, obs).reshape([self.inner.n_fish(), self.inner.obs_dim()])
     }
 
-    /// Each fish's info: the single-fish env's, then the school's keys.
-    fn infos<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+    /// Each fish's info: the single-fish env's (with `water` at a reset in disturbed
+    /// water, as the single env's reset info), then the school's keys; `reward_terminal` is
+    /// the school's terminal term (a fish collision's penalty replaces the single-fish one).
+    fn infos<'py>(&self, py: Python<'py>, reset: bool) -> PyResult<Bound<'py, PyList>> {
         let list = PyList::empty(py);
-        for (fish, school) in self.inner.fish().iter().zip(self.inner.infos()) {
+        for (i, (fish, school)) in self.inner.fish().iter().zip(self.inner.infos()).enumerate() {
             let step = fish.last_info().expect("reset sets info");
             let d = info_dict(py, fish, step)?;
+            if reset && !fish.water().calm {
+                d.set_item(intern!(py, "water"), water_dict(py, fish.water())?)?;
+            }
+            d.set_item(intern!(py, "reward_terminal"), self.inner.terminal_reward(i))?;
             // Interned keys: made once per process, not once per fish and step.
             d.set_item(intern!(py, "formation_error"), school.formation_error)?;
             d.set_item(intern!(py, "nearest_fish_distance"), school.nearest_fish_distance)?;
@@ -182,7 +218,7 @@ impl PySchoolEnv {
             let inner = &mut self.inner;
             py.detach(|| inner.reset(seed, &mut obs)).map_err(|e| to_py(py, e))?;
             let obs = self.observations(py, obs)?;
-            PyTuple::new(py, [obs.into_any(), self.infos(py)?.into_any()])
+            PyTuple::new(py, [obs.into_any(), self.infos(py, true)?.into_any()])
         })
     }
 
@@ -222,26 +258,31 @@ impl PySchoolEnv {
                     PyArray1::from_vec(py, rewards).into_any(),
                     PyArray1::from_vec(py, terminated).into_any(),
                     PyArray1::from_vec(py, truncated).into_any(),
-                    self.infos(py)?.into_any(),
+                    self.infos(py, false)?.into_any(),
                 ],
             )
         })
     }
 
     /// The global state (float64, `state_dim` entries): per fish u, v, ψ, X, Y, the slot's
-    /// point, swimming; then each obstacle slot's centre and radius.
+    /// point, swimming; then each obstacle slot's centre and radius. `ResetNeeded` before
+    /// the first reset.
     fn state<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        guard(|| Ok(PyArray1::from_vec(py, self.inner.state())))
+        guard(|| {
+            let state = self.inner.state().map_err(|e| to_py(py, e))?;
+            Ok(PyArray1::from_vec(py, state))
+        })
     }
 
-    /// Fish `i`'s true state [u, v, ψ, X, Y].
-    fn fish_state<'py>(&self, py: Python<'py>, i: usize) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        guard(|| match self.inner.fish().get(i) {
-            Some(f) => Ok(PyArray1::from_slice(py, f.state().as_slice())),
-            None => Err(PyValueError::new_err(format!(
-                "invalid `i`: must be in [0, {}), got {i}",
-                self.inner.n_fish()
-            ))),
+    /// Fish `i`'s true state [u, v, ψ, X, Y] (`i` in [0, n_fish), else a `ValueError`).
+    fn fish_state<'py>(
+        &self,
+        py: Python<'py>,
+        i: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        guard(|| {
+            let i = index_arg("i", i, self.inner.n_fish())?;
+            Ok(PyArray1::from_slice(py, self.inner.fish()[i].state().as_slice()))
         })
     }
 
@@ -250,15 +291,35 @@ impl PySchoolEnv {
     fn render<'py>(
         &self,
         py: Python<'py>,
-        width: usize,
-        height: usize,
+        width: i64,
+        height: i64,
     ) -> PyResult<Bound<'py, numpy::PyArray3<u8>>> {
         guard(|| {
-            check_frame_size(width, height)?;
+            let (width, height) = frame_size_args(width, height)?;
             let canvas = self.inner.render(width, height).map_err(|e| to_py(py, e))?;
             PyArray1::from_vec(py, canvas.pixels).reshape([height, width, 3])
         })
     }
+}
+
+/// A distributed controller restored from `SchoolControllerCore.__reduce__`'s bytes (pickle,
+/// deepcopy); bytes that decode to agents breaking their `validate` are refused.
+#[pyfunction]
+pub(crate) fn _restore_school_controller(
+    py: Python<'_>,
+    state: &[u8],
+) -> PyResult<PySchoolController> {
+    guard(|| {
+        let inner: SchoolController<AnyAgent> =
+            SchoolController::from_snapshot(state).map_err(|e| to_py(py, e))?;
+        let kind = inner.agents()[0].kind();
+        if inner.agents().iter().any(|a| a.kind() != kind) {
+            let e = crate::Error::config("agents", "must all be of one kind");
+            let e = e.inside("state", "damaged SchoolController snapshot");
+            return Err(to_py(py, e));
+        }
+        Ok(PySchoolController { inner, kind })
+    })
 }
 
 /// The distributed controller of a school: one agent of `kind` per fish.
@@ -315,6 +376,12 @@ impl PySchoolController {
         })
     }
 
+    /// Pickle support: the agents, their last plans and actions as versioned bytes,
+    /// restored by `_core._restore_school_controller` (continues bit for bit).
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<super::Reduced<'py>> {
+        guard(|| super::reduce(py, "_restore_school_controller", &self.inner.snapshot()))
+    }
+
     /// The agent kind.
     #[getter]
     fn kind(&self) -> &'static str {
@@ -347,9 +414,15 @@ impl PySchoolController {
         })
     }
 
-    /// Fish `i`'s last communicated plan, (k, 2) positions (m); empty before its first.
-    fn plan<'py>(&self, py: Python<'py>, i: usize) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    /// Fish `i`'s last communicated plan, (k, 2) positions (m); empty before its first
+    /// (`i` in [0, n_fish), else a `ValueError`).
+    fn plan<'py>(
+        &self,
+        py: Python<'py>,
+        i: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         guard(|| {
+            let i = index_arg("i", i, self.inner.agents().len())?;
             let plan: Vec<f64> = self.inner.plan(i).iter().flatten().copied().collect();
             let rows = plan.len() / 2;
             PyArray1::from_vec(py, plan).reshape([rows, 2])

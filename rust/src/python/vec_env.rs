@@ -115,14 +115,10 @@ impl InfoArrays {
 }
 
 impl PyVecEnv {
-    /// Sub-env `index`, or an error naming `index` and its range.
-    fn sub_env(&self, index: usize) -> PyResult<&FishEnv> {
-        self.inner.envs().get(index).ok_or_else(|| {
-            PyValueError::new_err(format!(
-                "invalid `index`: must be < {}, got {index}",
-                self.inner.len()
-            ))
-        })
+    /// Sub-env `index`, or a `ValueError` naming `index` and its range (a negative one too).
+    fn sub_env(&self, index: &Bound<'_, PyAny>) -> PyResult<&FishEnv> {
+        let index = super::school::index_arg("index", index, self.inner.len())?;
+        Ok(&self.inner.envs()[index])
     }
 
     /// Runs `f` on the batch and its output buffers, with the GIL released.
@@ -420,7 +416,11 @@ impl PyVecEnv {
 
     /// The numbers sub-env `index`'s water was drawn with at its last reset (the single
     /// env's reset info `water`).
-    fn water<'py>(&self, py: Python<'py>, index: usize) -> PyResult<Bound<'py, PyDict>> {
+    fn water<'py>(
+        &self,
+        py: Python<'py>,
+        index: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyDict>> {
         guard(|| {
             let env = self.sub_env(index)?;
             water_dict(py, env.water())
@@ -432,12 +432,13 @@ impl PyVecEnv {
     fn render<'py>(
         &self,
         py: Python<'py>,
-        index: usize,
-        width: usize,
-        height: usize,
+        index: &Bound<'py, PyAny>,
+        width: i64,
+        height: i64,
     ) -> PyResult<Bound<'py, numpy::PyArray3<u8>>> {
         guard(|| {
             let env = self.sub_env(index)?;
+            let (width, height) = super::school::frame_size_args(width, height)?;
             render_array(py, env, width, height)
         })
     }

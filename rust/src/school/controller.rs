@@ -11,6 +11,12 @@
 //! so point k of fish j's lies `k·dt_plan − dt` seconds from now. The fish then act in any
 //! order (the decisions depend on the last step's plans only), and publish their new plans.
 //! A fish whose episode has ended is a still circle where it stopped.
+//!
+//! The controller is serde ([`SchoolController::snapshot`]): its agents, every fish's last
+//! plan and the last actions, so a restored copy continues bit for bit; the work memory is
+//! not kept (it is rebuilt by the next act).
+
+use serde::{Deserialize, Serialize};
 
 use crate::agents::situation::{Forecasts, Situation};
 use crate::agents::Agent;
@@ -18,6 +24,7 @@ use crate::env::FishEnv;
 use crate::error::{Error, Result};
 use crate::model::{X, Y};
 use crate::obstacles::Obstacle;
+use crate::snapshot::{self, Restore};
 
 use super::{ground_velocity, SchoolEnv};
 
@@ -31,7 +38,7 @@ impl<A: Agent> SchoolAgent for A {}
 const LINE_POINTS: usize = 2;
 
 /// One agent per fish of a school (see the module docs).
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct SchoolController<A> {
     agents: Vec<A>,
     /// Each fish's last plan (positions), `len` points each.
@@ -40,10 +47,15 @@ pub struct SchoolController<A> {
     len: usize,
     step: f64,
     // Work memory of one fish's situation, sized at reset: no allocation per step.
+    #[serde(skip)]
     obstacles: Vec<Obstacle>,
+    #[serde(skip)]
     velocities: Vec<[f64; 2]>,
+    #[serde(skip)]
     forecast: Vec<[f64; 2]>,
+    #[serde(skip)]
     scratch: Vec<[f64; 2]>,
+    /// The last actions (n_fish once reset; empty before).
     actions: Vec<[f64; 2]>,
 }
 
@@ -207,5 +219,69 @@ impl<A: SchoolAgent> SchoolController<A> {
                 self.planned[i] = true;
             }
         }
+    }
+}
+
+impl<A: SchoolAgent + Serialize> SchoolController<A> {
+    /// The controller as versioned bytes ([`crate::snapshot`]): the agents, the last plans
+    /// and actions.
+    pub fn snapshot(&self) -> Vec<u8> {
+        snapshot::to_bytes("SchoolController", self)
+    }
+}
+
+impl<A: SchoolAgent + Restore> SchoolController<A> {
+    /// A controller restored from [`SchoolController::snapshot`]'s bytes, continuing where
+    /// that one was.
+    pub fn from_snapshot(bytes: &[u8]) -> Result<Self> {
+        snapshot::from_bytes("SchoolController", bytes)
+    }
+}
+
+impl<A: SchoolAgent + Restore> Restore for SchoolController<A> {
+    fn restore(&mut self) -> Result<()> {
+        let n = self.agents.len();
+        if !(1..=super::config::MAX_FISH).contains(&n) {
+            return Err(Error::config(
+                "agents",
+                format!("must hold 1 to {} agents, got {n}", super::config::MAX_FISH),
+            ));
+        }
+        for (i, agent) in self.agents.iter_mut().enumerate() {
+            agent.restore().map_err(|e| e.rename_fields(|f| format!("agents[{i}].{f}")))?;
+        }
+        // Before the first reset nothing is sized; after it, one entry per fish.
+        if ![0, n].contains(&self.actions.len()) || self.planned.len() != self.actions.len() {
+            return Err(Error::config(
+                "actions",
+                format!(
+                    "must hold one action and plan flag per fish ({n}) or none, got {} and {}",
+                    self.actions.len(),
+                    self.planned.len()
+                ),
+            ));
+        }
+        if !self.actions.iter().flatten().all(|a| a.is_finite()) {
+            return Err(Error::config("actions", "must be finite"));
+        }
+        if self.len < LINE_POINTS || self.len > 1 << 16 {
+            return Err(Error::config("len", format!("must be in [2, 65536], got {}", self.len)));
+        }
+        let planned = self.planned.iter().any(|&p| p);
+        if ![0, n * self.len].contains(&self.plans.len()) || (planned && self.plans.is_empty()) {
+            return Err(Error::config(
+                "plans",
+                format!("must hold {} points per fish or none, got {}", self.len, self.plans.len()),
+            ));
+        }
+        if !(self.step.is_finite() && self.step >= 0.0) {
+            return Err(Error::config("step", format!("must be finite, got {}", self.step)));
+        }
+        // The work memory, as a reset sizes it (the obstacle slots grow it at the first act).
+        self.obstacles = Vec::with_capacity(n);
+        self.velocities = Vec::with_capacity(n);
+        self.scratch = Vec::with_capacity(64);
+        self.forecast = Vec::with_capacity(n.saturating_sub(1) * self.len.max(64));
+        Ok(())
     }
 }

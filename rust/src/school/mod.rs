@@ -102,6 +102,20 @@ pub(crate) fn ground_velocity(fish: &FishEnv) -> [f64; 2] {
     [s[U] * cos - s[V] * sin + c[0], s[U] * sin + s[V] * cos + c[1]]
 }
 
+/// Distance between two fish, centre to centre (m). Not `hypot`: its overflow guard costs
+/// several times the rest, and fish positions are bounded (a diverged fish's NaN compares
+/// false).
+#[inline]
+fn centre_distance(a: &FishEnv, b: &FishEnv) -> f64 {
+    let (dx, dy) = (b.state()[X] - a.state()[X], b.state()[Y] - a.state()[Y]);
+    (dx * dx + dy * dy).sqrt()
+}
+
+/// Random-track episodes a reset draws at most until no two fish start in collision.
+pub const START_DRAWS: usize = 64;
+/// Probe tracks drawn at construction to refuse settings whose starts often collide.
+const START_PROBES: u64 = 16;
+
 /// Whether offset `o` is the reference itself (the fish needs no slot).
 fn on_reference(o: [f64; 2]) -> bool {
     o == [0.0, 0.0]
@@ -144,6 +158,7 @@ impl SchoolEnv {
             started: false,
         };
         env.build_fixed_slots()?;
+        env.check_starts()?;
         let width = env.obs_dim();
         env.rows = vec![0.0; width * env.school.n_fish];
         env.swimming = vec![false; env.school.n_fish];
@@ -207,6 +222,19 @@ impl SchoolEnv {
         &self.infos
     }
 
+    /// The terminal term of fish `i`'s last reward: the single-fish env's, or
+    /// −`collision_penalty` when another fish collided with it (which replaces any other
+    /// end). The reward is the sum of the single-fish terms with this one in place of the
+    /// single-fish terminal term, and the formation term. 0 before a reset.
+    pub fn terminal_reward(&self, i: usize) -> f64 {
+        let (fish, info) = (&self.fish[i], &self.infos[i]);
+        let Some(step) = fish.last_info() else { return 0.0 };
+        match info.fish_collision && step.end_reason != Some(EndReason::Collision) {
+            true => -fish.config().reward.collision_penalty,
+            false => step.reward.terminal,
+        }
+    }
+
     /// Entries of one fish's observation: the single-fish env's, then the neighbours'.
     pub fn obs_dim(&self) -> usize {
         self.fish[0].obs_dim() + NEIGHBOUR_DIM * self.school.neighbour_count()
@@ -231,6 +259,13 @@ impl SchoolEnv {
     /// Starts an episode: the first fish resets as a lone fish would (`Some(seed)` reseeds,
     /// `None` continues its stream), every other fish takes that episode's draws, and each
     /// moves onto its slot. Writes the observations into `obs` (`n_fish × obs_dim`).
+    ///
+    /// No two fish start within `fish_collision_distance` of each other (world distance): a
+    /// fixed path's starts are checked at construction, and a random track on which two
+    /// slots would start that close (a bend brings slots closer than their offsets) is
+    /// redrawn, continuing the stream, up to [`START_DRAWS`] times (construction refuses
+    /// settings under which half the probe tracks fail). Nothing ends at the start: every
+    /// fish swims after a reset. A failed reset leaves the school as it was.
     pub fn reset(&mut self, seed: Option<u64>, obs: &mut [f32]) -> Result<()> {
         self.check_obs(obs)?;
         let mut first = self.fish[0].clone();
@@ -238,6 +273,50 @@ impl SchoolEnv {
             // An unseeded reset continues the first fish's stream, as a lone fish's would.
             first.continue_stream_of(previous);
         }
+        let mut seed = seed;
+        let mut draws = 0;
+        let (fish, own) = loop {
+            let (fish, own) = self.draw_episode(&mut first, seed)?;
+            draws += 1;
+            match self.start_collision(&fish) {
+                None => break (fish, own),
+                // Another track, from the stream where this draw left it.
+                Some(_) if self.fixed_slots.is_none() && draws < START_DRAWS => seed = None,
+                Some(pair) => {
+                    let on = format!("on {draws} tracks drawn in a row");
+                    return Err(self.start_error(pair, &on));
+                }
+            }
+        };
+        // Nothing above changed `self`: a failed reset leaves the school as it was.
+        self.fish = fish;
+        self.started = true;
+        let width = self.obs_dim();
+        for (i, obs) in own.iter().enumerate() {
+            self.infos[i] = FishInfo::default();
+            self.rows[i * width..][..OBS_DIM].copy_from_slice(obs);
+            self.write_extra(i);
+        }
+        self.update_school(&[]);
+        for (info, swimming) in self.infos.iter_mut().zip(&mut self.swimming) {
+            // The start is not a step: nothing to reward or count yet, and nothing ends (no
+            // two fish start within the collision distance, checked above).
+            (info.reward, info.formation_reward, info.fish_safety_violations) = (0.0, 0.0, 0);
+            info.fish_collision = false;
+            info.end_reason = None;
+            *swimming = true;
+        }
+        obs.copy_from_slice(&self.rows);
+        Ok(())
+    }
+
+    /// One episode's fish and their first observations: `first` resets with `seed` (its
+    /// stream advances), every fish is a copy of it moved onto its slot.
+    fn draw_episode(
+        &self,
+        first: &mut FishEnv,
+        seed: Option<u64>,
+    ) -> Result<(Vec<FishEnv>, Vec<Observation>)> {
         let first_obs = first.reset(seed)?;
         // A random track's slots are this episode's own.
         let base = Arc::clone(&first.scenario().expect("reset").path);
@@ -258,25 +337,69 @@ impl SchoolEnv {
             });
             fish.push(f);
         }
-        // Nothing above changed `self`: a failed reset leaves the school as it was.
-        self.fish = fish;
-        self.swimming.iter_mut().for_each(|s| *s = true);
-        self.started = true;
-        let width = self.obs_dim();
-        for (i, obs) in own.iter().enumerate() {
-            self.infos[i] = FishInfo::default();
-            self.rows[i * width..][..OBS_DIM].copy_from_slice(obs);
-            self.write_extra(i);
+        Ok((fish, own))
+    }
+
+    /// The first pair of `fish` (i < j) closer than `fish_collision_distance`, with their
+    /// distance: by the test a step makes ([`centre_distance`]).
+    fn start_collision(&self, fish: &[FishEnv]) -> Option<(usize, usize, f64)> {
+        let collide = self.school.fish_collision_distance;
+        (0..fish.len())
+            .flat_map(|j| (0..j).map(move |i| (i, j)))
+            .map(|(i, j)| (i, j, centre_distance(&fish[i], &fish[j])))
+            .find(|&(_, _, d)| d < collide)
+    }
+
+    /// The error for slots `i` and `j` starting `d` m apart `on` some path: it names the
+    /// keywords that place them (`offsets`, or `spacing` and `formation`).
+    fn start_error(&self, (i, j, d): (usize, usize, f64), on: &str) -> Error {
+        let (o, p) = (self.offsets[i], self.offsets[j]);
+        let gap = (o[0] - p[0]).hypot(o[1] - p[1]);
+        let collide = self.school.fish_collision_distance;
+        let mut related = vec!["fish_collision_distance"];
+        if self.fixed_slots.is_none() {
+            related.push("track_max_curvature");
         }
-        self.update_school(&[]);
-        for info in &mut self.infos {
-            // The start is not a step: nothing to reward or count yet.
-            (info.reward, info.formation_reward, info.fish_safety_violations) = (0.0, 0.0, 0);
-            info.fish_collision = false;
-            info.end_reason = None;
+        let (field, fix) = match self.school.offsets {
+            Some(_) => ("offsets", "move the offsets apart"),
+            None => {
+                related.insert(0, "formation");
+                ("spacing", "widen the spacing")
+            }
+        };
+        Error::config_with(
+            field,
+            format!(
+                "fish_{i} and fish_{j} would start {d:.4} m apart {on}, within \
+                 fish_collision_distance = {collide} m (a bend brings their slots, {gap:.4} m \
+                 apart in the path frame, closer): {fix} or lower fish_collision_distance"
+            ),
+            &related,
+        )
+    }
+
+    /// Refuses settings whose fish would start in collision: on a fixed path, at its one
+    /// start; on a random track, on more than half of [`START_PROBES`] probe tracks (a reset
+    /// redraws a track on which they would, so it then fails with odds below 2^-64).
+    fn check_starts(&self) -> Result<()> {
+        if self.fish.len() < 2 {
+            return Ok(());
         }
-        obs.copy_from_slice(&self.rows);
-        Ok(())
+        let probes = if self.fixed_slots.is_some() { 1 } else { START_PROBES };
+        let mut failed = Vec::new();
+        for seed in 0..probes {
+            let mut first = self.fish[0].clone();
+            let (fish, _) = self.draw_episode(&mut first, Some(seed))?;
+            failed.extend(self.start_collision(&fish));
+        }
+        match (self.fixed_slots.is_some(), failed.first()) {
+            (true, Some(&pair)) => Err(self.start_error(pair, "on this path")),
+            (false, Some(&pair)) if 2 * failed.len() > probes as usize => {
+                let on = format!("on {} of {probes} probe tracks", failed.len());
+                Err(self.start_error(pair, &on))
+            }
+            _ => Ok(()),
+        }
     }
 
     fn check_obs(&self, obs: &[f32]) -> Result<()> {
@@ -367,14 +490,11 @@ impl SchoolEnv {
         }
         for i in (0..n).filter(|&i| did_step(i)) {
             let me = &self.fish[i];
-            let position = [me.state()[X], me.state()[Y]];
             let mut nearest = [(f64::INFINITY, usize::MAX); config::MAX_NEIGHBOURS];
             let mut min = f64::INFINITY;
             for (j, other) in self.fish.iter().enumerate().filter(|&(j, _)| j != i) {
-                // Not `hypot`: its overflow guard costs several times the rest, and fish
-                // positions are bounded (a diverged fish's NaN is skipped by the select).
-                let (dx, dy) = (other.state()[X] - position[0], other.state()[Y] - position[1]);
-                let d = (dx * dx + dy * dy).sqrt();
+                // A diverged fish's NaN is skipped by the select.
+                let d = centre_distance(me, other);
                 min = if d < min { d } else { min };
                 crate::obstacles::insert_nearest(&mut nearest[..k.max(1)], d, j);
             }
@@ -423,8 +543,12 @@ impl SchoolEnv {
             info.end_reason = step.end_reason;
             info.reward = step.reward.total + info.formation_reward;
             if info.fish_collision && step.end_reason != Some(EndReason::Collision) {
-                // Terminal terms do not add up: the collision replaces any other end.
-                info.reward -= step.reward.terminal + penalty;
+                // Terminal terms do not add up: the collision replaces any other end, its
+                // penalty the terminal term ([`SchoolEnv::terminal_reward`]), summed in the
+                // order of the terms.
+                let r = &step.reward;
+                info.reward = r.tracking + r.effort + r.obstacle + r.progress - penalty
+                    + info.formation_reward;
                 info.end_reason = Some(EndReason::Collision);
             }
         }
@@ -436,8 +560,11 @@ impl SchoolEnv {
 
     /// The global state, `STATE_DIM` entries per fish (u, v, ψ, X, Y, the slot's point now,
     /// swimming as 1 or 0), then each obstacle slot's centre and radius (m; +inf, +inf, 0
-    /// for an unused slot): what a centralised critic sees.
-    pub fn state(&self) -> Vec<f64> {
+    /// for an unused slot): what a centralised critic sees. An error before the first reset.
+    pub fn state(&self) -> Result<Vec<f64>> {
+        if !self.started {
+            return Err(Error::state("call reset() before state()"));
+        }
         let mut out = Vec::with_capacity(self.state_dim());
         for (fish, &swimming) in self.fish.iter().zip(&self.swimming) {
             let s = fish.state();
@@ -451,7 +578,7 @@ impl SchoolEnv {
                 [o.centre[0], o.centre[1], o.radius]
             }));
         }
-        out
+        Ok(out)
     }
 
     /// Entries of [`SchoolEnv::state`].

@@ -130,6 +130,55 @@ impl fmt::Display for Error {
 
 impl std::error::Error for Error {}
 
+/// A number as a message prints it: Rust's shortest round-trip form (`0.05`, `12.5`), in
+/// `e` notation beyond 1e6 or below 1e-4 in magnitude (`5e-324`, `1e300`, not hundreds of
+/// digits). The one way an error (or a range) writes a float.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Num(pub f64);
+
+/// `x` printed readably (see [`Num`]).
+pub fn num(x: f64) -> Num {
+    Num(x)
+}
+
+/// `x` rounded to `digits` significant digits, printed as [`Num`] (`0.1235` for 0.123456
+/// and 4): for a computed number, where every digit is not meaningful.
+pub fn num_to(x: f64, digits: usize) -> Num {
+    let digits = digits.max(1);
+    match format!("{x:.*e}", digits - 1).parse() {
+        Ok(rounded) if x.is_finite() => Num(rounded),
+        _ => Num(x),
+    }
+}
+
+impl fmt::Display for Num {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let x = self.0;
+        let magnitude = x.abs();
+        if x.is_finite() && x != 0.0 && !(1e-4..1e6).contains(&magnitude) {
+            write!(f, "{x:e}")
+        } else {
+            write!(f, "{x}")
+        }
+    }
+}
+
+/// Numbers printed as a list, `[1, 2.5]`, each as [`Num`].
+pub struct Nums<'a>(pub &'a [f64]);
+
+impl fmt::Display for Nums<'_> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "[")?;
+        for (i, x) in self.0.iter().enumerate() {
+            if i > 0 {
+                write!(f, ", ")?;
+            }
+            write!(f, "{}", Num(*x))?;
+        }
+        write!(f, "]")
+    }
+}
+
 /// An allowed interval of a number, with open or closed ends: the one statement of a
 /// field's range, used by its validation and reported by `fishenv.config_keys()`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -168,7 +217,10 @@ impl Range {
             return Ok(());
         }
         let unit = if unit.is_empty() { String::new() } else { format!(" {unit}") };
-        Err(Error::config(field, format!("must be a finite number in {self}{unit}, got {value}")))
+        Err(Error::config(
+            field,
+            format!("must be a finite number in {self}{unit}, got {}", num(value)),
+        ))
     }
 
     /// Checks an integer `value`, naming `field` and the range otherwise.
@@ -184,7 +236,7 @@ impl fmt::Display for Range {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let open = if self.low_inclusive { '[' } else { '(' };
         let close = if self.high_inclusive { ']' } else { ')' };
-        write!(f, "{open}{}, {}{close}", self.low, self.high)
+        write!(f, "{open}{}, {}{close}", num(self.low), num(self.high))
     }
 }
 

@@ -24,7 +24,7 @@ use crate::agents::mlp::{
 use crate::agents::nmpc::{Nmpc, NmpcConfig};
 use crate::agents::Agent;
 use crate::env::{EndReason, FishEnv, OBS_DIM};
-use crate::error::{Error, Result};
+use crate::error::{num, Error, Result};
 use crate::observation::N_OBSTACLES;
 
 /// How a batch of imitation rollouts runs.
@@ -179,13 +179,13 @@ pub fn rollouts(
     }
     for (name, value) in [("beta", settings.beta), ("beta_near", settings.beta_near)] {
         if !(0.0..=1.0).contains(&value) {
-            return Err(Error::argument(name, format!("must be in [0, 1], got {value}")));
+            return Err(Error::argument(name, format!("must be in [0, 1], got {}", num(value))));
         }
     }
     if !(settings.near_gap >= 0.0 && settings.near_gap.is_finite()) {
         return Err(Error::argument(
             "near_gap",
-            format!("must be finite and >= 0 m, got {}", settings.near_gap),
+            format!("must be finite and >= 0 m, got {}", num(settings.near_gap)),
         ));
     }
     if learner.is_none() && (expert.is_none() || settings.beta.min(settings.beta_near) < 1.0) {

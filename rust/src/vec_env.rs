@@ -10,7 +10,7 @@
 
 use crate::env::info::{N_BOOL, N_F64, N_INT};
 use crate::env::{EndReason, FishEnv, Observation, OBS_DIM};
-use crate::error::{try_filled, Error, Result};
+use crate::error::{num, try_filled, Error, Result};
 use crate::scenario::ScenarioConfig;
 
 /// Per-env info of one batch step: one row-major block per dtype, the columns of
@@ -463,7 +463,7 @@ impl VecEnv {
             let bad = actions.iter().position(|a| !a.is_finite()).expect("a non-finite action");
             return Err(Error::argument(
                 "actions",
-                format!("must be finite; env {} has {}", bad / 2, actions[bad]),
+                format!("must be finite; env {} has {}", bad / 2, num(actions[bad].into())),
             ));
         }
         if !self.ready {

@@ -17,7 +17,7 @@ use std::time::Instant;
 use super::report::{Detail, Report};
 use super::situation::Situation;
 use super::{normalised, Agent};
-use crate::error::{Error, Range, Result};
+use crate::error::{num, Error, Range, Result};
 use crate::model::{Control, Dynamics, State, PSI, U, V, X, Y};
 use crate::overlay::Overlay;
 use crate::schema::{self, field, Keyword};
@@ -198,7 +198,7 @@ impl PurePursuit {
         if !(self.last_time.is_finite() && self.last_time >= 0.0) {
             return Err(Error::config(
                 "last_time",
-                format!("must be finite and >= 0 s, got {}", self.last_time),
+                format!("must be finite and >= 0 s, got {}", num(self.last_time)),
             ));
         }
         let [x, y] = self.last_lookahead;
@@ -207,8 +207,10 @@ impl PurePursuit {
                 "last_curvature",
                 format!(
                     "the last arc's curvature and lookahead point must be finite, got {} 1/m \
-                     and ({x}, {y}) m",
-                    self.last_curvature
+                     and ({}, {}) m",
+                    num(self.last_curvature),
+                    num(x),
+                    num(y)
                 ),
             ));
         }

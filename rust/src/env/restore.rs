@@ -9,7 +9,7 @@ use std::sync::Arc;
 use super::pool::TrackPool;
 use super::reference::ReferenceTable;
 use super::{FishEnv, TRAIL_CAPACITY};
-use crate::error::{Error, Result};
+use crate::error::{num, Error, Result};
 use crate::model::PSI;
 use crate::obstacles::{Motion, Obstacle};
 use crate::scenario::{PathSpec, Scenario};
@@ -123,20 +123,21 @@ impl FishEnv {
                 "heading_trig",
                 format!(
                     "must be the sine and cosine of ψ = {}, got {:?}",
-                    state[PSI], self.heading_trig
+                    num(state[PSI]),
+                    self.heading_trig
                 ),
             ));
         }
         if !(self.time.is_finite() && self.time >= 0.0) {
             return Err(Error::config(
                 "time",
-                format!("must be finite and non-negative, got {} s", self.time),
+                format!("must be finite and non-negative, got {} s", num(self.time)),
             ));
         }
         for (field, value) in [("s_projected", self.s_projected), ("s_travelled", self.s_travelled)]
         {
             if !value.is_finite() {
-                return Err(Error::config(field, format!("must be finite, got {value} m")));
+                return Err(Error::config(field, format!("must be finite, got {} m", num(value))));
             }
         }
         if let Some(trail) = self.trail.as_ref().filter(|t| t.len() > TRAIL_CAPACITY) {
@@ -187,7 +188,7 @@ impl FishEnv {
             let end = if closed { ')' } else { ']' };
             return Err(Error::config(
                 "s_projected",
-                format!("must be in [0, {length}{end} m (the path), got {s} m"),
+                format!("must be in [0, {}{end} m (the path), got {} m", num(length), num(s)),
             ));
         }
         let fixed = !matches!(self.config.path, PathSpec::Random(_));
@@ -195,7 +196,11 @@ impl FishEnv {
             if !(fixed && (0.0..=length).contains(&start)) {
                 return Err(Error::config(
                     "start_projection",
-                    format!("must be unset or, on a fixed path, in [0, {length}] m, got {start} m"),
+                    format!(
+                        "must be unset or, on a fixed path, in [0, {}] m, got {} m",
+                        num(length),
+                        num(start)
+                    ),
                 ));
             }
         }

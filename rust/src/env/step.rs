@@ -3,6 +3,7 @@
 //! what they share).
 
 use super::*;
+use crate::error::Nums;
 
 impl FishEnv {
     /// Starts an episode. `Some(seed)` reseeds the env's generator; `None` continues its stream.
@@ -157,7 +158,7 @@ impl FishEnv {
         if !action.iter().all(|a| a.is_finite()) {
             return Err(Error::argument(
                 "action",
-                format!("must be finite, got [{}, {}]", action[0], action[1]),
+                format!("must be finite, got {}", Nums(&action)),
             ));
         }
         let a_max = self.config.max_acceleration;

@@ -3,6 +3,7 @@
 //! invariants every constructed (or restored) path satisfies ([`Path::validate`]).
 
 use super::*;
+use crate::error::{num, num_to};
 
 pub(super) const GL_X: [f64; 5] = [
     -0.906_179_845_938_664,
@@ -46,12 +47,12 @@ impl Path {
         spacing: f64,
     ) -> Result<Path> {
         if !t0.is_finite() {
-            return Err(Error::config("t0", format!("must be finite, got {t0}")));
+            return Err(Error::config("t0", format!("must be finite, got {}", num(t0))));
         }
         if !t1.is_finite() || t1 <= t0 {
             return Err(Error::config(
                 "t1",
-                format!("must be finite and greater than t0 = {t0}, got {t1}"),
+                format!("must be finite and greater than t0 = {}, got {}", num(t0), num(t1)),
             ));
         }
         Self::from_parametric_pieces(curve, &[t0, t1], closed, spacing)
@@ -133,7 +134,11 @@ impl Path {
         if rough / spacing > MAX_SEGMENTS as f64 {
             return Err(Error::config(
                 "spacing",
-                format!("{spacing} m gives more than {MAX_SEGMENTS} segments on a {rough} m path"),
+                format!(
+                    "{} m gives more than {MAX_SEGMENTS} segments on a {} m path",
+                    num(spacing),
+                    num_to(rough, 6)
+                ),
             ));
         }
 
@@ -178,7 +183,9 @@ impl Path {
                 return Err(Error::config(
                     "closed",
                     format!(
-                        "a closed path needs c(t0) == c(t1); the gap is {gap} m on a {length} m curve"
+                        "a closed path needs c(t0) == c(t1); the gap is {} m on a {} m curve",
+                        num_to(gap, 4),
+                        num_to(length, 6)
                     ),
                 ));
             }
@@ -299,8 +306,9 @@ impl Path {
             return Err(Error::config(
                 "spacing",
                 format!(
-                    "must be finite and positive, stored with its inverse, got {ds} m and {} 1/m",
-                    self.inv_ds
+                    "must be finite and positive, stored with its inverse, got {} m and {} 1/m",
+                    num(ds),
+                    num(self.inv_ds)
                 ),
             ));
         }

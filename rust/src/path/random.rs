@@ -29,7 +29,7 @@
 
 use super::spline::CubicSpline;
 use super::{Path, DEFAULT_SPACING};
-use crate::error::{check_positive, check_range, Error, Range, Result};
+use crate::error::{check_positive, check_range, num, num_to, Error, Range, Result};
 use rand::{Rng, RngExt, SeedableRng};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
@@ -145,7 +145,8 @@ impl RandomTrackConfig {
                 format!(
                     "must exceed the margin of {} m that waypoints keep from the square's sides, \
                      got {}",
-                    self.margin, self.extent
+                    num(self.margin),
+                    num(self.extent)
                 ),
                 &["margin"],
             ));
@@ -186,8 +187,9 @@ impl RandomTrackConfig {
                 return Err(Error::config_with(
                     "radius",
                     format!(
-                        "radius * (1 + radius_variation) = {} m must fit in extent - margin = {room} m",
-                        self.radius * (1.0 + self.radius_variation)
+                        "radius * (1 + radius_variation) = {} m must fit in extent - margin = {} m",
+                        num(self.radius * (1.0 + self.radius_variation)),
+                        num(room)
                     ),
                     &["extent"],
                 ));
@@ -197,8 +199,8 @@ impl RandomTrackConfig {
                 "segment_length",
                 format!(
                     "the longest leg {} m must fit in the square's inner width 2 (extent - margin) = {} m",
-                    self.segment_length * (1.0 + self.segment_length_jitter),
-                    2.0 * room
+                    num(self.segment_length * (1.0 + self.segment_length_jitter)),
+                    num(2.0 * room)
                 ),
                 &["extent"],
             ));
@@ -388,9 +390,9 @@ impl RandomTrackConfig {
                 "max_curvature",
                 format!(
                     "a closed random track cannot be bent less than its unperturbed loop, whose \
-                     curvature reaches {:.4} 1/m, above the limit of {} 1/m",
-                    path.max_curvature(),
-                    self.max_curvature
+                     curvature reaches {} 1/m, above the limit of {} 1/m",
+                    num_to(path.max_curvature(), 4),
+                    num(self.max_curvature)
                 ),
                 &["radius", "n_waypoints", "closed"],
             ));
@@ -488,14 +490,14 @@ impl RandomTrackConfig {
                 "random tracks with these settings are too hard to draw: {PROBES} probe draws \
                  found {found} tracks in {attempts} attempts ({} exceeded the curvature limit of \
                  {} 1/m, {} left the square of half-width {} m, {} were too long to sample), \
-                 so about one reset in {:.0} would find no track in {} attempts; turn less, use \
+                 so about one reset in {} would find no track in {} attempts; turn less, use \
                  fewer or shorter legs, or enlarge the square",
                 failures.curvature_failures,
-                self.max_curvature,
+                num(self.max_curvature),
                 failures.extent_failures,
-                self.extent,
+                num(self.extent),
                 failures.length_failures,
-                1.0 / fallback_rate.max(f64::MIN_POSITIVE),
+                num_to((1.0 / fallback_rate.max(f64::MIN_POSITIVE)).round(), 3),
                 self.max_attempts
             ),
             &related,
@@ -527,9 +529,9 @@ impl Path {
                  enlarge the square",
                 config.max_attempts,
                 draw.curvature_failures,
-                config.max_curvature,
+                num(config.max_curvature),
                 draw.extent_failures,
-                config.extent,
+                num(config.extent),
                 draw.length_failures
             ),
             &related,

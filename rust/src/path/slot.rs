@@ -22,7 +22,7 @@ use std::sync::Arc;
 use serde::{Deserialize, Serialize};
 
 use super::{Path, PathPoint, GL_W, GL_X};
-use crate::error::{Error, Result};
+use crate::error::{num, num_to, Error, Result};
 
 /// Smallest 1 − across·κ accepted along a slot's path: at 0 the offset curve has a cusp, so
 /// the bend's radius must exceed |across| by a fifth at least.
@@ -71,7 +71,7 @@ impl Slot {
         if !(along.is_finite() && across.is_finite()) {
             return Err(Error::config(
                 "formation",
-                format!("offsets must be finite, got ({along}, {across}) m"),
+                format!("offsets must be finite, got ({}, {}) m", num(along), num(across)),
             ));
         }
         let stretch = |u: f64| 1.0 - across * base_at(base, u).curvature;
@@ -86,12 +86,13 @@ impl Slot {
             return Err(Error::config(
                 "formation",
                 format!(
-                    "the across offset {across} m is too wide for this path: it bends with a \
-                     radius of {:.3} m at arc length {:.2} m, and a slot needs a radius above \
+                    "the across offset {} m is too wide for this path: it bends with a \
+                     radius of {} m at arc length {} m, and a slot needs a radius above \
                      |across| / {}",
-                    1.0 / kappa.abs(),
-                    worst.0.rem_euclid(length.max(f64::MIN_POSITIVE)),
-                    1.0 - MIN_STRETCH
+                    num(across),
+                    num_to(1.0 / kappa.abs(), 4),
+                    num_to(worst.0.rem_euclid(length.max(f64::MIN_POSITIVE)), 4),
+                    num(1.0 - MIN_STRETCH)
                 ),
             ));
         }

@@ -5,7 +5,7 @@
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 
-use crate::error::{Error, Range, Result};
+use crate::error::{num, num_to, Error, Range, Result};
 use crate::model::{FishModel, Integrator, Plant, State};
 use crate::obstacles::{Motion, Obstacle, RandomObstacleConfig};
 use crate::path::{Path, RandomTrackConfig, Slot, Timing};
@@ -285,10 +285,14 @@ impl Scenario {
             "episode_steps",
             format!(
                 "the step limit derived from the reference (1.5 x its duration + 10 s, at \
-                 speed {} m/s on a {length:.4} m path, in steps of dt = {} s) is {steps:e} \
-                 steps, above the largest allowed {high:e}: raise `speed` or `dt`, shorten the \
+                 speed {} m/s on a {} m path, in steps of dt = {} s) is {} \
+                 steps, above the largest allowed {}: raise `speed` or `dt`, shorten the \
                  path, or set `episode_steps`",
-                config.speed, config.dt
+                num(config.speed),
+                num_to(length, 6),
+                num(config.dt),
+                num_to(steps, 4),
+                num(high)
             ),
             &["speed", "dt"],
         ))

@@ -60,7 +60,7 @@ use super::estimator::{disturbed_step, Disturbance, Estimator, EstimatorConfig};
 use super::report::{Detail, Report};
 use super::situation::Situation;
 use super::{normalised, Agent};
-use crate::error::{Error, Result};
+use crate::error::{num, Error, Result};
 use crate::model::{Control, FishModel, Integrator, State, X, Y};
 use crate::overlay::{finite_prefix, Overlay};
 use crate::snapshot::Restore;
@@ -155,13 +155,13 @@ impl Dwa {
         if ![-1.0, 0.0, 1.0].contains(&self.escape_side) {
             return Err(Error::config(
                 "escape_side",
-                format!("must be -1, 0 or 1, got {}", self.escape_side),
+                format!("must be -1, 0 or 1, got {}", num(self.escape_side)),
             ));
         }
         if !(self.escape_until.is_finite() || self.escape_until == f64::NEG_INFINITY) {
             return Err(Error::config(
                 "escape_until",
-                format!("must be finite or -inf (no escape), got {} s", self.escape_until),
+                format!("must be finite or -inf (no escape), got {} s", num(self.escape_until)),
             ));
         }
         self.estimator.validate("estimator")?;

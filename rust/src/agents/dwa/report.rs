@@ -3,7 +3,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::DwaConfig;
-use crate::error::{Error, Result};
+use crate::error::{num, Error, Result};
 
 /// How the last action of [`Dwa`] was chosen.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -77,14 +77,16 @@ impl DwaReport {
                 format!(
                     "must be set exactly when no sample is admissible (cost NaN), got {} with \
                      {} admissible and cost {}",
-                    self.fallback, self.admissible, self.cost
+                    self.fallback,
+                    self.admissible,
+                    num(self.cost)
                 ),
             );
         }
         if !(self.solve_time.is_finite() && self.solve_time >= 0.0) {
             return bad(
                 "solve_time",
-                format!("must be finite and >= 0 s, got {}", self.solve_time),
+                format!("must be finite and >= 0 s, got {}", num(self.solve_time)),
             );
         }
         Ok(())

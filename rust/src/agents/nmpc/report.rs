@@ -5,7 +5,7 @@ use clarabel::solver::SolverStatus;
 use serde::{Deserialize, Serialize};
 
 use super::NmpcConfig;
-use crate::error::{Error, Result};
+use crate::error::{num, Error, Result};
 
 /// How the last action was chosen.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -114,14 +114,14 @@ impl SolveReport {
         if !(self.solve_time.is_finite() && self.solve_time >= 0.0) {
             return bad(
                 "solve_time",
-                format!("must be finite and >= 0 s, got {}", self.solve_time),
+                format!("must be finite and >= 0 s, got {}", num(self.solve_time)),
             );
         }
         if self.max_slack.is_nan() || self.max_slack < 0.0 {
-            return bad("max_slack", format!("must be >= 0 m, got {}", self.max_slack));
+            return bad("max_slack", format!("must be >= 0 m, got {}", num(self.max_slack)));
         }
         if self.speed_slack.is_nan() || self.speed_slack < 0.0 {
-            return bad("speed_slack", format!("must be >= 0 m/s, got {}", self.speed_slack));
+            return bad("speed_slack", format!("must be >= 0 m/s, got {}", num(self.speed_slack)));
         }
         if !self.current.iter().chain(&self.bias).all(|x| x.is_finite()) {
             return bad("current", "the disturbance predicted with must be finite".into());

@@ -6,7 +6,7 @@
 //! keeps no motion state of its own, and a restored copy recomputes every centre from its
 //! clock.
 
-use crate::error::{Error, Range, Result};
+use crate::error::{num, Error, Nums, Range, Result};
 use crate::path::{Path, Timing};
 pub use crate::schema::ObstacleItem;
 use crate::schema::Value;
@@ -42,7 +42,7 @@ impl Obstacle {
         if !self.radius.is_finite() || !(0.0..=100.0).contains(&self.radius) {
             return Err(Error::config(
                 field,
-                format!("radius must be in [0, 100] m, got {}", self.radius),
+                format!("radius must be in [0, 100] m, got {}", num(self.radius)),
             ));
         }
         Ok(())
@@ -80,6 +80,32 @@ impl Motion {
     pub const SPEED: f64 = 100.0;
     /// The largest |x|, |y| of a waypoint or a bound (m), as the path's waypoints.
     pub const COORDINATE: f64 = 1e4;
+
+    /// Checks a patrol's polyline: at least two points, each finite with |x|, |y| <=
+    /// [`Motion::COORDINATE`], not all the same; errors name `field` (its `waypoints`).
+    pub fn check_waypoints(waypoints: &[[f64; 2]], field: &str) -> Result<()> {
+        if waypoints.len() < 2 {
+            return Err(Error::config(
+                field,
+                format!("must hold at least 2 points [x, y], got {}", waypoints.len()),
+            ));
+        }
+        let bad = |p: &[f64; 2]| !p.iter().all(|x| x.is_finite() && x.abs() <= Self::COORDINATE);
+        if let Some(i) = waypoints.iter().position(bad) {
+            return Err(Error::config(
+                field,
+                format!(
+                    "point {i} must be finite with |x|, |y| <= {} m, got {}",
+                    num(Self::COORDINATE),
+                    Nums(&waypoints[i])
+                ),
+            ));
+        }
+        if polyline_length(waypoints, true) == 0.0 {
+            return Err(Error::config(field, "must not all be the same point"));
+        }
+        Ok(())
+    }
 
     /// Whether the centre never moves.
     pub fn is_static(&self) -> bool {
@@ -139,19 +165,7 @@ impl Motion {
                 Ok(())
             }
             Motion::Patrol { waypoints, speed, .. } => {
-                if waypoints.len() < 2 || !waypoints.iter().all(|p| coordinate(p)) {
-                    return Err(Error::config(
-                        field,
-                        format!(
-                            "waypoints must be at least 2 points with finite |x|, |y| <= {} m, \
-                             got {waypoints:?}",
-                            Self::COORDINATE
-                        ),
-                    ));
-                }
-                if polyline_length(waypoints, true) == 0.0 {
-                    return Err(Error::config(field, "waypoints must not all be the same point"));
-                }
+                Self::check_waypoints(waypoints, &format!("{field}.waypoints"))?;
                 if waypoints[0] != start {
                     return Err(Error::config(
                         field,
@@ -164,7 +178,11 @@ impl Motion {
                 if !speed.is_finite() || !(0.0..=Self::SPEED).contains(speed) {
                     return Err(Error::config(
                         field,
-                        format!("speed must be in [0, {}] m/s, got {speed}", Self::SPEED),
+                        format!(
+                            "speed must be in [0, {}] m/s, got {}",
+                            num(Self::SPEED),
+                            num(*speed)
+                        ),
                     ));
                 }
                 Ok(())
@@ -468,11 +486,13 @@ impl ObstacleItem {
             (None, Some(waypoints)) if velocity.is_none() && bounds.is_none() => {
                 let points = waypoints.rows(&at("waypoints"), 2)?;
                 let waypoints: Vec<[f64; 2]> = points.iter().map(|p| [p[0], p[1]]).collect();
+                // Checked here, before the first point becomes the centre the obstacle checks.
+                Motion::check_waypoints(&waypoints, &at("waypoints"))?;
                 let speed = speed
                     .ok_or_else(|| Error::config(at("speed"), "is required with `waypoints`"))?
                     .real(&at("speed"))?;
                 let looped = looped.map(|l| l.bool(&at("loop"))).transpose()?.unwrap_or(false);
-                let centre = waypoints.first().copied().unwrap_or([f64::NAN; 2]);
+                let centre = waypoints[0];
                 Ok((Obstacle { centre, radius }, Motion::Patrol { waypoints, speed, looped }))
             }
             _ => Err(Error::config(

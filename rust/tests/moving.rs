@@ -225,7 +225,10 @@ fn obstacles_keyword_dicts_round_trip_and_bad_ones_name_the_key() {
         "obstacles[0]"
     );
     let same = ("waypoints", Value::Rows(vec![vec![1.0, 1.0], vec![1.0, 1.0]]));
-    assert_eq!(bad(dict(&[r.clone(), same, ("speed", Value::Real(1.0))])), "obstacles[0]");
+    assert_eq!(
+        bad(dict(&[r.clone(), same, ("speed", Value::Real(1.0))])),
+        "obstacles[0].waypoints"
+    );
     assert_eq!(bad(ObstacleItem::Row(vec![1.0, 2.0])), "obstacles[0]");
     // All at rest: no motions, the config a static one always was.
     let mut c = ScenarioConfig::track();

@@ -42,7 +42,7 @@ fn water(name: &str) -> WaterConfig {
             damping: [Param::Fixed(0.1), Param::Fixed(0.2)],
             actuator_lag: Param::Fixed(0.05),
             observation_noise: [Param::Fixed(0.001); 3],
-            max_speed: Some(1.0),
+            max_speed: Some(Param::Fixed(1.0)),
             ..Default::default()
         },
         other => panic!("water must be calm, uniform, turbulence or everything, got {other:?}"),

@@ -56,7 +56,7 @@ fn env_step_water(c: &mut Criterion) {
                 damping: [Param::Fixed(0.1), Param::Fixed(0.2)],
                 actuator_lag: Param::Fixed(0.05),
                 observation_noise: [Param::Fixed(0.001); 3],
-                max_speed: Some(1.0),
+                max_speed: Some(Param::Fixed(1.0)),
                 ..Default::default()
             },
         ),

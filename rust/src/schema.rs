@@ -9,7 +9,7 @@
 use rand::{Rng, RngExt};
 use serde::{Deserialize, Serialize};
 
-use crate::error::{Error, Range, Result};
+use crate::error::{Error, Nums, Range, Result};
 
 /// A number of the water's settings: fixed, or drawn uniformly from [low, high] at each reset.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -45,7 +45,7 @@ impl Param {
         if low > high {
             return Err(Error::config(
                 field,
-                format!("a range [low, high] needs low <= high, got [{low}, {high}]"),
+                format!("a range [low, high] needs low <= high, got {}", Nums(&[low, high])),
             ));
         }
         Ok(())
@@ -75,6 +75,8 @@ pub enum Kind {
     Pair { range: Range, integer: bool },
     /// A number in the range, or `[low, high]` in it (drawn at each reset).
     Param(Range),
+    /// A number in the range, `[low, high]` in it (drawn at each reset), or `None`.
+    OptionalParam(Range),
     /// `len` numbers in the range, each of them a number or `[low, high]`.
     Params { len: usize, range: Range },
     /// The current's components: a list of dicts with a `kind` (see [`crate::water`]).
@@ -98,6 +100,7 @@ impl Kind {
             Kind::Pair { integer: true, .. } => "pair of ints",
             Kind::Pair { integer: false, .. } => "pair of reals",
             Kind::Param(_) => "real or [low, high]",
+            Kind::OptionalParam(_) => "real, [low, high] or None",
             Kind::Params { .. } => "list of reals or [low, high]",
             Kind::Components => "list of dicts",
             Kind::Obstacles => "list of rows or dicts",
@@ -108,9 +111,10 @@ impl Kind {
     pub fn range(&self) -> Option<Range> {
         match self {
             Kind::Real(r) | Kind::OptionalReal(r) | Kind::Int(r) | Kind::OptionalInt(r) => Some(*r),
-            Kind::Pair { range, .. } | Kind::Param(range) | Kind::Params { range, .. } => {
-                Some(*range)
-            }
+            Kind::Pair { range, .. }
+            | Kind::Param(range)
+            | Kind::OptionalParam(range)
+            | Kind::Params { range, .. } => Some(*range),
             _ => None,
         }
     }
@@ -318,6 +322,15 @@ impl Field for u32 {
     fn from_value(value: Value, name: &str, range: Range) -> Result<Self> {
         // The range keeps the count within u32.
         Ok(value.count(name, range)? as u32)
+    }
+}
+
+impl Field for Param {
+    fn to_value(self) -> Value {
+        Value::Param(self)
+    }
+    fn from_value(value: Value, name: &str, _: Range) -> Result<Self> {
+        value.param(name)
     }
 }
 

@@ -18,8 +18,9 @@ const MAGIC: [u8; 8] = *b"FISHENV\0";
 /// Bumped whenever the encoding of any snapshotted type changes (2: `FishEnv::heading_trig`;
 /// 3: the heading's sin/cos in every path sample; 4: `StepInfo::time`; 5: the water;
 /// 6: the agents' current model, disturbance estimator and speed-bound sizes; 7: moving
-/// obstacles; 8: the track pool's `num_tracks`, `track_seed` and `FishEnv::track`).
-const FORMAT: u16 = 8;
+/// obstacles; 8: the track pool's `num_tracks`, `track_seed` and `FishEnv::track`; 9: the
+/// water's `max_speed` a `Param`).
+const FORMAT: u16 = 9;
 /// The crate version written into and required of every snapshot.
 const VERSION: &str = env!("CARGO_PKG_VERSION");
 

@@ -43,7 +43,7 @@ fn every_disturbance_off_is_the_calm_step_bit_for_bit() {
             // lag, gain 1, zero noise): the disturbed code path with nothing in it.
             config.water = WaterConfig {
                 current: vec![uniform(0.0, 0.0)],
-                max_speed: Some(100.0),
+                max_speed: Some(Param::Fixed(100.0)),
                 ..Default::default()
             };
             assert!(!config.water.is_calm());
@@ -103,7 +103,7 @@ fn damping_gives_the_terminal_speed_of_its_drag_law() {
 #[test]
 fn the_speed_limit_holds_at_every_step() {
     let mut config = ScenarioConfig::circle_obstacles();
-    config.water.max_speed = Some(0.8);
+    config.water.max_speed = Some(Param::Fixed(0.8));
     let mut env = FishEnv::new(config).unwrap();
     env.reset(Some(0)).unwrap();
     let mut obs = [0.0f32; OBS_DIM];
@@ -196,7 +196,7 @@ fn no_allocation_per_step_in_disturbed_water() {
         damping: [Param::Fixed(0.1), Param::Fixed(0.2)],
         actuator_lag: Param::Fixed(0.05),
         observation_noise: [Param::Fixed(0.001); 3],
-        max_speed: Some(1.0),
+        max_speed: Some(Param::Fixed(1.0)),
         ..Default::default()
     };
     for integrator in [Integrator::Euler, Integrator::Rk4] {

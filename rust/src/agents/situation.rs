@@ -88,7 +88,8 @@ pub struct Limits {
     pub body_radius: f64,
     /// T: the time between two actions (s).
     pub dt: f64,
-    /// The largest speed through the water ‖(u, v)‖ the plant allows (m/s); `None`: no bound.
+    /// The largest speed through the water ‖(u, v)‖ the plant allows (m/s; this episode's,
+    /// where the scenario draws it); `None`: no bound.
     pub max_speed: Option<f64>,
     /// The fish senses only obstacles whose circle comes within this distance (m), so the
     /// situation's obstacles may change in number from step to step; `None`: every obstacle

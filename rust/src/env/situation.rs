@@ -35,7 +35,7 @@ impl FishEnv {
                 safety_distance: config.safety_distance,
                 body_radius: config.body_radius,
                 dt: config.dt,
-                max_speed: config.water.max_speed,
+                max_speed: self.water().max_speed,
                 sensing_range: config.sensing_range,
             },
             model: scenario.model,

@@ -430,7 +430,10 @@ fn boolean(key: &str, value: &Bound<'_, PyAny>) -> PyResult<bool> {
 pub(crate) fn value_of<C>(keyword: &Keyword<C>, value: &Bound<'_, PyAny>) -> PyResult<Value> {
     let key = keyword.name;
     Ok(match keyword.kind {
-        Kind::OptionalReal(_) | Kind::OptionalInt(_) | Kind::OptionalVector { .. }
+        Kind::OptionalReal(_)
+        | Kind::OptionalInt(_)
+        | Kind::OptionalVector { .. }
+        | Kind::OptionalParam(_)
             if value.is_none() =>
         {
             Value::None
@@ -444,7 +447,7 @@ pub(crate) fn value_of<C>(keyword: &Keyword<C>, value: &Bound<'_, PyAny>) -> PyR
         Kind::Rows { width } => Value::Rows(rows(key, value, width)?),
         Kind::OptionalVector { len } => Value::Reals(vector(key, value, Some(len))?),
         Kind::Pair { .. } => Value::Reals(vector(key, value, Some(2))?),
-        Kind::Param(_) => Value::Param(param(key, value)?),
+        Kind::Param(_) | Kind::OptionalParam(_) => Value::Param(param(key, value)?),
         Kind::Params { len, .. } => Value::Params(params(key, value, Some(len))?),
         Kind::Components => Value::Components(components(key, value)?),
         Kind::Obstacles => Value::Obstacles(obstacles(key, value)?),

@@ -617,11 +617,12 @@ pub static KEYWORDS: &[Keyword] = &[
         },
     },
     field!(
-        OptionalReal,
+        OptionalParam,
         "max_speed",
         "m/s",
         WaterConfig::MAX_SPEED,
-        "the plant's limit on the speed through the water |(u, v)|; None: unbounded",
+        "the plant's limit on the speed through the water |(u, v)|, a number or [low, high] \
+         (drawn at each reset); None: unbounded",
         |c| c.water.max_speed
     ),
     Keyword {

@@ -187,7 +187,7 @@ impl ScenarioConfig {
             Motion::Linear { velocity: [0.05, 0.2], bounds: Some([4.0, 1.0, 6.0, 3.0]) },
         ];
         c.observe_obstacle_velocities = true;
-        c.water.max_speed = Some(2.0 * c.speed);
+        c.water.max_speed = Some(crate::water::Param::Fixed(2.0 * c.speed));
         c
     }
 
@@ -239,7 +239,7 @@ impl ScenarioConfig {
         }
         c.sensing_range = Some(2.0);
         c.observe_obstacle_velocities = true;
-        c.water.max_speed = Some(2.0 * c.speed);
+        c.water.max_speed = Some(crate::water::Param::Fixed(2.0 * c.speed));
         c
     }
 
@@ -271,7 +271,7 @@ impl ScenarioConfig {
                 Param::Uniform(0.0, 0.005),
                 Param::Uniform(0.0, 0.01),
             ],
-            max_speed: Some(2.0 * c.speed),
+            max_speed: Some(Param::Fixed(2.0 * c.speed)),
             observe_current: false,
         };
         c

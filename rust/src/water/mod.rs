@@ -58,8 +58,10 @@ pub struct WaterConfig {
     /// Std of the Gaussian noise on the measured state: [position (m), heading (rad), speeds
     /// (m/s)]. Default [0, 0, 0].
     pub observation_noise: [Param; 3],
-    /// The largest speed through the water ‖(u, v)‖ (m/s) the plant allows; `None`: unbounded.
-    pub max_speed: Option<f64>,
+    /// The largest speed through the water ‖(u, v)‖ (m/s) the plant allows; `None`:
+    /// unbounded. Drawn after every other number, so a fixed limit leaves the others' draws
+    /// as they were without one.
+    pub max_speed: Option<Param>,
     /// The observation gains the current at the fish in the body frame (a flow sensor, as a
     /// lateral-line array): 2 entries after the 29. Default false. It changes what the fish
     /// senses, not the water, so calm water stays calm with it.
@@ -121,8 +123,8 @@ impl WaterConfig {
         {
             p.check("observation_noise", Self::NOISE, unit)?;
         }
-        if let Some(v) = self.max_speed {
-            Self::MAX_SPEED.check("max_speed", v, "m/s")?;
+        if let Some(p) = self.max_speed {
+            p.check("max_speed", Self::MAX_SPEED, "m/s")?;
         }
         Ok(())
     }
@@ -150,7 +152,7 @@ impl WaterConfig {
             0.0 => 1.0,
             lag => -(-dt / lag).exp_m1(),
         };
-        water.max_speed = self.max_speed;
+        water.max_speed = self.max_speed.map(|p| p.draw(rng));
         water.applied = [0.0, 0.0];
     }
 }
@@ -170,7 +172,7 @@ pub struct Water {
     pub actuator_gain: f64,
     /// Std of the noise on [position (m), heading (rad), speeds (m/s)].
     pub observation_noise: [f64; 3],
-    /// ‖(u, v)‖ bound (m/s).
+    /// ‖(u, v)‖ bound (m/s), drawn.
     pub max_speed: Option<f64>,
     /// 1 − e^(−T/τ): the lag's exact step (1 without lag).
     pub lag_factor: f64,
@@ -272,6 +274,7 @@ impl Water {
             && self.actuator_lag.is_finite()
             && self.actuator_gain.is_finite()
             && (0.0..=1.0).contains(&self.lag_factor)
+            && self.max_speed.is_none_or(|v| WaterConfig::MAX_SPEED.contains(v))
             && self.components.len() <= WaterConfig::MAX_COMPONENTS;
         if !ok {
             return Err(Error::config("water", "holds a value no draw gives"));

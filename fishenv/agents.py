@@ -242,21 +242,31 @@ def load_weights(
 
     `source`: a `.npz` path, the mapping `numpy.load` returns, or None for the shipped
     policy. The file holds `layer_{i}_weight` (out, in), `layer_{i}_bias` (out,) for
-    i = 0, 1, …, `feature_mean`, `feature_scale` (float32), `output_frame` ("body": the
-    outputs are the normalised body accelerations; "path": √2 × the outputs are the
-    normalised acceleration in the path frame, turned into the body frame by the agent) and
-    `metadata` (a JSON string: how it was made). Loaded with `allow_pickle=False`: no code
-    runs."""
+    i = 0, 1, …, `feature_mean`, `feature_scale` (real arrays, read as float32),
+    `output_frame` ("body": the outputs are the normalised body accelerations; "path": √2 ×
+    the outputs are the normalised acceleration in the path frame, turned into the body frame
+    by the agent) and `metadata` (a JSON object: how it was made). Loaded with
+    `allow_pickle=False`: no code runs.
+
+    Errors name `weights`: a missing file is a `FileNotFoundError`; a file that is not an
+    `.npz` archive of plain arrays (a directory, a truncated or garbage file, pickled object
+    arrays), a missing or unknown array, a wrong shape or bad metadata JSON is a `ValueError`;
+    an array of the wrong type (complex, object, strings) is a `TypeError`. The numbers
+    themselves (finite, shapes that chain) are checked by the core, naming the array."""
     if source is None:
         with resources.as_file(resources.files("fishenv.policies") / DEFAULT_POLICY) as path:
-            with np.load(path, allow_pickle=False) as data:
-                return load_weights(dict(data))
+            return load_weights(_read_npz(path))
     if not isinstance(source, Mapping):
-        path = os.fspath(source)
+        try:
+            path = os.fspath(source)
+        except TypeError:
+            raise TypeError(
+                "invalid `weights`: must be a path to a .npz file, a mapping of arrays or None, "
+                f"got {type(source).__name__}"
+            ) from None
         if not os.path.exists(path):
             raise FileNotFoundError(f"no MLP policy at {path!r} (`weights` must be a .npz file)")
-        with np.load(path, allow_pickle=False) as data:
-            return load_weights(dict(data))
+        return load_weights(_read_npz(path))
     layers = []
     while f"layer_{len(layers)}_weight" in source:
         i = len(layers)
@@ -264,8 +274,8 @@ def load_weights(
             raise ValueError(f"invalid `weights`: layer_{i}_weight has no layer_{i}_bias")
         layers.append(
             (
-                np.ascontiguousarray(source[f"layer_{i}_weight"], dtype=np.float32),
-                np.ascontiguousarray(source[f"layer_{i}_bias"], dtype=np.float32),
+                _real_array(source, f"layer_{i}_weight", 2),
+                _real_array(source, f"layer_{i}_bias", 1),
             )
         )
     for key in ("feature_mean", "feature_scale"):
@@ -273,15 +283,114 @@ def load_weights(
             raise ValueError(f"invalid `weights`: no `{key}` array")
     if not layers:
         raise ValueError("invalid `weights`: no `layer_0_weight` array")
-    metadata = json.loads(str(source["metadata"])) if "metadata" in source else {}
-    frame = str(source["output_frame"]) if "output_frame" in source else "body"
+    known = {f"layer_{i}_{part}" for i in range(len(layers)) for part in ("weight", "bias")}
+    known |= {"feature_mean", "feature_scale", "output_frame", "metadata"}
+    unknown = sorted(str(key) for key in source if key not in known)
+    if unknown:
+        raise ValueError(
+            f"invalid `weights`: unknown array `{unknown[0]}` (the layers are "
+            f"layer_0 … layer_{len(layers) - 1}; the others feature_mean, feature_scale, "
+            "output_frame, metadata)"
+        )
+    metadata = _metadata(source["metadata"]) if "metadata" in source else {}
+    frame = _text(source["output_frame"], "output_frame") if "output_frame" in source else "body"
     arrays = (
         layers,
-        np.asarray(source["feature_mean"], dtype=np.float32),
-        np.asarray(source["feature_scale"], dtype=np.float32),
+        _real_array(source, "feature_mean", 1),
+        _real_array(source, "feature_scale", 1),
         frame,
     )
     return arrays, metadata
+
+
+def _read_npz(path: Any) -> dict[str, Any]:
+    """Every array of the `.npz` file at `path`, read with `allow_pickle=False`; any failure
+    to read it is a `ValueError` naming `weights` and the file."""
+    name = os.fspath(path)
+    if os.path.isdir(name):
+        raise ValueError(f"invalid `weights`: {name!r} is a directory, not a .npz file")
+    # Opened here, so that the file is closed whatever numpy raises.
+    with open(name, "rb") as file:
+        try:
+            data = np.load(file, allow_pickle=False)
+        except Exception as e:  # numpy raises OSError, ValueError, EOFError, BadZipFile, ...
+            raise ValueError(
+                f"invalid `weights`: {name!r} is not a readable .npz file ({_why(e)})"
+            ) from e
+        if not isinstance(data, np.lib.npyio.NpzFile):
+            raise ValueError(
+                f"invalid `weights`: {name!r} holds a single array (.npy), not a .npz archive "
+                "of the policy's arrays"
+            )
+        with data:
+            return _members(data, name)
+
+
+def _members(data: Any, name: str) -> dict[str, Any]:
+    if not data.files:
+        raise ValueError(f"invalid `weights`: {name!r} holds no arrays")
+    arrays = {}
+    for key in data.files:
+        try:
+            arrays[key] = data[key]
+        except Exception as e:  # a truncated member, a pickled object array, ...
+            raise ValueError(
+                f"invalid `weights`: cannot read array `{key}` of {name!r} ({_why(e)})"
+            ) from e
+        if not isinstance(arrays[key], np.ndarray):  # a member that is no .npy
+            raise ValueError(f"invalid `weights`: `{key}` of {name!r} is not a numpy array")
+    return arrays
+
+
+def _why(error: BaseException) -> str:
+    if "allow_pickle" in str(error):
+        return "it holds pickled objects, which are not loaded"
+    return f"{type(error).__name__}: {error}"
+
+
+def _real_array(source: Mapping[str, Any], key: str, ndim: int) -> np.ndarray:
+    """`source[key]` as a C-contiguous float32 array of `ndim` dimensions: a `TypeError` for
+    an array that is not of real numbers (complex, object, strings, bools), a `ValueError`
+    for another shape, each naming `weights` and the array."""
+    value = source[key]
+    try:
+        array = np.asarray(value)
+    except Exception as e:  # ragged nested lists, ...
+        raise ValueError(f"invalid `weights`: `{key}` is not an array ({_why(e)})") from e
+    if array.dtype.kind not in "fiu":
+        what = "complex" if array.dtype.kind == "c" else f"dtype {array.dtype}"
+        raise TypeError(f"invalid `weights`: `{key}` must be an array of real numbers, got {what}")
+    if array.ndim != ndim:
+        shape = "(out, in)" if ndim == 2 else "(n,)"
+        raise ValueError(
+            f"invalid `weights`: `{key}` must be a {ndim}-d array {shape}, got shape {array.shape}"
+        )
+    with np.errstate(over="ignore"):  # a float64 beyond float32 becomes inf: refused as such
+        return np.ascontiguousarray(array, dtype=np.float32)
+
+
+def _text(value: Any, key: str) -> str:
+    array = np.asarray(value)
+    if array.ndim != 0 or array.dtype.kind not in "US":
+        raise ValueError(
+            f"invalid `weights`: `{key}` must be a string, got an array of dtype {array.dtype} "
+            f"and shape {array.shape}"
+        )
+    item = array.item()
+    return item.decode("utf-8", "replace") if isinstance(item, bytes) else str(item)
+
+
+def _metadata(value: Any) -> dict[str, Any]:
+    text = _text(value, "metadata")
+    try:
+        metadata = json.loads(text)
+    except json.JSONDecodeError as e:
+        raise ValueError(f"invalid `weights`: `metadata` is not JSON ({e})") from e
+    if not isinstance(metadata, dict):
+        raise ValueError(
+            f"invalid `weights`: `metadata` must be a JSON object, got {type(metadata).__name__}"
+        )
+    return metadata
 
 
 class MLP(_RustAgent):

@@ -246,8 +246,13 @@ impl MlpWeights {
                     format!("must hold {} numbers, got {}", layer.outputs, layer.bias.len()),
                 ));
             }
-            if !layer.weight.iter().chain(&layer.bias).all(|w| w.is_finite()) {
-                return Err(Error::argument(name("weight"), "must be finite"));
+            for (part, values) in [("weight", &layer.weight), ("bias", &layer.bias)] {
+                if let Some(j) = values.iter().position(|w| !w.is_finite()) {
+                    return Err(Error::argument(
+                        name(part),
+                        format!("must be finite, got {} at flat index {j}", values[j]),
+                    ));
+                }
             }
             width = layer.outputs;
         }
@@ -261,8 +266,11 @@ impl MlpWeights {
                     format!("must hold {FEATURE_DIM} numbers, got {}", values.len()),
                 ));
             }
-            if !values.iter().all(|v| v.is_finite()) {
-                return Err(Error::argument(name, "must be finite"));
+            if let Some(j) = values.iter().position(|v| !v.is_finite()) {
+                return Err(Error::argument(
+                    name,
+                    format!("must be finite, got {} at index {j}", values[j]),
+                ));
             }
         }
         if !self.feature_scale.iter().all(|s| *s > 0.0) {

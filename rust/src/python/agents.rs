@@ -277,33 +277,58 @@ impl PyAgent {
 fn mlp_weights(weights: &Bound<'_, PyAny>) -> PyResult<MlpWeights> {
     let type_error = || {
         PyTypeError::new_err(
-            "`weights` must be (layers, feature_mean, feature_scale, output_frame): a list of \
-             (W, b) float32 arrays, two float32 arrays and \"body\" or \"path\"",
+            "invalid `weights`: must be (layers, feature_mean, feature_scale, output_frame): a \
+             list of (W, b) float32 arrays, two float32 arrays and \"body\" or \"path\" \
+             (`fishenv.agents.load_weights` reads a file into it)",
         )
     };
-    type Parts<'py> = (Vec<(Bound<'py, PyAny>, Bound<'py, PyAny>)>, Vec<f32>, Vec<f32>, String);
+    type Parts<'py> =
+        (Vec<(Bound<'py, PyAny>, Bound<'py, PyAny>)>, Bound<'py, PyAny>, Bound<'py, PyAny>, String);
     let (layers, mean, scale, frame): Parts<'_> = weights.extract().map_err(|_| type_error())?;
     let output_frame = crate::agents::mlp::OutputFrame::parse(&frame)
         .map_err(|e| PyValueError::new_err(e.to_string()))?;
+    // Each array exactly float32 of its dimensions: no conversion, so a complex array is
+    // refused rather than read without its imaginary part.
+    let vector = |value: &Bound<'_, PyAny>, name: &str| -> PyResult<Vec<f32>> {
+        let array: numpy::PyReadonlyArray1<'_, f32> = value.extract().map_err(|_| {
+            PyTypeError::new_err(format!(
+                "invalid `{name}`: must be a 1-d float32 array, got {}",
+                described(value)
+            ))
+        })?;
+        Ok(array.as_array().iter().copied().collect())
+    };
     let mut dense = Vec::with_capacity(layers.len());
     for (i, (w, b)) in layers.iter().enumerate() {
         let w: numpy::PyReadonlyArray2<'_, f32> = w.extract().map_err(|_| {
             PyTypeError::new_err(format!(
-                "`weights.layers[{i}].weight` must be a 2-d float32 array"
+                "invalid `weights.layers[{i}].weight`: must be a 2-d float32 array, got {}",
+                described(w)
             ))
         })?;
-        let b: Vec<f32> = b.extract().map_err(|_| {
-            PyTypeError::new_err(format!("`weights.layers[{i}].bias` must be a 1-d float32 array"))
-        })?;
+        let bias = vector(b, &format!("weights.layers[{i}].bias"))?;
         let w = w.as_array();
         let (outputs, inputs) = w.dim();
         let weight = w.iter().copied().collect();
-        dense.push(DenseLayer { inputs, outputs, weight, bias: b });
+        dense.push(DenseLayer { inputs, outputs, weight, bias });
     }
-    let weights =
-        MlpWeights { output_frame, layers: dense, feature_mean: mean, feature_scale: scale };
+    let weights = MlpWeights {
+        output_frame,
+        layers: dense,
+        feature_mean: vector(&mean, "weights.feature_mean")?,
+        feature_scale: vector(&scale, "weights.feature_scale")?,
+    };
     weights.validate().map_err(|e| PyValueError::new_err(e.to_string()))?;
     Ok(weights)
+}
+
+/// What `value` is, for an error: "a 2-d complex128 array", or its type's name.
+fn described(value: &Bound<'_, PyAny>) -> String {
+    let array = (value.getattr("dtype"), value.getattr("ndim"));
+    match array {
+        (Ok(dtype), Ok(ndim)) => format!("a {ndim}-d {dtype} array"),
+        _ => format!("a {}", super::errors::type_name(value)),
+    }
 }
 
 /// The names of the learned policy's features, in index order.

@@ -255,26 +255,20 @@ impl PyFishEnv {
     }
 
     /// The current (world frame, m/s) of this episode's water at each of the (n, 2)
-    /// positions `points` (m), as an (n, 2) float64 array: the one field the plant steps
-    /// in (turbulence at its present value). After reset.
+    /// positions `points` (m: an array-like of any real dtype, as `world_to_pixel` reads
+    /// it; an empty sequence is no points), as an (n, 2) float64 array: the one field the
+    /// plant steps in (turbulence at its present value). After reset.
     fn current_at<'py>(
         &self,
         py: Python<'py>,
-        points: numpy::PyReadonlyArray2<'py, f64>,
-    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        points: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyAny>> {
         guard(|| {
             self.scenario()?;
-            let points = points.as_array();
-            if points.ncols() != 2 {
-                return Err(pyo3::exceptions::PyValueError::new_err(format!(
-                    "invalid `points`: must have shape (n, 2), got (n, {})",
-                    points.ncols()
-                )));
-            }
+            let points = super::overlay::points_from_py(points, "`points`")?;
             let water = self.inner.water();
-            let field: Vec<f64> =
-                points.rows().into_iter().flat_map(|p| water.current_at([p[0], p[1]])).collect();
-            PyArray1::from_vec(py, field).reshape([points.nrows(), 2])
+            let field: Vec<[f64; 2]> = points.iter().map(|&p| water.current_at(p)).collect();
+            super::overlay::points_to_py(py, &field)
         })
     }
 

@@ -92,8 +92,8 @@ def reset_seeds(
         if len(seed) != n:
             raise ValueError(f"invalid `seed`: a list needs {n} entries, got {len(seed)}")
         seeds = [None if s is None else checked_seed(s) for s in seed]
-        if first_reset:
-            rng = np_random() if None in seeds else None
+        if first_reset and None in seeds:
+            rng = np_random()
             seeds = [int(rng.integers(ENTROPY_SEED_BOUND)) if s is None else s for s in seeds]
         return seeds
     if seed is None:

@@ -50,7 +50,7 @@ def swimming(school):
 def test_slots_that_would_start_in_collision_on_a_fixed_path_are_refused_by_name():
     # 0.12 m apart in the path frame, 1.2 m inside the circle course's bend (radius 3 m):
     # the inner arc shrinks to 0.6 of it, so they would start 0.072 m apart.
-    with pytest.raises(ValueError, match="`offsets`.*0.0720 m apart"):
+    with pytest.raises(ValueError, match="`offsets`.*0.072 m apart"):
         parallel_env(
             "fishenv/CircleObstacles-v0",
             n_fish=2,

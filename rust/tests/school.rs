@@ -237,7 +237,7 @@ fn slots_that_would_start_in_collision_are_refused_and_a_controller_snapshot_con
         ..SchoolConfig::default()
     };
     let err = SchoolEnv::new(circle.clone(), tight).unwrap_err().to_string();
-    assert!(err.contains("`offsets`") && err.contains("0.0720 m apart"), "{err}");
+    assert!(err.contains("`offsets`") && err.contains("0.072 m apart"), "{err}");
 
     let mut school =
         SchoolEnv::new(circle, SchoolConfig { n_fish: 3, ..SchoolConfig::default() }).unwrap();

@@ -133,11 +133,12 @@ impl SchoolEnv {
                 return Err(Error::config_with(
                     "formation",
                     format!(
-                        "reaches {widest} m across the path, but a random track may bend with \
-                         a radius of 1 / track_max_curvature = {:.3} m, and a slot must stay \
+                        "reaches {} m across the path, but a random track may bend with \
+                         a radius of 1 / track_max_curvature = {} m, and a slot must stay \
                          within {} of it: narrow the formation (spacing) or lower \
                          track_max_curvature",
-                        1.0 / track.max_curvature,
+                        crate::error::num(widest),
+                        crate::error::num_to(1.0 / track.max_curvature, 3),
                         Slot::MAX_BEND
                     ),
                     &["spacing", "track_max_curvature"],
@@ -370,9 +371,12 @@ impl SchoolEnv {
         Error::config_with(
             field,
             format!(
-                "fish_{i} and fish_{j} would start {d:.4} m apart {on}, within \
-                 fish_collision_distance = {collide} m (a bend brings their slots, {gap:.4} m \
-                 apart in the path frame, closer): {fix} or lower fish_collision_distance"
+                "fish_{i} and fish_{j} would start {} m apart {on}, within \
+                 fish_collision_distance = {} m (a bend brings their slots, {} m apart in the \
+                 path frame, closer): {fix} or lower fish_collision_distance",
+                crate::error::num_to(d, 4),
+                crate::error::num(collide),
+                crate::error::num_to(gap, 4)
             ),
             &related,
         )

@@ -1,5 +1,8 @@
 //! A small software rasteriser for `render_mode="rgb_array"`: no display, no extra dependency.
 
+use std::cmp::Ordering;
+use std::ops::Range;
+
 use crate::model::{State, PSI, X, Y};
 use crate::overlay::Overlay;
 use crate::scenario::Scenario;
@@ -55,21 +58,69 @@ impl Canvas {
         ((p[0] - self.x0) * self.scale, (self.y1 - p[1]) * self.scale)
     }
 
-    /// Paints every pixel whose centre satisfies `inside(px, py)` in the pixel box given.
+    /// The rows and columns of the pixel box given, clamped to the canvas: the pixels a
+    /// shape in that box may paint.
+    fn clamped(&self, bbox: (f64, f64, f64, f64)) -> (Range<usize>, Range<usize>) {
+        let (x_lo, x_hi, y_lo, y_hi) = bbox;
+        let clamp = |v: f64, n: usize| v.max(0.0).min(n as f64) as usize;
+        let rows = clamp(y_lo.floor(), self.height)..clamp(y_hi.ceil() + 1.0, self.height);
+        let cols = clamp(x_lo.floor(), self.width)..clamp(x_hi.ceil() + 1.0, self.width);
+        (rows, cols)
+    }
+
+    /// Paints the pixels of `cols` in `row` whose centre satisfies `inside(px, py)`.
+    fn paint_run(
+        &mut self,
+        row: usize,
+        cols: Range<usize>,
+        color: [u8; 3],
+        inside: &impl Fn(f64, f64) -> bool,
+    ) {
+        #[cfg(test)]
+        tests::EXAMINED.with(|n| n.set(n.get() + cols.len() as u64));
+        let y = row as f64 + 0.5;
+        for col in cols {
+            if inside(col as f64 + 0.5, y) {
+                let i = 3 * (row * self.width + col);
+                self.pixels[i..i + 3].copy_from_slice(&color);
+            }
+        }
+    }
+
+    /// Paints every pixel whose centre satisfies `inside(px, py)` in the pixel box given
+    /// (for a shape that fills most of its box: a disc).
     fn fill(
         &mut self,
         bbox: (f64, f64, f64, f64),
         color: [u8; 3],
         inside: impl Fn(f64, f64) -> bool,
     ) {
-        let (x_lo, x_hi, y_lo, y_hi) = bbox;
-        let clamp = |v: f64, n: usize| v.max(0.0).min(n as f64) as usize;
-        for row in clamp(y_lo.floor(), self.height)..clamp(y_hi.ceil() + 1.0, self.height) {
-            for col in clamp(x_lo.floor(), self.width)..clamp(x_hi.ceil() + 1.0, self.width) {
-                if inside(col as f64 + 0.5, row as f64 + 0.5) {
-                    let i = 3 * (row * self.width + col);
-                    self.pixels[i..i + 3].copy_from_slice(&color);
-                }
+        let (rows, cols) = self.clamped(bbox);
+        for row in rows {
+            self.paint_run(row, cols.clone(), color, &inside);
+        }
+    }
+
+    /// [`Canvas::fill`] for a thin shape: in each row of the box only the columns of the
+    /// (at most two) x-intervals `spans(row centre)` gives, which must hold every pixel
+    /// centre of that row satisfying `inside`; the same pixels painted, the work
+    /// proportional to the pixels in the spans, not the box.
+    fn fill_spans(
+        &mut self,
+        bbox: (f64, f64, f64, f64),
+        rows: Range<usize>,
+        color: [u8; 3],
+        spans: impl Fn(f64) -> [(f64, f64); 2],
+        inside: impl Fn(f64, f64) -> bool,
+    ) {
+        let (box_rows, box_cols) = self.clamped(bbox);
+        let rows = rows.start.max(box_rows.start)..rows.end.min(box_rows.end);
+        let clamp = |v: f64| v.max(box_cols.start as f64).min(box_cols.end as f64) as usize;
+        for row in rows {
+            for (lo, hi) in spans(row as f64 + 0.5) {
+                // The columns whose centre (col + 0.5) lies in [lo, hi].
+                let cols = clamp((lo - 0.5).ceil())..clamp((hi - 0.5).floor() + 1.0);
+                self.paint_run(row, cols, color, &inside);
             }
         }
     }
@@ -77,15 +128,46 @@ impl Canvas {
     pub(crate) fn disc(&mut self, centre: [f64; 2], radius_px: f64, color: [u8; 3]) {
         let (cx, cy) = self.to_pixel(centre);
         let r = radius_px.max(0.5);
-        self.fill((cx - r, cx + r, cy - r, cy + r), color, |x, y| (x - cx).hypot(y - cy) <= r);
+        self.fill((cx - r, cx + r, cy - r, cy + r), color, |x, y| {
+            within(x - cx, y - cy, |d| d <= r)
+        });
     }
 
     pub(crate) fn ring(&mut self, centre: [f64; 2], radius_px: f64, width_px: f64, color: [u8; 3]) {
         let (cx, cy) = self.to_pixel(centre);
         let (r, w) = (radius_px, 0.5 * width_px);
-        self.fill((cx - r - w, cx + r + w, cy - r - w, cy + r + w), color, |x, y| {
-            ((x - cx).hypot(y - cy) - r).abs() <= w
-        });
+        // Nothing to paint where the band misses the canvas, or the canvas lies in its hole.
+        let (w_px, h_px) = (self.width as f64, self.height as f64);
+        let nearest = (cx - cx.clamp(0.0, w_px)).hypot(cy - cy.clamp(0.0, h_px));
+        let farthest = cx.abs().max((cx - w_px).abs()).hypot(cy.abs().max((cy - h_px).abs()));
+        if !(nearest <= r + w + 2.0 && farthest >= r - w - 2.0) {
+            return;
+        }
+        // Each row's pixels of the band, with a quarter pixel of margin (for rounding):
+        // |x - cx| within [sqrt(inner² - dy²), sqrt(outer² - dy²)].
+        let (outer, inner) = (r + w + 0.25, r - w - 0.25);
+        let spans = |y: f64| {
+            let dy = y - cy;
+            let reach = outer * outer - dy * dy;
+            if empty(0.0, reach) {
+                return [(1.0, 0.0); 2];
+            }
+            let xo = reach.sqrt();
+            let hole = inner * inner - dy * dy;
+            if inner > 0.0 && hole > 0.0 {
+                let xi = hole.sqrt();
+                [(cx - xo, cx - xi), (cx + xi, cx + xo)]
+            } else {
+                [(cx - xo, cx + xo), (1.0, 0.0)]
+            }
+        };
+        self.fill_spans(
+            (cx - r - w, cx + r + w, cy - r - w, cy + r + w),
+            0..self.height,
+            color,
+            spans,
+            |x, y| within(x - cx, y - cy, |d| (d - r).abs() <= w),
+        );
     }
 
     pub(crate) fn segment(&mut self, a: [f64; 2], b: [f64; 2], width_px: f64, color: [u8; 3]) {
@@ -94,12 +176,41 @@ impl Canvas {
         let w = 0.5 * width_px;
         let (dx, dy) = (bx - ax, by - ay);
         let len2 = (dx * dx + dy * dy).max(1e-12);
-        self.fill(
+        // A pixel within w of the segment is within w of a point a + t (b - a) in x and in
+        // y; `m` adds a quarter pixel of margin (for rounding). First the t where that point
+        // can reach the canvas in x (its rows), then, per row, the t where it can in y (its
+        // columns).
+        let m = w + 0.25;
+        let ts = |lo: f64, hi: f64, a: f64, d: f64| -> (f64, f64) {
+            if d == 0.0 {
+                return if a >= lo && a <= hi { (0.0, 1.0) } else { (1.0, 0.0) };
+            }
+            let (t1, t2) = ((lo - a) / d, (hi - a) / d);
+            (t1.min(t2).max(0.0), t1.max(t2).min(1.0))
+        };
+        let (t0, t1) = ts(-m - 1.0, self.width as f64 + m + 1.0, ax, dx);
+        if empty(t0, t1) {
+            return;
+        }
+        let (y0, y1) = (ay + t0 * dy, ay + t1 * dy);
+        let rows = self.clamped((0.0, 0.0, y0.min(y1) - m - 1.0, y0.max(y1) + m + 1.0)).0;
+        let spans = |y: f64| {
+            let (s0, s1) = ts(y - m, y + m, ay, dy);
+            let (s0, s1) = (s0.max(t0), s1.min(t1));
+            if empty(s0, s1) {
+                return [(1.0, 0.0); 2];
+            }
+            let (x0, x1) = (ax + s0 * dx, ax + s1 * dx);
+            [(x0.min(x1) - m, x0.max(x1) + m), (1.0, 0.0)]
+        };
+        self.fill_spans(
             (ax.min(bx) - w, ax.max(bx) + w, ay.min(by) - w, ay.max(by) + w),
+            rows,
             color,
+            spans,
             |x, y| {
                 let t = (((x - ax) * dx + (y - ay) * dy) / len2).clamp(0.0, 1.0);
-                (x - ax - t * dx).hypot(y - ay - t * dy) <= w
+                within(x - ax - t * dx, y - ay - t * dy, |d| d <= w)
             },
         );
     }
@@ -275,5 +386,149 @@ impl Canvas {
             self.ring(p, 6.0, 2.0, PLAN_COLOUR);
             self.disc(p, 2.0, PLAN_COLOUR);
         }
+    }
+}
+
+/// Whether [lo, hi] holds nothing (NaN included).
+fn empty(lo: f64, hi: f64) -> bool {
+    !matches!(lo.partial_cmp(&hi), Some(Ordering::Less | Ordering::Equal))
+}
+
+/// `test(ex.hypot(ey))`, for a test that holds on one interval of distances at least 0.5 px
+/// wide (a disc's, a ring's, a line's): the same answer, without `hypot` where the distance is
+/// clearly on one side. Below 1e9 px, `sqrt(ex² + ey²)` is within a few ulps (< 1e-6 px) of
+/// `hypot`, so where the test agrees `tol` either side of it (at most 0.1 px) it agrees at
+/// `hypot` too.
+#[inline]
+fn within(ex: f64, ey: f64, test: impl Fn(f64) -> bool) -> bool {
+    let s = ex * ex + ey * ey;
+    if s < 1e18 {
+        let d = s.sqrt();
+        let tol = 1e-10 * (1.0 + d);
+        let (near, far) = (test(d - tol), test(d + tol));
+        if near == far {
+            return near;
+        }
+    }
+    test(ex.hypot(ey))
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+    use std::cell::Cell;
+
+    thread_local! {
+        /// Pixels whose centre a shape tested, on this thread (the drawing's work).
+        pub(crate) static EXAMINED: Cell<u64> = const { Cell::new(0) };
+    }
+
+    fn examined() -> u64 {
+        EXAMINED.with(|n| n.replace(0))
+    }
+
+    /// A 480 × 480 canvas over [0, 48] m², 10 px per metre.
+    fn canvas() -> Canvas {
+        Canvas::new(480, 480, [0.0, 48.0, 0.0, 48.0])
+    }
+
+    /// The old rasteriser: `inside` tested at every pixel of the canvas.
+    fn brute(c: &mut Canvas, color: [u8; 3], inside: impl Fn(f64, f64) -> bool) {
+        let (w, h) = (c.width, c.height);
+        for row in 0..h {
+            for col in 0..w {
+                if inside(col as f64 + 0.5, row as f64 + 0.5) {
+                    let i = 3 * (row * w + col);
+                    c.pixels[i..i + 3].copy_from_slice(&color);
+                }
+            }
+        }
+    }
+
+    /// A small deterministic generator (xorshift), uniform in [lo, hi).
+    struct Draw(u64);
+    impl Draw {
+        fn next(&mut self, lo: f64, hi: f64) -> f64 {
+            self.0 ^= self.0 << 13;
+            self.0 ^= self.0 >> 7;
+            self.0 ^= self.0 << 17;
+            lo + (hi - lo) * (self.0 >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+
+    #[test]
+    fn overlay_segments_and_rings_paint_the_pixels_a_full_scan_paints() {
+        let mut draw = Draw(0x9E37_79B9_7F4A_7C15);
+        for k in 0..400 {
+            // Ends on, near and far off the canvas (some beyond it on both sides).
+            let spread = [5.0, 60.0, 500.0][k % 3];
+            let p = |d: &mut Draw| [d.next(-spread, 48.0 + spread), d.next(-spread, 48.0 + spread)];
+            let (a, b) = (p(&mut draw), p(&mut draw));
+            let a = if k % 7 == 0 { [b[0], a[1]] } else { a }; // vertical
+            let a = if k % 11 == 0 { [a[0], b[1]] } else { a }; // horizontal
+            let width = [1.0, 1.5, 2.0, 3.0][k % 4];
+            let (mut fast, mut full) = (canvas(), canvas());
+            fast.segment(a, b, width, PLAN_COLOUR);
+            let ((ax, ay), (bx, by)) = (full.to_pixel(a), full.to_pixel(b));
+            let (dx, dy, w) = (bx - ax, by - ay, 0.5 * width);
+            let len2 = (dx * dx + dy * dy).max(1e-12);
+            brute(&mut full, PLAN_COLOUR, |x, y| {
+                let t = (((x - ax) * dx + (y - ay) * dy) / len2).clamp(0.0, 1.0);
+                (x - ax - t * dx).hypot(y - ay - t * dy) <= w
+            });
+            assert!(fast.pixels == full.pixels, "segment {a:?} {b:?} width {width}");
+
+            let centre = p(&mut draw);
+            let radius = [0.3, 4.0, 30.0, 80.0, 2000.0][k % 5] * draw.next(0.5, 1.5);
+            let (mut fast, mut full) = (canvas(), canvas());
+            fast.ring(centre, radius * fast.scale, width, PLAN_COLOUR);
+            let (cx, cy) = full.to_pixel(centre);
+            let r = radius * full.scale;
+            brute(&mut full, PLAN_COLOUR, |x, y| ((x - cx).hypot(y - cy) - r).abs() <= w);
+            assert!(fast.pixels == full.pixels, "ring {centre:?} {radius} width {width}");
+
+            let (mut fast, mut full) = (canvas(), canvas());
+            let r = [0.2, 2.5, 6.0, 40.0][k % 4];
+            fast.disc(centre, r, PLAN_COLOUR);
+            let r = r.max(0.5);
+            brute(&mut full, PLAN_COLOUR, |x, y| (x - cx).hypot(y - cy) <= r);
+            assert!(fast.pixels == full.pixels, "disc {centre:?} {r}");
+        }
+    }
+
+    #[test]
+    fn overlay_drawing_work_is_bounded_by_the_pixels_a_shape_covers() {
+        let mut c = canvas();
+        examined();
+        // Corner to corner: a 680 px line, 2 px wide, among 230,400 pixels.
+        c.segment([0.0, 0.0], [48.0, 48.0], 2.0, PLAN_COLOUR);
+        let n = examined();
+        assert!(n < 480 * 10, "{n} pixels examined for one diagonal");
+        // Off the canvas, across all its rows; a ring round the whole canvas; one beside it.
+        c.segment([-3.0, -100.0], [-2.0, 200.0], 2.0, PLAN_COLOUR);
+        c.ring([24.0, 24.0], 1000.0 * c.scale, 2.0, PLAN_COLOUR);
+        c.ring([-500.0, 24.0], 400.0 * c.scale, 2.0, PLAN_COLOUR);
+        assert_eq!(examined(), 0);
+        // 100,000 points at random over the scene: the full-canvas scan per segment examined
+        // about a third of the canvas each (~8e9 in all); now about 10 pixels per pixel of
+        // length (each row's span plus its margins).
+        let mut draw = Draw(7);
+        let points: Vec<[f64; 2]> =
+            (0..100_000).map(|_| [draw.next(-10.0, 58.0), draw.next(-10.0, 58.0)]).collect();
+        let length: f64 = points
+            .windows(2)
+            .map(|p| (p[1][0] - p[0][0]).hypot(p[1][1] - p[0][1]) * c.scale + 4.0)
+            .sum();
+        c.polyline(&points, 2.0, PLAN_COLOUR);
+        let n = examined();
+        assert!((n as f64) < 10.0 * length, "{n} pixels examined for {length:.0} px of lines");
+        let overlay = Overlay {
+            plans: vec![points[..50_000].to_vec()],
+            candidates: vec![points[50_000..].to_vec()],
+            ..Overlay::default()
+        };
+        canvas().draw_overlay(&overlay);
+        let n = examined();
+        assert!((n as f64) < 10.0 * length + 100.0 * 100_000.0, "{n} examined for the overlay");
     }
 }

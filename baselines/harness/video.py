@@ -145,9 +145,11 @@ def write_video(
     colours: int = 64,
 ) -> Path:
     """Writes `frames` (uint8 (H, W, 3)) at `fps` to `path` with the extension of the format
-    (`available_format(video_format)`): MP4 through `gymnasium.utils.save_video`, or a GIF
-    through Pillow with one palette of `colours` colours shared by every frame. Returns the
-    file written; raises `RuntimeError` with `missing_writer()` if neither is installed."""
+    (`available_format(video_format)`; one `path` already ends in, .mp4 or .gif, is replaced,
+    anything else in its name kept, dots included): MP4 through `gymnasium.utils.save_video`,
+    or a GIF through Pillow with one palette of `colours` colours shared by every frame.
+    Returns the file written; raises `RuntimeError` with `missing_writer()` if neither is
+    installed."""
     if not frames:
         raise ValueError("invalid `frames`: must hold at least one frame")
     if not (0 < fps <= 1000):
@@ -155,7 +157,9 @@ def write_video(
     chosen = available_format(video_format)
     if chosen is None:
         raise RuntimeError(missing_writer())
-    target = Path(path).with_suffix(f".{chosen}")
+    path = Path(path)
+    stem = path.stem if path.suffix.lower() in {f".{f}" for f in FORMATS} else path.name
+    target = path.with_name(f"{stem}.{chosen}")
     target.parent.mkdir(parents=True, exist_ok=True)
     if chosen == "mp4":
         _write_mp4(target, frames, fps)
@@ -215,10 +219,14 @@ def episode_videos(
     seed: int | None,
     video_format: str = "auto",
     size: int = 400,
+    taken: set[str] | None = None,
 ) -> list[Path]:
     """One video per policy of `label`'s first-seed episode (`{label}_{name}`), and one of all
     of them side by side (`{label}_side_by_side`), into `out`; the files written. A frame
-    every `frame_step(dt)` steps, played `SPEED` times as fast as simulated."""
+    every `frame_step(dt)` steps, played `SPEED` times as fast as simulated. File names are
+    `file_stem`s: `taken` (the names of an evaluation's earlier videos, added to) keeps
+    distinct labels and names in distinct files."""
+    taken = set() if taken is None else taken
     episodes, written = [], []
     fps = 0.0
     for name, policy in policies.items():
@@ -226,16 +234,37 @@ def episode_videos(
         every = frame_step(env.unwrapped.dt)
         fps = SPEED / (env.unwrapped.dt * every)
         frames = record_frames(env, policy, seed, size=size, every=every, label=name)
-        written.append(write_video(out / f"{label}_{_safe(name)}", frames, fps, video_format))
+        stem = file_stem(f"{_safe(label)}_{_safe(name)}", taken)
+        written.append(write_video(out / stem, frames, fps, video_format))
         episodes.append(frames)
     if len(episodes) > 1:
         tiled = side_by_side(episodes)
-        written.append(write_video(out / f"{label}_side_by_side", tiled, fps, video_format))
+        stem = file_stem(f"{_safe(label)}_side_by_side", taken)
+        written.append(write_video(out / stem, tiled, fps, video_format))
     return written
 
 
-def _safe(name: str) -> str:
-    return "".join(c if c.isalnum() or c in "-_." else "_" for c in name)
+#: The longest file stem `file_stem` makes (characters; a file name may hold 255 bytes).
+MAX_STEM = 120
+
+
+def _safe(text: str) -> str:
+    """`text` with every character but ASCII letters, digits, "-" and "_" as "_": no folder,
+    no suffix, no space."""
+    return "".join(c if (c.isascii() and c.isalnum()) or c in "-_" else "_" for c in text)
+
+
+def file_stem(text: str, taken: set[str]) -> str:
+    """A file name (without its extension) for `text`: `text` made safe (`_safe`, at most
+    `MAX_STEM` characters), with "-2", "-3", ... where that name (in any case: some file
+    systems ignore it) is in `taken` already; the name returned is added to `taken`."""
+    stem = _safe(text)[:MAX_STEM] or "_"
+    name, count = stem, 1
+    while name.lower() in taken:
+        count += 1
+        name = f"{stem}-{count}"
+    taken.add(name.lower())
+    return name
 
 
 def readme_gif(path: Path, size: int = 180, every: int = 4, colours: int = 48) -> Path:

@@ -39,6 +39,8 @@ class Run:
         self.plots: bool = not args.no_plots
         self.contestants: list[Contestant] = []
         self.errors: list[str] = []
+        #: The file names of the videos written so far (`video.file_stem`), lower case.
+        self.video_names: set[str] = set()
         self.created = time.strftime("%Y-%m-%dT%H:%M:%S%z")
         self.started = time.perf_counter()
 
@@ -196,7 +198,9 @@ class EpisodeSuite:
                     c.name: c.policy() for c in run.contestants if c.name in first and c.policy
                 }
                 make = functools.partial(case.make, seed)
-                files = video.episode_videos(run.out, case.label, make, policies, seed)
+                files = video.episode_videos(
+                    run.out, case.label, make, policies, seed, taken=run.video_names
+                )
                 entry["videos"] = [str(f) for f in files]
 
     def print_case(self, case: Scenario, entry: dict[str, Any]) -> None:

@@ -32,6 +32,11 @@ With `--video`, also one video per agent and scenario of its first seed's episod
 drawn (`baselines.harness.video`: MP4 where moviepy is installed, else a GIF through Pillow),
 and one of all the agents side by side, beside the figures and listed under each scenario's
 `videos` in `metrics.json`.
+Every count has an upper bound (`MAX_DIRECTIONS` for `--directions`, `MAX_VALUES` for the
+number of values of each list option: `--seeds` 1000, `--agents`, `--scenarios` 32, `--cases`,
+`--current-speeds`, `--policy`, `--sb3` 16; and the currents suite's uniform currents, speeds ×
+directions, `currents.MAX_UNIFORM_CASES` = 1000 per scenario); beyond it the command exits 2
+at once, one line naming the option and its bound.
 Exits 1 if any name, file, episode or figure failed (each error is one line on stderr and in
 `metrics.json`, naming the file, keyword, id, agent or policy); whatever finished is still
 written. Bad arguments, and an `--out` that cannot be written,
@@ -48,7 +53,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from baselines.harness.cli import cause, positive
+from baselines.harness.cli import cause, int_in
 from baselines.harness.contestants import AGENT_NAMES
 from baselines.harness.scenarios import SCENARIOS
 from baselines.harness.suites import SUITES
@@ -56,6 +61,30 @@ from baselines.harness.suites.base import Run
 from baselines.harness.suites.currents import CURRENT_SPEEDS, DIRECTIONS
 from baselines.harness.suites.moving import MOVING_CASES
 from baselines.harness.suites.school import CASES as SCHOOL_CASES
+
+#: The most directions of each uniform current (`--directions`): a case per direction and
+#: speed.
+MAX_DIRECTIONS = 360
+#: The most values each list option takes (a case, contestant or seed each; the suite's
+#: cases are their product).
+MAX_VALUES = {
+    "--seeds": 1000,
+    "--agents": 32,
+    "--scenarios": 32,
+    "--cases": 16,
+    "--current-speeds": 16,
+    "--policy": 16,
+    "--sb3": 16,
+}
+
+
+def _check_counts(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+    """Exits 2 (one line naming the option and its bound) where a list option holds more
+    values than `MAX_VALUES` allows."""
+    for flag, most in MAX_VALUES.items():
+        values = getattr(args, flag[2:].replace("-", "_"))
+        if values is not None and len(values) > most:
+            parser.error(f"{flag}: at most {most} values, got {len(values)}")
 
 
 def _seed(text: str) -> int:
@@ -136,8 +165,9 @@ def parser() -> argparse.ArgumentParser:
         f"{' '.join(MOVING_CASES)}); school suite: {' '.join(SCHOOL_CASES)}",
     )  # fmt: skip
     parser.add_argument(
-        "--directions", type=positive, default=None,
-        help=f"currents suite: directions of each uniform current (default {DIRECTIONS})",
+        "--directions", type=int_in(1, MAX_DIRECTIONS), default=None,
+        help=f"currents suite: directions of each uniform current (default {DIRECTIONS}, "
+        f"at most {MAX_DIRECTIONS})",
     )  # fmt: skip
     parser.add_argument(
         "--current-speeds", nargs="+", type=_non_negative_speed, default=None,
@@ -150,6 +180,7 @@ def parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     arguments = parser()
     args = arguments.parse_args(argv)
+    _check_counts(arguments, args)
     suite = SUITES[args.suite]()
     suite.check(arguments, args)
     if args.video:

@@ -137,7 +137,7 @@ def test_the_vortex_is_placed_beside_the_path():
 @pytest.mark.parametrize(
     "args, message",
     [
-        (["--suite", "currents", "--directions", "0"], "--directions: must be >= 1"),
+        (["--suite", "currents", "--directions", "0"], "--directions: must be an integer in [1"),
         (["--suite", "currents", "--current-speeds", "-0.1"], "--current-speeds: must be"),
         (["--suite", "currents", "--current-speeds", "nan"], "--current-speeds: must be"),
         (["--directions", "4"], "--directions: only with --suite currents"),

@@ -16,6 +16,7 @@ writes keywords (and, for a figure, the analytic field of the keywords it wrote)
 
 from __future__ import annotations
 
+import argparse
 import math
 from typing import Any
 
@@ -31,6 +32,9 @@ from fishenv.agents import AGENTS
 CURRENT_SPEEDS = (0.0, 0.1, 0.2, 0.3)
 #: How many directions each nonzero uniform current comes from (evenly spaced from 0).
 DIRECTIONS = 4
+#: The most uniform currents (speeds × directions, calm water once) per base scenario: each
+#: is a case, built (its env made) before the first episode runs.
+MAX_UNIFORM_CASES = 1000
 #: The vortex: its centre this far (m) from the path, its swirl this fast (m/s) where the
 #: path comes closest to it; a core (m) well inside that distance.
 VORTEX_OFFSET_M, VORTEX_SPEED_MPS, VORTEX_CORE_M = 1.0, 0.2, 0.3
@@ -285,6 +289,16 @@ class CurrentsSuite(EpisodeSuite):
         #: The cases drawn over their current (`figure_cases`): label → what the figure
         #: shows, filled in as they run.
         self.shown: dict[str, dict[str, Any]] = {}
+
+    def check(self, parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+        super().check(parser, args)
+        speeds = set(args.current_speeds or CURRENT_SPEEDS)
+        n = sum(1 for v in speeds if v > 0) * (args.directions or DIRECTIONS) + (0.0 in speeds)
+        if n > MAX_UNIFORM_CASES:
+            parser.error(
+                f"--directions x --current-speeds: at most {MAX_UNIFORM_CASES} uniform currents "
+                f"per scenario, got {n}"
+            )
 
     @staticmethod
     def speeds(run: Run) -> list[float]:

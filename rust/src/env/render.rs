@@ -269,6 +269,139 @@ impl Canvas {
             self.segment(pair[0], pair[1], width_px, color);
         }
     }
+
+    /// Paints, in each of `rows`, the pixels whose centre lies in one of the (at most two)
+    /// x-intervals `spans(row centre)` (none where one is empty), testing no pixel.
+    fn fill_exact_spans(
+        &mut self,
+        rows: Range<usize>,
+        color: [u8; 3],
+        spans: impl Fn(f64) -> [(f64, f64); 2],
+    ) {
+        let clamp = |v: f64| v.max(0.0).min(self.width as f64) as usize;
+        for row in rows {
+            for (lo, hi) in spans(row as f64 + 0.5) {
+                let cols = clamp((lo - 0.5).ceil())..clamp((hi - 0.5).floor() + 1.0);
+                if cols.is_empty() {
+                    continue;
+                }
+                #[cfg(test)]
+                tests::EXAMINED.with(|n| n.set(n.get() + cols.len() as u64));
+                let start = 3 * (row * self.width);
+                let run = &mut self.pixels[start + 3 * cols.start..start + 3 * cols.end];
+                for px in run.chunks_exact_mut(3) {
+                    px.copy_from_slice(&color);
+                }
+            }
+        }
+    }
+
+    /// An overlay's line: the pixels whose centre lies within `width_px / 2` of the segment
+    /// (as [`Canvas::segment`] paints, up to rounding at the edge), each row's span computed,
+    /// not searched: work proportional to the rows and pixels it covers on the canvas.
+    pub(crate) fn capsule(&mut self, a: [f64; 2], b: [f64; 2], width_px: f64, color: [u8; 3]) {
+        let (ax, ay) = self.to_pixel(a);
+        let (bx, by) = self.to_pixel(b);
+        let w = 0.5 * width_px;
+        let (dx, dy) = (bx - ax, by - ay);
+        // The rows the segment can reach within the canvas's columns (as `segment`).
+        let (t0, t1) = interval_of(-w - 1.0, self.width as f64 + w + 1.0, ax, dx);
+        let (t0, t1) = (t0.max(0.0), t1.min(1.0));
+        if empty(t0, t1) {
+            return;
+        }
+        let (y0, y1) = (ay + t0 * dy, ay + t1 * dy);
+        let rows = self.clamped((0.0, 0.0, y0.min(y1) - w - 1.0, y0.max(y1) + w + 1.0)).0;
+        let len = dx.hypot(dy);
+        // The capsule is the union of the discs of radius w at both ends and the rectangle
+        // between them; on one row each is an interval, and their union (convex) is one.
+        // The rectangle's, with e = y - ay: along, (x - ax) dx in [-e dy, len² - e dy], so
+        // x - ax in e (-dy / dx) + [0, len² / dx] (sorted); across, (x - ax) dy in
+        // e dx ± w len, so x - ax in e (dx / dy) ± w len / |dy|; where dx or dy is 0, a
+        // condition on e alone.
+        let disc = |cx: f64, cy: f64, y: f64| {
+            let h2 = w * w - (y - cy) * (y - cy);
+            if h2 >= 0.0 {
+                let h = h2.sqrt();
+                (cx - h, cx + h)
+            } else {
+                (f64::INFINITY, f64::NEG_INFINITY)
+            }
+        };
+        const ALL: (f64, f64) = (f64::NEG_INFINITY, f64::INFINITY);
+        const NONE: (f64, f64) = (1.0, 0.0);
+        let (k_along, c_along) = (-dy / dx, len * len / dx);
+        let along = |e: f64| match dx == 0.0 {
+            true if -e * dy <= 0.0 && 0.0 <= len * len - e * dy => ALL,
+            true => NONE,
+            false => (e * k_along + c_along.min(0.0), e * k_along + c_along.max(0.0)),
+        };
+        let (k_across, c_across) = (dx / dy, w * len / dy.abs());
+        let across = |e: f64| match dy == 0.0 {
+            true if (e * dx).abs() <= w * len => ALL,
+            true => NONE,
+            false => (e * k_across - c_across, e * k_across + c_across),
+        };
+        let spans = |y: f64| {
+            let (a_lo, a_hi) = disc(ax, ay, y);
+            let (b_lo, b_hi) = disc(bx, by, y);
+            let (mut lo, mut hi) = (a_lo.min(b_lo), a_hi.max(b_hi));
+            if len > 1e-9 {
+                let ((p0, p1), (q0, q1)) = (along(y - ay), across(y - ay));
+                let (r0, r1) = (p0.max(q0), p1.min(q1));
+                if !empty(r0, r1) {
+                    (lo, hi) = (lo.min(ax + r0), hi.max(ax + r1));
+                }
+            }
+            [(lo, hi), NONE]
+        };
+        self.fill_exact_spans(rows, color, spans);
+    }
+
+    /// An overlay's dot: the pixels whose centre lies within `radius_px` of `centre`, each
+    /// row's span computed.
+    pub(crate) fn dot(&mut self, centre: [f64; 2], radius_px: f64, color: [u8; 3]) {
+        let (cx, cy) = self.to_pixel(centre);
+        let r = radius_px;
+        let rows = self.clamped((0.0, 0.0, cy - r, cy + r)).0;
+        self.fill_exact_spans(rows, color, |y| {
+            let h2 = r * r - (y - cy) * (y - cy);
+            let h = if h2 >= 0.0 { h2.sqrt() } else { f64::NEG_INFINITY };
+            [(cx - h, cx + h), (1.0, 0.0)]
+        });
+    }
+
+    /// An overlay's ring (a marker's): the pixels whose centre lies within `width_px / 2` of
+    /// the circle of radius `radius_px` round `centre`, each row's spans computed.
+    pub(crate) fn band(&mut self, centre: [f64; 2], radius_px: f64, width_px: f64, color: [u8; 3]) {
+        let (cx, cy) = self.to_pixel(centre);
+        let (outer, inner) = (radius_px + 0.5 * width_px, radius_px - 0.5 * width_px);
+        let rows = self.clamped((0.0, 0.0, cy - outer, cy + outer)).0;
+        self.fill_exact_spans(rows, color, |y| {
+            let e2 = (y - cy) * (y - cy);
+            let (o2, i2) = (outer * outer - e2, inner * inner - e2);
+            if o2 < 0.0 {
+                return [(1.0, 0.0); 2];
+            }
+            let xo = o2.sqrt();
+            if inner > 0.0 && i2 > 0.0 {
+                let xi = i2.sqrt();
+                [(cx - xo, cx - xi), (cx + xi, cx + xo)]
+            } else {
+                [(cx - xo, cx + xo), (1.0, 0.0)]
+            }
+        });
+    }
+}
+
+/// The x (not clamped to [0, 1]) where `a + x d` lies in [lo, hi]: all (-inf, inf) where
+/// d = 0 and a does, none (an empty interval) where it does not.
+fn interval_of(lo: f64, hi: f64, a: f64, d: f64) -> (f64, f64) {
+    if d == 0.0 {
+        return if a >= lo && a <= hi { (f64::NEG_INFINITY, f64::INFINITY) } else { (1.0, 0.0) };
+    }
+    let (t1, t2) = ((lo - a) / d, (hi - a) / d);
+    (t1.min(t2), t1.max(t2))
 }
 
 /// Draws the current field (arrows, when the water has a current), the path, obstacles with
@@ -368,23 +501,34 @@ impl Canvas {
     /// and the fish's body (drawn again on top): the candidates (1 px, [`CANDIDATE_COLOUR`]), the
     /// highlighted obstacles (a 2 px ring 3 px outside each circle), the plans (2 px lines
     /// with a dot of radius 2.5 px at each point) and the markers (a 2 px ring of radius
-    /// 6 px around a dot of radius 2 px), all but the candidates in [`PLAN_COLOUR`].
+    /// 6 px around a dot of radius 2 px), all but the candidates in [`PLAN_COLOUR`]. Each
+    /// line, dot and ring is filled row by row over its span ([`Canvas::capsule`],
+    /// [`Canvas::dot`], [`Canvas::band`]), clipped to the canvas: the work is proportional
+    /// to the rows and pixels the overlay covers, at most the canvas's rows per shape plus
+    /// the pixels it paints.
     pub(crate) fn draw_overlay(&mut self, overlay: &Overlay) {
         for line in &overlay.candidates {
-            self.polyline(line, 1.0, CANDIDATE_COLOUR);
+            self.overlay_line(line, 1.0, CANDIDATE_COLOUR);
         }
         for &[x, y, radius] in &overlay.highlighted {
             self.ring([x, y], radius * self.scale + 3.0, 2.0, PLAN_COLOUR);
         }
         for line in &overlay.plans {
-            self.polyline(line, 2.0, PLAN_COLOUR);
+            self.overlay_line(line, 2.0, PLAN_COLOUR);
             for &p in line {
-                self.disc(p, 2.5, PLAN_COLOUR);
+                self.dot(p, 2.5, PLAN_COLOUR);
             }
         }
         for &p in &overlay.markers {
-            self.ring(p, 6.0, 2.0, PLAN_COLOUR);
-            self.disc(p, 2.0, PLAN_COLOUR);
+            self.band(p, 6.0, 2.0, PLAN_COLOUR);
+            self.dot(p, 2.0, PLAN_COLOUR);
+        }
+    }
+
+    /// An overlay's polyline: [`Canvas::capsule`] per segment.
+    fn overlay_line(&mut self, points: &[[f64; 2]], width_px: f64, color: [u8; 3]) {
+        for pair in points.windows(2) {
+            self.capsule(pair[0], pair[1], width_px, color);
         }
     }
 }
@@ -414,121 +558,4 @@ fn within(ex: f64, ey: f64, test: impl Fn(f64) -> bool) -> bool {
 }
 
 #[cfg(test)]
-pub(crate) mod tests {
-    use super::*;
-    use std::cell::Cell;
-
-    thread_local! {
-        /// Pixels whose centre a shape tested, on this thread (the drawing's work).
-        pub(crate) static EXAMINED: Cell<u64> = const { Cell::new(0) };
-    }
-
-    fn examined() -> u64 {
-        EXAMINED.with(|n| n.replace(0))
-    }
-
-    /// A 480 × 480 canvas over [0, 48] m², 10 px per metre.
-    fn canvas() -> Canvas {
-        Canvas::new(480, 480, [0.0, 48.0, 0.0, 48.0])
-    }
-
-    /// The old rasteriser: `inside` tested at every pixel of the canvas.
-    fn brute(c: &mut Canvas, color: [u8; 3], inside: impl Fn(f64, f64) -> bool) {
-        let (w, h) = (c.width, c.height);
-        for row in 0..h {
-            for col in 0..w {
-                if inside(col as f64 + 0.5, row as f64 + 0.5) {
-                    let i = 3 * (row * w + col);
-                    c.pixels[i..i + 3].copy_from_slice(&color);
-                }
-            }
-        }
-    }
-
-    /// A small deterministic generator (xorshift), uniform in [lo, hi).
-    struct Draw(u64);
-    impl Draw {
-        fn next(&mut self, lo: f64, hi: f64) -> f64 {
-            self.0 ^= self.0 << 13;
-            self.0 ^= self.0 >> 7;
-            self.0 ^= self.0 << 17;
-            lo + (hi - lo) * (self.0 >> 11) as f64 / (1u64 << 53) as f64
-        }
-    }
-
-    #[test]
-    fn overlay_segments_and_rings_paint_the_pixels_a_full_scan_paints() {
-        let mut draw = Draw(0x9E37_79B9_7F4A_7C15);
-        for k in 0..400 {
-            // Ends on, near and far off the canvas (some beyond it on both sides).
-            let spread = [5.0, 60.0, 500.0][k % 3];
-            let p = |d: &mut Draw| [d.next(-spread, 48.0 + spread), d.next(-spread, 48.0 + spread)];
-            let (a, b) = (p(&mut draw), p(&mut draw));
-            let a = if k % 7 == 0 { [b[0], a[1]] } else { a }; // vertical
-            let a = if k % 11 == 0 { [a[0], b[1]] } else { a }; // horizontal
-            let width = [1.0, 1.5, 2.0, 3.0][k % 4];
-            let (mut fast, mut full) = (canvas(), canvas());
-            fast.segment(a, b, width, PLAN_COLOUR);
-            let ((ax, ay), (bx, by)) = (full.to_pixel(a), full.to_pixel(b));
-            let (dx, dy, w) = (bx - ax, by - ay, 0.5 * width);
-            let len2 = (dx * dx + dy * dy).max(1e-12);
-            brute(&mut full, PLAN_COLOUR, |x, y| {
-                let t = (((x - ax) * dx + (y - ay) * dy) / len2).clamp(0.0, 1.0);
-                (x - ax - t * dx).hypot(y - ay - t * dy) <= w
-            });
-            assert!(fast.pixels == full.pixels, "segment {a:?} {b:?} width {width}");
-
-            let centre = p(&mut draw);
-            let radius = [0.3, 4.0, 30.0, 80.0, 2000.0][k % 5] * draw.next(0.5, 1.5);
-            let (mut fast, mut full) = (canvas(), canvas());
-            fast.ring(centre, radius * fast.scale, width, PLAN_COLOUR);
-            let (cx, cy) = full.to_pixel(centre);
-            let r = radius * full.scale;
-            brute(&mut full, PLAN_COLOUR, |x, y| ((x - cx).hypot(y - cy) - r).abs() <= w);
-            assert!(fast.pixels == full.pixels, "ring {centre:?} {radius} width {width}");
-
-            let (mut fast, mut full) = (canvas(), canvas());
-            let r = [0.2, 2.5, 6.0, 40.0][k % 4];
-            fast.disc(centre, r, PLAN_COLOUR);
-            let r = r.max(0.5);
-            brute(&mut full, PLAN_COLOUR, |x, y| (x - cx).hypot(y - cy) <= r);
-            assert!(fast.pixels == full.pixels, "disc {centre:?} {r}");
-        }
-    }
-
-    #[test]
-    fn overlay_drawing_work_is_bounded_by_the_pixels_a_shape_covers() {
-        let mut c = canvas();
-        examined();
-        // Corner to corner: a 680 px line, 2 px wide, among 230,400 pixels.
-        c.segment([0.0, 0.0], [48.0, 48.0], 2.0, PLAN_COLOUR);
-        let n = examined();
-        assert!(n < 480 * 10, "{n} pixels examined for one diagonal");
-        // Off the canvas, across all its rows; a ring round the whole canvas; one beside it.
-        c.segment([-3.0, -100.0], [-2.0, 200.0], 2.0, PLAN_COLOUR);
-        c.ring([24.0, 24.0], 1000.0 * c.scale, 2.0, PLAN_COLOUR);
-        c.ring([-500.0, 24.0], 400.0 * c.scale, 2.0, PLAN_COLOUR);
-        assert_eq!(examined(), 0);
-        // 100,000 points at random over the scene: the full-canvas scan per segment examined
-        // about a third of the canvas each (~8e9 in all); now about 10 pixels per pixel of
-        // length (each row's span plus its margins).
-        let mut draw = Draw(7);
-        let points: Vec<[f64; 2]> =
-            (0..100_000).map(|_| [draw.next(-10.0, 58.0), draw.next(-10.0, 58.0)]).collect();
-        let length: f64 = points
-            .windows(2)
-            .map(|p| (p[1][0] - p[0][0]).hypot(p[1][1] - p[0][1]) * c.scale + 4.0)
-            .sum();
-        c.polyline(&points, 2.0, PLAN_COLOUR);
-        let n = examined();
-        assert!((n as f64) < 10.0 * length, "{n} pixels examined for {length:.0} px of lines");
-        let overlay = Overlay {
-            plans: vec![points[..50_000].to_vec()],
-            candidates: vec![points[50_000..].to_vec()],
-            ..Overlay::default()
-        };
-        canvas().draw_overlay(&overlay);
-        let n = examined();
-        assert!((n as f64) < 10.0 * length + 100.0 * 100_000.0, "{n} examined for the overlay");
-    }
-}
+pub(crate) mod tests;

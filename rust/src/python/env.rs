@@ -422,8 +422,9 @@ impl PyFishEnv {
     }
 
     /// An RGB image of the scene, shape (height, width, 3), uint8; with `overlay` (a dict as
-    /// `AgentCore.overlay()` returns) an agent's plan drawn on top. Without one, or with an
-    /// empty one, the same frame byte for byte.
+    /// `AgentCore.overlay()` returns, at most 100,000 points) an agent's plan drawn on top, in
+    /// time proportional to the pixels it covers (each line filled row by row over its span,
+    /// clipped to the frame). Without one, or with an empty one, the same frame byte for byte.
     #[pyo3(signature = (width = 480, height = 480, overlay = None))]
     fn render<'py>(
         &self,

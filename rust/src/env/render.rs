@@ -1,5 +1,8 @@
 //! A small software rasteriser for `render_mode="rgb_array"`: no display, no extra dependency.
 
+use std::cmp::Ordering;
+use std::ops::Range;
+
 use crate::model::{State, PSI, X, Y};
 use crate::overlay::Overlay;
 use crate::scenario::Scenario;
@@ -55,21 +58,69 @@ impl Canvas {
         ((p[0] - self.x0) * self.scale, (self.y1 - p[1]) * self.scale)
     }
 
-    /// Paints every pixel whose centre satisfies `inside(px, py)` in the pixel box given.
+    /// The rows and columns of the pixel box given, clamped to the canvas: the pixels a
+    /// shape in that box may paint.
+    fn clamped(&self, bbox: (f64, f64, f64, f64)) -> (Range<usize>, Range<usize>) {
+        let (x_lo, x_hi, y_lo, y_hi) = bbox;
+        let clamp = |v: f64, n: usize| v.max(0.0).min(n as f64) as usize;
+        let rows = clamp(y_lo.floor(), self.height)..clamp(y_hi.ceil() + 1.0, self.height);
+        let cols = clamp(x_lo.floor(), self.width)..clamp(x_hi.ceil() + 1.0, self.width);
+        (rows, cols)
+    }
+
+    /// Paints the pixels of `cols` in `row` whose centre satisfies `inside(px, py)`.
+    fn paint_run(
+        &mut self,
+        row: usize,
+        cols: Range<usize>,
+        color: [u8; 3],
+        inside: &impl Fn(f64, f64) -> bool,
+    ) {
+        #[cfg(test)]
+        tests::EXAMINED.with(|n| n.set(n.get() + cols.len() as u64));
+        let y = row as f64 + 0.5;
+        for col in cols {
+            if inside(col as f64 + 0.5, y) {
+                let i = 3 * (row * self.width + col);
+                self.pixels[i..i + 3].copy_from_slice(&color);
+            }
+        }
+    }
+
+    /// Paints every pixel whose centre satisfies `inside(px, py)` in the pixel box given
+    /// (for a shape that fills most of its box: a disc).
     fn fill(
         &mut self,
         bbox: (f64, f64, f64, f64),
         color: [u8; 3],
         inside: impl Fn(f64, f64) -> bool,
     ) {
-        let (x_lo, x_hi, y_lo, y_hi) = bbox;
-        let clamp = |v: f64, n: usize| v.max(0.0).min(n as f64) as usize;
-        for row in clamp(y_lo.floor(), self.height)..clamp(y_hi.ceil() + 1.0, self.height) {
-            for col in clamp(x_lo.floor(), self.width)..clamp(x_hi.ceil() + 1.0, self.width) {
-                if inside(col as f64 + 0.5, row as f64 + 0.5) {
-                    let i = 3 * (row * self.width + col);
-                    self.pixels[i..i + 3].copy_from_slice(&color);
-                }
+        let (rows, cols) = self.clamped(bbox);
+        for row in rows {
+            self.paint_run(row, cols.clone(), color, &inside);
+        }
+    }
+
+    /// [`Canvas::fill`] for a thin shape: in each row of the box only the columns of the
+    /// (at most two) x-intervals `spans(row centre)` gives, which must hold every pixel
+    /// centre of that row satisfying `inside`; the same pixels painted, the work
+    /// proportional to the pixels in the spans, not the box.
+    fn fill_spans(
+        &mut self,
+        bbox: (f64, f64, f64, f64),
+        rows: Range<usize>,
+        color: [u8; 3],
+        spans: impl Fn(f64) -> [(f64, f64); 2],
+        inside: impl Fn(f64, f64) -> bool,
+    ) {
+        let (box_rows, box_cols) = self.clamped(bbox);
+        let rows = rows.start.max(box_rows.start)..rows.end.min(box_rows.end);
+        let clamp = |v: f64| v.max(box_cols.start as f64).min(box_cols.end as f64) as usize;
+        for row in rows {
+            for (lo, hi) in spans(row as f64 + 0.5) {
+                // The columns whose centre (col + 0.5) lies in [lo, hi].
+                let cols = clamp((lo - 0.5).ceil())..clamp((hi - 0.5).floor() + 1.0);
+                self.paint_run(row, cols, color, &inside);
             }
         }
     }
@@ -77,15 +128,46 @@ impl Canvas {
     pub(crate) fn disc(&mut self, centre: [f64; 2], radius_px: f64, color: [u8; 3]) {
         let (cx, cy) = self.to_pixel(centre);
         let r = radius_px.max(0.5);
-        self.fill((cx - r, cx + r, cy - r, cy + r), color, |x, y| (x - cx).hypot(y - cy) <= r);
+        self.fill((cx - r, cx + r, cy - r, cy + r), color, |x, y| {
+            within(x - cx, y - cy, |d| d <= r)
+        });
     }
 
     pub(crate) fn ring(&mut self, centre: [f64; 2], radius_px: f64, width_px: f64, color: [u8; 3]) {
         let (cx, cy) = self.to_pixel(centre);
         let (r, w) = (radius_px, 0.5 * width_px);
-        self.fill((cx - r - w, cx + r + w, cy - r - w, cy + r + w), color, |x, y| {
-            ((x - cx).hypot(y - cy) - r).abs() <= w
-        });
+        // Nothing to paint where the band misses the canvas, or the canvas lies in its hole.
+        let (w_px, h_px) = (self.width as f64, self.height as f64);
+        let nearest = (cx - cx.clamp(0.0, w_px)).hypot(cy - cy.clamp(0.0, h_px));
+        let farthest = cx.abs().max((cx - w_px).abs()).hypot(cy.abs().max((cy - h_px).abs()));
+        if !(nearest <= r + w + 2.0 && farthest >= r - w - 2.0) {
+            return;
+        }
+        // Each row's pixels of the band, with a quarter pixel of margin (for rounding):
+        // |x - cx| within [sqrt(inner² - dy²), sqrt(outer² - dy²)].
+        let (outer, inner) = (r + w + 0.25, r - w - 0.25);
+        let spans = |y: f64| {
+            let dy = y - cy;
+            let reach = outer * outer - dy * dy;
+            if empty(0.0, reach) {
+                return [(1.0, 0.0); 2];
+            }
+            let xo = reach.sqrt();
+            let hole = inner * inner - dy * dy;
+            if inner > 0.0 && hole > 0.0 {
+                let xi = hole.sqrt();
+                [(cx - xo, cx - xi), (cx + xi, cx + xo)]
+            } else {
+                [(cx - xo, cx + xo), (1.0, 0.0)]
+            }
+        };
+        self.fill_spans(
+            (cx - r - w, cx + r + w, cy - r - w, cy + r + w),
+            0..self.height,
+            color,
+            spans,
+            |x, y| within(x - cx, y - cy, |d| (d - r).abs() <= w),
+        );
     }
 
     pub(crate) fn segment(&mut self, a: [f64; 2], b: [f64; 2], width_px: f64, color: [u8; 3]) {
@@ -94,12 +176,41 @@ impl Canvas {
         let w = 0.5 * width_px;
         let (dx, dy) = (bx - ax, by - ay);
         let len2 = (dx * dx + dy * dy).max(1e-12);
-        self.fill(
+        // A pixel within w of the segment is within w of a point a + t (b - a) in x and in
+        // y; `m` adds a quarter pixel of margin (for rounding). First the t where that point
+        // can reach the canvas in x (its rows), then, per row, the t where it can in y (its
+        // columns).
+        let m = w + 0.25;
+        let ts = |lo: f64, hi: f64, a: f64, d: f64| -> (f64, f64) {
+            if d == 0.0 {
+                return if a >= lo && a <= hi { (0.0, 1.0) } else { (1.0, 0.0) };
+            }
+            let (t1, t2) = ((lo - a) / d, (hi - a) / d);
+            (t1.min(t2).max(0.0), t1.max(t2).min(1.0))
+        };
+        let (t0, t1) = ts(-m - 1.0, self.width as f64 + m + 1.0, ax, dx);
+        if empty(t0, t1) {
+            return;
+        }
+        let (y0, y1) = (ay + t0 * dy, ay + t1 * dy);
+        let rows = self.clamped((0.0, 0.0, y0.min(y1) - m - 1.0, y0.max(y1) + m + 1.0)).0;
+        let spans = |y: f64| {
+            let (s0, s1) = ts(y - m, y + m, ay, dy);
+            let (s0, s1) = (s0.max(t0), s1.min(t1));
+            if empty(s0, s1) {
+                return [(1.0, 0.0); 2];
+            }
+            let (x0, x1) = (ax + s0 * dx, ax + s1 * dx);
+            [(x0.min(x1) - m, x0.max(x1) + m), (1.0, 0.0)]
+        };
+        self.fill_spans(
             (ax.min(bx) - w, ax.max(bx) + w, ay.min(by) - w, ay.max(by) + w),
+            rows,
             color,
+            spans,
             |x, y| {
                 let t = (((x - ax) * dx + (y - ay) * dy) / len2).clamp(0.0, 1.0);
-                (x - ax - t * dx).hypot(y - ay - t * dy) <= w
+                within(x - ax - t * dx, y - ay - t * dy, |d| d <= w)
             },
         );
     }
@@ -158,6 +269,139 @@ impl Canvas {
             self.segment(pair[0], pair[1], width_px, color);
         }
     }
+
+    /// Paints, in each of `rows`, the pixels whose centre lies in one of the (at most two)
+    /// x-intervals `spans(row centre)` (none where one is empty), testing no pixel.
+    fn fill_exact_spans(
+        &mut self,
+        rows: Range<usize>,
+        color: [u8; 3],
+        spans: impl Fn(f64) -> [(f64, f64); 2],
+    ) {
+        let clamp = |v: f64| v.max(0.0).min(self.width as f64) as usize;
+        for row in rows {
+            for (lo, hi) in spans(row as f64 + 0.5) {
+                let cols = clamp((lo - 0.5).ceil())..clamp((hi - 0.5).floor() + 1.0);
+                if cols.is_empty() {
+                    continue;
+                }
+                #[cfg(test)]
+                tests::EXAMINED.with(|n| n.set(n.get() + cols.len() as u64));
+                let start = 3 * (row * self.width);
+                let run = &mut self.pixels[start + 3 * cols.start..start + 3 * cols.end];
+                for px in run.chunks_exact_mut(3) {
+                    px.copy_from_slice(&color);
+                }
+            }
+        }
+    }
+
+    /// An overlay's line: the pixels whose centre lies within `width_px / 2` of the segment
+    /// (as [`Canvas::segment`] paints, up to rounding at the edge), each row's span computed,
+    /// not searched: work proportional to the rows and pixels it covers on the canvas.
+    pub(crate) fn capsule(&mut self, a: [f64; 2], b: [f64; 2], width_px: f64, color: [u8; 3]) {
+        let (ax, ay) = self.to_pixel(a);
+        let (bx, by) = self.to_pixel(b);
+        let w = 0.5 * width_px;
+        let (dx, dy) = (bx - ax, by - ay);
+        // The rows the segment can reach within the canvas's columns (as `segment`).
+        let (t0, t1) = interval_of(-w - 1.0, self.width as f64 + w + 1.0, ax, dx);
+        let (t0, t1) = (t0.max(0.0), t1.min(1.0));
+        if empty(t0, t1) {
+            return;
+        }
+        let (y0, y1) = (ay + t0 * dy, ay + t1 * dy);
+        let rows = self.clamped((0.0, 0.0, y0.min(y1) - w - 1.0, y0.max(y1) + w + 1.0)).0;
+        let len = dx.hypot(dy);
+        // The capsule is the union of the discs of radius w at both ends and the rectangle
+        // between them; on one row each is an interval, and their union (convex) is one.
+        // The rectangle's, with e = y - ay: along, (x - ax) dx in [-e dy, len² - e dy], so
+        // x - ax in e (-dy / dx) + [0, len² / dx] (sorted); across, (x - ax) dy in
+        // e dx ± w len, so x - ax in e (dx / dy) ± w len / |dy|; where dx or dy is 0, a
+        // condition on e alone.
+        let disc = |cx: f64, cy: f64, y: f64| {
+            let h2 = w * w - (y - cy) * (y - cy);
+            if h2 >= 0.0 {
+                let h = h2.sqrt();
+                (cx - h, cx + h)
+            } else {
+                (f64::INFINITY, f64::NEG_INFINITY)
+            }
+        };
+        const ALL: (f64, f64) = (f64::NEG_INFINITY, f64::INFINITY);
+        const NONE: (f64, f64) = (1.0, 0.0);
+        let (k_along, c_along) = (-dy / dx, len * len / dx);
+        let along = |e: f64| match dx == 0.0 {
+            true if -e * dy <= 0.0 && 0.0 <= len * len - e * dy => ALL,
+            true => NONE,
+            false => (e * k_along + c_along.min(0.0), e * k_along + c_along.max(0.0)),
+        };
+        let (k_across, c_across) = (dx / dy, w * len / dy.abs());
+        let across = |e: f64| match dy == 0.0 {
+            true if (e * dx).abs() <= w * len => ALL,
+            true => NONE,
+            false => (e * k_across - c_across, e * k_across + c_across),
+        };
+        let spans = |y: f64| {
+            let (a_lo, a_hi) = disc(ax, ay, y);
+            let (b_lo, b_hi) = disc(bx, by, y);
+            let (mut lo, mut hi) = (a_lo.min(b_lo), a_hi.max(b_hi));
+            if len > 1e-9 {
+                let ((p0, p1), (q0, q1)) = (along(y - ay), across(y - ay));
+                let (r0, r1) = (p0.max(q0), p1.min(q1));
+                if !empty(r0, r1) {
+                    (lo, hi) = (lo.min(ax + r0), hi.max(ax + r1));
+                }
+            }
+            [(lo, hi), NONE]
+        };
+        self.fill_exact_spans(rows, color, spans);
+    }
+
+    /// An overlay's dot: the pixels whose centre lies within `radius_px` of `centre`, each
+    /// row's span computed.
+    pub(crate) fn dot(&mut self, centre: [f64; 2], radius_px: f64, color: [u8; 3]) {
+        let (cx, cy) = self.to_pixel(centre);
+        let r = radius_px;
+        let rows = self.clamped((0.0, 0.0, cy - r, cy + r)).0;
+        self.fill_exact_spans(rows, color, |y| {
+            let h2 = r * r - (y - cy) * (y - cy);
+            let h = if h2 >= 0.0 { h2.sqrt() } else { f64::NEG_INFINITY };
+            [(cx - h, cx + h), (1.0, 0.0)]
+        });
+    }
+
+    /// An overlay's ring (a marker's): the pixels whose centre lies within `width_px / 2` of
+    /// the circle of radius `radius_px` round `centre`, each row's spans computed.
+    pub(crate) fn band(&mut self, centre: [f64; 2], radius_px: f64, width_px: f64, color: [u8; 3]) {
+        let (cx, cy) = self.to_pixel(centre);
+        let (outer, inner) = (radius_px + 0.5 * width_px, radius_px - 0.5 * width_px);
+        let rows = self.clamped((0.0, 0.0, cy - outer, cy + outer)).0;
+        self.fill_exact_spans(rows, color, |y| {
+            let e2 = (y - cy) * (y - cy);
+            let (o2, i2) = (outer * outer - e2, inner * inner - e2);
+            if o2 < 0.0 {
+                return [(1.0, 0.0); 2];
+            }
+            let xo = o2.sqrt();
+            if inner > 0.0 && i2 > 0.0 {
+                let xi = i2.sqrt();
+                [(cx - xo, cx - xi), (cx + xi, cx + xo)]
+            } else {
+                [(cx - xo, cx + xo), (1.0, 0.0)]
+            }
+        });
+    }
+}
+
+/// The x (not clamped to [0, 1]) where `a + x d` lies in [lo, hi]: all (-inf, inf) where
+/// d = 0 and a does, none (an empty interval) where it does not.
+fn interval_of(lo: f64, hi: f64, a: f64, d: f64) -> (f64, f64) {
+    if d == 0.0 {
+        return if a >= lo && a <= hi { (f64::NEG_INFINITY, f64::INFINITY) } else { (1.0, 0.0) };
+    }
+    let (t1, t2) = ((lo - a) / d, (hi - a) / d);
+    (t1.min(t2), t1.max(t2))
 }
 
 /// Draws the current field (arrows, when the water has a current), the path, obstacles with
@@ -257,23 +501,61 @@ impl Canvas {
     /// and the fish's body (drawn again on top): the candidates (1 px, [`CANDIDATE_COLOUR`]), the
     /// highlighted obstacles (a 2 px ring 3 px outside each circle), the plans (2 px lines
     /// with a dot of radius 2.5 px at each point) and the markers (a 2 px ring of radius
-    /// 6 px around a dot of radius 2 px), all but the candidates in [`PLAN_COLOUR`].
+    /// 6 px around a dot of radius 2 px), all but the candidates in [`PLAN_COLOUR`]. Each
+    /// line, dot and ring is filled row by row over its span ([`Canvas::capsule`],
+    /// [`Canvas::dot`], [`Canvas::band`]), clipped to the canvas: the work is proportional
+    /// to the rows and pixels the overlay covers, at most the canvas's rows per shape plus
+    /// the pixels it paints.
     pub(crate) fn draw_overlay(&mut self, overlay: &Overlay) {
         for line in &overlay.candidates {
-            self.polyline(line, 1.0, CANDIDATE_COLOUR);
+            self.overlay_line(line, 1.0, CANDIDATE_COLOUR);
         }
         for &[x, y, radius] in &overlay.highlighted {
             self.ring([x, y], radius * self.scale + 3.0, 2.0, PLAN_COLOUR);
         }
         for line in &overlay.plans {
-            self.polyline(line, 2.0, PLAN_COLOUR);
+            self.overlay_line(line, 2.0, PLAN_COLOUR);
             for &p in line {
-                self.disc(p, 2.5, PLAN_COLOUR);
+                self.dot(p, 2.5, PLAN_COLOUR);
             }
         }
         for &p in &overlay.markers {
-            self.ring(p, 6.0, 2.0, PLAN_COLOUR);
-            self.disc(p, 2.0, PLAN_COLOUR);
+            self.band(p, 6.0, 2.0, PLAN_COLOUR);
+            self.dot(p, 2.0, PLAN_COLOUR);
+        }
+    }
+
+    /// An overlay's polyline: [`Canvas::capsule`] per segment.
+    fn overlay_line(&mut self, points: &[[f64; 2]], width_px: f64, color: [u8; 3]) {
+        for pair in points.windows(2) {
+            self.capsule(pair[0], pair[1], width_px, color);
         }
     }
 }
+
+/// Whether [lo, hi] holds nothing (NaN included).
+fn empty(lo: f64, hi: f64) -> bool {
+    !matches!(lo.partial_cmp(&hi), Some(Ordering::Less | Ordering::Equal))
+}
+
+/// `test(ex.hypot(ey))`, for a test that holds on one interval of distances at least 0.5 px
+/// wide (a disc's, a ring's, a line's): the same answer, without `hypot` where the distance is
+/// clearly on one side. Below 1e9 px, `sqrt(ex² + ey²)` is within a few ulps (< 1e-6 px) of
+/// `hypot`, so where the test agrees `tol` either side of it (at most 0.1 px) it agrees at
+/// `hypot` too.
+#[inline]
+fn within(ex: f64, ey: f64, test: impl Fn(f64) -> bool) -> bool {
+    let s = ex * ex + ey * ey;
+    if s < 1e18 {
+        let d = s.sqrt();
+        let tol = 1e-10 * (1.0 + d);
+        let (near, far) = (test(d - tol), test(d + tol));
+        if near == far {
+            return near;
+        }
+    }
+    test(ex.hypot(ey))
+}
+
+#[cfg(test)]
+pub(crate) mod tests;

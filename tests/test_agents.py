@@ -138,6 +138,7 @@ def test_bad_use_raises_clear_errors():
     assert "prediction_horizon" in nmpc_keys()
 
 
+@pytest.mark.slow  # 8 closed-loop NMPC episodes
 def test_random_tracks_with_obstacles_keep_clear():
     collisions, violations = 0, 0
     for seed in range(8):

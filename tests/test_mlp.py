@@ -66,6 +66,7 @@ def rms(episode: dict) -> float:
     return float(np.sqrt(np.mean(episode["tracking_error"] ** 2)))
 
 
+@pytest.mark.slow  # 100 closed-loop episodes (MLP and NMPC on 50 tracks)
 def test_on_50_held_out_tracks_it_succeeds_without_collision_near_nmpc():
     episodes = held_out("mlp")
     reasons = [e["end_reason"] for e in episodes]
@@ -112,7 +113,9 @@ def current_max_cross_track(agent: str, env_id: str) -> float:
     return worst
 
 
-@pytest.mark.parametrize("env_id", PAPER_IDS[:2])
+@pytest.mark.parametrize(
+    "env_id", [PAPER_IDS[0], pytest.param(PAPER_IDS[1], marks=pytest.mark.slow)]
+)
 def test_in_a_02_current_it_tracks_within_1_5x_offset_free_nmpc(env_id):
     mlp, nmpc = current_max_cross_track("mlp", env_id), current_max_cross_track("nmpc", env_id)
     assert mlp <= 1.5 * nmpc, (mlp, nmpc)

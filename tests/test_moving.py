@@ -168,6 +168,7 @@ def test_nmpc_keeps_clear_of_the_moving_obstacles_on_the_circle_course():
     assert record["obstacle_positions"].shape == (record["steps"] + 1, 3, 2)
 
 
+@pytest.mark.slow  # 50 closed-loop NMPC episodes
 def test_nmpc_crosses_50_random_tracks_with_moving_obstacles_without_a_collision():
     env = gym.make("fishenv/RandomTrackMoving-v0")
     ends, unsafe, obstacles = [], [], 0

@@ -6,6 +6,7 @@ bit). The Rust tests (rust/tests/currents.rs) check the same on a plant simulate
 
 from __future__ import annotations
 
+import functools
 import math
 import pickle
 
@@ -16,6 +17,10 @@ import pytest
 from fishenv.agents import DWA, NMPC, nmpc_keys
 
 DIRECTIONS = [k * math.pi / 4 for k in range(8)]
+#: The first direction in the fast lane, the other seven in the slow one (`pytest -m slow`).
+SOME_DIRECTIONS = [DIRECTIONS[0]] + [
+    pytest.param(d, marks=pytest.mark.slow) for d in DIRECTIONS[1:]
+]
 
 
 def uniform(speed: float, direction: float) -> list[dict]:
@@ -38,7 +43,7 @@ def test_s_curve_within_5_cm_in_a_current(direction):
     assert np.allclose(agent.current_estimate, expected, atol=0.02), agent.current_estimate
 
 
-@pytest.mark.parametrize("direction", DIRECTIONS)
+@pytest.mark.parametrize("direction", SOME_DIRECTIONS)
 def test_cloverleaf_within_8_cm_in_a_current(direction):
     e = episode(
         "fishenv/Cloverleaf-v0", NMPC(current_model="estimated"), current=uniform(0.2, direction)
@@ -48,7 +53,13 @@ def test_cloverleaf_within_8_cm_in_a_current(direction):
     assert worst <= 0.08, f"max |cross-track| {worst:.4f} m"
 
 
-@pytest.mark.parametrize("direction", DIRECTIONS)
+@functools.cache
+def _calm_circle_peak_tracking_error() -> float:
+    calm = NMPC().run_episode(gym.make("fishenv/CircleObstacles-v0"), seed=0)
+    return float(np.max(calm["tracking_error"]))
+
+
+@pytest.mark.parametrize("direction", SOME_DIRECTIONS)
 def test_circle_obstacles_kept_clear_in_a_current(direction):
     e = episode(
         "fishenv/CircleObstacles-v0",
@@ -62,8 +73,7 @@ def test_circle_obstacles_kept_clear_in_a_current(direction):
     assert deviation <= 0.6, f"max |cross-track| {deviation:.4f} m"
     # The time-indexed tracking error cannot meet 0.6 m: the paper's NMPC in calm water peaks
     # at 0.749 m (it falls behind the reference while passing an obstacle); held to that.
-    calm = NMPC().run_episode(gym.make("fishenv/CircleObstacles-v0"), seed=0)
-    assert np.max(e["tracking_error"]) <= np.max(calm["tracking_error"])
+    assert np.max(e["tracking_error"]) <= _calm_circle_peak_tracking_error()
 
 
 def test_a_cross_current_leaves_no_offset_on_a_straight_track():
@@ -78,6 +88,7 @@ def test_a_cross_current_leaves_no_offset_on_a_straight_track():
     assert means["oracle"] < means["none"], means
 
 
+@pytest.mark.slow  # 20 closed-loop episodes
 def test_no_collision_in_turbulence_with_damping_and_lag():
     config = {
         "current": [{"kind": "gauss_markov", "intensity": 0.1, "time_constant": 2.0}],
@@ -96,6 +107,7 @@ def test_no_collision_in_turbulence_with_damping_and_lag():
     assert min(closest) > 0.2
 
 
+@pytest.mark.slow  # 20 closed-loop episodes
 def test_a_margin_from_the_disturbance_bound_holds_the_safety_distance_in_turbulence():
     """Turbulence of std σ and correlation time τ changes the current over the horizon
     H = Np T by a std of σ √(1 − e^(−2H/τ)) = 0.063 m/s (σ 0.1 m/s, τ 2 s, H 0.5 s), which
@@ -188,7 +200,12 @@ def test_keywords_are_described_and_checked():
 
 
 @pytest.mark.parametrize(
-    "env_id", ["fishenv/SCurve-v0", "fishenv/CircleObstacles-v0", "fishenv/Track-v0"]
+    "env_id",
+    [
+        "fishenv/SCurve-v0",
+        pytest.param("fishenv/CircleObstacles-v0", marks=pytest.mark.slow),
+        "fishenv/Track-v0",
+    ],
 )
 def test_in_calm_water_every_current_model_is_the_papers_controller(env_id):
     # The innovation is exactly zero in calm water (the estimator predicts with the model and

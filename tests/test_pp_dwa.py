@@ -85,8 +85,17 @@ def test_pure_pursuit_default_lookahead_cuts_corners_like_the_paper():
     assert 0.1 <= worst <= 0.4, worst
 
 
-@pytest.mark.parametrize("env_id", PAPER_IDS)
-@pytest.mark.parametrize("agent", sorted(AGENTS))
+@pytest.mark.parametrize(
+    ("agent", "env_id"),
+    [
+        # DWA's Python loop round the cloverleaf is the longest (seconds): the slow lane's.
+        pytest.param(agent, env_id, marks=pytest.mark.slow)
+        if (agent, env_id) == ("dwa", "fishenv/Cloverleaf-v0")
+        else (agent, env_id)
+        for agent in sorted(AGENTS)
+        for env_id in PAPER_IDS
+    ],
+)
 def test_rust_episode_equals_the_gymnasium_loop_bit_for_bit(agent, env_id):
     rust = episode(agent, env_id)
     python = python_episode(env_id, AGENTS[agent](), seed=0)

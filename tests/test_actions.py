@@ -1,55 +1,18 @@
-"""Random and malformed actions: the env stays finite, in its space, and unchanged by a
-rejected call; finite out-of-range actions are clipped."""
+"""How an action is read, the same on every id (so on one id here): malformed actions raise,
+naming `action`, and change nothing; finite out-of-range ones are clipped; other array forms,
+lists and integers equal their float32 value. Per id, test_conformance_env.py steps random
+actions (the observations stay in their space) and one malformed action of each kind."""
 
 from __future__ import annotations
 
 import gymnasium as gym
 import numpy as np
 import pytest
-from _rollout import obs_dim
 
-import fishenv
+import fishenv  # noqa: F401  (registers the ids)
 
-ENV_IDS = list(fishenv.ENV_IDS)
-N_RANDOM = 100_000
-
-
-@pytest.mark.parametrize("env_id", ENV_IDS)
-def test_random_actions_stay_finite_and_in_space(env_id):
-    env = gym.make(env_id)
-    space = env.observation_space
-    actions = np.random.default_rng(2024).uniform(-1.5, 1.5, (N_RANDOM, 2)).astype(np.float32)
-    observations = np.empty((2 * N_RANDOM + 1, obs_dim(env_id)), dtype=np.float32)
-    rewards = np.empty(N_RANDOM, dtype=np.float64)
-    obs, _ = env.reset(seed=0)
-    observations[0] = obs
-    n_obs, episodes = 1, 0
-    ends = set()
-    step = env.step
-    for i in range(N_RANDOM):
-        obs, reward, terminated, truncated, info = step(actions[i])
-        observations[n_obs] = obs
-        rewards[i] = reward
-        n_obs += 1
-        if terminated or truncated:
-            ends.add(info["end_reason"])
-            obs, _ = env.reset()
-            observations[n_obs] = obs
-            n_obs += 1
-            episodes += 1
-    observations = observations[:n_obs]
-    assert np.isfinite(observations).all()
-    assert np.isfinite(rewards).all()
-    assert (observations >= space.low).all() and (observations <= space.high).all()
-    assert np.isfinite(env.unwrapped.state).all()
-    assert episodes > 10
-    assert "diverged" not in ends
-    # Random actions explore: the speeds reach 1 m/s somewhere, or the plant's speed cap.
-    cap = env.unwrapped.config["max_speed"]
-    if cap is None:
-        assert np.abs(observations[:, :2]).max() > 1.0
-    else:
-        assert np.hypot(*observations[:, :2].T).max() >= 0.999 * cap
+#: The id the action forms are read on here (the reading is the same on every id).
+ENV_ID = "fishenv/MovingObstacles-v0"
 
 
 # --------------------------------------------------------------------------- malformed actions
@@ -116,10 +79,9 @@ def _assert_steps_equal(ra, rb):
             assert ia[key] == ib[key], key
 
 
-@pytest.mark.parametrize("env_id", ENV_IDS)
 @pytest.mark.parametrize("bad", list(BAD_ACTIONS.values()), ids=list(BAD_ACTIONS))
-def test_bad_action_raises_and_changes_nothing(env_id, bad):
-    env, twin = _pair(env_id)
+def test_bad_action_raises_and_changes_nothing(bad):
+    env, twin = _pair(ENV_ID)
     u = env.unwrapped
     state, time, steps = u.state, u.time, u.core.steps
     with pytest.raises(ValueError, match="`action`"):
@@ -189,10 +151,9 @@ CLIPPED = [
 ]
 
 
-@pytest.mark.parametrize("env_id", ENV_IDS)
 @pytest.mark.parametrize(("raw", "clipped"), CLIPPED)
-def test_out_of_bounds_actions_are_clipped(env_id, raw, clipped):
-    env, twin = _pair(env_id)
+def test_out_of_bounds_actions_are_clipped(raw, clipped):
+    env, twin = _pair(ENV_ID)
     for _ in range(3):
         ra = env.step(np.array(raw, dtype=np.float32))
         rb = twin.step(np.array(clipped, dtype=np.float32))

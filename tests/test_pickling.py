@@ -1,6 +1,7 @@
-"""Pickling: `pickle`, `copy.deepcopy` and `cloudpickle` copies of envs and agents,
-mid-episode, continue bit-identically — in this process and in a fresh one, as SB3's
-SubprocVecEnv and RLlib's workers need — and damaged or foreign snapshots are refused."""
+"""Pickling beyond the env's contract (test_conformance_env.py copies every id mid-episode
+three ways): a copy before the first reset, its frame, a copy continuing in a fresh process
+(as SB3's SubprocVecEnv and RLlib's workers need), agents' copies,
+and damaged or foreign snapshots refused."""
 
 from __future__ import annotations
 
@@ -31,27 +32,6 @@ COPIERS = {
     "deepcopy": copy.deepcopy,
     "cloudpickle": lambda obj: cloudpickle.loads(cloudpickle.dumps(obj)),
 }
-
-
-@pytest.mark.parametrize("how", list(COPIERS))
-@pytest.mark.parametrize("env_id", list(fishenv.ENV_IDS))
-def test_mid_episode_copies_continue_bit_identically(env_id, how):
-    # A tight lost-track distance ends episodes within the run on the fixed paths too.
-    env = gym.make(env_id, lose_track_distance=0.5)
-    env.reset(seed=7)
-    for action in _actions(37, seed=1):
-        env.step(action)
-    clone = COPIERS[how](env)
-    assert clone.unwrapped.core is not env.unwrapped.core
-    # 400 steps from the copy, through episode ends and the resets after them.
-    actions = _actions(400, seed=2)
-    ours = continue_rollout(env, actions)
-    assert_records_equal(ours, continue_rollout(clone, actions))
-    assert episodes_ended(ours) >= 2, "episodes ended"
-    # The copy is independent: stepping it leaves the original where it was.
-    before = env.unwrapped.state
-    clone.step(np.ones(2, dtype=np.float32))
-    np.testing.assert_array_equal(env.unwrapped.state, before)
 
 
 def test_a_copy_before_the_first_reset_resets_like_the_original():
@@ -132,40 +112,6 @@ def test_an_unreset_agent_pickles_and_configured_keywords_survive():
     assert clone.horizons[:2] == (8, 2)
 
 
-def _flat(value):
-    """The leaves of nested dicts and lists."""
-    if isinstance(value, dict):
-        return [leaf for v in value.values() for leaf in _flat(v)]
-    if isinstance(value, list):
-        return [leaf for v in value for leaf in _flat(v)]
-    return [value]
-
-
-@pytest.mark.parametrize("env_id", list(fishenv.ENV_IDS))
-def test_every_info_value_is_plain_and_pickles(env_id):
-    env = gym.make(env_id)
-    _, info = env.reset(seed=0)
-    infos = [info]
-    for action in _actions(300):
-        *_, terminated, truncated, info = env.step(action)
-        infos.append(info)
-        if terminated or truncated:
-            infos.append(env.reset()[1])
-    for info in infos:
-        for key, value in info.items():
-            if key == "water":  # a reset in disturbed water: the numbers it drew
-                value = _flat(value)
-                assert all(isinstance(v, (float, str)) or v is None for v in value), value
-                continue
-            assert isinstance(value, (bool, int, float, str, np.ndarray, np.generic)), key
-        again = pickle.loads(pickle.dumps(info))
-        for key in info:
-            if key == "water":
-                assert again[key] == info[key]
-                continue
-            np.testing.assert_array_equal(info[key], again[key])
-
-
 def test_damaged_and_foreign_snapshots_are_refused_with_a_clear_error():
     env = gym.make("fishenv/SCurve-v0").unwrapped
     env.reset(seed=0)
@@ -243,13 +189,6 @@ def test_an_env_snapshot_whose_path_has_one_sample_is_refused_at_restore():
     one = data[: first - len(count)] + _varint(1) + data[first : first + 64] + data[after:]
     with pytest.raises(ValueError, match=r"^invalid `state`: .*`scenario.path.samples` must be 2"):
         _core._restore_env(one)
-
-
-def test_the_vector_env_refuses_pickling_with_a_clear_error():
-    envs = gym.make_vec("fishenv/SCurve-v0", num_envs=2, vectorization_mode="vector_entry_point")
-    with pytest.raises(TypeError, match="FishVectorEnv cannot be pickled"):
-        pickle.dumps(envs)
-    envs.close()
 
 
 def test_sb3_subproc_vec_env_equals_the_dummy_vec_env():

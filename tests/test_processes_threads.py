@@ -1,6 +1,7 @@
-"""Processes and threads: Gymnasium's AsyncVectorEnv (fork and spawn) and SyncVectorEnv agree
-bit for bit with the native vector env, worker errors reach the parent cleanly, and Python
-threads stepping envs give the serial numbers and never corrupt an env."""
+"""Processes and threads: Gymnasium's AsyncVectorEnv (fork and spawn) agrees bit for bit with
+SyncVectorEnv and the native vector env (which agree with each other on every id in
+test_conformance_vector.py), worker errors reach the parent cleanly, and Python threads
+stepping envs give the serial numbers and never corrupt an env."""
 
 from __future__ import annotations
 
@@ -21,8 +22,12 @@ from gymnasium.vector import AsyncVectorEnv, SyncVectorEnv
 import fishenv  # noqa: F401  (registers the ids)
 
 ENV_ID = "fishenv/RandomTrack-v0"
-NUM_ENVS = 8
-N_STEPS = 2000
+NUM_ENVS = 4
+N_STEPS = 300
+#: The thread tests' steps per env (cheap: no processes).
+THREAD_STEPS = 2000
+# Short episodes of both kinds (the step limit, lost tracks), so 300 steps hold many resets.
+CONFIG = {"episode_steps": 40, "lose_track_distance": 0.5}
 
 # Python >= 3.12 warns on fork() in a process with threads (the Rust thread pools of earlier
 # tests); the workers here only run single envs, which use no thread pool.
@@ -49,7 +54,7 @@ def _env_fns(n: int = NUM_ENVS) -> list:
     # A spec (not the id) so a spawned worker, which has not imported fishenv, can make it:
     # the spec's entry point imports fishenv.envs.
     spec = gym.spec(ENV_ID)
-    return [functools.partial(gym.make, spec) for _ in range(n)]
+    return [functools.partial(gym.make, spec, **CONFIG) for _ in range(n)]
 
 
 def _actions() -> np.ndarray:
@@ -97,27 +102,25 @@ def reference():
         sync_run = _vector_rollout(sync, actions)
     finally:
         sync.close()
-    native = gym.make_vec(ENV_ID, num_envs=NUM_ENVS, vectorization_mode="vector_entry_point")
+    native = gym.make_vec(
+        ENV_ID, num_envs=NUM_ENVS, vectorization_mode="vector_entry_point", **CONFIG
+    )
     try:
         native_run = _vector_rollout(native, actions)
     finally:
         native.close()
-    # The runs go through autoresets (else the comparison would miss next-step autoreset).
-    assert sync_run["terminations"].sum() + sync_run["truncations"].sum() > NUM_ENVS
+    # The runs go through autoresets of both kinds (else the comparison would miss
+    # next-step autoreset).
+    assert sync_run["terminations"].sum() > NUM_ENVS and sync_run["truncations"].sum() > 0
     return actions, sync_run, native_run
-
-
-def test_sync_vector_env_equals_the_native_vector_env(reference):
-    _, sync_run, native_run = reference
-    # The native env adds an `autoreset` key, so only the arrays are compared.
-    _assert_same_arrays(sync_run, native_run, "SyncVectorEnv vs native")
 
 
 @pytest.mark.parametrize(
     "context",
     [
         pytest.param("fork", marks=pytest.mark.filterwarnings(FORK_WARNING)),
-        "spawn",
+        # Each worker a fresh interpreter importing numpy, Gymnasium and fishenv: seconds.
+        pytest.param("spawn", marks=pytest.mark.slow),
     ],
 )
 def test_async_vector_env_equals_sync_and_native(reference, context):
@@ -168,7 +171,7 @@ def test_worker_error_reaches_the_parent_and_close_does_not_hang():
 
 def _thread_rollout(seed: int, barrier: threading.Barrier | None = None) -> dict:
     env = gym.make(ENV_ID)
-    actions = np.random.default_rng(100 + seed).uniform(-1.0, 1.0, (N_STEPS, 2))
+    actions = np.random.default_rng(100 + seed).uniform(-1.0, 1.0, (THREAD_STEPS, 2))
     actions = actions.astype(np.float32)
     if barrier is not None:
         barrier.wait(timeout=60)
@@ -209,7 +212,7 @@ def test_one_env_stepped_from_two_threads_never_corrupts():
     env = gym.make("fishenv/Cloverleaf-v0", disable_env_checker=True)
     env.reset(seed=0)
     dt = env.unwrapped.dt
-    per_thread = N_STEPS // 2
+    per_thread = THREAD_STEPS // 2
     barrier = threading.Barrier(2)
 
     def hammer(seed: int) -> tuple[int, list[BaseException]]:
@@ -238,7 +241,7 @@ def test_one_env_stepped_from_two_threads_never_corrupts():
         sys.setswitchinterval(interval)
     successes = sum(ok for ok, _ in results)
     errors = [e for _, errs in results for e in errs]
-    assert successes + len(errors) == N_STEPS
+    assert successes + len(errors) == THREAD_STEPS
     for error in errors:
         # e.g. a borrow conflict; never a panic surfacing as a bare Rust error.
         assert type(error).__module__ in ("builtins", "fishenv._core"), repr(error)

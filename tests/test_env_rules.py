@@ -1,43 +1,19 @@
-"""The Gymnasium API of every registered id, the paper's presets and the documented
-observation, reward and episode-end rules, checked with numbers."""
+"""The paper's presets and the documented observation, reward and episode-end rules,
+checked with numbers. The Gymnasium contract of every id (checkers, spaces, seeding, the
+reset/step API, the spec, rendering, pickling) is test_conformance_env.py's."""
 
 from __future__ import annotations
 
 import math
-import warnings
 
 import gymnasium as gym
 import numpy as np
 import pytest
-from _rollout import MOVING_IDS, MOVING_INFO_KEYS, obs_dim
-from gymnasium import spaces
-from gymnasium.utils.env_checker import check_env
 
 import fishenv
 from fishenv import FishEnv
-from fishenv.agents import PurePursuit
 
 ENV_IDS = list(fishenv.ENV_IDS)
-FISH_COLOUR = np.array([220, 40, 40], dtype=np.uint8)
-INFO_KEYS = {
-    "tracking_error",
-    "cross_track_error",
-    "along_track_error",
-    "progress",
-    "time",
-    "current_x",
-    "current_y",
-    "obstacle_distances",
-    "safety_violation",
-    "cost",
-    "safety_violations",
-    "reward_tracking",
-    "reward_effort",
-    "reward_obstacle",
-    "reward_progress",
-    "reward_terminal",
-    "end_reason",
-}
 STRAIGHT = [(0.0, 0.0), (10.0, 0.0)]
 
 
@@ -45,54 +21,7 @@ def _action(ax: float, ay: float) -> np.ndarray:
     return np.array([ax, ay], dtype=np.float32)
 
 
-# --------------------------------------------------------------------------- API contract
-
-
-@pytest.mark.parametrize("env_id", ENV_IDS)
-def test_check_env_passes_without_warnings(env_id):
-    env = gym.make(env_id)
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        check_env(env.unwrapped)
-    assert [str(w.message) for w in caught] == []
-    env.close()
-
-
-@pytest.mark.parametrize("env_id", ENV_IDS)
-def test_make_reset_step_through_passive_checker_is_silent(env_id):
-    env = gym.make(env_id)
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        obs, info = env.reset(seed=0)
-        rng = np.random.default_rng(0)
-        for _ in range(50):
-            obs, reward, terminated, truncated, info = env.step(
-                rng.uniform(-1, 1, 2).astype(np.float32)
-            )
-            assert isinstance(reward, float)
-            assert type(terminated) is bool and type(truncated) is bool
-            if terminated or truncated:
-                env.reset()
-    assert [str(w.message) for w in caught] == []
-    assert set(info) == INFO_KEYS | (MOVING_INFO_KEYS if env_id in MOVING_IDS else set())
-
-
-@pytest.mark.parametrize("env_id", ENV_IDS)
-def test_spaces(env_id):
-    env = gym.make(env_id)
-    assert env.action_space == spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
-    assert isinstance(env.observation_space, spaces.Box)
-    assert env.observation_space.shape == (obs_dim(env_id),)
-    assert env.observation_space.dtype == np.float32
-    assert np.all(np.isfinite(env.observation_space.low))
-    assert np.all(np.isfinite(env.observation_space.high))
-    obs, _ = env.reset(seed=3)
-    assert obs.dtype == np.float32 and obs.shape == (obs_dim(env_id),)
-    assert env.observation_space.contains(obs)
-    for _ in range(20):
-        obs, *_ = env.step(env.action_space.sample())
-        assert obs.dtype == np.float32
-        assert env.observation_space.contains(obs)
+# --------------------------------------------------------------------------- observation
 
 
 def test_observation_bounds_match_the_documented_table():
@@ -107,134 +36,6 @@ def test_observation_bounds_match_the_documented_table():
     np.testing.assert_array_equal(low[:16], -high[:16])
     np.testing.assert_array_equal(low[16:28], [-10, -10, 0, 0] * 3)
     assert low[28] == 0
-
-
-@pytest.mark.parametrize("env_id", ENV_IDS)
-def test_state_is_a_read_only_float64_copy(env_id):
-    env = gym.make(env_id).unwrapped
-    env.reset(seed=0)
-    state = env.state
-    assert isinstance(state, np.ndarray)
-    assert state.dtype == np.float64 and state.shape == (5,)
-    with pytest.raises(AttributeError):
-        env.state = np.zeros(5)
-    with pytest.raises(AttributeError):
-        env.time = 1.0
-    before = env.state.copy()
-    state[:] = 123.0  # a copy: writing into it does not touch the env
-    np.testing.assert_array_equal(env.state, before)
-
-
-@pytest.mark.parametrize("env_id", ENV_IDS)
-def test_time_advances_by_dt_per_step(env_id):
-    env = gym.make(env_id)
-    env.reset(seed=0)
-    u = env.unwrapped
-    assert u.time == 0.0
-    assert u.dt == u.core.dt > 0
-    expected = 0.0
-    for k in range(1, 31):
-        _, _, terminated, truncated, info = env.step(_action(0.1, 0.0))
-        expected += u.dt
-        assert u.time == expected
-        assert info["time"] == u.time
-        assert u.core.steps == k
-        assert not (terminated or truncated)
-    env.reset()
-    assert u.time == 0.0 and u.core.steps == 0
-
-
-@pytest.mark.parametrize("env_id", ENV_IDS)
-def test_step_before_reset_raises_reset_needed(env_id):
-    env = gym.make(env_id)
-    with pytest.raises(gym.error.ResetNeeded):
-        env.step(env.action_space.sample())
-    raw = gym.make(env_id).unwrapped
-    with pytest.raises(gym.error.ResetNeeded):
-        raw.step(_action(0.0, 0.0))
-    with pytest.raises(gym.error.ResetNeeded):
-        raw.core.step(_action(0.0, 0.0))
-    with pytest.raises(gym.error.ResetNeeded):
-        raw.core.path_positions()
-    with pytest.raises(gym.error.ResetNeeded):
-        raw.core.obstacles()
-
-
-@pytest.mark.parametrize("env_id", ENV_IDS)
-def test_close_twice_is_fine(env_id):
-    env = gym.make(env_id)
-    env.reset(seed=0)
-    env.close()
-    env.close()
-    never_reset = gym.make(env_id)
-    never_reset.close()
-    never_reset.close()
-
-
-def test_reset_rejects_options():
-    env = gym.make("fishenv/Track-v0")
-    with pytest.raises(ValueError, match="options"):
-        env.reset(seed=0, options={"x": 1})
-
-
-# --------------------------------------------------------------------------- rendering
-
-
-@pytest.mark.parametrize("env_id", ENV_IDS)
-def test_render_rgb_array(env_id):
-    env = gym.make(env_id, render_mode="rgb_array")
-    env.reset(seed=0)
-    first = env.render()
-    assert isinstance(first, np.ndarray)
-    assert first.dtype == np.uint8 and first.shape == (480, 480, 3)
-    assert np.all(first == FISH_COLOUR, axis=-1).sum() > 20
-    for _ in range(25):
-        env.step(_action(1.0, 0.2))
-    second = env.render()
-    assert second.shape == (480, 480, 3) and second.dtype == np.uint8
-    assert np.any(first != second, axis=-1).sum() > 50
-    assert np.all(second == FISH_COLOUR, axis=-1).sum() > 20
-    env.close()
-
-
-def test_render_fps_follows_dt():
-    assert gym.make("fishenv/SCurve-v0").metadata["render_fps"] == 50
-    assert gym.make("fishenv/CircleObstacles-v0").metadata["render_fps"] == 20
-    assert gym.make("fishenv/Track-v0", dt=0.1).metadata["render_fps"] == 10
-
-
-def test_render_before_reset_raises_reset_needed():
-    raw = FishEnv("Track", render_mode="rgb_array")
-    with pytest.raises(gym.error.ResetNeeded):
-        raw.render()
-
-
-def test_render_without_mode_warns_and_returns_none():
-    env = FishEnv("Track")
-    env.reset(seed=0)
-    with pytest.warns(UserWarning, match="render_mode"):
-        assert env.render() is None
-
-
-def test_core_render_size_is_checked():
-    env = FishEnv("Track")
-    env.reset(seed=0)
-    frame = env.core.render(64, 32)
-    assert frame.shape == (32, 64, 3) and frame.dtype == np.uint8
-    with pytest.raises(ValueError, match="width"):
-        env.core.render(8, 480)
-
-
-@pytest.mark.parametrize("mode", ["rgb", "ansi", "", "RGB_ARRAY"])
-def test_invalid_render_mode_raises(mode):
-    with pytest.raises(ValueError, match="render_mode"):
-        FishEnv("Track", render_mode=mode)
-    # gymnasium.make warns about the unknown mode before the env rejects it.
-    with (
-        pytest.warns(UserWarning, match="render_mode"),
-        pytest.raises(ValueError, match="render_mode"),
-    ):
-        gym.make("fishenv/Track-v0", render_mode=mode)
 
 
 # --------------------------------------------------------------------------- paper presets
@@ -581,15 +382,6 @@ def test_truncated_at_max_episode_steps_in_the_core():
         assert info["reward_terminal"] == 0.0
 
 
-def test_truncated_at_max_episode_steps_through_make():
-    env = gym.make("fishenv/Track-v0", max_episode_steps=5)
-    env.reset(seed=0)
-    for k in range(1, 6):
-        _, _, terminated, truncated, _ = env.step(_action(0.0, 0.0))
-        assert not terminated
-        assert truncated == (k == 5)
-
-
 def test_default_horizon_truncates_at_rest():
     env = FishEnv("Track", waypoints=[(0.0, 0.0), (1.0, 0.0)])
     env.reset(seed=0)
@@ -635,45 +427,6 @@ def test_package_surface():
         assert env.unwrapped.core.preset == preset
         assert env.unwrapped.core.random_track is preset.startswith("RandomTrack")
         assert env.spec.id == env_id
-
-
-@pytest.mark.parametrize("env_id", ["fishenv/CircleObstacles-v0", "fishenv/RandomTrack-v0"])
-def test_make_vec_sync_is_seeded_per_sub_env(env_id):
-    # RandomTrack draws 0..3 obstacles per sub-env: info["obstacle_distances"] must still stack.
-    vec = gym.make_vec(env_id, num_envs=3, vectorization_mode="sync")
-    obs, _ = vec.reset(seed=10)
-    assert obs.shape == (3, 29) and obs.dtype == np.float32
-    for i in range(3):
-        single = gym.make(env_id)
-        expected, _ = single.reset(seed=10 + i)
-        assert np.array_equal(obs[i], expected)
-    obs, reward, terminated, truncated, info = vec.step(np.zeros((3, 2), dtype=np.float32))
-    assert reward.shape == (3,) and np.isfinite(reward).all()
-    assert info["tracking_error"].shape == (3,)
-    vec.close()
-
-
-def test_the_envs_own_step_limit_through_make_and_make_vec():
-    env = gym.make("fishenv/SCurve-v0", episode_steps=5)
-    env.reset(seed=0)
-    assert env.unwrapped.core.max_episode_steps == 5
-    for _ in range(5):
-        *_, terminated, truncated, info = env.step(np.zeros(2, np.float32))
-    assert truncated and not terminated and info["end_reason"] == "time_limit"
-    longer = gym.make("fishenv/CircleObstacles-v0", episode_steps=2000, lose_track_distance=1e4)
-    longer.reset(seed=0)
-    assert longer.unwrapped.core.max_episode_steps == 2000  # above the derived 1346
-    episode = PurePursuit().run_episode(gym.make("fishenv/SCurve-v0", episode_steps=7), seed=0)
-    assert episode["steps"] == 7 and episode["end_reason"] == "time_limit"
-    # make() keeps max_episode_steps for Gymnasium's TimeLimit; make_vec passes it on.
-    wrapped = gym.make("fishenv/SCurve-v0", max_episode_steps=3)
-    wrapped.reset(seed=0)
-    assert wrapped.unwrapped.core.max_episode_steps == 2605
-    flags = [wrapped.step(np.zeros(2, np.float32))[3] for _ in range(3)]
-    assert flags == [False, False, True]
-    vec = gym.make_vec("fishenv/SCurve-v0", num_envs=1, max_episode_steps=3)
-    vec.reset(seed=0)
-    assert [vec.step(np.zeros((1, 2), np.float32))[3][0] for _ in range(3)] == [False, False, True]
 
 
 def test_start_inside_the_safety_distance_is_flagged_not_counted():

@@ -1,6 +1,6 @@
 """Pickling beyond the env's contract (test_conformance_env.py copies every id mid-episode
 three ways): a copy before the first reset, its frame, a copy continuing in a fresh process
-(as SB3's SubprocVecEnv and RLlib's workers need), agents' copies,
+(as RLlib's workers need; SB3's SubprocVecEnv is test_conformance_sb3.py's), agents' copies,
 and damaged or foreign snapshots refused."""
 
 from __future__ import annotations
@@ -189,40 +189,3 @@ def test_an_env_snapshot_whose_path_has_one_sample_is_refused_at_restore():
     one = data[: first - len(count)] + _varint(1) + data[first : first + 64] + data[after:]
     with pytest.raises(ValueError, match=r"^invalid `state`: .*`scenario.path.samples` must be 2"):
         _core._restore_env(one)
-
-
-def test_sb3_subproc_vec_env_equals_the_dummy_vec_env():
-    # Cross-process determinism (SB3 pickles the env factories, not envs, into its workers).
-    vec_env = pytest.importorskip("stable_baselines3.common.vec_env")
-
-    def make(rank: int):
-        def thunk():
-            import fishenv  # noqa: F401  (a spawned worker registers the ids itself)
-
-            env = gym.make("fishenv/RandomTrack-v0")
-            env.reset(seed=100 + rank)
-            return env
-
-        return thunk
-
-    fns = [make(i) for i in range(8)]
-    actions = np.random.default_rng(0).uniform(-1, 1, size=(10_000, 8, 2)).astype(np.float32)
-    runs = []
-    for cls, kwargs in (
-        (vec_env.DummyVecEnv, {}),
-        (vec_env.SubprocVecEnv, {"start_method": "spawn"}),
-    ):
-        envs = cls(fns, **kwargs)
-        envs.seed(100)
-        obs = [envs.reset()]
-        rewards, dones = [], []
-        for action in actions:
-            o, r, d, _ = envs.step(action)
-            obs.append(o)
-            rewards.append(np.asarray(r, dtype=np.float32))  # DummyVecEnv's dtype
-            dones.append(d)
-        envs.close()
-        runs.append((np.array(obs), np.array(rewards), np.array(dones)))
-    for a, b in zip(*runs, strict=True):
-        np.testing.assert_array_equal(a, b)
-    assert runs[0][2].sum() > 8, "episodes ended and were reset inside the workers"

@@ -1,13 +1,14 @@
-"""Stable-Baselines3: its env checker on every id, the SB3 VecEnv adapter (bit-equal to
-DummyVecEnv over gymnasium.make and to the native vector env's episodes), a short training
-run through `baselines.learning.train`, reloading, `evaluate --sb3`, bad model files, the
-missing-extra message, and `import fishenv` loading none of it. Runs where SB3 is installed."""
+"""Stable-Baselines3 beyond its contract (test_conformance_sb3.py: the checker, the VecEnv
+adapter, SB3's wrappers and vector envs): a short training run through
+`baselines.learning.train`, reloading, `evaluate --sb3`, bad model files, the missing-extra
+message, the CleanRL-style PPO example, and `import fishenv` loading none of it. Runs where
+SB3 is installed."""
 
 from __future__ import annotations
 
-import doctest
 import importlib
 import json
+import re
 import subprocess
 import sys
 import warnings
@@ -21,17 +22,13 @@ import pytest
 import fishenv
 
 sb3 = pytest.importorskip("stable_baselines3")
-env_checker = pytest.importorskip("stable_baselines3.common.env_checker")
 
-from stable_baselines3.common.vec_env import DummyVecEnv, VecCheckNan  # noqa: E402
-from stable_baselines3.common.vec_env.base_vec_env import tile_images  # noqa: E402
 from tqdm import TqdmExperimentalWarning  # noqa: E402 - SB3's progress bar needs tqdm
 
 import fishenv.sb3  # noqa: E402
 from baselines import evaluate  # noqa: E402
 from baselines.learning import train  # noqa: E402
 from fishenv.sb3 import FishSB3VecEnv  # noqa: E402
-from fishenv.vector import FishVectorEnv  # noqa: E402
 
 
 def test_import_fishenv_does_not_import_sb3_or_torch():
@@ -54,225 +51,6 @@ def test_import_fishenv_does_not_import_sb3_or_torch():
         cwd=Path(__file__).resolve().parents[1],
     )
     assert done.stdout.strip() == "[]"
-
-
-#: Short episodes of both kinds: lost track (0.5 m off the path, terminated) and the env's
-#: own step limit (truncated), so a few hundred steps cross many episode ends.
-SHORT = {"episode_steps": 60, "lose_track_distance": 0.5}
-
-
-@pytest.mark.parametrize("env_id", list(fishenv.ENV_IDS))
-def test_sb3_check_env_passes_without_warnings(env_id):
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        env_checker.check_env(gym.make(env_id).unwrapped, warn=True)
-    assert [str(w.message) for w in caught] == []
-
-
-def _random_actions(rng, n):
-    # Beyond the box on purpose: the env clips, on both sides alike.
-    return rng.uniform(-1.3, 1.3, (n, 2)).astype(np.float32)
-
-
-@pytest.mark.parametrize("env_id", ["fishenv/RandomTrack-v0", "fishenv/CircleObstacles-v0"])
-def test_adapter_equals_dummy_vec_env_and_single_envs_bit_for_bit(env_id):
-    n, seed = 4, 7
-    ours = FishSB3VecEnv(env_id, n, **SHORT)
-    theirs = DummyVecEnv([lambda: gym.make(env_id, **SHORT) for _ in range(n)])
-    singles = [gym.make(env_id, **SHORT) for _ in range(n)]
-    assert ours.seed(seed) == theirs.seed(seed) == [seed + i for i in range(n)]
-    obs = ours.reset()
-    np.testing.assert_array_equal(obs, theirs.reset())
-    for i, env in enumerate(singles):
-        np.testing.assert_array_equal(obs[i], env.reset(seed=seed + i)[0])
-    for mine, their in zip(ours.reset_infos, theirs.reset_infos, strict=True):
-        assert mine.keys() == their.keys()
-        for key in their:
-            np.testing.assert_array_equal(mine[key], their[key], err_msg=key)
-    rng = np.random.default_rng(0)
-    ends = {"terminated": 0, "truncated": 0}
-    for _ in range(300):
-        actions = _random_actions(rng, n)
-        obs, rewards, dones, infos = ours.step(actions)
-        t_obs, t_rewards, t_dones, t_infos = theirs.step(actions)
-        assert obs.dtype == np.float32 and rewards.dtype == np.float64 and dones.dtype == bool
-        np.testing.assert_array_equal(obs, t_obs)
-        np.testing.assert_array_equal(rewards.astype(np.float32), t_rewards)
-        np.testing.assert_array_equal(dones, t_dones)
-        for i, env in enumerate(singles):
-            s_obs, s_reward, term, trunc, s_info = env.step(actions[i])
-            assert rewards[i] == s_reward  # the env's float64, not DummyVecEnv's float32
-            assert dones[i] == (term or trunc)
-            assert infos[i]["TimeLimit.truncated"] == t_infos[i]["TimeLimit.truncated"]
-            assert infos[i]["TimeLimit.truncated"] == (trunc and not term)
-            assert set(infos[i]) >= set(s_info)
-            for key, value in s_info.items():
-                np.testing.assert_array_equal(infos[i][key], value, err_msg=key)
-            if dones[i]:
-                ends["truncated" if trunc else "terminated"] += 1
-                np.testing.assert_array_equal(infos[i]["terminal_observation"], s_obs)
-                np.testing.assert_array_equal(
-                    infos[i]["terminal_observation"], t_infos[i]["terminal_observation"]
-                )
-                assert infos[i]["is_success"] == (s_info["end_reason"] == "goal")
-                s_obs, _ = env.reset()  # the generator continued: a new track
-                assert ours.reset_infos[i] == {}  # the batch reports the ended step's info
-            else:
-                assert "terminal_observation" not in infos[i]
-            np.testing.assert_array_equal(obs[i], s_obs)
-    assert ends["terminated"] >= 3 and ends["truncated"] >= 3, ends
-
-
-def _adapter_episodes(venv, policy, steps):
-    """Each sub-env's finished episodes (observation arrays) through the SB3 adapter."""
-    obs = venv.reset()
-    current, finished = [[o] for o in obs], [[] for _ in obs]
-    for _ in range(steps):
-        obs, _, dones, infos = venv.step(policy(obs))
-        for i, done in enumerate(dones):
-            if done:  # same-step autoreset: obs[i] already starts the next episode
-                finished[i].append(np.array([*current[i], infos[i]["terminal_observation"]]))
-                current[i] = [obs[i]]
-            else:
-                current[i].append(obs[i])
-    return finished
-
-
-def _native_episodes(envs, policy, steps, seed):
-    """The same through FishVectorEnv (next-step autoreset: the reset step ignores actions)."""
-    obs, _ = envs.reset(seed=seed)
-    current, finished = [[o] for o in obs], [[] for _ in obs]
-    for _ in range(steps):
-        obs, _, terms, truncs, info = envs.step(policy(obs))
-        for i in range(len(obs)):
-            if info["autoreset"][i]:
-                current[i] = [obs[i]]
-            else:
-                current[i].append(obs[i])
-                if terms[i] or truncs[i]:
-                    finished[i].append(np.array(current[i]))
-    return finished
-
-
-def test_adapter_plays_the_native_vector_envs_episodes():
-    """Same seeds, same observation-dependent policy: every sub-env plays the same episodes
-    through the adapter as through the native vector env (which lags one step per reset)."""
-    n, seed = 3, 40
-    weights = np.random.default_rng(1).normal(0.0, 0.5, (29, 2))
-
-    def policy(obs):
-        return np.tanh(obs @ weights).astype(np.float32)
-
-    ours = FishSB3VecEnv("fishenv/RandomTrack-v0", n, **SHORT)
-    ours.seed(seed)
-    mine = _adapter_episodes(ours, policy, 400)
-    native = _native_episodes(FishVectorEnv(n, preset="RandomTrack", **SHORT), policy, 400, seed)
-    assert sum(len(e) for e in native) >= 6
-    for a, b in zip(mine, native, strict=True):
-        assert len(a) >= len(b) >= 1
-        for x, y in zip(a, b, strict=False):
-            np.testing.assert_array_equal(x, y)
-
-
-def test_vec_check_nan_accepts_the_adapter_and_catches_bad_actions():
-    venv = VecCheckNan(FishSB3VecEnv("fishenv/RandomTrack-v0", 3, **SHORT), raise_exception=True)
-    venv.seed(0)
-    venv.reset()
-    rng = np.random.default_rng(2)
-    for _ in range(150):  # through episode ends: reset observations are checked too
-        obs, rewards, dones, _ = venv.step(_random_actions(rng, 3))
-        assert np.isfinite(obs).all() and np.isfinite(rewards).all()
-    with pytest.raises(ValueError, match="nan"):
-        venv.step(np.full((3, 2), np.nan, dtype=np.float32))
-
-
-def test_module_doctests_run():
-    result = doctest.testmod(fishenv.sb3, verbose=False, report=True, raise_on_error=False)
-    assert result.failed == 0 and result.attempted >= 3
-
-
-def test_adapter_bad_input_names_the_argument():
-    with pytest.raises(ValueError, match="`num_envs`.*got 0"):
-        FishSB3VecEnv("fishenv/SCurve-v0", 0)
-    with pytest.raises(TypeError, match="`num_envs`"):
-        FishSB3VecEnv("fishenv/SCurve-v0", 2.0)
-    with pytest.raises(ValueError, match="`env_id`.*CartPole"):
-        FishSB3VecEnv("CartPole-v1", 1)
-    with pytest.raises(ValueError, match="`dt`"):
-        FishSB3VecEnv("fishenv/SCurve-v0", 1, dt=-1.0)
-    venv = FishSB3VecEnv("fishenv/SCurve-v0", 2)
-    venv.reset()
-    with pytest.raises(ValueError, match=r"`actions`.*\(2, 2\)"):
-        venv.step_async(np.zeros((3, 2), dtype=np.float32))
-    with pytest.raises(ValueError, match="`actions`.*bool"):
-        venv.step_async(np.zeros((2, 2), dtype=bool))
-    with pytest.raises(ValueError, match="`actions`.*finite"):
-        venv.step(np.array([[0.5, 0.5], [np.inf, 0.0]], dtype=np.float32))
-    # The rejected step moved no sub-env: the next one equals a fresh adapter's first step.
-    fresh = FishSB3VecEnv("fishenv/SCurve-v0", 2)
-    fresh.reset()
-    actions = np.full((2, 2), 0.5, dtype=np.float32)
-    np.testing.assert_array_equal(venv.step(actions)[0], fresh.step(actions)[0])
-    with pytest.raises(RuntimeError, match="step_async"):
-        venv.step_wait()
-
-
-def test_adapter_attributes_methods_and_images():
-    venv = FishSB3VecEnv("fishenv/CircleObstacles-v0", 2, render_mode="rgb_array")
-    venv.reset()
-    assert venv.get_attr("dt") == [0.05, 0.05]
-    assert venv.get_attr("render_mode", indices=1) == ["rgb_array"]
-    assert venv.get_attr("spec", indices=[0])[0].id == "fishenv/CircleObstacles-v0"
-    with pytest.raises(AttributeError, match="`attr_name`.*'state'"):
-        venv.get_attr("state")
-    with pytest.raises(AttributeError, match="read-only.*'dt'"):
-        venv.set_attr("dt", 0.1)
-    with pytest.raises(IndexError, match="`indices`.*got 2"):
-        venv.get_attr("dt", indices=[2])
-    frames = venv.env_method("render", indices=[1])
-    assert len(frames) == 1 and frames[0].shape == (480, 480, 3)
-    with pytest.raises(AttributeError, match="`method_name`.*'reset'"):
-        venv.env_method("reset")
-    assert venv.env_is_wrapped(gym.wrappers.TimeLimit) == [False, False]
-    images = venv.get_images()
-    assert len(images) == 2 and images[0].shape == (480, 480, 3) and images[0].dtype == np.uint8
-    np.testing.assert_array_equal(images[1], frames[0])
-    np.testing.assert_array_equal(venv.render(mode="rgb_array"), tile_images(images))
-    venv.close()
-    with pytest.raises(ValueError, match="`render_mode`"):
-        FishSB3VecEnv("fishenv/SCurve-v0", 1, render_mode="human")
-
-
-def test_max_episode_steps_is_the_envs_own_limit():
-    venv = FishSB3VecEnv("fishenv/SCurve-v0", 2, max_episode_steps=5)
-    venv.reset()
-    for step in range(1, 6):
-        _, _, dones, infos = venv.step(np.zeros((2, 2), dtype=np.float32))
-        assert dones.all() == (step == 5)
-    assert infos[0]["end_reason"] == "time_limit" and infos[0]["TimeLimit.truncated"]
-    assert infos[0]["time"] == pytest.approx(5 * 0.02)  # the ended step's info
-
-
-def test_two_threads_equal_one_thread():
-    """Above 64 sub-envs per thread the batch splits over the pool: same results."""
-    n, rng = 130, np.random.default_rng(5)
-    one = FishSB3VecEnv("fishenv/RandomTrack-v0", n, **SHORT)
-    two = FishSB3VecEnv("fishenv/RandomTrack-v0", n, num_threads=2, **SHORT)
-    one.seed(3), two.seed(3)
-    np.testing.assert_array_equal(one.reset(), two.reset())
-    ended = 0
-    for _ in range(120):
-        actions = _random_actions(rng, n)
-        (o1, r1, d1, i1), (o2, r2, d2, i2) = one.step(actions), two.step(actions)
-        np.testing.assert_array_equal(o1, o2)
-        np.testing.assert_array_equal(r1, r2)
-        np.testing.assert_array_equal(d1, d2)
-        for i in np.flatnonzero(d1):
-            np.testing.assert_array_equal(
-                i1[i]["terminal_observation"], i2[i]["terminal_observation"]
-            )
-        ended += int(d1.sum())
-    assert ended > n
 
 
 # --- training, reloading, evaluation --------------------------------------------------------
@@ -483,9 +261,29 @@ def test_missing_sb3_says_what_to_install_in_one_line(monkeypatch, tmp_path, cap
         evaluate.sb3_policy("model.zip")
 
 
-@pytest.mark.parametrize("bad", [np.inf, -np.inf, np.nan])
-def test_adapter_rejects_non_finite_wide_float_actions(bad):
-    venv = FishSB3VecEnv("fishenv/SCurve-v0", 2)
-    venv.reset()
-    with pytest.raises(ValueError, match="`actions`.*finite"):
-        venv.step(np.array([[0.5, 0.5], [bad, 0.0]], dtype=np.float64))
+# --- the CleanRL-style PPO example ------------------------------------------------------------
+
+
+@pytest.mark.slow  # a training run in a fresh interpreter (torch, 2,048 steps)
+def test_ppo_example_runs_and_logs_episodic_returns():
+    pytest.importorskip("torch")
+    done = subprocess.run(
+        [
+            sys.executable,
+            "examples/ppo_cleanrl.py",
+            *"--total-timesteps 2048 --seed 1".split(),
+            "--update-epochs",
+            "2",
+        ],  # fmt: skip
+        capture_output=True,
+        text=True,
+        timeout=120,
+        cwd=Path(__file__).resolve().parents[1],
+    )
+    assert done.returncode == 0, done.stderr[-2000:]
+    returns = re.findall(r"episodic_return=(-?[0-9.]+(?:e[-+]?\d+)?)", done.stdout)
+    assert returns, done.stdout[-2000:]
+    assert all(np.isfinite(float(r)) for r in returns)
+    # One rollout: every episode that ended before its last step masked one autoreset step.
+    masked = int(re.search(r"masked_steps=(\d+)", done.stdout).group(1))
+    assert 0 < masked <= len(returns)

@@ -1,11 +1,8 @@
-"""The school (fishenv.multi): PettingZoo's own tests, one fish = the single-fish env, the
-distributed NMPC's targets, fish collisions, neighbours, pickling and errors."""
+"""The school (fishenv.multi) beyond its PettingZoo contract (test_conformance_pettingzoo.py):
+one fish = the single-fish env, the distributed NMPC's targets, fish collisions, neighbours,
+errors and `--suite school`."""
 
 from __future__ import annotations
-
-import pickle
-import sys
-import warnings
 
 import gymnasium as gym
 import numpy as np
@@ -13,23 +10,9 @@ import pytest
 
 pytest.importorskip("pettingzoo")
 
-from pettingzoo.test import api_test, parallel_api_test, parallel_seed_test, render_test  # noqa: E402
 
 from fishenv.agents import PurePursuit  # noqa: E402
-from fishenv.multi import DistributedController, env, parallel_env, school_keys  # noqa: E402
-
-
-def test_pettingzoo_parallel_api_and_seed_tests_pass():
-    parallel_api_test(parallel_env(n_fish=3), num_cycles=300)
-    parallel_seed_test(lambda: parallel_env("fishenv/RandomTrack-v0", n_fish=3, spacing=0.4))
-
-
-def test_pettingzoo_aec_api_and_render_tests_pass():
-    api_test(env(n_fish=3), num_cycles=100)
-    with warnings.catch_warnings():
-        # Headless: the human viewer has no window here.
-        warnings.simplefilter("ignore")
-        render_test(lambda render_mode=None: env(n_fish=3, render_mode=render_mode))
+from fishenv.multi import DistributedController, parallel_env, school_keys  # noqa: E402
 
 
 def test_one_fish_is_the_single_fish_env_bit_for_bit():
@@ -81,6 +64,7 @@ def run_school(school, kind="nmpc", seed=0, encounter=0.6, **config):
     return ends, float(np.sqrt(np.mean(np.square(errors)))), nearest, collisions
 
 
+@pytest.mark.slow  # a closed-loop episode of five distributed NMPCs
 def test_five_fish_in_a_wedge_round_the_circle_course():
     school = parallel_env("fishenv/CircleObstacles-v0", n_fish=5, formation="wedge")
     ends, rms, nearest, collisions = run_school(school)
@@ -126,21 +110,6 @@ def test_neighbours_are_observed_in_the_body_frame():
     np.testing.assert_allclose(state[3:5], [8.0 - 0.6, 5.0], atol=1e-6)
 
 
-def test_a_pickled_school_continues_bit_identically():
-    school = parallel_env("fishenv/RandomTrack-v0", n_fish=3, spacing=0.4, formation="column")
-    school.reset(seed=5)
-    rng = np.random.default_rng(0)
-    for _ in range(20):
-        school.step({a: rng.uniform(-1, 1, 2) for a in school.agents})
-    copy = pickle.loads(pickle.dumps(school))
-    for _ in range(30):
-        actions = {a: rng.uniform(-1, 1, 2) for a in school.agents}
-        first, second = school.step(actions), copy.step(actions)
-        for a in first[0]:
-            np.testing.assert_array_equal(first[0][a], second[0][a])
-            assert first[1][a] == second[1][a]
-
-
 def test_bad_input_is_refused_by_name_and_changes_nothing():
     with pytest.raises(ValueError, match="formation"):
         parallel_env(formation="diamond")
@@ -169,6 +138,7 @@ def test_bad_input_is_refused_by_name_and_changes_nothing():
     assert set(school_keys()) >= {"n_fish", "formation", "spacing", "fish_collision_distance"}
 
 
+@pytest.mark.slow  # the harness's school suite: closed-loop episodes and a figure
 def test_the_school_suite_writes_its_table_json_and_figure(tmp_path):
     from baselines.evaluate import main
 
@@ -189,6 +159,7 @@ def test_the_school_suite_writes_its_table_json_and_figure(tmp_path):
         main(["--suite", "school", "--cases", "head-on"])
 
 
+@pytest.mark.slow  # two closed-loop episodes of five distributed NMPCs
 def test_offset_free_nmpc_holds_the_formation_in_a_current():
     current = [{"kind": "uniform", "speed": 0.15, "direction": 1.0}]
     rms = {}
@@ -198,21 +169,3 @@ def test_offset_free_nmpc_holds_the_formation_in_a_current():
         assert set(ends.values()) == {"goal"} and collisions == 0, (model, ends)
     # The estimated current takes out the offset the calm-water model leaves.
     assert rms["estimated"] <= 0.1 and rms["estimated"] < 0.5 * rms["none"], rms
-
-
-def test_a_human_school_without_a_window_warns_once_at_the_first_step(monkeypatch):
-    if not sys.platform.startswith("linux"):
-        pytest.skip("the display check is Linux's")
-    pytest.importorskip("matplotlib")
-    monkeypatch.delenv("DISPLAY", raising=False)
-    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
-    monkeypatch.setenv("MPLBACKEND", "Agg")
-    school = parallel_env(n_fish=2, render_mode="human")
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        school.reset(seed=0)
-        assert caught == []
-        for _ in range(3):
-            school.step({a: [0.2, 0.0] for a in school.agents})
-    assert len(caught) == 1 and 'render_mode="human" shows nothing' in str(caught[0].message)
-    school.close()

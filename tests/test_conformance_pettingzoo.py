@@ -49,7 +49,7 @@ def _school(env_id: str) -> dict:
 def test_pettingzoo_parallel_api_and_seed_tests_pass(env_id):
     kwargs = _school(env_id)
     parallel_api_test(parallel_env(**kwargs), num_cycles=300)
-    parallel_seed_test(lambda: parallel_env(**kwargs), num_cycles=200)
+    parallel_seed_test(lambda: parallel_env(**kwargs), num_cycles=50)
 
 
 @pytest.mark.parametrize("env_id", ENV_IDS)

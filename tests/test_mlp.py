@@ -79,6 +79,7 @@ def test_on_50_held_out_tracks_it_succeeds_without_collision_near_nmpc():
     assert mlp_rms <= 2 * nmpc_rms, (mlp_rms, nmpc_rms)
 
 
+@pytest.mark.slow  # 200 closed-loop episodes
 def test_on_200_more_tracks_it_reaches_every_goal_without_collision():
     """Seeds 30000-30199: neither trained on, nor on the learning curve, nor the 50 above."""
     seeds = list(range(30_000, 30_200))

@@ -205,6 +205,7 @@ def test_missing_torch_gives_one_line_saying_what_to_install(monkeypatch, capsys
 # --- behaviour cloning --------------------------------------------------------------------
 
 
+@pytest.mark.slow  # the BC command's training run (torch); bc.train's own test stays fast
 def test_bc_trains_and_its_policy_acts_in_the_box(recorded, tmp_path, monkeypatch, capsys):
     torch = pytest.importorskip("torch")
     obs, act = bc.load_transitions(recorded)

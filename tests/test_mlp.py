@@ -243,6 +243,7 @@ def test_imitation_rollouts_are_the_same_on_one_and_two_threads():
     assert 0.4 < share < 0.6
 
 
+@pytest.mark.slow  # two DAgger training runs (rollouts, torch fits, the curve's episodes)
 @needs_torch
 def test_dagger_cli_is_deterministic_and_writes_its_curve(tmp_path):
     from baselines.learning import dagger

@@ -71,6 +71,7 @@ def test_a_random_track_limit_is_checked_on_the_probe_tracks():
         gym.make("fishenv/RandomTrack-v0", speed=0.001, dt=1e-4)
 
 
+@pytest.mark.slow  # a fresh interpreter steps until its record outgrows a 1.5 GiB address space
 def test_run_episode_with_the_largest_limit_raises_memory_error_not_an_abort():
     # A lap of 6.4 M steps does not fit its record in 1.5 GiB: the Rust record grows fallibly.
     result = _run_limited(

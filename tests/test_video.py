@@ -374,6 +374,7 @@ def test_side_by_side_pads_the_shorter_episode_with_its_last_frame():
         video.record_frames(gym.make("fishenv/SCurve-v0"), lambda o, e: [0, 0], 0, size=8)
 
 
+@pytest.mark.slow  # two closed-loop episodes drawn into 194 frames
 def test_the_readme_gif_is_small_and_what_its_command_writes(tmp_path):
     pytest.importorskip("PIL")
     from PIL import Image

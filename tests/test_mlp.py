@@ -66,6 +66,7 @@ def rms(episode: dict) -> float:
     return float(np.sqrt(np.mean(episode["tracking_error"] ** 2)))
 
 
+@pytest.mark.slow  # 100 closed-loop episodes (MLP and NMPC on 50 tracks)
 def test_on_50_held_out_tracks_it_succeeds_without_collision_near_nmpc():
     episodes = held_out("mlp")
     reasons = [e["end_reason"] for e in episodes]
@@ -78,6 +79,7 @@ def test_on_50_held_out_tracks_it_succeeds_without_collision_near_nmpc():
     assert mlp_rms <= 2 * nmpc_rms, (mlp_rms, nmpc_rms)
 
 
+@pytest.mark.slow  # 200 closed-loop episodes
 def test_on_200_more_tracks_it_reaches_every_goal_without_collision():
     """Seeds 30000-30199: neither trained on, nor on the learning curve, nor the 50 above."""
     seeds = list(range(30_000, 30_200))
@@ -112,7 +114,9 @@ def current_max_cross_track(agent: str, env_id: str) -> float:
     return worst
 
 
-@pytest.mark.parametrize("env_id", PAPER_IDS[:2])
+@pytest.mark.parametrize(
+    "env_id", [PAPER_IDS[0], pytest.param(PAPER_IDS[1], marks=pytest.mark.slow)]
+)
 def test_in_a_02_current_it_tracks_within_1_5x_offset_free_nmpc(env_id):
     mlp, nmpc = current_max_cross_track("mlp", env_id), current_max_cross_track("nmpc", env_id)
     assert mlp <= 1.5 * nmpc, (mlp, nmpc)
@@ -239,6 +243,7 @@ def test_imitation_rollouts_are_the_same_on_one_and_two_threads():
     assert 0.4 < share < 0.6
 
 
+@pytest.mark.slow  # two DAgger training runs (rollouts, torch fits, the curve's episodes)
 @needs_torch
 def test_dagger_cli_is_deterministic_and_writes_its_curve(tmp_path):
     from baselines.learning import dagger

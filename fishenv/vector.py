@@ -74,7 +74,7 @@ class FishVectorEnv(VectorEnv):
     """N robotic-fish envs of one scenario, stepped together in Rust.
 
     Equivalent to `gymnasium.vector.SyncVectorEnv` over N `gymnasium.make(id)` envs
-    (tests/test_vector_conformance.py checks it step for step): sub-env i of `reset(seed=s)`
+    (tests/test_conformance_vector.py checks it step for step): sub-env i of `reset(seed=s)`
     is seeded with s + i (a list gives one seed per sub-env; None continues each sub-env's
     own generator; `np_random_seed` is the tuple of the sub-envs' seeds), and N = 1 matches
     the single env step for step, bit for bit, for float32 actions (the action space's dtype;

@@ -226,6 +226,7 @@ def _variants_built() -> bool:
 
 
 @pytest.mark.skipif(not _variants_built(), reason="this build's agents lack `current_model`")
+@pytest.mark.slow
 def test_the_agent_variants_run_the_suite(tmp_path):
     out = tmp_path / "out"
     code = evaluate.main(

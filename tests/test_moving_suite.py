@@ -37,6 +37,7 @@ def suite_run(tmp_path_factory):
     return code, out, read_metrics(out)
 
 
+@pytest.mark.slow
 def test_every_case_is_one_unique_entry_with_its_keywords(suite_run):
     code, _, report = suite_run
     assert code == 0 and report["errors"] == [] and report["suite"] == "moving"
@@ -65,6 +66,7 @@ def test_every_case_is_one_unique_entry_with_its_keywords(suite_run):
         assert len(entry["config"]["obstacles"]) == 1
 
 
+@pytest.mark.slow
 def test_the_summary_counts_the_episodes(suite_run):
     _, _, report = suite_run
     summary = report["moving"]["summary"]
@@ -86,6 +88,7 @@ def test_the_summary_counts_the_episodes(suite_run):
             assert cell["collisions"] <= cell["unsafe"] and cell["goals"] <= cell["episodes"]
 
 
+@pytest.mark.slow
 def test_prediction_beats_the_static_assumption_on_the_encounters(suite_run):
     _, _, report = suite_run
     summary = report["moving"]["summary"]
@@ -110,6 +113,7 @@ def test_prediction_beats_the_static_assumption_on_the_encounters(suite_run):
     assert sum(bad(c, "nmpc") for c in ("head-on", "crossing")) == 0
 
 
+@pytest.mark.slow
 def test_tables_and_figures_are_written(suite_run):
     _, out, report = suite_run
     table = (out / "moving.md").read_text()

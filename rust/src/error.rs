@@ -130,9 +130,9 @@ impl fmt::Display for Error {
 
 impl std::error::Error for Error {}
 
-/// A number as a message prints it: Rust's shortest round-trip form (`0.05`, `12.5`), in
-/// `e` notation beyond 1e6 or below 1e-4 in magnitude (`5e-324`, `1e300`, not hundreds of
-/// digits). The one way an error (or a range) writes a float.
+/// A number as a message prints it: Rust's shortest round-trip form (`0.05`, `12.5`); beyond
+/// 1e6 or below 1e-4 in magnitude the shorter of that and `e` notation (`5e-324`, `1e12`,
+/// `4294967295`, never hundreds of digits). The one way an error (or a range) writes a float.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Num(pub f64);
 
@@ -155,11 +155,12 @@ impl fmt::Display for Num {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let x = self.0;
         let magnitude = x.abs();
-        if x.is_finite() && x != 0.0 && !(1e-4..1e6).contains(&magnitude) {
-            write!(f, "{x:e}")
-        } else {
-            write!(f, "{x}")
+        if !x.is_finite() || x == 0.0 || (1e-4..1e6).contains(&magnitude) {
+            return write!(f, "{x}");
         }
+        // Beyond, the shorter of the two forms: `1e12`, but a whole `4294967295` in full.
+        let (plain, scientific) = (format!("{x}"), format!("{x:e}"));
+        f.write_str(if plain.len() <= scientific.len() { &plain } else { &scientific })
     }
 }
 

@@ -129,7 +129,7 @@ fn eight_fish_on_random_tracks_without_a_collision() {
     }
     let school_config = SchoolConfig { spacing: 0.35, ..school_config };
     let mut school = SchoolEnv::new(config, school_config).unwrap();
-    // Three tracks in an optimised build; one in a debug build (the README's `cargo test`),
+    // Three tracks in an optimised build (the README's `cargo test --release`); one in a debug build,
     // where 8 distributed NMPCs run some 30 times slower.
     let seeds = if cfg!(debug_assertions) { 1 } else { 3 };
     for seed in 0..seeds {

@@ -139,14 +139,17 @@ TABLES = {
     "observation": observation_table,
     "info": info_table,
 }
-# One keyword table per registered agent kind (the Rust registry): a new agent's page needs
-# its `<!-- {kind}-keywords:begin -->` block.
-AGENT_TABLES = {
-    f"{k['kind'].replace('_', '-')}-keywords": (
-        lambda kind=k["kind"]: keyword_table(_core.agent_keys(kind))
-    )
-    for k in _core.agent_kinds()
-}
+def agent_keyword_tables() -> str:
+    """A heading and a keyword table per registered agent kind (the Rust registry), so a new
+    agent's keywords are documented with no edit of the page."""
+    sections = [
+        f"### {k['class']} (`{k['kind']}`)\n\n{keyword_table(_core.agent_keys(k['kind']))}"
+        for k in _core.agent_kinds()
+    ]
+    return "\n\n".join(sections)
+
+
+AGENT_TABLES = {"agent-keywords": agent_keyword_tables}
 
 
 def _block(name: str) -> re.Pattern:

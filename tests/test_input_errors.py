@@ -253,3 +253,22 @@ def test_ranges_in_errors_print_large_bounds_readably():
     with pytest.raises(ValueError) as caught:
         fishenv.agents.NMPC(slack_weight=-1.0)
     assert "[0, 1e12]" in str(caught.value)  # not [0, 1000000000000]
+
+
+@pytest.mark.parametrize(
+    "keyword", ["obstacle_count", "obstacle_radius_range", "obstacle_speed_range"]
+)
+def test_random_obstacle_keywords_on_a_fixed_path_name_the_keyword_given(keyword):
+    """Issue 30 item 8: the refusal names what the caller wrote, not obstacle_count."""
+    value = [1, 2] if keyword == "obstacle_count" else [0.1, 0.2]
+    with pytest.raises(ValueError) as caught:
+        gym.make("fishenv/Track-v0", **{keyword: value})
+    assert str(caught.value).startswith(f"invalid `{keyword}`: only random tracks"), caught.value
+
+
+@pytest.mark.parametrize("size", [(-1, 64), (64, -480), (2**40, 64)])
+def test_a_negative_or_huge_frame_size_names_width_and_height(size):
+    env = gym.make("fishenv/SCurve-v0")
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="`width`/`height`: must be in \\[16, 4096\\]"):
+        env.unwrapped.core.render(*size)

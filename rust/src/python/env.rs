@@ -152,6 +152,19 @@ pub(crate) fn check_frame_size(width: usize, height: usize) -> PyResult<()> {
     Ok(())
 }
 
+/// A frame's `width` and `height` as pixel counts in [16, 4096], else a `ValueError`
+/// naming them (a negative one too, not an `OverflowError`).
+pub(crate) fn frame_size_args(width: i64, height: i64) -> PyResult<(usize, usize)> {
+    let size = |x: i64| usize::try_from(x).unwrap_or(0);
+    if width < 0 || height < 0 {
+        return Err(pyo3::exceptions::PyValueError::new_err(format!(
+            "invalid `width`/`height`: must be in [16, 4096] pixels, got {width} x {height}"
+        )));
+    }
+    check_frame_size(size(width), size(height))?;
+    Ok((size(width), size(height)))
+}
+
 /// An env restored from `FishEnvCore.__reduce__`'s bytes (pickle, deepcopy).
 #[pyfunction]
 pub(crate) fn _restore_env(py: Python<'_>, state: &[u8]) -> PyResult<PyFishEnv> {
@@ -423,11 +436,12 @@ impl PyFishEnv {
     fn render<'py>(
         &self,
         py: Python<'py>,
-        width: usize,
-        height: usize,
+        width: i64,
+        height: i64,
         overlay: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyArray3<u8>>> {
         guard(|| {
+            let (width, height) = frame_size_args(width, height)?;
             let overlay = match overlay.filter(|o| !o.is_none()) {
                 Some(o) => Some(super::overlay::overlay_from_py(py, o)?),
                 None => None,

@@ -9,7 +9,7 @@ use pyo3::types::{PyDict, PyList, PyTuple};
 
 use super::agents::agent_config;
 use super::config::{describe_keywords, scenario_config};
-use super::env::{check_frame_size, info_dict, water_dict};
+use super::env::{frame_size_args, info_dict, water_dict};
 use super::errors::{guard, to_py};
 use crate::agents::registry::{self, Visitor};
 use crate::agents::{Agent, AnyAgent, RegisteredAgent};
@@ -33,19 +33,6 @@ pub(crate) fn index_arg(name: &str, value: &Bound<'_, PyAny>, n: usize) -> PyRes
             value.get_type().name()?
         ))),
     }
-}
-
-/// A frame's `width` and `height` as pixel counts in [16, 4096], else a `ValueError`
-/// naming them (a negative one too, not an `OverflowError`).
-pub(crate) fn frame_size_args(width: i64, height: i64) -> PyResult<(usize, usize)> {
-    let size = |x: i64| usize::try_from(x).unwrap_or(0);
-    if width < 0 || height < 0 {
-        return Err(PyValueError::new_err(format!(
-            "invalid `width`/`height`: must be in [16, 4096] pixels, got {width} x {height}"
-        )));
-    }
-    check_frame_size(size(width), size(height))?;
-    Ok((size(width), size(height)))
 }
 
 /// The school's keywords applied to the default (unknown names and wrong types name them).

@@ -438,7 +438,7 @@ impl PyVecEnv {
     ) -> PyResult<Bound<'py, numpy::PyArray3<u8>>> {
         guard(|| {
             let env = self.sub_env(index)?;
-            let (width, height) = super::school::frame_size_args(width, height)?;
+            let (width, height) = super::env::frame_size_args(width, height)?;
             render_array(py, env, width, height)
         })
     }

@@ -139,6 +139,8 @@ TABLES = {
     "observation": observation_table,
     "info": info_table,
 }
+
+
 def agent_keyword_tables() -> str:
     """A heading and a keyword table per registered agent kind (the Rust registry), so a new
     agent's keywords are documented with no edit of the page."""

@@ -92,6 +92,35 @@ pub(crate) fn agent_kinds(py: Python<'_>) -> PyResult<Vec<Bound<'_, PyDict>>> {
     })
 }
 
+/// `n` agents of the registered `kind`, each built from `config` (its keywords; unknown
+/// names and wrong types are errors naming them) and, for a learned policy, `weights`:
+/// `AgentCore` and the school's controller build through this one path.
+pub(crate) fn build_agents(
+    py: Python<'_>,
+    kind: &str,
+    config: Option<&Bound<'_, PyDict>>,
+    weights: Option<MlpWeights>,
+    n: usize,
+) -> PyResult<Vec<AnyAgent>> {
+    struct Build<'a, 'py> {
+        py: Python<'py>,
+        config: Option<&'a Bound<'py, PyDict>>,
+        weights: Option<MlpWeights>,
+        n: usize,
+    }
+    impl Visitor for Build<'_, '_> {
+        type Output = PyResult<Vec<AnyAgent>>;
+        fn visit<A: RegisteredAgent + Into<AnyAgent>>(self) -> Self::Output {
+            let config = agent_config(A::CLASS, A::KEYWORDS, self.config)?;
+            (0..self.n)
+                .map(|_| A::build(config.clone(), self.weights.clone()).map(Into::into))
+                .collect::<crate::Result<Vec<AnyAgent>>>()
+                .map_err(|e| to_py(self.py, e))
+        }
+    }
+    registry::visit(kind, Build { py, config, weights, n }).map_err(|e| to_py(py, e))?
+}
+
 /// An agent restored from `AgentCore.__reduce__`'s bytes (pickle, deepcopy); bytes that
 /// decode to an agent breaking its `validate` are refused.
 #[pyfunction]
@@ -123,19 +152,6 @@ impl PyAgent {
         config: Option<&Bound<'_, PyDict>>,
         weights: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
-        struct Build<'a, 'py> {
-            py: Python<'py>,
-            config: Option<&'a Bound<'py, PyDict>>,
-            weights: Option<MlpWeights>,
-        }
-        impl Visitor for Build<'_, '_> {
-            type Output = PyResult<AnyAgent>;
-            fn visit<A: RegisteredAgent + Into<AnyAgent>>(self) -> Self::Output {
-                let config = agent_config(A::CLASS, A::KEYWORDS, self.config)?;
-                let agent = A::build(config, self.weights).map_err(|e| to_py(self.py, e))?;
-                Ok(agent.into())
-            }
-        }
         guard(|| {
             if registry::find(kind).is_some_and(|k| weights.is_some() != k.takes_weights) {
                 let learned: Vec<String> = crate::agents::KINDS
@@ -149,8 +165,7 @@ impl PyAgent {
                 )));
             }
             let weights = weights.map(mlp_weights).transpose()?;
-            let inner = registry::visit(kind, Build { py, config, weights })
-                .map_err(|e| to_py(py, e))??;
+            let inner = build_agents(py, kind, config, weights, 1)?.remove(0);
             Ok(PyAgent { kind: inner.kind(), inner })
         })
     }

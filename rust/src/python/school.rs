@@ -7,12 +7,12 @@ use pyo3::intern;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyTuple};
 
-use super::agents::agent_config;
+use super::agents::{agent_config, build_agents};
 use super::config::{describe_keywords, scenario_config};
 use super::env::{frame_size_args, info_dict, water_dict};
 use super::errors::{guard, to_py};
-use crate::agents::registry::{self, Visitor};
-use crate::agents::{Agent, AnyAgent, RegisteredAgent};
+use crate::agents::registry;
+use crate::agents::{Agent, AnyAgent};
 use crate::env::EndReason;
 use crate::school::config::KEYWORDS;
 use crate::school::controller::SchoolController;
@@ -322,7 +322,12 @@ impl PySchoolController {
     /// "pure_pursuit", each fish's agent built from `config` (the kind's keywords).
     #[new]
     #[pyo3(signature = (kind, n_fish, config = None))]
-    fn new(kind: &str, n_fish: usize, config: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+    fn new(
+        py: Python<'_>,
+        kind: &str,
+        n_fish: usize,
+        config: Option<&Bound<'_, PyDict>>,
+    ) -> PyResult<Self> {
         guard(|| {
             if !(1..=crate::school::config::MAX_FISH).contains(&n_fish) {
                 return Err(PyValueError::new_err(format!(
@@ -342,22 +347,7 @@ impl PySchoolController {
                     kinds.join(", ")
                 )));
             };
-            struct Build<'a, 'py> {
-                config: Option<&'a Bound<'py, PyDict>>,
-                n: usize,
-            }
-            impl Visitor for Build<'_, '_> {
-                type Output = PyResult<Vec<AnyAgent>>;
-                fn visit<A: RegisteredAgent + Into<AnyAgent>>(self) -> Self::Output {
-                    let config = agent_config(A::CLASS, A::KEYWORDS, self.config)?;
-                    (0..self.n)
-                        .map(|_| A::build(config.clone(), None).map(Into::into))
-                        .collect::<crate::Result<Vec<AnyAgent>>>()
-                        .map_err(|e| PyValueError::new_err(e.to_string()))
-                }
-            }
-            let agents = registry::visit(spec.kind, Build { config, n: n_fish })
-                .map_err(|e| PyValueError::new_err(e.to_string()))??;
+            let agents = build_agents(py, spec.kind, config, None, n_fish)?;
             let (inner, kind) = (SchoolController::new(agents), spec.kind);
             Ok(PySchoolController { inner, kind })
         })

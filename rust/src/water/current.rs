@@ -172,11 +172,6 @@ impl CurrentSpec {
         Self::KINDS.iter().find(|(name, ..)| *name == kind).map(|(_, params, _)| *params)
     }
 
-    /// The parameter names a kind takes, in order, or `None` for an unknown kind.
-    pub fn names_of(kind: &str) -> Option<Vec<&'static str>> {
-        Some(Self::params_of(kind)?.iter().map(|p| p.name).collect())
-    }
-
     /// Whether parameter `name` is a position ([x, y]) in any kind.
     pub fn is_position(name: &str) -> bool {
         Self::KINDS

@@ -108,14 +108,12 @@ def test_each_kind_reports_the_common_last_solve_keys(kind):
 
 
 def test_the_school_takes_every_kind_built_from_keywords_alone():
-    multi = pytest.importorskip("fishenv.multi")
     for k in KINDS:
         if k["takes_weights"]:
             with pytest.raises(ValueError, match="invalid `kind`"):
                 _core.SchoolControllerCore(k["kind"], 2)
         else:
             assert _core.SchoolControllerCore(k["kind"], 2).kind == k["kind"]
-    assert multi is not None
 
 
 def test_current_kinds_drive_the_keyword_its_errors_and_the_reset_info():
